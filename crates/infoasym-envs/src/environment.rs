@@ -1,0 +1,225 @@
+//! `PhysicsEnv`: a walker, an arena and a task composed into an [`Env`].
+
+use crate::arenas::Arena;
+use crate::task_spec::{ResolvedTiming, TaskSpec};
+use crate::tasks::{self, StepContext, Task};
+use crate::walkers::{self, Walker, WalkerDef, articulated::proprio_fields};
+use crate::world::{PhysicsSettings, World};
+use crate::EnvError;
+use infoasym_spec::{ActionSpec, EpisodeEnd, Env, ObsGroup, ObservationSpec, SpecError, StepResult};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rapier3d::prelude::*;
+
+/// A rapier environment built from a [`TaskSpec`].
+pub struct PhysicsEnv {
+    spec: TaskSpec,
+    timing: ResolvedTiming,
+    def: WalkerDef,
+    task: Box<dyn Task>,
+    arena: Box<dyn Arena>,
+    world: World,
+    walker: Walker,
+    obs_spec: ObservationSpec,
+    action_spec: ActionSpec,
+    rng: ChaCha8Rng,
+    spawn: [f32; 3],
+    steps: usize,
+    last_obs: Vec<f32>,
+    over: bool,
+}
+
+impl PhysicsEnv {
+    /// Builds the environment (validating the spec); call [`Env::reset`] before stepping.
+    pub fn new(spec: &TaskSpec) -> Result<Self, EnvError> {
+        spec.validate(None)?;
+        let timing = spec.timing();
+        let def = walkers::definition(spec.walker);
+        let task = tasks::build(&spec.task);
+        let arena = task.arena();
+        let mut groups = vec![
+            (ObsGroup::Proprio, proprio_fields(&def)),
+            (ObsGroup::Task, task.task_fields()),
+            (ObsGroup::Global, vec![("position".into(), 3), ("orientation".into(), 4)]),
+        ];
+        if let Some(fields) = task.box_fields() {
+            groups.push((ObsGroup::Box, fields));
+        }
+        let obs_spec = ObservationSpec::from_groups(groups);
+        let action_spec = ActionSpec { names: def.actuators.iter().map(|a| a.name.to_string()).collect() };
+        let settings = PhysicsSettings { dt: timing.physics_dt, solver_iterations: spec.physics.solver_iterations };
+        let mut world = World::new(settings);
+        let walker = Walker::build(&def, &mut world, Pose::IDENTITY);
+        let mut env = PhysicsEnv {
+            spec: spec.clone(),
+            timing,
+            def,
+            task,
+            arena,
+            world,
+            walker,
+            obs_spec,
+            action_spec,
+            rng: ChaCha8Rng::seed_from_u64(0),
+            spawn: [0.0; 3],
+            steps: 0,
+            last_obs: Vec::new(),
+            over: true,
+        };
+        env.reset(0);
+        Ok(env)
+    }
+
+    /// The spec this environment was built from.
+    pub fn spec(&self) -> &TaskSpec {
+        &self.spec
+    }
+
+    /// The walker definition (its fingerprint goes into zoo manifests).
+    pub fn walker_def(&self) -> &WalkerDef {
+        &self.def
+    }
+
+    /// The walker instance.
+    pub fn walker(&self) -> &Walker {
+        &self.walker
+    }
+
+    /// The physics world.
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
+    /// Mutable access to the physics world (tests inject blow-ups through it).
+    pub fn world_mut(&mut self) -> &mut World {
+        &mut self.world
+    }
+
+    /// Target positions of the current episode.
+    pub fn targets(&self) -> Vec<Vector> {
+        self.task.targets()
+    }
+
+    /// Control steps per episode.
+    pub fn max_steps(&self) -> usize {
+        self.timing.max_steps
+    }
+
+    /// Rebuilds the world with the walker at rest at `(x, y)` (same episode, same targets).
+    /// A helper for tests and scripted checks: "teleport the walker, expect the reward".
+    pub fn place_walker(&mut self, x: f32, y: f32) -> Vec<f32> {
+        self.spawn[0] = x;
+        self.spawn[1] = y;
+        self.rebuild()
+    }
+
+    /// Rebuilds the world with the box at rest at `(x, y)` (box tasks; no-op otherwise).
+    pub fn place_box(&mut self, x: f32, y: f32) -> Vec<f32> {
+        self.task.set_box_spawn(x, y);
+        self.rebuild()
+    }
+
+    fn rebuild(&mut self) -> Vec<f32> {
+        let settings = PhysicsSettings { dt: self.timing.physics_dt, solver_iterations: self.spec.physics.solver_iterations };
+        self.world = World::new(settings);
+        self.arena.build(&mut self.world);
+        let [x, y, yaw] = self.spawn;
+        let pose = Pose::new(Vector::new(x, y, self.def.spawn_height), Vector::new(0.0, 0.0, yaw));
+        self.walker = Walker::build(&self.def, &mut self.world, pose);
+        self.task.build_props(&mut self.world);
+        self.over = false;
+        self.last_obs = self.observe();
+        self.last_obs.clone()
+    }
+
+    fn observe(&mut self) -> Vec<f32> {
+        let mut out = Vec::with_capacity(self.obs_spec.dim());
+        self.walker.proprio(&self.world, self.timing.control_dt, &mut out);
+        let ctx = StepContext {
+            world: &self.world,
+            walker: &self.walker,
+            time: self.steps as f32 * self.timing.control_dt,
+            time_limit: self.timing.max_steps as f32 * self.timing.control_dt,
+        };
+        self.task.task_obs(&ctx, &mut out);
+        self.task.box_obs(&ctx, &mut out);
+        let frame = self.walker.frame_pose(&self.world);
+        let (t, q) = (frame.translation, frame.rotation);
+        out.extend_from_slice(&[t.x, t.y, t.z, q.x, q.y, q.z, q.w]);
+        debug_assert_eq!(out.len(), self.obs_spec.dim());
+        out
+    }
+
+    fn failed(&mut self) -> StepResult {
+        self.over = true;
+        StepResult { obs: self.last_obs.clone(), reward: 0.0, end: EpisodeEnd::Failed, success: false }
+    }
+}
+
+impl Env for PhysicsEnv {
+    fn observation_spec(&self) -> &ObservationSpec {
+        &self.obs_spec
+    }
+
+    fn action_spec(&self) -> &ActionSpec {
+        &self.action_spec
+    }
+
+    fn control_dt(&self) -> f32 {
+        self.timing.control_dt
+    }
+
+    fn reset(&mut self, seed: u64) -> Vec<f32> {
+        self.rng = ChaCha8Rng::seed_from_u64(seed);
+        self.spawn = self.task.initialize_episode(&mut self.rng);
+        self.steps = 0;
+        self.rebuild()
+    }
+
+    fn step(&mut self, action: &[f32]) -> Result<StepResult, SpecError> {
+        if self.over {
+            return Err(SpecError::EpisodeOver);
+        }
+        let action = self.action_spec.validate(action)?;
+        self.walker.apply_action(&mut self.world, &action);
+        // A NaN that reaches rapier's multibody LU solve panics inside rapier; that, like any
+        // non-finite or runaway state, ends the episode as `Failed` (reset rebuilds the world).
+        let substeps = self.timing.substeps;
+        let world = &mut self.world;
+        let stepped = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            for _ in 0..substeps {
+                world.step();
+            }
+        }));
+        self.steps += 1;
+        if stepped.is_err() || self.walker.blown_up(&self.world) {
+            return Ok(self.failed());
+        }
+        let ctx = StepContext {
+            world: &self.world,
+            walker: &self.walker,
+            time: self.steps as f32 * self.timing.control_dt,
+            time_limit: self.timing.max_steps as f32 * self.timing.control_dt,
+        };
+        let outcome = self.task.after_step(&ctx, &mut self.rng);
+        let obs = self.observe();
+        if obs.iter().any(|v| !v.is_finite()) {
+            return Ok(self.failed());
+        }
+        let end = if outcome.terminal || self.walker.fallen(&self.world) {
+            EpisodeEnd::Terminated
+        } else if self.steps >= self.timing.max_steps {
+            EpisodeEnd::Truncated
+        } else {
+            EpisodeEnd::Running
+        };
+        self.over = end.is_end();
+        self.last_obs.clone_from(&obs);
+        Ok(StepResult { obs, reward: outcome.reward, end, success: outcome.success })
+    }
+
+    fn position(&self) -> [f32; 3] {
+        let p = self.walker.position(&self.world);
+        [p.x, p.y, p.z]
+    }
+}

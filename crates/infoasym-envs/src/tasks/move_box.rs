@@ -1,0 +1,105 @@
+//! `move_box_to_k_targets`: a walled room, one box, K targets; r = 60 when the box centre is
+//! within `on_target_radius` of the commanded target, and the episode ends (30 s).
+
+use super::common::{
+    Outcome, StepContext, box_fields, push_box_obs, push_egocentric, push_one_hot, random_yaw,
+};
+use super::Task;
+use crate::arenas::{Arena, WalledRoom};
+use crate::props::target::xy_distance;
+use crate::props::{PushBox, Targets};
+use crate::task_spec::MoveBoxToKTargets;
+use crate::world::World;
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use rapier3d::prelude::Vector;
+
+/// Where an episode of a box task starts.
+#[derive(Debug, Clone, Default)]
+pub(super) struct RoomLayout {
+    pub spawn: Vector,
+    pub box_xy: Vector,
+    pub box_yaw: f32,
+    pub targets: Targets,
+}
+
+/// Samples walker, box and `k` targets at distinct places in a room of interior `room_size`.
+pub(super) fn sample_room_layout(k: usize, room_size: f32, box_half: f32, rng: &mut ChaCha8Rng) -> RoomLayout {
+    let half = room_size / 2.0 - box_half - 0.4;
+    let spawn = Vector::new(rng.random_range(-half..=half), rng.random_range(-half..=half), 0.0);
+    let mut placed = Targets::sample(1, half, 1.5, &[spawn], rng);
+    let box_xy = placed.positions[0];
+    placed = Targets::sample(k, half, 1.2, &[spawn, box_xy], rng);
+    RoomLayout { spawn, box_xy, box_yaw: random_yaw(rng), targets: placed }
+}
+
+/// The task state.
+pub struct MoveBoxTask {
+    config: MoveBoxToKTargets,
+    layout: RoomLayout,
+    command: usize,
+    push_box: Option<PushBox>,
+}
+
+impl MoveBoxTask {
+    /// A task with `config`.
+    pub fn new(config: MoveBoxToKTargets) -> Self {
+        MoveBoxTask { config, layout: RoomLayout::default(), command: 0, push_box: None }
+    }
+}
+
+impl Task for MoveBoxTask {
+    fn arena(&self) -> Box<dyn Arena> {
+        Box::new(WalledRoom { size: self.config.room_size, margin: 0.5 })
+    }
+
+    fn task_fields(&self) -> Vec<(String, usize)> {
+        let k = self.config.num_targets;
+        vec![("target_positions".into(), 3 * k), ("command".into(), k)]
+    }
+
+    fn box_fields(&self) -> Option<Vec<(String, usize)>> {
+        Some(box_fields())
+    }
+
+    fn initialize_episode(&mut self, rng: &mut ChaCha8Rng) -> [f32; 3] {
+        self.layout = sample_room_layout(self.config.num_targets, self.config.room_size, self.config.box_half, rng);
+        self.command = rng.random_range(0..self.config.num_targets);
+        [self.layout.spawn.x, self.layout.spawn.y, random_yaw(rng)]
+    }
+
+    fn build_props(&mut self, world: &mut World) {
+        let l = &self.layout;
+        self.push_box =
+            Some(PushBox::build(world, l.box_xy.x, l.box_xy.y, l.box_yaw, self.config.box_half, self.config.box_mass));
+    }
+
+    fn after_step(&mut self, ctx: &StepContext<'_>, _rng: &mut ChaCha8Rng) -> Outcome {
+        let Some(b) = &self.push_box else { return Outcome::default() };
+        let box_pos = b.pose(ctx.world).translation;
+        if xy_distance(box_pos, self.layout.targets.positions[self.command]) < self.config.on_target_radius {
+            Outcome { reward: self.config.reward, terminal: true, success: true }
+        } else {
+            Outcome::default()
+        }
+    }
+
+    fn task_obs(&self, ctx: &StepContext<'_>, out: &mut Vec<f32>) {
+        push_egocentric(&ctx.frame(), &self.layout.targets.positions, out);
+        push_one_hot(self.command, self.config.num_targets, out);
+    }
+
+    fn box_obs(&self, ctx: &StepContext<'_>, out: &mut Vec<f32>) {
+        if let Some(b) = &self.push_box {
+            push_box_obs(&ctx.frame(), ctx.world, b, out);
+        }
+    }
+
+    fn targets(&self) -> Vec<Vector> {
+        self.layout.targets.positions.clone()
+    }
+
+    fn set_box_spawn(&mut self, x: f32, y: f32) {
+        self.layout.box_xy = Vector::new(x, y, 0.0);
+    }
+}

@@ -1,0 +1,117 @@
+//! `move_box_and_go_to_another`: as `move_box_to_k_targets`, plus the walker must stand on a
+//! second, different target. Each sub-task pays `reward_task` (10) the first time it holds; when
+//! both hold at once the episode ends with `reward_end` (50) on top — the paper's transfer task.
+
+use super::common::{
+    Outcome, StepContext, box_fields, push_box_obs, push_egocentric, push_one_hot, random_yaw, walker_distance,
+};
+use super::move_box::{RoomLayout, sample_room_layout};
+use super::Task;
+use crate::arenas::{Arena, WalledRoom};
+use crate::props::PushBox;
+use crate::props::target::xy_distance;
+use crate::task_spec::MoveBoxAndGoToAnother;
+use crate::world::World;
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use rapier3d::prelude::Vector;
+
+/// The task state.
+pub struct MoveBoxThenGoTask {
+    config: MoveBoxAndGoToAnother,
+    layout: RoomLayout,
+    box_target: usize,
+    walker_target: usize,
+    box_done: bool,
+    walker_done: bool,
+    push_box: Option<PushBox>,
+}
+
+impl MoveBoxThenGoTask {
+    /// A task with `config`.
+    pub fn new(config: MoveBoxAndGoToAnother) -> Self {
+        MoveBoxThenGoTask {
+            config,
+            layout: RoomLayout::default(),
+            box_target: 0,
+            walker_target: 1,
+            box_done: false,
+            walker_done: false,
+            push_box: None,
+        }
+    }
+}
+
+impl Task for MoveBoxThenGoTask {
+    fn arena(&self) -> Box<dyn Arena> {
+        Box::new(WalledRoom { size: self.config.room_size, margin: 0.5 })
+    }
+
+    fn task_fields(&self) -> Vec<(String, usize)> {
+        let k = self.config.num_targets;
+        vec![("target_positions".into(), 3 * k), ("box_command".into(), k), ("walker_command".into(), k)]
+    }
+
+    fn box_fields(&self) -> Option<Vec<(String, usize)>> {
+        Some(box_fields())
+    }
+
+    fn initialize_episode(&mut self, rng: &mut ChaCha8Rng) -> [f32; 3] {
+        let k = self.config.num_targets;
+        self.layout = sample_room_layout(k, self.config.room_size, self.config.box_half, rng);
+        self.box_target = rng.random_range(0..k);
+        self.walker_target = (self.box_target + rng.random_range(1..k)) % k;
+        self.box_done = false;
+        self.walker_done = false;
+        [self.layout.spawn.x, self.layout.spawn.y, random_yaw(rng)]
+    }
+
+    fn build_props(&mut self, world: &mut World) {
+        let l = &self.layout;
+        self.push_box =
+            Some(PushBox::build(world, l.box_xy.x, l.box_xy.y, l.box_yaw, self.config.box_half, self.config.box_mass));
+    }
+
+    fn after_step(&mut self, ctx: &StepContext<'_>, _rng: &mut ChaCha8Rng) -> Outcome {
+        let Some(b) = &self.push_box else { return Outcome::default() };
+        let t = &self.layout.targets.positions;
+        let box_on = xy_distance(b.pose(ctx.world).translation, t[self.box_target]) < self.config.on_target_radius;
+        let walker_on = walker_distance(ctx, t[self.walker_target]) < self.config.reach_radius;
+        let mut out = Outcome::default();
+        if box_on && !self.box_done {
+            self.box_done = true;
+            out.reward += self.config.reward_task;
+        }
+        if walker_on && !self.walker_done {
+            self.walker_done = true;
+            out.reward += self.config.reward_task;
+        }
+        if box_on && walker_on {
+            out.reward += self.config.reward_end;
+            out.terminal = true;
+            out.success = true;
+        }
+        out
+    }
+
+    fn task_obs(&self, ctx: &StepContext<'_>, out: &mut Vec<f32>) {
+        let k = self.config.num_targets;
+        push_egocentric(&ctx.frame(), &self.layout.targets.positions, out);
+        push_one_hot(self.box_target, k, out);
+        push_one_hot(self.walker_target, k, out);
+    }
+
+    fn box_obs(&self, ctx: &StepContext<'_>, out: &mut Vec<f32>) {
+        if let Some(b) = &self.push_box {
+            push_box_obs(&ctx.frame(), ctx.world, b, out);
+        }
+    }
+
+    fn targets(&self) -> Vec<Vector> {
+        self.layout.targets.positions.clone()
+    }
+
+    fn set_box_spawn(&mut self, x: f32, y: f32) {
+        self.layout.box_xy = Vector::new(x, y, 0.0);
+    }
+}

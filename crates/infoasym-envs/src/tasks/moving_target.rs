@@ -1,0 +1,66 @@
+//! `go_to_moving_target`: one target; r = 1 per step on it; after 10 rewarded steps it respawns
+//! elsewhere. No termination other than falling; 25 s.
+
+use super::common::{Outcome, StepContext, push_egocentric, random_yaw, walker_distance};
+use super::Task;
+use crate::arenas::{Arena, Floor};
+use crate::props::Targets;
+use crate::task_spec::GoToMovingTarget;
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use rapier3d::prelude::Vector;
+
+/// The task state.
+pub struct MovingTargetTask {
+    config: GoToMovingTarget,
+    target: Targets,
+    rewarded_steps: usize,
+}
+
+impl MovingTargetTask {
+    /// A task with `config`.
+    pub fn new(config: GoToMovingTarget) -> Self {
+        MovingTargetTask { config, target: Targets::default(), rewarded_steps: 0 }
+    }
+}
+
+impl Task for MovingTargetTask {
+    fn arena(&self) -> Box<dyn Arena> {
+        Box::new(Floor { area_size: self.config.area_size })
+    }
+
+    fn task_fields(&self) -> Vec<(String, usize)> {
+        vec![("target_position".into(), 3)]
+    }
+
+    fn initialize_episode(&mut self, rng: &mut ChaCha8Rng) -> [f32; 3] {
+        let half = self.config.area_size / 2.0;
+        let spawn = Vector::new(rng.random_range(-half..=half), rng.random_range(-half..=half), 0.0);
+        self.target = Targets::sample(1, half, 2.0 * self.config.reach_radius, &[spawn], rng);
+        self.rewarded_steps = 0;
+        [spawn.x, spawn.y, random_yaw(rng)]
+    }
+
+    fn after_step(&mut self, ctx: &StepContext<'_>, rng: &mut ChaCha8Rng) -> Outcome {
+        if walker_distance(ctx, self.target.positions[0]) >= self.config.reach_radius {
+            return Outcome::default();
+        }
+        self.rewarded_steps += 1;
+        let respawn = self.rewarded_steps >= self.config.steps_to_respawn;
+        if respawn {
+            let half = self.config.area_size / 2.0;
+            let here = ctx.walker.position(ctx.world);
+            self.target = Targets::sample(1, half, 2.0 * self.config.reach_radius, &[here], rng);
+            self.rewarded_steps = 0;
+        }
+        Outcome { reward: self.config.reward, terminal: false, success: respawn }
+    }
+
+    fn task_obs(&self, ctx: &StepContext<'_>, out: &mut Vec<f32>) {
+        push_egocentric(&ctx.frame(), &self.target.positions, out);
+    }
+
+    fn targets(&self) -> Vec<Vector> {
+        self.target.positions.clone()
+    }
+}

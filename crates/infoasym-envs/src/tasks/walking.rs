@@ -1,0 +1,66 @@
+//! `walking`: move in the commanded one of 4 world directions (+x, −x, +y, −y) at v_t = 3 m/s;
+//! the direction is resampled half-way. r = exp(−|v − v_t·d|²) with v the walker's xy velocity.
+//! The `task` group holds the one-hot command and the direction in the egocentric frame (without
+//! the latter a policy that sees no global heading could not know where "+x" is).
+
+use super::common::{Outcome, StepContext, push_one_hot, random_yaw};
+use super::Task;
+use crate::arenas::{Arena, Floor};
+use crate::task_spec::Walking;
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use rapier3d::prelude::Vector;
+
+const DIRECTIONS: [Vector; 4] = [Vector::X, Vector::NEG_X, Vector::Y, Vector::NEG_Y];
+
+/// The task state.
+pub struct WalkingTask {
+    config: Walking,
+    command: usize,
+    resampled: bool,
+}
+
+impl WalkingTask {
+    /// A task with `config`.
+    pub fn new(config: Walking) -> Self {
+        WalkingTask { config, command: 0, resampled: false }
+    }
+}
+
+impl Task for WalkingTask {
+    fn arena(&self) -> Box<dyn Arena> {
+        Box::new(Floor { area_size: 0.0 })
+    }
+
+    fn task_fields(&self) -> Vec<(String, usize)> {
+        vec![("command".into(), 4), ("direction".into(), 3)]
+    }
+
+    fn initialize_episode(&mut self, rng: &mut ChaCha8Rng) -> [f32; 3] {
+        self.command = rng.random_range(0..4);
+        self.resampled = false;
+        [0.0, 0.0, random_yaw(rng)]
+    }
+
+    fn after_step(&mut self, ctx: &StepContext<'_>, rng: &mut ChaCha8Rng) -> Outcome {
+        let v = ctx.walker.velocity(ctx.world);
+        let want = DIRECTIONS[self.command] * self.config.target_speed;
+        let err = Vector::new(v.x - want.x, v.y - want.y, 0.0);
+        let reward = (-err.length_squared()).exp();
+        if !self.resampled && ctx.time >= self.config.resample_fraction * ctx.time_limit {
+            self.command = rng.random_range(0..4);
+            self.resampled = true;
+        }
+        Outcome { reward, terminal: false, success: false }
+    }
+
+    fn task_obs(&self, ctx: &StepContext<'_>, out: &mut Vec<f32>) {
+        push_one_hot(self.command, 4, out);
+        let d = ctx.frame().rotation.inverse() * DIRECTIONS[self.command];
+        out.extend_from_slice(&[d.x, d.y, d.z]);
+    }
+
+    fn targets(&self) -> Vec<Vector> {
+        Vec::new()
+    }
+}

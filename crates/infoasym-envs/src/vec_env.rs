@@ -1,0 +1,116 @@
+//! N environments stepped across threads, with auto-reset.
+//!
+//! Each environment's episode seeds are derived from `(seed, env index, episode number)` alone,
+//! so trajectories do not depend on the number of threads or on scheduling.
+
+use infoasym_spec::{Env, SpecError, StepResult};
+
+/// Result of stepping every environment once.
+#[derive(Debug, Clone)]
+pub struct VecStep {
+    /// Per-environment results; `obs` is the final observation when an episode ended.
+    pub results: Vec<StepResult>,
+    /// Per-environment observation to act on next (the first observation of a new episode when
+    /// the previous one ended).
+    pub next_obs: Vec<Vec<f32>>,
+}
+
+/// A vector of environments.
+pub struct VecEnv<E: Env> {
+    envs: Vec<E>,
+    episodes: Vec<u64>,
+    seed: u64,
+    threads: usize,
+}
+
+/// Seed of episode `episode` of environment `index` (SplitMix64 of the triple).
+pub fn episode_seed(seed: u64, index: usize, episode: u64) -> u64 {
+    let mut z = seed ^ (index as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ episode.wrapping_mul(0xD1B5_4A32_D192_ED03);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+impl<E: Env> VecEnv<E> {
+    /// Wraps `envs`, stepping them on up to `threads` threads.
+    pub fn new(envs: Vec<E>, seed: u64, threads: usize) -> Self {
+        let n = envs.len();
+        VecEnv { envs, episodes: vec![0; n], seed, threads: threads.max(1) }
+    }
+
+    /// Number of environments.
+    pub fn len(&self) -> usize {
+        self.envs.len()
+    }
+
+    /// True when there are no environments.
+    pub fn is_empty(&self) -> bool {
+        self.envs.is_empty()
+    }
+
+    /// The environments.
+    pub fn envs(&self) -> &[E] {
+        &self.envs
+    }
+
+    /// Resets every environment and returns their first observations.
+    pub fn reset(&mut self) -> Vec<Vec<f32>> {
+        let seed = self.seed;
+        self.episodes.iter_mut().for_each(|e| *e = 0);
+        self.envs.iter_mut().enumerate().map(|(i, env)| env.reset(episode_seed(seed, i, 0))).collect()
+    }
+
+    /// Steps every environment with its action; ended episodes are reset automatically.
+    ///
+    /// All actions are validated before any environment moves, so a bad action loses nothing.
+    pub fn step(&mut self, actions: &[Vec<f32>]) -> Result<VecStep, SpecError> {
+        if actions.len() != self.envs.len() {
+            return Err(SpecError::ActionLength {
+                got: actions.len(),
+                expected: self.envs.len(),
+                names: "one action per environment".into(),
+            });
+        }
+        for (env, a) in self.envs.iter().zip(actions) {
+            env.action_spec().validate(a)?;
+        }
+        let seed = self.seed;
+        let chunk = self.envs.len().div_ceil(self.threads).max(1);
+        let mut outputs: Vec<Option<Result<(StepResult, Vec<f32>), SpecError>>> = vec![None; self.envs.len()];
+        std::thread::scope(|scope| {
+            let iter = self
+                .envs
+                .chunks_mut(chunk)
+                .zip(self.episodes.chunks_mut(chunk))
+                .zip(actions.chunks(chunk))
+                .zip(outputs.chunks_mut(chunk))
+                .enumerate();
+            for (c, (((envs, episodes), acts), outs)) in iter {
+                scope.spawn(move || {
+                    for (j, ((env, ep), (a, out))) in
+                        envs.iter_mut().zip(episodes.iter_mut()).zip(acts.iter().zip(outs.iter_mut())).enumerate()
+                    {
+                        let index = c * chunk + j;
+                        *out = Some(env.step(a).map(|r| {
+                            let next = if r.end.is_end() {
+                                *ep += 1;
+                                env.reset(episode_seed(seed, index, *ep))
+                            } else {
+                                r.obs.clone()
+                            };
+                            (r, next)
+                        }));
+                    }
+                });
+            }
+        });
+        let mut results = Vec::with_capacity(outputs.len());
+        let mut next_obs = Vec::with_capacity(outputs.len());
+        for o in outputs {
+            let (r, n) = o.ok_or(SpecError::EpisodeOver)??;
+            results.push(r);
+            next_obs.push(n);
+        }
+        Ok(VecStep { results, next_obs })
+    }
+}

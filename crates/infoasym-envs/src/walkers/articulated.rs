@@ -1,0 +1,260 @@
+//! The generic walker runtime: builds a [`WalkerDef`] into rapier multibodies, applies torques
+//! and reads proprioception.
+
+use super::body_tree::{FallRule, JointDef, ShapeDef, WalkerDef};
+use crate::world::{World, walker_groups};
+use rapier3d::prelude::*;
+
+/// Proprioceptive field names and widths for a definition (the `proprio` group layout).
+pub fn proprio_fields(def: &WalkerDef) -> Vec<(String, usize)> {
+    let n = def.actuators.len();
+    vec![
+        ("joints_pos".into(), n),
+        ("joints_vel".into(), n),
+        ("body_height".into(), 1),
+        ("end_effectors_pos".into(), 3 * def.end_effectors.len()),
+        ("world_zaxis".into(), 3),
+        ("sensors_velocimeter".into(), 3),
+        ("sensors_gyro".into(), 3),
+        ("sensors_accelerometer".into(), 3),
+    ]
+}
+
+/// A walker instantiated in a [`World`].
+pub struct Walker {
+    def: WalkerDef,
+    bodies: Vec<RigidBodyHandle>,
+    joints: Vec<Option<MultibodyJointHandle>>,
+    /// World-frame linear velocity of the frame link at the previous control step.
+    prev_velocity: Option<Vector>,
+}
+
+/// Speed (m/s or rad/s) above which the state is considered a physics blow-up.
+const RUNAWAY_SPEED: f32 = 500.0;
+/// Distance from the origin (m) beyond which the state is considered a blow-up.
+const RUNAWAY_DISTANCE: f32 = 1.0e4;
+
+impl Walker {
+    /// Builds the walker with its root at `spawn` (rest pose, joints at 0).
+    pub fn build(def: &WalkerDef, world: &mut World, spawn: Pose) -> Walker {
+        let n = def.links.len();
+        let mut rest = vec![Vector::ZERO; n];
+        let mut bodies = Vec::with_capacity(n);
+        let mut joints = vec![None; n];
+        for (i, link) in def.links.iter().enumerate() {
+            rest[i] = match link.parent {
+                Some(p) => rest[p] + link.anchor,
+                None => link.anchor,
+            };
+            let pose = spawn * Pose::from_translation(rest[i]);
+            let builder = match link.joint {
+                JointDef::FixedRoot => RigidBodyBuilder::fixed(),
+                _ => RigidBodyBuilder::dynamic().can_sleep(false),
+            }
+            .pose(pose);
+            let builder = if link.shapes.is_empty() && !matches!(link.joint, JointDef::FixedRoot) {
+                let m = def.intermediate_mass;
+                builder.additional_mass_properties(MassProperties::new(Vector::ZERO, m, Vector::splat(m * 1e-2)))
+            } else {
+                builder
+            };
+            let body = world.physics.bodies.insert(builder);
+            for shape in &link.shapes {
+                let coll = match *shape {
+                    ShapeDef::Ball { center, radius } => ColliderBuilder::ball(radius).translation(center),
+                    ShapeDef::Capsule { a, b, radius } => ColliderBuilder::capsule_from_endpoints(a, b, radius),
+                }
+                .density(def.density)
+                .friction(def.friction)
+                .collision_groups(walker_groups());
+                let (b, c) = (&mut world.physics.bodies, &mut world.physics.colliders);
+                c.insert_with_parent(coll, body, b);
+            }
+            bodies.push(body);
+            if let Some(p) = link.parent {
+                let joint: GenericJoint = match link.joint {
+                    JointDef::Hinge { axis, range } => {
+                        let mut j = RevoluteJointBuilder::new(axis.normalize())
+                            .local_anchor1(link.anchor)
+                            .local_anchor2(Vector::ZERO)
+                            .contacts_enabled(false);
+                        if let Some(r) = range {
+                            j = j.limits(r);
+                        }
+                        j.build().into()
+                    }
+                    JointDef::Slide { axis, range } => {
+                        let mut j = PrismaticJointBuilder::new(axis.normalize())
+                            .local_anchor1(link.anchor)
+                            .local_anchor2(Vector::ZERO)
+                            .contacts_enabled(false);
+                        if let Some(r) = range {
+                            j = j.limits(r);
+                        }
+                        j.build().into()
+                    }
+                    JointDef::FreeRoot | JointDef::FixedRoot => continue,
+                };
+                joints[i] = world.physics.multibody_joints.insert(bodies[p], body, joint, true);
+            }
+        }
+        for (i, link) in def.links.iter().enumerate() {
+            if let Some(h) = joints[i]
+                && let Some((mb, id)) = world.physics.multibody_joints.get_mut(h)
+                && let Some(dof) = mb.link(id).map(|l| l.assembly_id())
+            {
+                mb.damping_mut()[dof] = link.damping;
+                mb.armature_mut()[dof] = link.armature;
+                if link.spring > 0.0
+                    && let Some(l) = mb.link_mut(id)
+                {
+                    // Spatial axis index: the joint's free axis is local X (linear 0, angular 3).
+                    let axis = if matches!(link.joint, JointDef::Slide { .. }) { 0 } else { 3 };
+                    l.joint.set_spring(axis, link.spring, 0.0);
+                }
+            }
+        }
+        Walker { def: def.clone(), bodies, joints, prev_velocity: None }
+    }
+
+    /// The definition this walker was built from.
+    pub fn def(&self) -> &WalkerDef {
+        &self.def
+    }
+
+    /// Rigid body of link `i`.
+    pub fn body(&self, i: usize) -> RigidBodyHandle {
+        self.bodies[i]
+    }
+
+    /// Replaces the actuator inputs: `action` ∈ [-1, 1]^n (already validated), scaled by gear.
+    /// Torques are applied equal and opposite to child and parent, i.e. as pure joint torques.
+    pub fn apply_action(&self, world: &mut World, action: &[f32]) {
+        let bodies = &mut world.physics.bodies;
+        for &h in &self.bodies {
+            if let Some(rb) = bodies.get_mut(h) {
+                rb.reset_forces(false);
+                rb.reset_torques(false);
+            }
+        }
+        for (act, &u) in self.def.actuators.iter().zip(action) {
+            let link = &self.def.links[act.link];
+            let Some(parent) = link.parent else { continue };
+            let (child_h, parent_h) = (self.bodies[act.link], self.bodies[parent]);
+            let rot = *bodies[parent_h].rotation();
+            match link.joint {
+                JointDef::Hinge { axis, .. } => {
+                    let t = rot * axis.normalize() * (u * act.gear);
+                    bodies[child_h].add_torque(t, true);
+                    bodies[parent_h].add_torque(-t, true);
+                }
+                JointDef::Slide { axis, .. } => {
+                    let f = rot * axis.normalize() * (u * act.gear);
+                    bodies[child_h].add_force(f, true);
+                    bodies[parent_h].add_force(-f, true);
+                }
+                JointDef::FreeRoot | JointDef::FixedRoot => {}
+            }
+        }
+    }
+
+    /// Position and velocity of the joint of link `i` (radians or metres).
+    pub fn joint_state(&self, world: &World, i: usize) -> (f32, f32) {
+        let Some(h) = self.joints[i] else { return (0.0, 0.0) };
+        let Some((mb, id)) = world.physics.multibody_joints.get(h) else { return (0.0, 0.0) };
+        let Some(link) = mb.link(id) else { return (0.0, 0.0) };
+        let coords = link.joint().coords();
+        let q = match self.def.links[i].joint {
+            JointDef::Slide { .. } => coords[0],
+            _ => coords[3],
+        };
+        let qd = mb.joint_velocity(link).get(0).copied().unwrap_or(0.0);
+        (q, qd)
+    }
+
+    /// World pose of the egocentric frame link.
+    pub fn frame_pose(&self, world: &World) -> Pose {
+        *world.physics.bodies[self.bodies[self.def.frame_link]].position()
+    }
+
+    /// World position of the frame link.
+    pub fn position(&self, world: &World) -> Vector {
+        self.frame_pose(world).translation
+    }
+
+    /// World linear velocity of the frame link.
+    pub fn velocity(&self, world: &World) -> Vector {
+        world.physics.bodies[self.bodies[self.def.frame_link]].linvel()
+    }
+
+    /// World positions of every collider-carrying link origin (for contact-free distance tests).
+    pub fn link_positions(&self, world: &World) -> Vec<Vector> {
+        self.bodies.iter().map(|&h| world.physics.bodies[h].translation()).collect()
+    }
+
+    /// Appends the `proprio` group (see [`proprio_fields`]) to `out`.
+    ///
+    /// `control_dt` differentiates the frame velocity for the accelerometer; the first call after
+    /// a reset reads gravity only.
+    pub fn proprio(&mut self, world: &World, control_dt: f32, out: &mut Vec<f32>) {
+        let n_act = self.def.actuators.len();
+        let start = out.len();
+        out.resize(start + 2 * n_act, 0.0);
+        for (k, act) in self.def.actuators.iter().enumerate() {
+            let (q, qd) = self.joint_state(world, act.link);
+            out[start + k] = q;
+            out[start + n_act + k] = qd;
+        }
+        let frame = self.frame_pose(world);
+        let inv = frame.rotation.inverse();
+        out.push(frame.translation.z);
+        for &(link, point) in &self.def.end_effectors {
+            let p = world.physics.bodies[self.bodies[link]].position().transform_point(point);
+            let local = inv * (p - frame.translation);
+            out.extend_from_slice(&[local.x, local.y, local.z]);
+        }
+        let z = inv * Vector::Z;
+        out.extend_from_slice(&[z.x, z.y, z.z]);
+        let rb = &world.physics.bodies[self.bodies[self.def.frame_link]];
+        let v = rb.linvel();
+        let lv = inv * v;
+        out.extend_from_slice(&[lv.x, lv.y, lv.z]);
+        let w = inv * rb.angvel();
+        out.extend_from_slice(&[w.x, w.y, w.z]);
+        let accel = match self.prev_velocity {
+            Some(prev) => (v - prev) / control_dt,
+            None => Vector::ZERO,
+        };
+        let a = inv * (accel - world.physics.gravity);
+        out.extend_from_slice(&[a.x, a.y, a.z]);
+        self.prev_velocity = Some(v);
+    }
+
+    /// True when the fall rule fires (a termination).
+    pub fn fallen(&self, world: &World) -> bool {
+        match self.def.fall {
+            FallRule::Never => false,
+            FallRule::TiltOver90 => (self.frame_pose(world).rotation * Vector::Z).z < 0.0,
+            FallRule::HeadBelow { link, offset, min_height } => {
+                world.physics.bodies[self.bodies[link]].position().transform_point(offset).z < min_height
+            }
+        }
+    }
+
+    /// True when any body's state is non-finite or runaway (a physics blow-up).
+    pub fn blown_up(&self, world: &World) -> bool {
+        self.bodies.iter().any(|&h| {
+            let rb = &world.physics.bodies[h];
+            let (t, v, w) = (rb.translation(), rb.linvel(), rb.angvel());
+            !(t.is_finite() && v.is_finite() && w.is_finite())
+                || t.length() > RUNAWAY_DISTANCE
+                || v.length() > RUNAWAY_SPEED
+                || w.length() > RUNAWAY_SPEED
+        })
+    }
+
+    /// Total mass of the walker (kg), for sizing props and tests.
+    pub fn mass(&self, world: &World) -> f32 {
+        self.bodies.iter().map(|&h| world.physics.bodies[h].mass()).sum()
+    }
+}

@@ -1,0 +1,142 @@
+//! A walker as data: a tree of links joined by single-axis multibody joints.
+//!
+//! Multi-axis joints (a humanoid hip) are chains of single-axis links at the same anchor, the
+//! intermediate links carrying only a small mass (rapier's multibody solver handles them; its
+//! impulse solver did not). All link frames are parallel to the world frame at rest, so joint
+//! axes and collider geometry are written in one frame.
+
+use rapier3d::prelude::Vector;
+
+/// A collision shape attached to a link, in the link's frame.
+#[derive(Debug, Clone, Copy)]
+pub enum ShapeDef {
+    /// Sphere at `center`.
+    Ball {
+        /// Centre in the link frame.
+        center: Vector,
+        /// Radius in metres.
+        radius: f32,
+    },
+    /// Capsule between two points.
+    Capsule {
+        /// First end.
+        a: Vector,
+        /// Second end.
+        b: Vector,
+        /// Radius in metres.
+        radius: f32,
+    },
+}
+
+/// How a link is joined to its parent.
+#[derive(Debug, Clone, Copy)]
+pub enum JointDef {
+    /// The root link: a free-floating body.
+    FreeRoot,
+    /// The root link welded to the world (chains of slide joints then move the walker).
+    FixedRoot,
+    /// A hinge about `axis` (link frame), limited to `range` radians.
+    Hinge {
+        /// Rotation axis.
+        axis: Vector,
+        /// `[lo, hi]` in radians; `None` for a continuous joint.
+        range: Option<[f32; 2]>,
+    },
+    /// A slide along `axis`, limited to `range` metres.
+    Slide {
+        /// Translation axis.
+        axis: Vector,
+        /// `[lo, hi]` in metres; `None` for unlimited.
+        range: Option<[f32; 2]>,
+    },
+}
+
+/// One rigid link of the walker.
+#[derive(Debug, Clone)]
+pub struct LinkDef {
+    /// Link name (also the joint name for non-root links).
+    pub name: &'static str,
+    /// Index of the parent link (`None` only for the root, index 0).
+    pub parent: Option<usize>,
+    /// Position of this link's origin (the joint anchor) in the parent's frame at rest.
+    pub anchor: Vector,
+    /// The joint to the parent.
+    pub joint: JointDef,
+    /// Colliders; empty for intermediate links of multi-axis joints.
+    pub shapes: Vec<ShapeDef>,
+    /// Joint damping (N·m·s/rad or N·s/m).
+    pub damping: f32,
+    /// Joint armature (reflected rotor inertia), as MuJoCo's `armature`.
+    pub armature: f32,
+    /// Passive spring stiffness pulling the joint back to 0 (N·m/rad or N/m); 0 for none.
+    pub spring: f32,
+}
+
+/// A torque (or force) actuator on one joint.
+#[derive(Debug, Clone, Copy)]
+pub struct ActuatorDef {
+    /// Actuator name.
+    pub name: &'static str,
+    /// Index of the link whose joint it drives.
+    pub link: usize,
+    /// Torque (N·m) or force (N) at action 1.
+    pub gear: f32,
+}
+
+/// When a walker has fallen (a termination).
+#[derive(Debug, Clone, Copy)]
+pub enum FallRule {
+    /// Never falls.
+    Never,
+    /// Falls when the root's z-axis tilts more than 90° (world z · body z < 0).
+    TiltOver90,
+    /// Falls when `link`'s origin plus `offset` is lower than `min_height` metres.
+    HeadBelow {
+        /// Head link.
+        link: usize,
+        /// Head centre in that link's frame.
+        offset: Vector,
+        /// Minimum height.
+        min_height: f32,
+    },
+}
+
+/// Everything needed to build and sense one walker kind.
+#[derive(Debug, Clone)]
+pub struct WalkerDef {
+    /// Walker name.
+    pub name: &'static str,
+    /// Version of the definition; bump it whenever physics or observation layout change.
+    pub spec_version: u32,
+    /// Links, root first; parents come before children.
+    pub links: Vec<LinkDef>,
+    /// Actuators in action order.
+    pub actuators: Vec<ActuatorDef>,
+    /// Link whose frame is the egocentric frame (the root for most walkers).
+    pub frame_link: usize,
+    /// End effectors: `(link, point in link frame)`.
+    pub end_effectors: Vec<(usize, Vector)>,
+    /// Height of the root above the floor at spawn, in metres.
+    pub spawn_height: f32,
+    /// Density of every collider (kg/m³).
+    pub density: f32,
+    /// Mass given to collider-less intermediate links (kg).
+    pub intermediate_mass: f32,
+    /// Ground friction coefficient of the walker's colliders.
+    pub friction: f32,
+    /// The fall rule.
+    pub fall: FallRule,
+}
+
+impl WalkerDef {
+    /// A stable text rendering of the definition (hashed into zoo manifests: environments that
+    /// silently change physics or layouts are caught on load).
+    pub fn fingerprint(&self) -> String {
+        format!("{self:?}")
+    }
+
+    /// Indices of the links whose joints are actuated, in action order.
+    pub fn actuated_links(&self) -> Vec<usize> {
+        self.actuators.iter().map(|a| a.link).collect()
+    }
+}

@@ -1,0 +1,75 @@
+//! The physics world: rapier's `PhysicsWorld` with z up, and the collision groups we use.
+//!
+//! Walker bodies never collide with each other (self-contacts off, as dm_control's walkers); they
+//! collide with the ground, walls and props. Target regions are not colliders at all: tasks test
+//! distances, which is cheaper than sensor colliders and exact.
+
+use rapier3d::prelude::*;
+
+/// Collision group of the ground and walls.
+pub const GROUP_STATIC: Group = Group::GROUP_1;
+/// Collision group of walker bodies.
+pub const GROUP_WALKER: Group = Group::GROUP_2;
+/// Collision group of movable props (the box).
+pub const GROUP_PROP: Group = Group::GROUP_3;
+
+/// Interaction groups for a walker collider: hits static geometry and props, not other walker parts.
+pub fn walker_groups() -> InteractionGroups {
+    InteractionGroups::new(GROUP_WALKER, GROUP_STATIC | GROUP_PROP, InteractionTestMode::And)
+}
+
+/// Interaction groups for static geometry.
+pub fn static_groups() -> InteractionGroups {
+    InteractionGroups::new(GROUP_STATIC, GROUP_WALKER | GROUP_PROP, InteractionTestMode::And)
+}
+
+/// Interaction groups for props.
+pub fn prop_groups() -> InteractionGroups {
+    InteractionGroups::new(GROUP_PROP, GROUP_STATIC | GROUP_WALKER | GROUP_PROP, InteractionTestMode::And)
+}
+
+/// Numerical settings of the simulation, from the task file's `[physics]` table.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PhysicsSettings {
+    /// Physics timestep in seconds.
+    pub dt: f32,
+    /// rapier TGS sub-steps per physics step.
+    pub solver_iterations: usize,
+}
+
+/// A rapier world with gravity along −z.
+pub struct World {
+    /// The rapier state; fields are public so walkers and tasks can borrow parts of it.
+    pub physics: PhysicsWorld,
+}
+
+impl World {
+    /// An empty world with the given settings. CCD is off: nothing here moves fast enough to tunnel.
+    pub fn new(settings: PhysicsSettings) -> Self {
+        let mut physics = PhysicsWorld::new();
+        physics.gravity = Vector::new(0.0, 0.0, -9.81);
+        physics.integration_parameters.dt = settings.dt;
+        physics.integration_parameters.num_solver_iterations = settings.solver_iterations.max(1);
+        physics.integration_parameters.max_ccd_substeps = 0;
+        World { physics }
+    }
+
+    /// Advances one physics step.
+    pub fn step(&mut self) {
+        self.physics.step();
+    }
+
+    /// Physics timestep.
+    pub fn dt(&self) -> f32 {
+        self.physics.integration_parameters.dt
+    }
+
+    /// Adds a fixed cuboid (half extents `half`) centred at `center`.
+    pub fn add_static_box(&mut self, center: Vector, half: Vector, friction: f32) -> ColliderHandle {
+        let coll = ColliderBuilder::cuboid(half.x, half.y, half.z)
+            .translation(center)
+            .friction(friction)
+            .collision_groups(static_groups());
+        self.physics.colliders.insert(coll)
+    }
+}

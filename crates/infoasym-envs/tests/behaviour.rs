@@ -1,0 +1,304 @@
+//! Behavioural tests of walkers and tasks: no learning, just physics and task semantics
+//! (teleport the walker or the box, expect the reward), as dm_control's task tests.
+
+use infoasym_envs::task_spec::*;
+use infoasym_envs::{PhysicsEnv, VecEnv};
+use infoasym_spec::{EpisodeEnd, Env, ObsGroup, SpecError};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+fn env(walker: WalkerKind, task: TaskConfig) -> PhysicsEnv {
+    PhysicsEnv::new(&TaskSpec::new(walker, task)).expect("valid spec")
+}
+
+fn group<'a>(env: &PhysicsEnv, obs: &'a [f32], g: ObsGroup) -> &'a [f32] {
+    env.observation_spec().slice(obs, g).expect("group present")
+}
+
+fn zeros(env: &PhysicsEnv) -> Vec<f32> {
+    vec![0.0; env.action_spec().dim()]
+}
+
+/// Index of the 1 in a one-hot slice.
+fn hot(v: &[f32]) -> usize {
+    v.iter().position(|&x| x == 1.0).expect("one-hot")
+}
+
+#[test]
+fn ball_rests_under_zero_action() {
+    let mut e = env(WalkerKind::JumpingBall, TaskConfig::GoToMovingTarget(GoToMovingTarget::default()));
+    e.reset(3);
+    let start = e.position();
+    for _ in 0..200 {
+        let r = e.step(&zeros(&e)).unwrap();
+        assert_eq!(r.end, EpisodeEnd::Running);
+    }
+    let end = e.position();
+    let drift = ((end[0] - start[0]).powi(2) + (end[1] - start[1]).powi(2)).sqrt();
+    assert!(drift < 0.05, "ball drifted {drift} m");
+    assert!((end[2] - start[2]).abs() < 0.05, "ball height {} -> {}", start[2], end[2]);
+}
+
+#[test]
+fn quadruped_stands_for_five_seconds() {
+    let mut e = env(WalkerKind::Quadruped, TaskConfig::GoToKTargets(GoToKTargets::default()));
+    e.reset(1);
+    for _ in 0..100 {
+        let r = e.step(&zeros(&e)).unwrap();
+        assert_eq!(r.end, EpisodeEnd::Running, "fell or ended under zero action");
+    }
+    let z = e.position()[2];
+    assert!(z > 0.25, "torso sank to {z} m");
+}
+
+fn random_rollout_keeps_limits(walker: WalkerKind, steps: usize) {
+    let mut e = env(walker, TaskConfig::GoToTargetShaped(GoToTargetShaped::default()));
+    let def = e.walker_def().clone();
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    e.reset(11);
+    for _ in 0..steps {
+        let a: Vec<f32> = (0..e.action_spec().dim()).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let r = e.step(&a).unwrap();
+        assert!(r.obs.iter().all(|v| v.is_finite()), "non-finite observation");
+        assert_ne!(r.end, EpisodeEnd::Failed, "physics blew up under random actions");
+        for (k, link) in def.links.iter().enumerate() {
+            let range = match link.joint {
+                infoasym_envs::walkers::body_tree::JointDef::Hinge { range, .. }
+                | infoasym_envs::walkers::body_tree::JointDef::Slide { range, .. } => range,
+                _ => None,
+            };
+            if let Some([lo, hi]) = range {
+                let (q, _) = e.walker().joint_state(e.world(), k);
+                assert!(q >= lo - 0.1 && q <= hi + 0.1, "{} at {q} outside [{lo}, {hi}]", link.name);
+            }
+        }
+        if r.end.is_end() {
+            e.reset(rng.random());
+        }
+    }
+}
+
+#[test]
+fn random_actions_keep_joints_in_limits_quadruped() {
+    random_rollout_keeps_limits(WalkerKind::Quadruped, 1000);
+}
+
+#[test]
+fn random_actions_keep_joints_in_limits_ball() {
+    random_rollout_keeps_limits(WalkerKind::JumpingBall, 1000);
+}
+
+#[test]
+fn random_actions_keep_joints_in_limits_humanoid() {
+    random_rollout_keeps_limits(WalkerKind::Humanoid, 1000);
+}
+
+#[test]
+fn observation_layouts() {
+    let q = env(WalkerKind::Quadruped, TaskConfig::GoToKTargets(GoToKTargets::default()));
+    let s = q.observation_spec();
+    assert_eq!(s.group(ObsGroup::Proprio).unwrap().dim, 41, "acme's prior-key set for the ant is 41");
+    assert_eq!(s.group(ObsGroup::Task).unwrap().dim, 12);
+    assert!(s.group(ObsGroup::Box).is_none());
+    assert_eq!(s.group(ObsGroup::Global).unwrap().dim, 7);
+    let b = env(WalkerKind::Quadruped, TaskConfig::MoveBoxToKTargets(MoveBoxToKTargets::default()));
+    assert_eq!(b.observation_spec().describe(), "proprio[0..41], task[41..53], box[53..62], global[62..69]");
+    let h = env(WalkerKind::Humanoid, TaskConfig::Walking(Walking::default()));
+    assert_eq!(h.action_spec().dim(), 21);
+    assert_eq!(h.observation_spec().group(ObsGroup::Proprio).unwrap().dim, 21 * 2 + 1 + 12 + 12);
+    let ball = env(WalkerKind::JumpingBall, TaskConfig::GoToKTargets(GoToKTargets::default()));
+    assert_eq!(ball.action_spec().names, vec!["roll", "steer", "kick"]);
+}
+
+#[test]
+fn go_to_k_targets_rewards_only_the_commanded_target() {
+    let mut e = env(WalkerKind::JumpingBall, TaskConfig::GoToKTargets(GoToKTargets::default()));
+    let obs = e.reset(5);
+    let cmd = hot(&group(&e, &obs, ObsGroup::Task)[9..12]);
+    let targets = e.targets();
+    let other = (cmd + 1) % 3;
+    e.place_walker(targets[other].x, targets[other].y);
+    let r = e.step(&zeros(&e)).unwrap();
+    assert_eq!((r.reward, r.end), (0.0, EpisodeEnd::Running));
+    e.place_walker(targets[cmd].x, targets[cmd].y);
+    let r = e.step(&zeros(&e)).unwrap();
+    assert_eq!((r.reward, r.end, r.success), (60.0, EpisodeEnd::Terminated, true));
+    assert_eq!(e.step(&zeros(&e)), Err(SpecError::EpisodeOver));
+}
+
+#[test]
+fn egocentric_target_is_zero_when_standing_on_it() {
+    let mut e = env(WalkerKind::JumpingBall, TaskConfig::GoToMovingTarget(GoToMovingTarget::default()));
+    e.reset(2);
+    let t = e.targets()[0];
+    let obs = e.place_walker(t.x, t.y);
+    let ego = group(&e, &obs, ObsGroup::Task);
+    assert!(ego[0].abs() < 1e-3 && ego[1].abs() < 1e-3, "{ego:?}");
+}
+
+#[test]
+fn moving_target_pays_per_step_and_respawns_after_ten() {
+    let mut e = env(WalkerKind::JumpingBall, TaskConfig::GoToMovingTarget(GoToMovingTarget::default()));
+    e.reset(9);
+    let t = e.targets()[0];
+    e.place_walker(t.x, t.y);
+    let mut total = 0.0;
+    for k in 0..10 {
+        let r = e.step(&zeros(&e)).unwrap();
+        total += r.reward;
+        assert_eq!(r.success, k == 9);
+    }
+    assert_eq!(total, 10.0);
+    assert_ne!(e.targets()[0], t, "target must respawn after 10 rewarded steps");
+    let r = e.step(&zeros(&e)).unwrap();
+    assert_eq!(r.reward, 0.0, "the new target is elsewhere");
+}
+
+#[test]
+fn move_box_rewards_box_on_commanded_target() {
+    let mut e = env(WalkerKind::JumpingBall, TaskConfig::MoveBoxToKTargets(MoveBoxToKTargets::default()));
+    let obs = e.reset(4);
+    let cmd = hot(&group(&e, &obs, ObsGroup::Task)[9..12]);
+    let targets = e.targets();
+    // The walker standing on the target is not enough: the box must be there.
+    e.place_walker(targets[cmd].x, targets[cmd].y);
+    assert_eq!(e.step(&zeros(&e)).unwrap().reward, 0.0);
+    let other = (cmd + 1) % 3;
+    e.place_walker(targets[other].x, targets[other].y);
+    e.place_box(targets[cmd].x, targets[cmd].y);
+    let r = e.step(&zeros(&e)).unwrap();
+    assert_eq!((r.reward, r.end), (60.0, EpisodeEnd::Terminated));
+}
+
+#[test]
+fn move_box_then_go_pays_ten_per_subtask_and_fifty_for_both() {
+    let mut e = env(WalkerKind::JumpingBall, TaskConfig::MoveBoxAndGoToAnother(MoveBoxAndGoToAnother::default()));
+    let obs = e.reset(6);
+    let task = group(&e, &obs, ObsGroup::Task);
+    let (box_t, walker_t) = (hot(&task[6..8]), hot(&task[8..10]));
+    assert_ne!(box_t, walker_t);
+    let t = e.targets();
+    e.place_box(t[box_t].x, t[box_t].y);
+    let r = e.step(&zeros(&e)).unwrap();
+    assert_eq!((r.reward, r.end), (10.0, EpisodeEnd::Running));
+    let r = e.step(&zeros(&e)).unwrap();
+    assert_eq!(r.reward, 0.0, "a sub-task pays once");
+    e.place_walker(t[walker_t].x, t[walker_t].y);
+    let r = e.step(&zeros(&e)).unwrap();
+    assert_eq!((r.reward, r.end, r.success), (60.0, EpisodeEnd::Terminated, true));
+}
+
+#[test]
+fn walking_reward_is_dense_and_small_at_rest() {
+    let mut e = env(WalkerKind::JumpingBall, TaskConfig::Walking(Walking::default()));
+    let obs = e.reset(1);
+    assert_eq!(group(&e, &obs, ObsGroup::Task)[..4].iter().sum::<f32>(), 1.0);
+    let r = e.step(&zeros(&e)).unwrap();
+    assert!(r.reward > 0.0 && r.reward < 1e-3, "at rest the speed error is 3 m/s: {}", r.reward);
+}
+
+#[test]
+fn shaped_reward_grows_towards_the_target() {
+    let mut e = env(WalkerKind::JumpingBall, TaskConfig::GoToTargetShaped(GoToTargetShaped::default()));
+    e.reset(8);
+    let t = e.targets()[0];
+    e.place_walker(t.x + 3.0, t.y);
+    let far = e.step(&zeros(&e)).unwrap().reward;
+    e.place_walker(t.x, t.y);
+    let near = e.step(&zeros(&e)).unwrap().reward;
+    assert!(near > 0.95 && far < near * 0.3, "near {near}, far {far}");
+}
+
+#[test]
+fn time_limit_truncates_and_fall_terminates() {
+    let mut spec = TaskSpec::new(WalkerKind::JumpingBall, TaskConfig::GoToMovingTarget(GoToMovingTarget::default()));
+    spec.timing.time_limit = Some(0.25);
+    let mut e = PhysicsEnv::new(&spec).unwrap();
+    e.reset(0);
+    let ends: Vec<_> = (0..10).map(|_| e.step(&[0.0; 3]).unwrap().end).collect();
+    assert!(ends[..9].iter().all(|&x| x == EpisodeEnd::Running));
+    assert_eq!(ends[9], EpisodeEnd::Truncated);
+    assert_eq!(EpisodeEnd::Truncated.bootstrap(), 1.0);
+
+    let mut h = env(WalkerKind::Humanoid, TaskConfig::Walking(Walking::default()));
+    h.reset(0);
+    let zero = zeros(&h);
+    let end = (0..400).map(|_| h.step(&zero).unwrap().end).find(|e| e.is_end());
+    assert_eq!(end, Some(EpisodeEnd::Terminated), "an unactuated humanoid falls (head below 0.9 m)");
+    assert_eq!(EpisodeEnd::Terminated.bootstrap(), 0.0);
+}
+
+#[test]
+fn bad_actions_are_errors_and_lose_nothing() {
+    let mut e = env(WalkerKind::Quadruped, TaskConfig::GoToKTargets(GoToKTargets::default()));
+    let first = e.reset(0);
+    assert!(matches!(e.step(&[0.0; 3]), Err(SpecError::ActionLength { got: 3, expected: 8, .. })));
+    let mut nan = vec![0.0; 8];
+    nan[2] = f32::NAN;
+    assert!(matches!(e.step(&nan), Err(SpecError::ActionNotFinite { index: 2, .. })));
+    // Nothing moved: the next valid step starts from the reset state, like a fresh env.
+    let mut fresh = env(WalkerKind::Quadruped, TaskConfig::GoToKTargets(GoToKTargets::default()));
+    assert_eq!(fresh.reset(0), first);
+    assert_eq!(e.step(&[0.5; 8]).unwrap(), fresh.step(&[0.5; 8]).unwrap());
+    // Out-of-range actions are clipped, not rejected.
+    assert_eq!(e.step(&[7.0; 8]).unwrap(), fresh.step(&[1.0; 8]).unwrap());
+}
+
+#[test]
+fn physics_blow_up_ends_the_episode_as_failed_with_finite_obs() {
+    let mut e = env(WalkerKind::Quadruped, TaskConfig::GoToKTargets(GoToKTargets::default()));
+    for bad in [1.0e7, f32::NAN] {
+        let obs = e.reset(0);
+        let torso = e.walker().body(0);
+        let world = e.world_mut();
+        let link = world.physics.multibody_joints.rigid_body_link(torso).copied().expect("torso is a multibody root");
+        let mb = world.physics.multibody_joints.get_multibody_mut(link.multibody).expect("multibody");
+        mb.generalized_velocity_mut()[0] = bad;
+        let r = e.step(&[0.0; 8]).unwrap();
+        assert_eq!(r.end, EpisodeEnd::Failed, "injected {bad}");
+        assert_eq!(r.obs, obs, "the last good observation is handed on");
+        assert!(r.obs.iter().all(|v| v.is_finite()));
+        assert_eq!(e.step(&[0.0; 8]), Err(SpecError::EpisodeOver));
+    }
+}
+
+#[test]
+fn same_seed_same_bits_across_threads() {
+    let make = || {
+        (0..4)
+            .map(|_| env(WalkerKind::Quadruped, TaskConfig::GoToKTargets(GoToKTargets::default())))
+            .collect::<Vec<_>>()
+    };
+    let run = |threads: usize| {
+        let mut v = VecEnv::new(make(), 42, threads);
+        let mut obs = v.reset();
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let mut rewards = Vec::new();
+        for _ in 0..150 {
+            let acts: Vec<Vec<f32>> = (0..4).map(|_| (0..8).map(|_| rng.random_range(-1.0..1.0)).collect()).collect();
+            let s = v.step(&acts).unwrap();
+            rewards.extend(s.results.iter().map(|r| r.reward.to_bits()));
+            obs = s.next_obs;
+        }
+        (obs.iter().flatten().map(|x| x.to_bits()).collect::<Vec<_>>(), rewards)
+    };
+    let one = run(1);
+    assert_eq!(one, run(1), "same seed, same thread count");
+    assert_eq!(one, run(2), "thread count must not change trajectories");
+}
+
+#[test]
+fn vec_env_rejects_a_bad_action_before_stepping_any() {
+    let envs = (0..2).map(|_| env(WalkerKind::JumpingBall, TaskConfig::Walking(Walking::default()))).collect();
+    let mut v = VecEnv::new(envs, 0, 2);
+    let first = v.reset();
+    assert!(v.step(&[vec![0.0; 3], vec![f32::INFINITY, 0.0, 0.0]]).is_err());
+    let positions: Vec<_> = v.envs().iter().map(|e| e.position()).collect();
+    let mut fresh = VecEnv::new(
+        (0..2).map(|_| env(WalkerKind::JumpingBall, TaskConfig::Walking(Walking::default()))).collect(),
+        0,
+        2,
+    );
+    assert_eq!(fresh.reset(), first);
+    assert_eq!(positions, fresh.envs().iter().map(|e| e.position()).collect::<Vec<_>>());
+}

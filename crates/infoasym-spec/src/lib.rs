@@ -1,0 +1,20 @@
+//! The vocabulary every other infoasym crate shares: named observation groups, information sets
+//! (which groups a network reads), actions, time steps and the environment trait.
+//!
+//! Information asymmetry (Galashov et al., 2019, §3) is nothing more than *which observation
+//! groups a network reads*. That decision lives in exactly one place, [`info_set`], and is checked
+//! there against what an environment provides.
+
+pub mod action;
+pub mod env;
+pub mod error;
+pub mod info_set;
+pub mod obs;
+pub mod timestep;
+
+pub use action::ActionSpec;
+pub use env::Env;
+pub use error::SpecError;
+pub use info_set::{GroupSlice, InfoLayout, InfoSet, Selector};
+pub use obs::{GroupLayout, ObsGroup, ObservationSpec};
+pub use timestep::{EpisodeEnd, StepResult};

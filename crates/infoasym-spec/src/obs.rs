@@ -1,0 +1,116 @@
+//! Observation groups and the layout of a full observation vector.
+//!
+//! An environment emits one flat `f32` vector per step. The [`ObservationSpec`] says which named
+//! groups it is made of, in which order, at which offsets, and what each field inside a group
+//! means. Groups always appear in the canonical order of [`ObsGroup::ALL`], so two environments
+//! with the same walker and the same groups have the same layout.
+
+use serde::{Deserialize, Serialize};
+use std::fmt;
+
+/// A named observation group (dm_control's observable groups, acme's prior keys).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ObsGroup {
+    /// Body-only information: joint angles and velocities, body height, end effectors in the body
+    /// frame, world z-axis in the body frame, body-frame velocity, gyro, accelerometer.
+    Proprio,
+    /// Task information: egocentric target positions and the command (one-hot).
+    Task,
+    /// Egocentric box position and orientation (box tasks only).
+    Box,
+    /// Absolute position and orientation of the walker root (never given to networks by default).
+    Global,
+}
+
+impl ObsGroup {
+    /// Every group, in the canonical concatenation order.
+    pub const ALL: [ObsGroup; 4] = [ObsGroup::Proprio, ObsGroup::Task, ObsGroup::Box, ObsGroup::Global];
+
+    /// The group's name as written in specs and manifests.
+    pub fn name(self) -> &'static str {
+        match self {
+            ObsGroup::Proprio => "proprio",
+            ObsGroup::Task => "task",
+            ObsGroup::Box => "box",
+            ObsGroup::Global => "global",
+        }
+    }
+
+    /// Parses a group name.
+    pub fn parse(name: &str) -> Result<Self, crate::SpecError> {
+        ObsGroup::ALL
+            .into_iter()
+            .find(|g| g.name() == name)
+            .ok_or_else(|| crate::SpecError::UnknownGroup(name.to_string()))
+    }
+}
+
+impl fmt::Display for ObsGroup {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// One group's place in the full observation vector, with its documented fields.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GroupLayout {
+    /// Which group.
+    pub group: ObsGroup,
+    /// Offset of the group's first value in the full observation vector.
+    pub offset: usize,
+    /// Number of values.
+    pub dim: usize,
+    /// `(field name, width)` in order; widths sum to `dim`. E.g. `("joints_pos", 8)`.
+    pub fields: Vec<(String, usize)>,
+}
+
+/// The layout of an environment's observation vector.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ObservationSpec {
+    /// Groups in canonical order; offsets are contiguous from 0.
+    pub groups: Vec<GroupLayout>,
+}
+
+impl ObservationSpec {
+    /// Builds a spec from `(group, fields)` pairs, sorting groups canonically and assigning offsets.
+    pub fn from_groups(mut groups: Vec<(ObsGroup, Vec<(String, usize)>)>) -> Self {
+        groups.sort_by_key(|(g, _)| *g);
+        let mut offset = 0;
+        let groups = groups
+            .into_iter()
+            .map(|(group, fields)| {
+                let dim = fields.iter().map(|(_, w)| w).sum();
+                let layout = GroupLayout { group, offset, dim, fields };
+                offset += dim;
+                layout
+            })
+            .collect();
+        ObservationSpec { groups }
+    }
+
+    /// Total number of values per observation.
+    pub fn dim(&self) -> usize {
+        self.groups.iter().map(|g| g.dim).sum()
+    }
+
+    /// The layout of one group, if the environment provides it.
+    pub fn group(&self, group: ObsGroup) -> Option<&GroupLayout> {
+        self.groups.iter().find(|g| g.group == group)
+    }
+
+    /// A short description such as `proprio[0..41], task[41..53]`, for error messages.
+    pub fn describe(&self) -> String {
+        self.groups
+            .iter()
+            .map(|g| format!("{}[{}..{}]", g.group, g.offset, g.offset + g.dim))
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+
+    /// The slice of `obs` that belongs to `group`.
+    pub fn slice<'a>(&self, obs: &'a [f32], group: ObsGroup) -> Option<&'a [f32]> {
+        let g = self.group(group)?;
+        obs.get(g.offset..g.offset + g.dim)
+    }
+}
