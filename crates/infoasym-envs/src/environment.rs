@@ -47,7 +47,8 @@ impl PhysicsEnv {
         }
         let obs_spec = ObservationSpec::from_groups(groups);
         let action_spec = ActionSpec { names: def.actuators.iter().map(|a| a.name.to_string()).collect() };
-        let settings = PhysicsSettings { dt: timing.physics_dt, solver_iterations: spec.physics.solver_iterations };
+        let (solver_iterations, pgs_iterations) = spec.physics.resolve(spec.walker);
+        let settings = PhysicsSettings { dt: timing.physics_dt, solver_iterations, pgs_iterations };
         let mut world = World::new(settings);
         let walker = Walker::build(&def, &mut world, Pose::IDENTITY);
         let mut env = PhysicsEnv {
@@ -120,7 +121,8 @@ impl PhysicsEnv {
     }
 
     fn rebuild(&mut self) -> Vec<f32> {
-        let settings = PhysicsSettings { dt: self.timing.physics_dt, solver_iterations: self.spec.physics.solver_iterations };
+        let (solver_iterations, pgs_iterations) = self.spec.physics.resolve(self.spec.walker);
+        let settings = PhysicsSettings { dt: self.timing.physics_dt, solver_iterations, pgs_iterations };
         self.world = World::new(settings);
         self.arena.build(&mut self.world);
         let [x, y, yaw] = self.spawn;

@@ -128,16 +128,27 @@ pub struct Timing {
 }
 
 /// Solver settings.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PhysicsConfig {
-    /// rapier TGS sub-steps per physics step (rapier's default 4).
-    pub solver_iterations: usize,
+    /// rapier TGS sub-steps per physics step. Default: 1 for the quadruped, 2 for the ball and
+    /// the humanoid (rapier: 4). The cost is linear in it (the multibody mass matrix is rebuilt
+    /// per sub-step: half of a quadruped step, measured with perf); at these settings the walkers
+    /// stand, fall and keep their joint limits (see the behaviour tests).
+    pub solver_iterations: Option<usize>,
+    /// Projected Gauss–Seidel iterations inside each sub-step (default 4; rapier: 1), which are
+    /// far cheaper than sub-steps.
+    pub pgs_iterations: Option<usize>,
 }
 
-impl Default for PhysicsConfig {
-    fn default() -> Self {
-        PhysicsConfig { solver_iterations: 4 }
+impl PhysicsConfig {
+    /// `(sub-steps, PGS iterations)` with the walker's defaults filled in.
+    pub fn resolve(&self, walker: WalkerKind) -> (usize, usize) {
+        let substeps = match walker {
+            WalkerKind::Quadruped => 1,
+            WalkerKind::JumpingBall | WalkerKind::Humanoid => 2,
+        };
+        (self.solver_iterations.unwrap_or(substeps), self.pgs_iterations.unwrap_or(4))
     }
 }
 
@@ -407,8 +418,12 @@ impl TaskSpec {
                 format!("({}) must be a whole multiple of timing.physics_dt ({})", r.control_dt, r.physics_dt),
             ));
         }
-        if self.physics.solver_iterations == 0 || self.physics.solver_iterations > 64 {
-            return Err(bad("physics.solver_iterations", format!("must be in 1..=64, got {}", self.physics.solver_iterations)));
+        let (sub, pgs) = self.physics.resolve(self.walker);
+        if pgs == 0 || pgs > 64 {
+            return Err(bad("physics.pgs_iterations", format!("must be in 1..=64, got {pgs}")));
+        }
+        if sub == 0 || sub > 64 {
+            return Err(bad("physics.solver_iterations", format!("must be in 1..=64, got {sub}")));
         }
         let k_at_least = |field: &str, k: usize, min: usize| {
             if (min..=16).contains(&k) { Ok(()) } else { Err(bad(field, format!("must be in {min}..=16, got {k}"))) }

@@ -4,6 +4,7 @@
 //! so trajectories do not depend on the number of threads or on scheduling.
 
 use infoasym_spec::{Env, SpecError, StepResult};
+use rayon::prelude::*;
 
 /// Result of stepping every environment once.
 #[derive(Debug, Clone)]
@@ -20,7 +21,8 @@ pub struct VecEnv<E: Env> {
     envs: Vec<E>,
     episodes: Vec<u64>,
     seed: u64,
-    threads: usize,
+    /// A persistent pool: spawning threads per step cost more than a jumping-ball step.
+    pool: Option<rayon::ThreadPool>,
 }
 
 /// Seed of episode `episode` of environment `index` (SplitMix64 of the triple).
@@ -35,7 +37,10 @@ impl<E: Env> VecEnv<E> {
     /// Wraps `envs`, stepping them on up to `threads` threads.
     pub fn new(envs: Vec<E>, seed: u64, threads: usize) -> Self {
         let n = envs.len();
-        VecEnv { envs, episodes: vec![0; n], seed, threads: threads.max(1) }
+        let pool = (threads > 1 && n > 1)
+            .then(|| rayon::ThreadPoolBuilder::new().num_threads(threads.min(n)).build().ok())
+            .flatten();
+        VecEnv { envs, episodes: vec![0; n], seed, pool }
     }
 
     /// Number of environments.
@@ -75,39 +80,26 @@ impl<E: Env> VecEnv<E> {
             env.action_spec().validate(a)?;
         }
         let seed = self.seed;
-        let chunk = self.envs.len().div_ceil(self.threads).max(1);
-        let mut outputs: Vec<Option<Result<(StepResult, Vec<f32>), SpecError>>> = vec![None; self.envs.len()];
-        std::thread::scope(|scope| {
-            let iter = self
-                .envs
-                .chunks_mut(chunk)
-                .zip(self.episodes.chunks_mut(chunk))
-                .zip(actions.chunks(chunk))
-                .zip(outputs.chunks_mut(chunk))
-                .enumerate();
-            for (c, (((envs, episodes), acts), outs)) in iter {
-                scope.spawn(move || {
-                    for (j, ((env, ep), (a, out))) in
-                        envs.iter_mut().zip(episodes.iter_mut()).zip(acts.iter().zip(outs.iter_mut())).enumerate()
-                    {
-                        let index = c * chunk + j;
-                        *out = Some(env.step(a).map(|r| {
-                            let next = if r.end.is_end() {
-                                *ep += 1;
-                                env.reset(episode_seed(seed, index, *ep))
-                            } else {
-                                r.obs.clone()
-                            };
-                            (r, next)
-                        }));
-                    }
-                });
-            }
-        });
+        let step_one = |(index, ((env, ep), a)): (usize, ((&mut E, &mut u64), &Vec<f32>))| {
+            env.step(a).map(|r| {
+                let next = if r.end.is_end() {
+                    *ep += 1;
+                    env.reset(episode_seed(seed, index, *ep))
+                } else {
+                    r.obs.clone()
+                };
+                (r, next)
+            })
+        };
+        let jobs = self.envs.iter_mut().zip(self.episodes.iter_mut()).zip(actions.iter());
+        let outputs: Vec<Result<(StepResult, Vec<f32>), SpecError>> = match &self.pool {
+            Some(pool) => pool.install(|| jobs.enumerate().collect::<Vec<_>>().into_par_iter().map(step_one).collect()),
+            None => jobs.enumerate().map(step_one).collect(),
+        };
         let mut results = Vec::with_capacity(outputs.len());
         let mut next_obs = Vec::with_capacity(outputs.len());
         for o in outputs {
-            let (r, n) = o.ok_or(SpecError::EpisodeOver)??;
+            let (r, n) = o?;
             results.push(r);
             next_obs.push(n);
         }

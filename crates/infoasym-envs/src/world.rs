@@ -35,6 +35,8 @@ pub struct PhysicsSettings {
     pub dt: f32,
     /// rapier TGS sub-steps per physics step.
     pub solver_iterations: usize,
+    /// PGS iterations per sub-step.
+    pub pgs_iterations: usize,
 }
 
 /// A rapier world with gravity along −z.
@@ -50,6 +52,7 @@ impl World {
         physics.gravity = Vector::new(0.0, 0.0, -9.81);
         physics.integration_parameters.dt = settings.dt;
         physics.integration_parameters.num_solver_iterations = settings.solver_iterations.max(1);
+        physics.integration_parameters.num_internal_pgs_iterations = settings.pgs_iterations.max(1);
         physics.integration_parameters.max_ccd_substeps = 0;
         World { physics }
     }
