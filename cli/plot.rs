@@ -1,1 +1,181 @@
-//! Plots.
+//! PNG/SVG plots with plotters. Text needs a TrueType font: the first of a few system paths
+//! (DejaVu Sans on Debian) is registered at start; without one, plots are drawn unlabelled.
+
+use anyhow::{Context, anyhow};
+use plotters::prelude::*;
+use std::path::Path;
+use std::sync::OnceLock;
+
+const FONT_PATHS: [&str; 3] = [
+    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
+    "/usr/share/fonts/TTF/DejaVuSans.ttf",
+];
+
+/// Registers a system font once; returns whether text can be drawn.
+pub fn fonts() -> bool {
+    static READY: OnceLock<bool> = OnceLock::new();
+    *READY.get_or_init(|| {
+        for p in FONT_PATHS {
+            if let Ok(bytes) = std::fs::read(p) {
+                let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+                if plotters::style::register_font("sans-serif", FontStyle::Normal, bytes).is_ok() {
+                    return true;
+                }
+            }
+        }
+        false
+    })
+}
+
+/// One line of a line chart.
+pub struct Series {
+    /// Legend label.
+    pub label: String,
+    /// Points.
+    pub points: Vec<(f64, f64)>,
+    /// Optional ±band (same x as `points`).
+    pub band: Option<Vec<(f64, f64)>>,
+}
+
+fn bounds(series: &[Series]) -> ((f64, f64), (f64, f64)) {
+    let pts = series.iter().flat_map(|s| s.points.iter().copied());
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    for (x, y) in pts {
+        x0 = x0.min(x);
+        x1 = x1.max(x);
+        y0 = y0.min(y);
+        y1 = y1.max(y);
+    }
+    for s in series {
+        if let Some(b) = &s.band {
+            for &(lo, hi) in b {
+                y0 = y0.min(lo);
+                y1 = y1.max(hi);
+            }
+        }
+    }
+    if !x0.is_finite() {
+        return ((0.0, 1.0), (0.0, 1.0));
+    }
+    if x1 <= x0 {
+        x1 = x0 + 1.0;
+    }
+    if y1 <= y0 {
+        y1 = y0 + 1.0;
+    }
+    let pad = (y1 - y0) * 0.05;
+    ((x0, x1), (y0 - pad, y1 + pad))
+}
+
+/// Draws a line chart to `path` (`.png` or `.svg`).
+pub fn line_chart(path: &Path, title: &str, x_label: &str, y_label: &str, series: &[Series]) -> anyhow::Result<()> {
+    let text = fonts();
+    let svg = path.extension().is_some_and(|e| e == "svg");
+    if svg {
+        draw_lines(SVGBackend::new(path, (900, 560)).into_drawing_area(), text, title, x_label, y_label, series)
+    } else {
+        draw_lines(BitMapBackend::new(path, (900, 560)).into_drawing_area(), text, title, x_label, y_label, series)
+    }
+    .with_context(|| format!("drawing {}", path.display()))
+}
+
+fn draw_lines<DB: DrawingBackend>(
+    root: DrawingArea<DB, plotters::coord::Shift>,
+    text: bool,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[Series],
+) -> anyhow::Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("{e:?}");
+    root.fill(&WHITE).map_err(err)?;
+    let ((x0, x1), (y0, y1)) = bounds(series);
+    let mut builder = ChartBuilder::on(&root);
+    builder.margin(15).x_label_area_size(if text { 40 } else { 5 }).y_label_area_size(if text { 60 } else { 5 });
+    if text {
+        builder.caption(title, ("sans-serif", 22));
+    }
+    let mut chart = builder.build_cartesian_2d(x0..x1, y0..y1).map_err(err)?;
+    let mut mesh = chart.configure_mesh();
+    if text {
+        mesh.x_desc(x_label).y_desc(y_label);
+    } else {
+        mesh.disable_x_axis().disable_y_axis();
+    }
+    mesh.draw().map_err(err)?;
+    for (i, s) in series.iter().enumerate() {
+        let color = Palette99::pick(i).to_rgba();
+        if let Some(band) = &s.band {
+            let poly: Vec<(f64, f64)> = s
+                .points
+                .iter()
+                .zip(band)
+                .map(|(p, b)| (p.0, b.1))
+                .chain(s.points.iter().zip(band).rev().map(|(p, b)| (p.0, b.0)))
+                .collect();
+            chart.draw_series(std::iter::once(Polygon::new(poly, color.mix(0.15).filled()))).map_err(err)?;
+        }
+        let drawn = chart.draw_series(LineSeries::new(s.points.iter().copied(), color.stroke_width(2))).map_err(err)?;
+        if text {
+            drawn.label(s.label.clone()).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
+        }
+    }
+    if text {
+        chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(err)?;
+    }
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+/// A grid of heatmap panels (rows × columns), each a `height × width` array with values in
+/// [0, 1] (row 0 of a panel is drawn at the bottom), with row and column labels.
+pub fn heatmaps(
+    path: &Path,
+    title: &str,
+    row_labels: &[String],
+    col_labels: &[String],
+    panels: &[Vec<Vec<f64>>],
+) -> anyhow::Result<()> {
+    let text = fonts();
+    let (rows, cols) = (row_labels.len(), col_labels.len());
+    let cell = 24u32;
+    let (ph, pw) = (panels.first().map_or(1, |p| p.len()) as u32, panels.first().and_then(|p| p.first()).map_or(1, |r| r.len()) as u32);
+    let (left, top) = (130u32, 60u32);
+    let width = left + cols as u32 * (pw * cell + 12) + 10;
+    let height = top + rows as u32 * (ph * cell + 12) + 10;
+    let root = BitMapBackend::new(path, (width, height)).into_drawing_area();
+    let err = |e: DrawingAreaErrorKind<_>| anyhow!("drawing {}: {e:?}", path.display());
+    root.fill(&WHITE).map_err(err)?;
+    if text {
+        root.draw_text(title, &("sans-serif", 18).into_text_style(&root), (10, 8)).map_err(err)?;
+    }
+    for r in 0..rows {
+        for c in 0..cols {
+            let Some(panel) = panels.get(r * cols + c) else { continue };
+            let (ox, oy) = (left + c as u32 * (pw * cell + 12), top + r as u32 * (ph * cell + 12));
+            for (y, row) in panel.iter().enumerate() {
+                for (x, &v) in row.iter().enumerate() {
+                    let shade = (255.0 * (1.0 - v.clamp(0.0, 1.0))) as u8;
+                    let x0 = (ox + x as u32 * cell) as i32;
+                    let y0 = (oy + (ph - 1 - y as u32) * cell) as i32;
+                    root.draw(&Rectangle::new([(x0, y0), (x0 + cell as i32, y0 + cell as i32)], RGBColor(shade, shade, 255).filled()))
+                        .map_err(err)?;
+                }
+            }
+            if text && r == 0 {
+                root.draw_text(&col_labels[c], &("sans-serif", 14).into_text_style(&root), (ox as i32, top as i32 - 20))
+                    .map_err(err)?;
+            }
+        }
+        if text {
+            let y = (top + r as u32 * (ph * cell + 12) + ph * cell / 2) as i32;
+            root.draw_text(&row_labels[r], &("sans-serif", 14).into_text_style(&root), (8, y)).map_err(err)?;
+        }
+    }
+    root.present().map_err(err)?;
+    Ok(())
+}

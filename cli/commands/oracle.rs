@@ -1,1 +1,65 @@
-pub fn run(_a: crate::flags::OracleArgs) -> anyhow::Result<std::process::ExitCode> { anyhow::bail!("todo") }
+//! `infoasym oracle <spec.toml>`: the exact tabular solution, printed and drawn.
+
+use crate::flags::OracleArgs;
+use crate::plot;
+use anyhow::Context;
+use infoasym_oracle::{OracleSpec, TabularMdp, report};
+use std::process::ExitCode;
+
+/// Runs the oracle.
+pub fn run(args: OracleArgs) -> anyhow::Result<ExitCode> {
+    let spec = OracleSpec::load(&args.spec)?;
+    let (rep, solved) = report::run(&spec)?;
+    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    let json = serde_json::to_string_pretty(&rep)?;
+    std::fs::write(args.out.join("report.json"), &json)?;
+    if args.json {
+        println!("{json}");
+    } else {
+        let f = &rep.fixed_default;
+        println!("MDP: {} states x {} actions, gamma {}, alpha {}", rep.size.0, rep.size.1, spec.gamma, spec.alpha);
+        println!("fixed uniform pi0: soft VI objective {:.10}", f.soft_vi_objective);
+        println!("                   conic (clarabel)  {:.10}  ({} iterations)", f.conic_objective, f.conic_iterations);
+        println!("                   |gap| {:.2e}, max policy gap {:.2e}", f.objective_gap, f.max_policy_gap);
+        for l in &rep.learned {
+            let last = l.history.last();
+            println!(
+                "learned pi0 on x^D = {:<8}: objective {:.6} -> {:.6} in {} rounds (monotone: {}); E[KL pi||pi0] {:.4}, I(x^G;a|x^D) {:.4}, E[KL pi||uniform] {:.4}, KL before last pi0 step {:.2e}",
+                l.info,
+                l.history.first().map_or(f64::NAN, |h| h.objective_after_policy),
+                last.map_or(f64::NAN, |h| h.objective_after_default),
+                l.history.len(),
+                l.monotone,
+                l.expected_kl,
+                l.conditional_mi,
+                l.expected_kl_to_uniform,
+                last.map_or(f64::NAN, |h| h.kl_before_default_step),
+            );
+        }
+    }
+    for ((mdp, pi, pi0), learned) in solved.iter().zip(&rep.learned) {
+        if let Some(path) = draw(mdp, pi, pi0, &learned.info, &args.out)? {
+            println!("wrote {}", path.display());
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Heatmaps of π0(a | cell) and π(a | cell, goal), one panel per action.
+fn draw(mdp: &TabularMdp, pi: &[f64], pi0: &[f64], info: &str, out: &std::path::Path) -> anyhow::Result<Option<std::path::PathBuf>> {
+    let Some(grid) = &mdp.grid else { return Ok(None) };
+    let (w, h, m) = (grid.width, grid.height, mdp.n_actions);
+    let cells = w * h;
+    let table = |p: &[f64], goal: usize, a: usize| -> Vec<Vec<f64>> {
+        (0..h).map(|y| (0..w).map(|x| p[(goal * cells + y * w + x) * m + a]).collect()).collect()
+    };
+    let mut rows = vec![format!("pi0 ({info})")];
+    let mut panels: Vec<Vec<Vec<f64>>> = (0..m).map(|a| table(pi0, 0, a)).collect();
+    for (g, goal) in grid.goals.iter().enumerate() {
+        rows.push(format!("pi, goal {:?}", goal));
+        panels.extend((0..m).map(|a| table(pi, g, a)));
+    }
+    let path = out.join(format!("policies_{info}.png"));
+    plot::heatmaps(&path, &format!("action probabilities per cell, default sees {info}"), &rows, &mdp.action_names, &panels)?;
+    Ok(Some(path))
+}
