@@ -1,1 +1,28 @@
-//! placeholder
+//! The learner: KL-regularised SVG(0) with Retrace and an information-asymmetric default policy
+//! (Galashov et al., 2019, Algorithm 2 and appendix D), on burn.
+//!
+//! Layout follows acme's agent split: [`config`] (plain data), [`networks`], [`acting`] (behaviour
+//! log-probs), [`adder`] (K-step sequences), [`replay`], [`learning`] (the update), and
+//! [`trainer`] (actors + learner loop, metrics, checkpoints). The Retrace target is in
+//! `losses/retrace.rs`, the KL terms in `losses/kl.rs`.
+
+pub mod acting;
+pub mod adder;
+pub mod batch;
+pub mod checkpoint;
+pub mod config;
+pub mod distributions;
+pub mod error;
+pub mod learning;
+pub mod losses;
+pub mod metrics;
+pub mod networks;
+pub mod replay;
+pub mod testing;
+pub mod trainer;
+pub mod weights;
+
+pub use config::{AgentConfig, DefaultMode, Regularization, RunConfig};
+pub use error::LearnError;
+pub use learning::{Learner, LearnerSetup, StepStats};
+pub use weights::LoadedDefault;

@@ -6,6 +6,7 @@
 //! there against what an environment provides.
 
 pub mod action;
+pub mod arch;
 pub mod env;
 pub mod error;
 pub mod info_set;
@@ -13,6 +14,7 @@ pub mod obs;
 pub mod timestep;
 
 pub use action::ActionSpec;
+pub use arch::PolicyArchitecture;
 pub use env::Env;
 pub use error::SpecError;
 pub use info_set::{GroupSlice, InfoLayout, InfoSet, Selector};

@@ -1,0 +1,87 @@
+//! Acting: sample from the policy snapshot and record the behaviour log-probability log μ(a|x),
+//! which Retrace needs later (acme's `acting.py`).
+
+use crate::distributions::log_prob_slice;
+use crate::networks::GaussianPolicy;
+use burn::tensor::{Device, Tensor, TensorData};
+use infoasym_spec::{Selector, SpecError};
+use rand::Rng;
+use rand_distr::{Distribution, StandardNormal};
+
+/// A policy snapshot for actors: plain device, no autodiff.
+#[derive(Debug, Clone)]
+pub struct Actor {
+    policy: GaussianPolicy,
+    selector: Selector,
+    device: Device,
+}
+
+/// One action with its behaviour log-probability.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Acted {
+    /// The sampled (unclipped) action, or the mean in deterministic mode.
+    pub action: Vec<f32>,
+    /// log μ(action | x).
+    pub log_mu: f32,
+    /// Policy mean.
+    pub mean: Vec<f32>,
+    /// Policy standard deviation.
+    pub std: Vec<f32>,
+}
+
+/// Builds a `[rows, cols]` input tensor; an empty information set reads a constant 1.
+pub fn input_tensor(selector: &Selector, obs: &[&[f32]], device: &Device) -> Result<Tensor<2>, SpecError> {
+    let cols = selector.dim();
+    let mut data = Vec::with_capacity(obs.len() * cols.max(1));
+    for o in obs {
+        if cols == 0 {
+            data.push(1.0);
+        } else {
+            selector.select_into(o, &mut data)?;
+        }
+    }
+    Ok(Tensor::from_data(TensorData::new(data, [obs.len(), cols.max(1)]), device))
+}
+
+impl Actor {
+    /// A snapshot of `policy` (moved to the plain device) reading `selector`'s groups.
+    pub fn new(policy: GaussianPolicy, selector: Selector, device: Device) -> Self {
+        Actor { policy, selector, device }
+    }
+
+    /// Means and standard deviations for a batch of full observations.
+    pub fn distribution(&self, obs: &[&[f32]]) -> Result<(Vec<Vec<f32>>, Vec<Vec<f32>>), SpecError> {
+        let x = input_tensor(&self.selector, obs, &self.device)?;
+        let (mean, std) = self.policy.forward(x);
+        let a = mean.dims()[1];
+        let split = |t: Tensor<2>| -> Vec<Vec<f32>> {
+            let v: Vec<f32> = t.into_data().try_to_vec().unwrap_or_default();
+            v.chunks(a).map(<[f32]>::to_vec).collect()
+        };
+        Ok((split(mean), split(std)))
+    }
+
+    /// Acts on a batch: samples a ~ N(mean, std) with `rng` (or takes the mean).
+    pub fn act(&self, obs: &[&[f32]], rng: &mut impl Rng, deterministic: bool) -> Result<Vec<Acted>, SpecError> {
+        let (means, stds) = self.distribution(obs)?;
+        Ok(means
+            .into_iter()
+            .zip(stds)
+            .map(|(mean, std)| {
+                let action: Vec<f32> = if deterministic {
+                    mean.clone()
+                } else {
+                    mean.iter()
+                        .zip(&std)
+                        .map(|(m, s)| {
+                            let e: f32 = StandardNormal.sample(rng);
+                            m + s * e
+                        })
+                        .collect()
+                };
+                let log_mu = log_prob_slice(&mean, &std, &action);
+                Acted { action, log_mu, mean, std }
+            })
+            .collect())
+    }
+}

@@ -1,0 +1,242 @@
+//! Agent and run configuration: plain serde data with defaults from the paper's appendix D
+//! ("Default hyperparameters"). Optimisers and networks are built from it, never stored in it.
+
+use infoasym_spec::InfoSet;
+use serde::{Deserialize, Serialize};
+
+/// How the policy is regularised (the paper's Figure 6 ablations). One field, one choice.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Regularization {
+    /// Baseline: entropy bonus λ·H[π] in the actor loss only; no default policy.
+    EntropyBonus,
+    /// Objective 2: α·H[π] in the values (bootstrap) and in the actor loss.
+    EntropyRegularized,
+    /// KL[π‖π0] as an auxiliary actor loss only.
+    KlBonus,
+    /// Objective 3: α·KL[π‖π0] in the values and the actor loss — the method.
+    KlRegularized,
+    /// As `kl_regularized`, towards a copy of π refreshed every `old_policy_period` steps.
+    KlOldPolicy,
+    /// KL[π0‖π] as an auxiliary actor loss.
+    KlFlippedBonus,
+    /// KL[π0‖π] in the values and the actor loss.
+    KlFlippedRegularized,
+}
+
+impl Regularization {
+    /// True when a default-policy network is trained and regularises π.
+    pub fn uses_default(self) -> bool {
+        matches!(
+            self,
+            Regularization::KlBonus
+                | Regularization::KlRegularized
+                | Regularization::KlFlippedBonus
+                | Regularization::KlFlippedRegularized
+        )
+    }
+
+    /// True when the regulariser enters the values (not only the actor loss).
+    pub fn in_values(self) -> bool {
+        matches!(
+            self,
+            Regularization::EntropyRegularized
+                | Regularization::KlRegularized
+                | Regularization::KlOldPolicy
+                | Regularization::KlFlippedRegularized
+        )
+    }
+
+    /// True for the KL[π0‖π] direction.
+    pub fn flipped(self) -> bool {
+        matches!(self, Regularization::KlFlippedBonus | Regularization::KlFlippedRegularized)
+    }
+}
+
+/// Where the default policy comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DefaultMode {
+    /// Trained alongside the policy from scratch.
+    Learned,
+    /// Loaded and never updated.
+    Frozen,
+    /// Loaded, then trained.
+    Finetune,
+    /// Learned with the policy's full information set (the paper's optimistic baseline).
+    Expert,
+}
+
+/// α over learner steps.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum AlphaSchedule {
+    /// α fixed.
+    Constant,
+    /// α decays linearly to `final_alpha` over `steps` learner steps, then stays.
+    Linear {
+        /// α at the end of the decay.
+        final_alpha: f32,
+        /// Learner steps of the decay.
+        steps: u64,
+    },
+}
+
+/// The agent (networks, losses, optimisers).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct AgentConfig {
+    /// Groups the policy and critic read (empty: every group but `global`).
+    pub policy_info: InfoSet,
+    /// Groups the default policy reads (x^D); empty means state-independent.
+    pub default_info: InfoSet,
+    /// Default-policy source.
+    pub default_mode: DefaultMode,
+    /// Regularisation scheme.
+    pub regularization: Regularization,
+    /// Regularisation constant α (paper default 0.01).
+    pub alpha: f32,
+    /// α schedule.
+    pub alpha_schedule: AlphaSchedule,
+    /// Entropy bonus λ of the baseline (paper 1e-4).
+    pub entropy_bonus: f32,
+    /// Actor MLP sizes (paper (300, 200)).
+    pub actor_sizes: Vec<usize>,
+    /// Critic MLP sizes (paper (400, 300)).
+    pub critic_sizes: Vec<usize>,
+    /// Default-policy MLP sizes (paper (300, 200)).
+    pub default_sizes: Vec<usize>,
+    /// Width of the one-layer ELU task encoder (paper 50); 0 disables it.
+    pub task_encoder: usize,
+    /// σ_min of the Gaussian head (paper 0.1).
+    pub sigma_min: f32,
+    /// σ_max of the Gaussian head (paper 1.0).
+    pub sigma_max: f32,
+    /// Actor learning rate β_π (paper 5e-4).
+    pub lr_actor: f64,
+    /// Critic learning rate β_Q (paper 5e-4).
+    pub lr_critic: f64,
+    /// Default-policy learning rate β_π0 (paper 5e-4).
+    pub lr_default: f64,
+    /// Sequences per batch (paper 512).
+    pub batch_size: usize,
+    /// Unroll length K (paper 10).
+    pub unroll: usize,
+    /// Discount γ.
+    pub discount: f32,
+    /// Retrace λ (paper and acme: 1).
+    pub retrace_lambda: f32,
+    /// Target period of actor and critic P_a (paper 100).
+    pub target_period: u64,
+    /// Target period of the default policy P_d (paper 100).
+    pub default_target_period: u64,
+    /// Refresh period of the old-policy copy for `kl_old_policy` (paper 100).
+    pub old_policy_period: u64,
+    /// Action samples for E_π[Q_T] in the values (acme 10).
+    pub value_samples: usize,
+}
+
+impl Default for AgentConfig {
+    fn default() -> Self {
+        AgentConfig {
+            policy_info: InfoSet::empty(),
+            default_info: InfoSet::parse("proprio").unwrap_or_default(),
+            default_mode: DefaultMode::Learned,
+            regularization: Regularization::KlRegularized,
+            alpha: 0.01,
+            alpha_schedule: AlphaSchedule::Constant,
+            entropy_bonus: 1e-4,
+            actor_sizes: vec![300, 200],
+            critic_sizes: vec![400, 300],
+            default_sizes: vec![300, 200],
+            task_encoder: 50,
+            sigma_min: 0.1,
+            sigma_max: 1.0,
+            lr_actor: 5e-4,
+            lr_critic: 5e-4,
+            lr_default: 5e-4,
+            batch_size: 512,
+            unroll: 10,
+            discount: 0.99,
+            retrace_lambda: 1.0,
+            target_period: 100,
+            default_target_period: 100,
+            old_policy_period: 100,
+            value_samples: 4,
+        }
+    }
+}
+
+impl AgentConfig {
+    /// α at learner step `step`.
+    pub fn alpha_at(&self, step: u64) -> f32 {
+        match self.alpha_schedule {
+            AlphaSchedule::Constant => self.alpha,
+            AlphaSchedule::Linear { final_alpha, steps } => {
+                let f = (step as f32 / steps.max(1) as f32).min(1.0);
+                self.alpha + (final_alpha - self.alpha) * f
+            }
+        }
+    }
+
+    /// Checks ranges.
+    pub fn validate(&self) -> Result<(), String> {
+        let positive = |name: &str, v: f64| if v > 0.0 && v.is_finite() { Ok(()) } else { Err(format!("`{name}` must be positive, got {v}")) };
+        positive("lr_actor", self.lr_actor)?;
+        positive("lr_critic", self.lr_critic)?;
+        positive("lr_default", self.lr_default)?;
+        if self.batch_size == 0 || self.unroll == 0 || self.value_samples == 0 {
+            return Err("`batch_size`, `unroll` and `value_samples` must be at least 1".into());
+        }
+        if !(0.0..1.0).contains(&self.discount) {
+            return Err(format!("`discount` must be in [0, 1), got {}", self.discount));
+        }
+        if !(self.sigma_min > 0.0 && self.sigma_max > self.sigma_min) {
+            return Err(format!("need 0 < sigma_min < sigma_max, got {} and {}", self.sigma_min, self.sigma_max));
+        }
+        if !(self.alpha >= 0.0 && self.alpha.is_finite()) {
+            return Err(format!("`alpha` must be ≥ 0, got {}", self.alpha));
+        }
+        if self.actor_sizes.is_empty() || self.critic_sizes.is_empty() || self.default_sizes.is_empty() {
+            return Err("network size lists must not be empty".into());
+        }
+        if self.target_period == 0 || self.default_target_period == 0 || self.old_policy_period == 0 {
+            return Err("target periods must be at least 1".into());
+        }
+        Ok(())
+    }
+}
+
+/// How long and how to run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RunConfig {
+    /// Stop after this many environment steps.
+    pub total_env_steps: u64,
+    /// Parallel actors (environments stepped on threads).
+    pub actors: usize,
+    /// Environment transitions collected per learner update (the replay ratio).
+    pub env_steps_per_update: usize,
+    /// Transitions in replay before learning starts.
+    pub min_replay: usize,
+    /// Replay capacity in transitions (paper 1e6).
+    pub replay_capacity: usize,
+    /// Write a checkpoint every this many rounds (one episode per actor).
+    pub checkpoint_every: u64,
+    /// Seed.
+    pub seed: u64,
+}
+
+impl Default for RunConfig {
+    fn default() -> Self {
+        RunConfig {
+            total_env_steps: 200_000,
+            actors: 2,
+            env_steps_per_update: 16,
+            min_replay: 2_000,
+            replay_capacity: 1_000_000,
+            checkpoint_every: 5,
+            seed: 0,
+        }
+    }
+}

@@ -1,0 +1,53 @@
+//! Learner errors; every message says what to do.
+
+use std::path::PathBuf;
+use thiserror::Error;
+
+/// Why training, loading or checkpointing failed.
+#[derive(Debug, Error)]
+pub enum LearnError {
+    /// A loss or gradient became NaN or infinite; the last good checkpoint is kept.
+    #[error("{loss} loss is {value} at learner step {step}; training stopped, the last good checkpoint is kept (lower the learning rates or alpha)")]
+    NonFinite {
+        /// Which loss.
+        loss: &'static str,
+        /// Its value.
+        value: f32,
+        /// Learner step.
+        step: u64,
+    },
+    /// The experiment or agent config is invalid.
+    #[error("invalid agent config: {0}")]
+    Config(String),
+    /// An observation or action did not fit the spec.
+    #[error(transparent)]
+    Spec(#[from] infoasym_spec::SpecError),
+    /// File I/O failed.
+    #[error("{path}: {source}")]
+    Io {
+        /// File.
+        path: PathBuf,
+        /// Cause.
+        source: std::io::Error,
+    },
+    /// A checkpoint or weights file is malformed.
+    #[error("corrupt {what} {path}: {message}")]
+    Corrupt {
+        /// What kind of file.
+        what: &'static str,
+        /// File.
+        path: PathBuf,
+        /// Details.
+        message: String,
+    },
+    /// Loaded default-policy weights do not fit the network they are loaded into.
+    #[error("default-policy weights do not fit: {0}")]
+    Weights(String),
+}
+
+impl LearnError {
+    /// An I/O error on `path`.
+    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        LearnError::Io { path: path.into(), source }
+    }
+}

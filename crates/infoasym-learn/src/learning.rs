@@ -1,0 +1,432 @@
+//! The learner: one SVG(0) update with Retrace targets and a default policy (Algorithm 2).
+//!
+//! Per step, on a batch of B sequences of K transitions:
+//! 1. targets (no gradients): V(x) = E_{a∼π_T}[Q_T(x,a)] − α·KL[π_O(x) ‖ π0_T(x)] (the penalty
+//!    of the chosen scheme; none for bonus-only schemes), Q_T(x_t, a_t), c_t = λ·min(1, π_T/μ),
+//!    then Q^ret by the Retrace recursion (`losses/retrace.rs`);
+//! 2. critic: ½(Q^ret − Q_O(x_t, a_t))², masked mean;
+//! 3. actor (SVG(0)): −Q_T(x, μ_O + σ_O·ε) + α·KL[π_O ‖ π0_T], reparameterised through the
+//!    target critic (as acme), gradients into the actor only;
+//! 4. default policy: KL[π_O ‖ π0_O] (distillation of π into π0), gradients into π0 only;
+//! 5. hard target copies every P_a (actor, critic) and P_d (default) steps.
+//!
+//! Deviations from acme, on purpose: the entropy is analytic (acme's sample entropy has zero
+//! expected gradient); masked means divide by the number of real transitions (acme divides by
+//! B·K including padding); sequences never cross episodes (acme's may, with a dummy step).
+
+use crate::acting::Actor;
+use crate::batch::Batch;
+use crate::config::{AgentConfig, DefaultMode, Regularization};
+use crate::distributions::{entropy, kl, log_prob};
+use crate::losses::kl::regularizer;
+use crate::losses::retrace::{RetraceInputs, retrace_targets, trace_coefficients};
+use crate::networks::{Critic, GaussianPolicy, with_stable_ids};
+
+/// Parameter-id ranges of the three networks (see [`with_stable_ids`]).
+const POLICY_IDS: u64 = 1_000_000;
+const CRITIC_IDS: u64 = 2_000_000;
+const DEFAULT_IDS: u64 = 3_000_000;
+use crate::weights::{LoadedDefault, load_policy, module_bytes};
+use crate::LearnError;
+use burn::module::Module;
+use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::tensor::{Device, Tensor, TensorData};
+use infoasym_spec::{InfoSet, ObsGroup, ObservationSpec, PolicyArchitecture, Selector};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use serde::{Deserialize, Serialize};
+
+/// Losses and diagnostics of one step.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct StepStats {
+    /// Critic loss.
+    pub critic_loss: f32,
+    /// Actor loss.
+    pub policy_loss: f32,
+    /// Default-policy loss (0 when π0 is not trained).
+    pub default_loss: f32,
+    /// Mean KL[π_O ‖ π0_O] over real transitions (NaN without a default policy).
+    pub mean_kl: f32,
+    /// Mean entropy of π0 (NaN without a default policy).
+    pub default_entropy: f32,
+    /// Mean entropy of π.
+    pub policy_entropy: f32,
+    /// Mean Q^ret target.
+    pub q_target: f32,
+}
+
+/// Everything the learner needs to know about the environment and the default.
+pub struct LearnerSetup<'a> {
+    /// The environment's observation layout.
+    pub obs_spec: &'a ObservationSpec,
+    /// Number of actions.
+    pub action_dim: usize,
+    /// A pretrained default for `frozen` / `finetune`.
+    pub loaded_default: Option<&'a LoadedDefault>,
+    /// Seed for parameter init and the learner's noise.
+    pub seed: u64,
+}
+
+/// The learner state: online and target networks, optimisers, counters, RNG.
+pub struct Learner {
+    /// The agent config.
+    pub config: AgentConfig,
+    /// Actor / critic architecture.
+    pub policy_arch: PolicyArchitecture,
+    /// Default-policy architecture (when one exists).
+    pub default_arch: Option<PolicyArchitecture>,
+    policy_sel: Selector,
+    default_sel: Selector,
+    device: Device,
+    plain: Device,
+    policy: GaussianPolicy,
+    policy_target: GaussianPolicy,
+    critic: Critic,
+    critic_target: Critic,
+    default: Option<GaussianPolicy>,
+    default_target: Option<GaussianPolicy>,
+    opt_policy: ModuleOptimizer,
+    opt_critic: ModuleOptimizer,
+    opt_default: ModuleOptimizer,
+    train_default: bool,
+    /// Learner steps taken.
+    pub step: u64,
+    /// The learner's RNG (batch sampling and noise).
+    pub rng: ChaCha8Rng,
+}
+
+/// The policy's information set: what the config says, or every group but `global`.
+pub fn policy_info_set(config: &AgentConfig, spec: &ObservationSpec) -> Result<InfoSet, LearnError> {
+    if config.policy_info.is_empty() {
+        InfoSet::new(spec.groups.iter().map(|g| g.group).filter(|&g| g != ObsGroup::Global)).map_err(Into::into)
+    } else {
+        Ok(config.policy_info.clone())
+    }
+}
+
+fn adam() -> ModuleOptimizer {
+    AdamConfig::new().with_epsilon(1e-8).init()
+}
+
+fn tensor(data: Vec<f32>, rows: usize, cols: usize, device: &Device) -> Tensor<2> {
+    Tensor::from_data(TensorData::new(data, [rows, cols]), device)
+}
+
+fn to_vec(t: Tensor<2>) -> Vec<f32> {
+    t.into_data().try_to_vec().unwrap_or_default()
+}
+
+fn scalar(t: Tensor<1>) -> f32 {
+    t.into_scalar()
+}
+
+impl Learner {
+    /// Builds networks and optimisers for an environment. Loaded defaults are checked against
+    /// the environment's layout first: a mismatch is an error listing the differences.
+    pub fn new(config: AgentConfig, setup: LearnerSetup<'_>) -> Result<Self, LearnError> {
+        config.validate().map_err(LearnError::Config)?;
+        let device = Device::flex().autodiff();
+        let plain = Device::flex();
+        device.seed(setup.seed);
+        let policy_info = policy_info_set(&config, setup.obs_spec)?;
+        let policy_sel = policy_info.resolve(setup.obs_spec)?;
+        let policy_arch = PolicyArchitecture {
+            layout: policy_sel.layout(),
+            action_dim: setup.action_dim,
+            hidden: config.actor_sizes.clone(),
+            task_encoder: config.task_encoder,
+            sigma_min: config.sigma_min,
+            sigma_max: config.sigma_max,
+        };
+        let policy = with_stable_ids(GaussianPolicy::new(&policy_arch, &device), POLICY_IDS);
+        let critic = with_stable_ids(Critic::new(&policy_arch, &config.critic_sizes, &device), CRITIC_IDS);
+        let needs_loaded = matches!(config.default_mode, DefaultMode::Frozen | DefaultMode::Finetune);
+        let (default, default_arch, default_sel, train_default) = if config.regularization == Regularization::KlOldPolicy {
+            (Some(policy.clone()), Some(policy_arch.clone()), policy_sel.clone(), false)
+        } else if !config.regularization.uses_default() {
+            (None, None, InfoSet::empty().resolve(setup.obs_spec)?, false)
+        } else if needs_loaded {
+            let loaded = setup.loaded_default.ok_or_else(|| {
+                LearnError::Config(format!("default_mode {:?} needs a pretrained default (--default <ref>)", config.default_mode))
+            })?;
+            let sel = loaded.arch.layout.check_against(setup.obs_spec)?;
+            if loaded.arch.action_dim != setup.action_dim {
+                return Err(LearnError::Weights(format!(
+                    "{} acts in {} dimensions; this walker has {}",
+                    loaded.source, loaded.arch.action_dim, setup.action_dim
+                )));
+            }
+            let net = with_stable_ids(load_policy(&loaded.arch, &loaded.weights, &device)?, DEFAULT_IDS);
+            (Some(net), Some(loaded.arch.clone()), sel, config.default_mode == DefaultMode::Finetune)
+        } else {
+            let info = if config.default_mode == DefaultMode::Expert { policy_info.clone() } else { config.default_info.clone() };
+            let sel = info.resolve(setup.obs_spec)?;
+            let arch = PolicyArchitecture {
+                layout: sel.layout(),
+                action_dim: setup.action_dim,
+                hidden: config.default_sizes.clone(),
+                task_encoder: config.task_encoder,
+                sigma_min: config.sigma_min,
+                sigma_max: config.sigma_max,
+            };
+            (Some(with_stable_ids(GaussianPolicy::new(&arch, &device), DEFAULT_IDS)), Some(arch), sel, true)
+        };
+        Ok(Learner {
+            policy_target: policy.clone(),
+            critic_target: critic.clone(),
+            default_target: default.clone(),
+            policy,
+            critic,
+            default,
+            opt_policy: adam(),
+            opt_critic: adam(),
+            opt_default: adam(),
+            train_default,
+            policy_arch,
+            default_arch,
+            policy_sel,
+            default_sel,
+            device,
+            plain,
+            step: 0,
+            rng: ChaCha8Rng::seed_from_u64(setup.seed ^ 0x5EED),
+            config,
+        })
+    }
+
+    /// The policy's selector (for actors and evaluation).
+    pub fn policy_selector(&self) -> &Selector {
+        &self.policy_sel
+    }
+
+    /// The default policy's selector.
+    pub fn default_selector(&self) -> &Selector {
+        &self.default_sel
+    }
+
+    /// A snapshot of the online policy for actors.
+    pub fn actor(&self) -> Actor {
+        Actor::new(self.policy.valid(), self.policy_sel.clone(), self.plain.clone())
+    }
+
+    /// A snapshot of the online default policy, when there is one.
+    pub fn default_actor(&self) -> Option<Actor> {
+        self.default.as_ref().map(|d| Actor::new(d.valid(), self.default_sel.clone(), self.plain.clone()))
+    }
+
+    fn noise(&mut self, n: usize) -> Vec<f32> {
+        (0..n).map(|_| StandardNormal.sample(&mut self.rng)).collect()
+    }
+
+    /// One update on `batch`. A non-finite loss is an error and leaves the networks unchanged.
+    pub fn update(&mut self, batch: &Batch) -> Result<StepStats, LearnError> {
+        let cfg = self.config.clone();
+        let scheme = cfg.regularization;
+        let alpha = cfg.alpha_at(self.step);
+        let (b, k, a) = (batch.batch, batch.len, batch.action_dim);
+        let (n_all, n) = (b * (k + 1), b * k);
+        let (dp, dd) = (batch.policy_dim, batch.default_dim);
+        let count = batch.count();
+        let plain = self.plain.clone();
+        let dev = self.device.clone();
+        let mask_p = tensor(batch.mask.clone(), n, 1, &plain);
+
+        // 1. Targets, no gradients.
+        let pt = self.policy_target.valid();
+        let ct = self.critic_target.valid();
+        let po = self.policy.valid();
+        let x_all = tensor(batch.policy_obs_all.clone(), n_all, dp, &plain);
+        let x = tensor(batch.policy_obs.clone(), n, dp, &plain);
+        let xd_all = tensor(batch.default_obs_all.clone(), n_all, dd, &plain);
+        let xd = tensor(batch.default_obs.clone(), n, dd, &plain);
+        let acts = tensor(batch.actions.clone(), n, a, &plain);
+        let (mt_all, st_all) = pt.forward(x_all.clone());
+        let mut v_all = Tensor::<2>::zeros([n_all, 1], &plain);
+        for _ in 0..cfg.value_samples {
+            let eps = tensor(self.noise(n_all * a), n_all, a, &plain);
+            let sample = mt_all.clone() + st_all.clone() * eps;
+            v_all = v_all + ct.forward(x_all.clone(), sample);
+        }
+        let mut v_all = v_all / cfg.value_samples as f32;
+        let d0t = self.default_target.as_ref().map(|d| d.valid());
+        if scheme.in_values() {
+            let (mo_all, so_all) = po.forward(x_all.clone());
+            let prior = d0t.as_ref().map(|d| d.forward(xd_all.clone()));
+            if let Some(pen) = regularizer(scheme, mo_all, so_all, prior) {
+                v_all = v_all - pen * alpha;
+            }
+        }
+        let q_taken = ct.forward(x.clone(), acts.clone());
+        let (mt, st) = pt.forward(x.clone());
+        let log_pi = log_prob(mt, st, acts);
+        let traces = trace_coefficients(&to_vec(log_pi), &batch.log_mu, &batch.mask, cfg.retrace_lambda);
+        let targets = retrace_targets(&RetraceInputs {
+            batch: b,
+            len: k,
+            rewards: &batch.rewards,
+            discounts: &batch.discounts,
+            mask: &batch.mask,
+            traces: &traces,
+            q_taken: &to_vec(q_taken),
+            values: &to_vec(v_all),
+        });
+        let q_target = targets.iter().zip(&batch.mask).map(|(t, m)| t * m).sum::<f32>() / count;
+        // Online policy at t < K as constants (the default policy is fit to these).
+        let (mo, so) = po.forward(x.clone());
+        let (mo_c, so_c) = (to_vec(mo), to_vec(so));
+        let policy_entropy = scalar((entropy(tensor(so_c.clone(), n, a, &plain)) * mask_p.clone()).sum()) / count;
+
+        // 2. Critic.
+        let mask = tensor(batch.mask.clone(), n, 1, &dev);
+        let xa = tensor(batch.policy_obs.clone(), n, dp, &dev);
+        let acts_a = tensor(batch.actions.clone(), n, a, &dev);
+        let q = self.critic.forward(xa.clone(), acts_a);
+        let err = tensor(targets, n, 1, &dev) - q;
+        let critic_loss = (err.powi_scalar(2) * mask.clone()).sum() * (0.5 / count);
+        let critic_value = scalar(critic_loss.clone().inner());
+        if !critic_value.is_finite() {
+            return Err(LearnError::NonFinite { loss: "critic", value: critic_value, step: self.step });
+        }
+
+        // 3. Actor (SVG(0)) through the target critic, which takes no gradient itself.
+        let (m, s) = self.policy.forward(xa.clone());
+        let eps = tensor(self.noise(n * a), n, a, &dev);
+        let sample = m.clone() + s.clone() * eps;
+        let q_pi = self.critic_target.clone().no_grad().forward(xa.clone(), sample);
+        let mut policy_loss = -(q_pi * mask.clone()).sum() / count;
+        let prior = self.default_target.as_ref().map(|d| {
+            let (m0, s0) = d.clone().no_grad().forward(tensor(batch.default_obs.clone(), n, dd, &dev));
+            (m0.detach(), s0.detach())
+        });
+        let weight = if scheme == Regularization::EntropyBonus { cfg.entropy_bonus } else { alpha };
+        if let Some(pen) = regularizer(scheme, m, s, prior) {
+            policy_loss = policy_loss + (pen * mask.clone()).sum() * (weight / count);
+        }
+        let policy_value = scalar(policy_loss.clone().inner());
+        if !policy_value.is_finite() {
+            return Err(LearnError::NonFinite { loss: "policy", value: policy_value, step: self.step });
+        }
+
+        // 4. Default policy: distil π_O into π0_O.
+        let mut default_value = 0.0;
+        let (mut mean_kl, mut default_entropy) = (f32::NAN, f32::NAN);
+        let mut new_default = None;
+        if let Some(d) = &self.default {
+            let (m0, s0) = d.forward(tensor(batch.default_obs.clone(), n, dd, &dev));
+            let (mc, sc) = (tensor(mo_c, n, a, &dev), tensor(so_c, n, a, &dev));
+            let kl_t = if scheme.flipped() { kl(m0.clone(), s0.clone(), mc.clone(), sc.clone()) } else { kl(mc, sc, m0, s0.clone()) };
+            let loss = (kl_t * mask.clone()).sum() / count;
+            default_value = scalar(loss.clone().inner());
+            mean_kl = default_value;
+            default_entropy = scalar((entropy(s0.inner()) * mask_p.clone()).sum()) / count;
+            if !default_value.is_finite() {
+                return Err(LearnError::NonFinite { loss: "default policy", value: default_value, step: self.step });
+            }
+            if self.train_default {
+                let grads = loss.backward();
+                let gp = GradientsParams::from_grads(grads, d);
+                new_default = Some(self.opt_default.step(cfg.lr_default, d.clone(), gp));
+            }
+        }
+        let _ = xd;
+
+        // Apply the three updates (all losses were computed from the pre-update networks).
+        let grads = critic_loss.backward();
+        let gp = GradientsParams::from_grads(grads, &self.critic);
+        self.critic = self.opt_critic.step(cfg.lr_critic, self.critic.clone(), gp);
+        let grads = policy_loss.backward();
+        let gp = GradientsParams::from_grads(grads, &self.policy);
+        self.policy = self.opt_policy.step(cfg.lr_actor, self.policy.clone(), gp);
+        if let Some(d) = new_default {
+            self.default = Some(d);
+        }
+
+        // 5. Targets.
+        self.step += 1;
+        if self.step % cfg.target_period == 0 {
+            self.policy_target = self.policy.clone();
+            self.critic_target = self.critic.clone();
+        }
+        if scheme == Regularization::KlOldPolicy {
+            if self.step % cfg.old_policy_period == 0 {
+                self.default = Some(self.policy.clone());
+                self.default_target = Some(self.policy.clone());
+            }
+        } else if self.step % cfg.default_target_period == 0 {
+            self.default_target.clone_from(&self.default);
+        }
+        Ok(StepStats {
+            critic_loss: critic_value,
+            policy_loss: policy_value,
+            default_loss: if self.train_default { default_value } else { 0.0 },
+            mean_kl,
+            default_entropy,
+            policy_entropy,
+            q_target,
+        })
+    }
+
+    /// Serialises every network (online and target) to safetensors bytes, in a fixed order.
+    pub fn network_bytes(&self) -> Result<Vec<(String, Vec<u8>)>, LearnError> {
+        let mut out = vec![
+            ("policy".to_string(), module_bytes(&self.policy.valid())?),
+            ("policy_target".to_string(), module_bytes(&self.policy_target.valid())?),
+            ("critic".to_string(), module_bytes(&self.critic.valid())?),
+            ("critic_target".to_string(), module_bytes(&self.critic_target.valid())?),
+        ];
+        if let (Some(d), Some(dt)) = (&self.default, &self.default_target) {
+            out.push(("default".to_string(), module_bytes(&d.valid())?));
+            out.push(("default_target".to_string(), module_bytes(&dt.valid())?));
+        }
+        Ok(out)
+    }
+
+    /// Optimiser states as bytes, in a fixed order.
+    pub fn optimizer_bytes(&self) -> Result<Vec<(String, Vec<u8>)>, LearnError> {
+        let enc = |o: &ModuleOptimizer| o.into_bytes().map(|b| b.to_vec()).map_err(|e| LearnError::Weights(format!("{e:?}")));
+        Ok(vec![
+            ("opt_policy".into(), enc(&self.opt_policy)?),
+            ("opt_critic".into(), enc(&self.opt_critic)?),
+            ("opt_default".into(), enc(&self.opt_default)?),
+        ])
+    }
+
+    /// Restores networks and optimisers saved by [`Learner::network_bytes`] and
+    /// [`Learner::optimizer_bytes`] into a learner built with the same config.
+    pub fn restore(&mut self, parts: &std::collections::BTreeMap<String, Vec<u8>>) -> Result<(), LearnError> {
+        let get = |k: &str| parts.get(k).ok_or_else(|| LearnError::Weights(format!("checkpoint lacks `{k}`")));
+        let dev = self.device.clone();
+        let arch = self.policy_arch.clone();
+        self.policy = with_stable_ids(load_policy(&arch, get("policy")?, &dev)?, POLICY_IDS);
+        self.policy_target = with_stable_ids(load_policy(&arch, get("policy_target")?, &dev)?, POLICY_IDS);
+        let sizes = self.config.critic_sizes.clone();
+        self.critic = with_stable_ids(crate::weights::load_critic(&arch, &sizes, get("critic")?, &dev)?, CRITIC_IDS);
+        self.critic_target =
+            with_stable_ids(crate::weights::load_critic(&arch, &sizes, get("critic_target")?, &dev)?, CRITIC_IDS);
+        if let Some(darch) = self.default_arch.clone() {
+            // The old-policy scheme's "default" is a copy of the policy and keeps its ids.
+            let ids = if self.config.regularization == Regularization::KlOldPolicy { POLICY_IDS } else { DEFAULT_IDS };
+            self.default = Some(with_stable_ids(load_policy(&darch, get("default")?, &dev)?, ids));
+            self.default_target = Some(with_stable_ids(load_policy(&darch, get("default_target")?, &dev)?, ids));
+        }
+        let dec = |o: ModuleOptimizer, k: &str| -> Result<ModuleOptimizer, LearnError> {
+            let bytes = parts.get(k).ok_or_else(|| LearnError::Weights(format!("checkpoint lacks `{k}`")))?;
+            o.from_bytes(burn::tensor::Bytes::from_bytes_vec(bytes.clone())).map_err(|e| LearnError::Weights(format!("{k}: {e:?}")))
+        };
+        self.opt_policy = dec(adam(), "opt_policy")?;
+        self.opt_critic = dec(adam(), "opt_critic")?;
+        self.opt_default = dec(adam(), "opt_default")?;
+        Ok(())
+    }
+
+    /// The online default policy's weights (for publishing).
+    pub fn default_bytes(&self) -> Result<Option<Vec<u8>>, LearnError> {
+        self.default.as_ref().map(|d| module_bytes(&d.valid())).transpose()
+    }
+
+    /// The online policy's weights.
+    pub fn policy_bytes(&self) -> Result<Vec<u8>, LearnError> {
+        module_bytes(&self.policy.valid())
+    }
+}

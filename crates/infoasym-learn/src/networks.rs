@@ -1,0 +1,177 @@
+//! Networks (burn): the Gaussian policy (also the default policy π0) and the critic.
+//!
+//! The paper's appendix D: actor MLP (300, 200), critic MLP (400, 300) + linear readout, ELU
+//! everywhere, a one-layer ELU task encoder (50) on the `task` group, and a Gaussian head with
+//! mean = tanh(μ), σ = σ_min + (σ_max − σ_min)·sigmoid(·). The default policy has the actor's
+//! structure but reads only its information set; no parameters are shared. Tensor names match
+//! [`PolicyArchitecture::tensor_shapes`] so saved weights can be checked without burn.
+
+use burn::module::{Module, ModuleMapper, Param, ParamId};
+use burn::nn::{Initializer, Linear, LinearConfig};
+use burn::tensor::activation::{elu, sigmoid, tanh};
+use burn::tensor::{Device, Tensor};
+use infoasym_spec::PolicyArchitecture;
+
+/// Replaces the task slice of the input by its ELU encoding (or passes the input through).
+#[derive(Module, Debug)]
+pub struct Encoder {
+    /// The task encoder, when the input has a task group and the encoder is enabled.
+    pub task: Option<Linear>,
+    #[module(skip)]
+    slice: Option<(usize, usize)>,
+    #[module(skip)]
+    input_dim: usize,
+}
+
+impl Encoder {
+    fn new(arch: &PolicyArchitecture, device: &Device) -> Self {
+        let slice = arch.task_slice();
+        let task = slice.map(|(_, d)| LinearConfig::new(d, arch.task_encoder).init(device));
+        Encoder { task, slice, input_dim: arch.input_dim() }
+    }
+
+    /// `[N, input_dim]` → `[N, encoded_dim]`.
+    pub fn forward(&self, x: Tensor<2>) -> Tensor<2> {
+        match (&self.task, self.slice) {
+            (Some(enc), Some((off, d))) => {
+                let mut parts = Vec::with_capacity(3);
+                if off > 0 {
+                    parts.push(x.clone().narrow(1, 0, off));
+                }
+                parts.push(elu(enc.forward(x.clone().narrow(1, off, d)), 1.0));
+                let rest = self.input_dim - off - d;
+                if rest > 0 {
+                    parts.push(x.narrow(1, off + d, rest));
+                }
+                Tensor::cat(parts, 1)
+            }
+            _ => x,
+        }
+    }
+}
+
+/// A stack of ELU-activated linear layers.
+#[derive(Module, Debug)]
+pub struct Mlp {
+    /// The layers.
+    pub layers: Vec<Linear>,
+}
+
+impl Mlp {
+    fn new(input: usize, sizes: &[usize], device: &Device) -> Self {
+        let mut width = input;
+        let layers = sizes
+            .iter()
+            .map(|&h| {
+                let l = LinearConfig::new(width, h).init(device);
+                width = h;
+                l
+            })
+            .collect();
+        Mlp { layers }
+    }
+
+    /// ELU after every layer (acme's `activate_final=True`).
+    pub fn forward(&self, mut x: Tensor<2>) -> Tensor<2> {
+        for l in &self.layers {
+            x = elu(l.forward(x), 1.0);
+        }
+        x
+    }
+}
+
+/// A near-zero-initialised readout, so that initial means are ≈ 0 and σ ≈ (σ_min + σ_max)/2
+/// (acme's `VarianceScaling(1e-4)` head).
+fn small_linear(input: usize, output: usize, device: &Device) -> Linear {
+    LinearConfig::new(input, output)
+        .with_initializer(Initializer::Uniform { min: -1e-3, max: 1e-3 })
+        .init(device)
+}
+
+/// The Gaussian policy (actor or default policy).
+#[derive(Module, Debug)]
+pub struct GaussianPolicy {
+    /// Task encoder.
+    pub encoder: Encoder,
+    /// Hidden layers.
+    pub mlp: Mlp,
+    /// `2A` outputs: mean pre-activations, then σ pre-activations.
+    pub head: Linear,
+    #[module(skip)]
+    action_dim: usize,
+    #[module(skip)]
+    sigma_min: f32,
+    #[module(skip)]
+    sigma_max: f32,
+}
+
+impl GaussianPolicy {
+    /// Builds a freshly initialised policy for `arch`.
+    pub fn new(arch: &PolicyArchitecture, device: &Device) -> Self {
+        let encoder = Encoder::new(arch, device);
+        let mlp = Mlp::new(arch.encoded_dim(), &arch.hidden, device);
+        let last = arch.hidden.last().copied().unwrap_or(arch.encoded_dim());
+        GaussianPolicy {
+            encoder,
+            mlp,
+            head: small_linear(last, 2 * arch.action_dim, device),
+            action_dim: arch.action_dim,
+            sigma_min: arch.sigma_min,
+            sigma_max: arch.sigma_max,
+        }
+    }
+
+    /// `[N, input_dim]` → (mean `[N, A]`, σ `[N, A]`).
+    pub fn forward(&self, x: Tensor<2>) -> (Tensor<2>, Tensor<2>) {
+        let o = self.head.forward(self.mlp.forward(self.encoder.forward(x)));
+        let a = self.action_dim;
+        let mean = tanh(o.clone().narrow(1, 0, a));
+        let std = sigmoid(o.narrow(1, a, a)) * (self.sigma_max - self.sigma_min) + self.sigma_min;
+        (mean, std)
+    }
+}
+
+/// Q(x, a): encoder, concatenation with the (clipped) action, MLP, linear readout.
+#[derive(Module, Debug)]
+pub struct Critic {
+    /// Task encoder.
+    pub encoder: Encoder,
+    /// Hidden layers.
+    pub mlp: Mlp,
+    /// Scalar readout.
+    pub head: Linear,
+}
+
+impl Critic {
+    /// Builds a critic reading `arch.layout` plus `arch.action_dim` actions.
+    pub fn new(arch: &PolicyArchitecture, sizes: &[usize], device: &Device) -> Self {
+        let encoder = Encoder::new(arch, device);
+        let mlp = Mlp::new(arch.encoded_dim() + arch.action_dim, sizes, device);
+        let last = sizes.last().copied().unwrap_or(1);
+        Critic { encoder, mlp, head: small_linear(last, 1, device) }
+    }
+
+    /// `[N, input_dim]`, `[N, A]` → `[N, 1]`. Actions are clipped to [-1, 1] as the env does.
+    pub fn forward(&self, x: Tensor<2>, action: Tensor<2>) -> Tensor<2> {
+        let h = Tensor::cat(vec![self.encoder.forward(x), action.clamp(-1.0, 1.0)], 1);
+        self.head.forward(self.mlp.forward(h))
+    }
+}
+
+/// Re-numbers a module's parameters `base, base + 1, ...` in visiting order.
+///
+/// burn gives every parameter a random id and keys optimiser state by it; weights restored from a
+/// checkpoint into a fresh module would get new ids and silently lose the Adam moments. With
+/// stable ids per network, a restored optimiser state finds its parameters again (the
+/// resume-equals-uninterrupted test checks this).
+pub fn with_stable_ids<M: Module>(module: M, base: u64) -> M {
+    struct Renumber(u64);
+    impl ModuleMapper for Renumber {
+        fn map_float<const D: usize>(&mut self, param: Param<Tensor<D>>) -> Param<Tensor<D>> {
+            let (_, value, mapper) = param.consume();
+            self.0 += 1;
+            Param::from_mapped_value(ParamId::from(self.0), value, mapper)
+        }
+    }
+    module.map(&mut Renumber(base))
+}

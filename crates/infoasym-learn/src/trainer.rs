@@ -1,0 +1,344 @@
+//! The training loop: actors and learner, metrics, checkpoints, resume.
+//!
+//! Work is organised in *rounds*: every actor plays one episode with the policy snapshot taken at
+//! the start of the round (actors step their environments in parallel threads and share one
+//! batched forward pass); the learner takes one update per `env_steps_per_update` transitions as
+//! they arrive. Because snapshots change only between rounds and every random draw comes from
+//! seeded RNGs, a run is deterministic for any number of actors, and a checkpoint at a round
+//! boundary (networks, optimiser states, RNGs, counters, replay, metric offsets) resumes to
+//! exactly the curve of an uninterrupted run.
+//!
+//! Deviation from the paper's distributed setup: acting and learning alternate instead of running
+//! asynchronously, and snapshots are refreshed once per episode rather than every M steps.
+
+use crate::acting::Actor;
+use crate::adder::SequenceAdder;
+use crate::batch::Batch;
+use crate::checkpoint;
+use crate::config::{AgentConfig, RunConfig};
+use crate::learning::{Learner, LearnerSetup, StepStats};
+use crate::metrics::{MetricsLog, MetricsRow};
+use crate::replay::Replay;
+use crate::weights::LoadedDefault;
+use crate::LearnError;
+use infoasym_spec::{Env, PolicyArchitecture};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// What a run folder's `run.json` records.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct RunInfo {
+    /// Agent config.
+    pub agent: AgentConfig,
+    /// Run config.
+    pub run: RunConfig,
+    /// Caller-provided provenance: the resolved experiment and task specs, default lock, ...
+    pub provenance: serde_json::Value,
+    /// Actor architecture.
+    pub policy_arch: PolicyArchitecture,
+    /// Default-policy architecture.
+    pub default_arch: Option<PolicyArchitecture>,
+    /// Environment steps.
+    pub env_steps: u64,
+    /// Learner updates.
+    pub learner_steps: u64,
+    /// Episodes.
+    pub episodes: u64,
+    /// Whether the run reached `total_env_steps`.
+    pub finished: bool,
+    /// The last metrics row.
+    pub last_metrics: Option<MetricsRow>,
+}
+
+/// A training request.
+pub struct TrainRequest<'a, E: Env> {
+    /// Agent config.
+    pub agent: AgentConfig,
+    /// Run config.
+    pub run: RunConfig,
+    /// One environment per actor.
+    pub envs: Vec<E>,
+    /// Run folder.
+    pub out: PathBuf,
+    /// Continue from `out/checkpoint.bin`.
+    pub resume: bool,
+    /// A pretrained default for `frozen` / `finetune`.
+    pub loaded_default: Option<LoadedDefault>,
+    /// Recorded into `run.json`.
+    pub provenance: serde_json::Value,
+    /// Stop (as if killed, without a final checkpoint) after this many rounds: for tests.
+    pub stop_after_rounds: Option<u64>,
+    /// Called after every round (progress bars).
+    pub on_round: Option<&'a mut dyn FnMut(&MetricsRow)>,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct RngState {
+    seed: [u8; 32],
+    stream: u64,
+    word_pos: u128,
+}
+
+impl RngState {
+    fn of(rng: &ChaCha8Rng) -> Self {
+        RngState { seed: rng.get_seed(), stream: rng.get_stream(), word_pos: rng.get_word_pos() }
+    }
+
+    fn restore(&self) -> ChaCha8Rng {
+        let mut rng = ChaCha8Rng::from_seed(self.seed);
+        rng.set_stream(self.stream);
+        rng.set_word_pos(self.word_pos);
+        rng
+    }
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct LoopState {
+    config: String,
+    rounds: u64,
+    env_steps: u64,
+    episodes: u64,
+    metric_rows: usize,
+    pending_steps: usize,
+    learner_step: u64,
+    learner_rng: RngState,
+    actor_rng: RngState,
+}
+
+fn config_fingerprint(agent: &AgentConfig, run: &RunConfig) -> String {
+    let mut r = run.clone();
+    r.total_env_steps = 0; // a resumed run may extend its budget
+    serde_json::to_string(&(agent, r)).unwrap_or_default()
+}
+
+/// Trains and returns the run info written to `out/run.json`.
+pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError> {
+    let (agent, run) = (req.agent.clone(), req.run.clone());
+    if req.envs.is_empty() {
+        return Err(LearnError::Config("at least one actor (environment) is needed".into()));
+    }
+    std::fs::create_dir_all(&req.out).map_err(|e| LearnError::io(&req.out, e))?;
+    let obs_spec = req.envs[0].observation_spec().clone();
+    let action_dim = req.envs[0].action_spec().dim();
+    let obs_dim = obs_spec.dim();
+    let mut learner = Learner::new(
+        agent.clone(),
+        LearnerSetup { obs_spec: &obs_spec, action_dim, loaded_default: req.loaded_default.as_ref(), seed: run.seed },
+    )?;
+    let mut replay = Replay::new(run.replay_capacity);
+    let mut actor_rng = ChaCha8Rng::seed_from_u64(run.seed ^ 0xAC70);
+    let (mut rounds, mut env_steps, mut episodes, mut metric_rows, mut pending) = (0u64, 0u64, 0u64, 0usize, 0usize);
+    let ckpt_path = req.out.join("checkpoint.bin");
+    let fingerprint = config_fingerprint(&agent, &run);
+    if req.resume {
+        let parts = checkpoint::read(&ckpt_path)?;
+        let corrupt = |m: String| LearnError::Corrupt { what: "checkpoint", path: ckpt_path.clone(), message: m };
+        let state: LoopState = serde_json::from_slice(parts.get("state").ok_or_else(|| corrupt("no state".into()))?)
+            .map_err(|e| corrupt(e.to_string()))?;
+        if state.config != fingerprint {
+            return Err(LearnError::Config(format!(
+                "{} was written with a different agent/run config; resume with the same experiment (only the step budget may change)",
+                ckpt_path.display()
+            )));
+        }
+        learner.restore(&parts)?;
+        learner.step = state.learner_step;
+        learner.rng = state.learner_rng.restore();
+        actor_rng = state.actor_rng.restore();
+        let blob = parts.get("replay").ok_or_else(|| corrupt("no replay".into()))?;
+        replay = Replay::read_from(&mut blob.as_slice()).map_err(|e| corrupt(format!("replay: {e}")))?;
+        (rounds, env_steps, episodes, metric_rows, pending) =
+            (state.rounds, state.env_steps, state.episodes, state.metric_rows, state.pending_steps);
+    }
+    let log = MetricsLog::open(&req.out, metric_rows)?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(req.envs.len().min(std::thread::available_parallelism().map_or(1, |n| n.get())))
+        .build()
+        .map_err(|e| LearnError::Config(e.to_string()))?;
+    let mut last_row = None;
+
+    while env_steps < run.total_env_steps {
+        if req.stop_after_rounds.is_some_and(|r| rounds >= r) {
+            return Err(LearnError::Config(format!("stopped after {rounds} rounds (stop_after_rounds)")));
+        }
+        let started = Instant::now();
+        let actor = learner.actor();
+        let n = req.envs.len();
+        let mut obs: Vec<Vec<f32>> =
+            req.envs.iter_mut().enumerate().map(|(i, e)| e.reset(infoasym_envs_seed(run.seed, i, rounds))).collect();
+        let mut adders: Vec<SequenceAdder> = (0..n).map(|_| SequenceAdder::new(agent.unroll, obs_dim, action_dim)).collect();
+        let mut active = vec![true; n];
+        let (mut returns, mut successes) = (vec![0.0f32; n], vec![false; n]);
+        let (mut stats_sum, mut updates) = (StepStats::default(), 0u32);
+        let mut round_steps = 0u64;
+        let update_started = Instant::now();
+        let mut update_time = 0.0f64;
+        while active.iter().any(|&a| a) {
+            let idx: Vec<usize> = (0..n).filter(|&i| active[i]).collect();
+            let views: Vec<&[f32]> = idx.iter().map(|&i| obs[i].as_slice()).collect();
+            let acted = actor.act(&views, &mut actor_rng, false)?;
+            let mut jobs: Vec<(usize, &mut E)> = req.envs.iter_mut().enumerate().filter(|(i, _)| active[*i]).collect();
+            let results: Vec<_> = pool.install(|| {
+                jobs.par_iter_mut().zip(acted.par_iter()).map(|((_, env), a)| env.step(&a.action)).collect::<Vec<_>>()
+            });
+            for ((&i, a), r) in idx.iter().zip(&acted).zip(results) {
+                let r = r?;
+                returns[i] += r.reward;
+                successes[i] |= r.success;
+                if let Some(seq) = adders[i].add(&obs[i], &a.action, a.log_mu, r.reward, &r.obs, r.end) {
+                    replay.insert(seq);
+                }
+                if r.end.is_end() {
+                    active[i] = false;
+                    episodes += 1;
+                }
+                obs[i] = r.obs;
+                env_steps += 1;
+                round_steps += 1;
+                pending += 1;
+            }
+            while pending >= run.env_steps_per_update && replay.transitions() >= run.min_replay.max(1) {
+                pending -= run.env_steps_per_update;
+                let t0 = Instant::now();
+                let batch = {
+                    let seqs = replay.sample(agent.batch_size, &mut learner.rng);
+                    Batch::build(&seqs, obs_dim, action_dim, agent.discount, learner.policy_selector(), learner.default_selector())?
+                };
+                let s = learner.update(&batch)?;
+                update_time += t0.elapsed().as_secs_f64();
+                accumulate(&mut stats_sum, &s);
+                updates += 1;
+            }
+            if replay.transitions() < run.min_replay {
+                pending = pending.min(run.env_steps_per_update);
+            }
+        }
+        rounds += 1;
+        let _ = update_started;
+        let secs = started.elapsed().as_secs_f64().max(1e-9);
+        let u = updates.max(1) as f32;
+        let row = MetricsRow {
+            round: rounds,
+            env_steps,
+            learner_steps: learner.step,
+            transitions_processed: learner.step * (agent.batch_size * agent.unroll) as u64,
+            episodes,
+            episode_return: returns.iter().sum::<f32>() / n as f32,
+            success_rate: successes.iter().filter(|&&s| s).count() as f32 / n as f32,
+            mean_kl: stats_sum.mean_kl / u,
+            default_entropy: stats_sum.default_entropy / u,
+            policy_entropy: stats_sum.policy_entropy / u,
+            critic_loss: stats_sum.critic_loss / u,
+            policy_loss: stats_sum.policy_loss / u,
+            default_loss: stats_sum.default_loss / u,
+            q_target: stats_sum.q_target / u,
+            env_steps_per_second: (round_steps as f64 / (secs - update_time).max(1e-9)) as f32,
+            updates_per_second: if update_time > 0.0 { (updates as f64 / update_time) as f32 } else { 0.0 },
+        };
+        log.append(&row)?;
+        metric_rows += 1;
+        if let Some(cb) = req.on_round.as_mut() {
+            cb(&row);
+        }
+        last_row = Some(row);
+        let done = env_steps >= run.total_env_steps;
+        let stopping = req.stop_after_rounds.is_some_and(|r| rounds >= r);
+        if (done || rounds % run.checkpoint_every.max(1) == 0) && !stopping {
+            let state = LoopState {
+                config: fingerprint.clone(),
+                rounds,
+                env_steps,
+                episodes,
+                metric_rows,
+                pending_steps: pending,
+                learner_step: learner.step,
+                learner_rng: RngState::of(&learner.rng),
+                actor_rng: RngState::of(&actor_rng),
+            };
+            save_checkpoint(&ckpt_path, &learner, &replay, &state)?;
+        }
+    }
+    write_artifacts(&req.out, &learner)?;
+    let info = RunInfo {
+        agent,
+        run,
+        provenance: req.provenance.clone(),
+        policy_arch: learner.policy_arch.clone(),
+        default_arch: learner.default_arch.clone(),
+        env_steps,
+        learner_steps: learner.step,
+        episodes,
+        finished: true,
+        last_metrics: last_row.or_else(|| MetricsLog::read(&req.out).ok().and_then(|r| r.last().cloned())),
+    };
+    let json = serde_json::to_vec_pretty(&info).map_err(|e| LearnError::Config(e.to_string()))?;
+    checkpoint::atomic_write(&req.out.join("run.json"), &json)?;
+    Ok(info)
+}
+
+/// Episode seed of actor `i` in round `r` (SplitMix64, as the environments' vector stepping).
+fn infoasym_envs_seed(seed: u64, i: usize, r: u64) -> u64 {
+    let mut z = seed ^ (i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ r.wrapping_mul(0xD1B5_4A32_D192_ED03);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+fn accumulate(sum: &mut StepStats, s: &StepStats) {
+    sum.critic_loss += s.critic_loss;
+    sum.policy_loss += s.policy_loss;
+    sum.default_loss += s.default_loss;
+    sum.mean_kl += s.mean_kl;
+    sum.default_entropy += s.default_entropy;
+    sum.policy_entropy += s.policy_entropy;
+    sum.q_target += s.q_target;
+}
+
+fn save_checkpoint(path: &Path, learner: &Learner, replay: &Replay, state: &LoopState) -> Result<(), LearnError> {
+    let mut parts: BTreeMap<String, Vec<u8>> = learner.network_bytes()?.into_iter().collect();
+    parts.extend(learner.optimizer_bytes()?);
+    let mut blob = Vec::new();
+    replay.write_to(&mut blob).map_err(|e| LearnError::io(path, e))?;
+    parts.insert("replay".into(), blob);
+    parts.insert("state".into(), serde_json::to_vec(state).map_err(|e| LearnError::Config(e.to_string()))?);
+    checkpoint::write(path, &parts)
+}
+
+/// Writes `policy.safetensors` and (when present) `default.safetensors`.
+fn write_artifacts(out: &Path, learner: &Learner) -> Result<(), LearnError> {
+    checkpoint::atomic_write(&out.join("policy.safetensors"), &learner.policy_bytes()?)?;
+    if let Some(bytes) = learner.default_bytes()? {
+        checkpoint::atomic_write(&out.join("default.safetensors"), &bytes)?;
+    }
+    Ok(())
+}
+
+/// Reads a run folder's `run.json`.
+pub fn read_run_info(dir: &Path) -> Result<RunInfo, LearnError> {
+    let path = dir.join("run.json");
+    let text = std::fs::read(&path).map_err(|e| LearnError::io(&path, e))?;
+    serde_json::from_slice(&text).map_err(|e| LearnError::Corrupt { what: "run info", path: path.clone(), message: e.to_string() })
+}
+
+/// Loads a finished run's policy (and default policy) as actors for an environment with
+/// observation layout `obs_spec` (checked against the layouts the networks were trained on).
+pub fn load_run(dir: &Path, obs_spec: &infoasym_spec::ObservationSpec) -> Result<(RunInfo, Actor, Option<Actor>), LearnError> {
+    let info = read_run_info(dir)?;
+    let plain = burn::tensor::Device::flex();
+    let read = |name: &str| std::fs::read(dir.join(name)).map_err(|e| LearnError::io(dir.join(name), e));
+    let policy = crate::weights::load_policy(&info.policy_arch, &read("policy.safetensors")?, &plain)?;
+    let actor = Actor::new(policy, info.policy_arch.layout.check_against(obs_spec)?, plain.clone());
+    let default = match &info.default_arch {
+        Some(arch) if dir.join("default.safetensors").exists() => {
+            let net = crate::weights::load_policy(arch, &read("default.safetensors")?, &plain)?;
+            Some(Actor::new(net, arch.layout.check_against(obs_spec)?, plain.clone()))
+        }
+        _ => None,
+    };
+    Ok((info, actor, default))
+}

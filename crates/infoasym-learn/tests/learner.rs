@@ -1,0 +1,224 @@
+//! Learner behaviour on small, seeded budgets: distillation (eq. 4), learning, NaN handling,
+//! exact resume, frozen defaults and layout checks.
+
+use burn::module::Module;
+use burn::optim::{AdamConfig, GradientsParams};
+use burn::tensor::{Device, Tensor, TensorData};
+use infoasym_learn::config::{AgentConfig, DefaultMode, Regularization, RunConfig};
+use infoasym_learn::distributions::kl;
+use infoasym_learn::metrics::{MetricsLog, MetricsRow};
+use infoasym_learn::networks::GaussianPolicy;
+use infoasym_learn::testing::PointGoal;
+use infoasym_learn::trainer::{TrainRequest, train};
+use infoasym_learn::{LearnError, LoadedDefault};
+use infoasym_spec::{InfoSet, PolicyArchitecture};
+use rand::{Rng, SeedableRng};
+
+fn small_agent() -> AgentConfig {
+    AgentConfig {
+        actor_sizes: vec![32, 32],
+        critic_sizes: vec![64, 64],
+        default_sizes: vec![32, 32],
+        task_encoder: 8,
+        batch_size: 16,
+        unroll: 5,
+        discount: 0.9,
+        lr_actor: 1e-3,
+        lr_critic: 1e-3,
+        lr_default: 1e-3,
+        target_period: 20,
+        default_target_period: 20,
+        value_samples: 2,
+        alpha: 0.01,
+        ..AgentConfig::default()
+    }
+}
+
+fn small_run(total: u64) -> RunConfig {
+    RunConfig {
+        total_env_steps: total,
+        actors: 1,
+        env_steps_per_update: 2,
+        min_replay: 100,
+        replay_capacity: 100_000,
+        checkpoint_every: 5,
+        seed: 3,
+    }
+}
+
+fn request<'a>(agent: AgentConfig, run: RunConfig, out: &std::path::Path, envs: Vec<PointGoal>) -> TrainRequest<'a, PointGoal> {
+    TrainRequest {
+        agent,
+        run,
+        envs,
+        out: out.to_path_buf(),
+        resume: false,
+        loaded_default: None,
+        provenance: serde_json::json!({"test": true}),
+        stop_after_rounds: None,
+        on_round: None,
+    }
+}
+
+#[test]
+fn distilling_a_hidden_variable_gives_the_average_policy() {
+    // π(a | s, h) = N(0.5·h, 0.1) with h = ±1 hidden from π0, which sees only s. The minimiser of
+    // E_h KL[π ‖ π0] over Gaussians (eq. 4 within the family) matches moments: mean 0,
+    // σ² = 0.1² + 0.5² = 0.26.
+    let dev = Device::flex().autodiff();
+    dev.seed(1);
+    let spec = PointGoal::default();
+    let layout = InfoSet::parse("proprio").unwrap().resolve(infoasym_spec::Env::observation_spec(&spec)).unwrap().layout();
+    let arch = PolicyArchitecture { layout, action_dim: 1, hidden: vec![16], task_encoder: 0, sigma_min: 0.1, sigma_max: 1.0 };
+    let mut net = GaussianPolicy::new(&arch, &dev);
+    let mut opt = AdamConfig::new().init();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+    let n = 256;
+    for _ in 0..600 {
+        let s: Vec<f32> = (0..n * 2).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let h: Vec<f32> = (0..n).map(|_| if rng.random::<bool>() { 0.5 } else { -0.5 }).collect();
+        let x = Tensor::<2>::from_data(TensorData::new(s, [n, 2]), &dev);
+        let mu = Tensor::<2>::from_data(TensorData::new(h, [n, 1]), &dev);
+        let sd = Tensor::<2>::ones([n, 1], &dev) * 0.1;
+        let (m0, s0) = net.forward(x);
+        let loss = kl(mu, sd, m0, s0).mean();
+        let grads = GradientsParams::from_grads(loss.backward(), &net);
+        net = opt.step(3e-3, net, grads);
+    }
+    let probe = Tensor::<2>::from_data(TensorData::new(vec![0.3f32, -0.1, -0.7, 0.5], [2, 2]), &dev);
+    let (m, s) = net.valid().forward(probe.inner());
+    let m: Vec<f32> = m.into_data().try_to_vec().unwrap();
+    let s: Vec<f32> = s.into_data().try_to_vec().unwrap();
+    for (mi, si) in m.iter().zip(&s) {
+        assert!(mi.abs() < 0.05, "default mean {mi} should average the hidden goals to 0");
+        assert!((si - 0.26f32.sqrt()).abs() < 0.05, "default std {si} should be sqrt(0.26) = 0.51");
+    }
+}
+
+#[test]
+fn learns_to_reach_the_goal_on_the_fake_env() {
+    let dir = tempfile::tempdir().unwrap();
+    let info = train(request(small_agent(), small_run(6000), dir.path(), vec![PointGoal::default()])).unwrap();
+    let rows = MetricsLog::read(dir.path()).unwrap();
+    let early: f32 = rows[..20].iter().map(|r| r.episode_return).sum::<f32>() / 20.0;
+    let late: f32 = rows[rows.len() - 20..].iter().map(|r| r.episode_return).sum::<f32>() / 20.0;
+    assert!(late > early + 4.0, "return should improve clearly: early {early}, late {late}");
+    assert!(info.learner_steps > 2000);
+    assert!(rows.last().unwrap().mean_kl.is_finite());
+}
+
+fn deterministic(rows: &[MetricsRow]) -> Vec<MetricsRow> {
+    rows.iter()
+        .map(|r| MetricsRow { env_steps_per_second: 0.0, updates_per_second: 0.0, ..r.clone() })
+        .collect()
+}
+
+#[test]
+fn resume_after_kill_equals_the_uninterrupted_run() {
+    let whole = tempfile::tempdir().unwrap();
+    train(request(small_agent(), small_run(600), whole.path(), vec![PointGoal::default()])).unwrap();
+    let reference = deterministic(&MetricsLog::read(whole.path()).unwrap());
+
+    let split = tempfile::tempdir().unwrap();
+    let mut first = request(small_agent(), small_run(600), split.path(), vec![PointGoal::default()]);
+    first.stop_after_rounds = Some(13); // "killed" three rounds after the checkpoint at round 10
+    assert!(train(first).is_err());
+    assert_eq!(MetricsLog::read(split.path()).unwrap().len(), 13);
+    let mut second = request(small_agent(), small_run(600), split.path(), vec![PointGoal::default()]);
+    second.resume = true;
+    train(second).unwrap();
+    let resumed = deterministic(&MetricsLog::read(split.path()).unwrap());
+    assert_eq!(resumed.len(), reference.len());
+    assert_eq!(resumed, reference, "a killed and resumed run must reproduce the uninterrupted curve");
+    let csv = std::fs::read_to_string(split.path().join("metrics.csv")).unwrap();
+    assert_eq!(csv.lines().count(), reference.len() + 1, "CSV continues the same curve");
+    assert_eq!(
+        std::fs::read(whole.path().join("policy.safetensors")).unwrap(),
+        std::fs::read(split.path().join("policy.safetensors")).unwrap(),
+        "identical final weights, byte for byte"
+    );
+}
+
+#[test]
+fn nan_loss_stops_training_and_keeps_the_last_good_checkpoint() {
+    let dir = tempfile::tempdir().unwrap();
+    let env = PointGoal::with_nan_after(400);
+    let mut run = small_run(2000);
+    run.checkpoint_every = 1;
+    let err = train(request(small_agent(), run.clone(), dir.path(), vec![env])).unwrap_err();
+    assert!(matches!(err, LearnError::NonFinite { .. }), "{err}");
+    assert!(err.to_string().contains("last good checkpoint"));
+    let ck = infoasym_learn::checkpoint::read(&dir.path().join("checkpoint.bin")).expect("last good checkpoint is intact");
+    let state: serde_json::Value = serde_json::from_slice(&ck["state"]).unwrap();
+    assert!(state["env_steps"].as_u64().unwrap() <= 420);
+    // It resumes cleanly (and fails again only when the NaN comes back).
+    let mut again = request(small_agent(), run, dir.path(), vec![PointGoal::default()]);
+    again.resume = true;
+    train(again).unwrap();
+}
+
+#[test]
+fn frozen_default_is_loaded_checked_and_never_updated() {
+    // Pretrain a default with the method, then load it frozen into a new run.
+    let pre = tempfile::tempdir().unwrap();
+    let info = train(request(small_agent(), small_run(400), pre.path(), vec![PointGoal::default()])).unwrap();
+    let weights = std::fs::read(pre.path().join("default.safetensors")).unwrap();
+    let loaded = LoadedDefault { arch: info.default_arch.clone().unwrap(), weights: weights.clone(), source: "test@0.1.0".into() };
+
+    let dir = tempfile::tempdir().unwrap();
+    let agent = AgentConfig { default_mode: DefaultMode::Frozen, ..small_agent() };
+    let mut req = request(agent.clone(), small_run(400), dir.path(), vec![PointGoal::default()]);
+    req.loaded_default = Some(loaded.clone());
+    train(req).unwrap();
+    assert_eq!(std::fs::read(dir.path().join("default.safetensors")).unwrap(), weights, "frozen means frozen");
+
+    let dir2 = tempfile::tempdir().unwrap();
+    let agent = AgentConfig { default_mode: DefaultMode::Finetune, ..small_agent() };
+    let mut req = request(agent, small_run(400), dir2.path(), vec![PointGoal::default()]);
+    req.loaded_default = Some(loaded.clone());
+    train(req).unwrap();
+    assert_ne!(std::fs::read(dir2.path().join("default.safetensors")).unwrap(), weights, "finetune trains it");
+
+    // A default that needs a group the task lacks is refused with the difference spelled out.
+    let mut bad = loaded;
+    bad.arch.layout.groups[0].dim = 5;
+    let dir3 = tempfile::tempdir().unwrap();
+    let agent = AgentConfig { default_mode: DefaultMode::Frozen, ..small_agent() };
+    let mut req = request(agent, small_run(400), dir3.path(), vec![PointGoal::default()]);
+    req.loaded_default = Some(bad);
+    let err = train(req).unwrap_err().to_string();
+    assert!(err.contains("proprio differs"), "{err}");
+}
+
+#[test]
+fn every_regularisation_scheme_trains() {
+    for scheme in [
+        Regularization::EntropyBonus,
+        Regularization::EntropyRegularized,
+        Regularization::KlBonus,
+        Regularization::KlRegularized,
+        Regularization::KlOldPolicy,
+        Regularization::KlFlippedBonus,
+        Regularization::KlFlippedRegularized,
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let agent = AgentConfig { regularization: scheme, ..small_agent() };
+        let info = train(request(agent, small_run(300), dir.path(), vec![PointGoal::default()])).unwrap();
+        assert!(info.learner_steps > 50, "{scheme:?}");
+        let last = info.last_metrics.unwrap();
+        assert!(last.critic_loss.is_finite() && last.policy_loss.is_finite(), "{scheme:?}");
+        assert_eq!(scheme.uses_default() || scheme == Regularization::KlOldPolicy, last.mean_kl.is_finite(), "{scheme:?}");
+    }
+}
+
+#[test]
+fn two_actors_are_deterministic_too() {
+    let run = |dir: &std::path::Path| {
+        let mut r = small_run(400);
+        r.actors = 2;
+        train(request(small_agent(), r, dir, vec![PointGoal::default(), PointGoal::default()])).unwrap();
+        deterministic(&MetricsLog::read(dir).unwrap())
+    };
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    assert_eq!(run(a.path()), run(b.path()));
+}
