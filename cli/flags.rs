@@ -18,6 +18,10 @@ pub enum Command {
     /// Environments: list walkers and tasks, roll out a policy.
     #[command(subcommand)]
     Env(EnvCommand),
+    /// Train one seed of an experiment.
+    Train(TrainArgs),
+    /// Evaluate a run with mean actions; record trajectories and KL.
+    Eval(EvalArgs),
     /// Exact tabular oracle for KL-regularised RL.
     Oracle(OracleArgs),
 }
@@ -74,4 +78,70 @@ pub struct OracleArgs {
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
+}
+
+/// `infoasym train`
+#[derive(Debug, Args)]
+pub struct TrainArgs {
+    /// Experiment file (e.g. tasks/experiments/ball_shaped.toml).
+    pub experiment: PathBuf,
+    /// Run folder (default runs/<experiment>-seed<S>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Seed (default: the experiment's first seed).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Environment-step budget.
+    #[arg(long)]
+    pub steps: Option<u64>,
+    /// Parallel actors.
+    #[arg(long)]
+    pub actors: Option<usize>,
+    /// Continue a killed run from its checkpoint (same curves, appended).
+    #[arg(long)]
+    pub resume: bool,
+    #[command(flatten)]
+    pub default: DefaultArgs,
+    /// Registry (zoo folder or http(s) URL) to resolve --default in (default: ./zoo).
+    #[arg(long, default_value = "zoo")]
+    pub registry: String,
+    /// Cache folder for remote registries.
+    #[arg(long)]
+    pub cache: Option<PathBuf>,
+}
+
+/// Loading a pretrained default policy.
+#[derive(Debug, Args, Clone)]
+pub struct DefaultArgs {
+    /// Zoo reference: `name`, `name@1.2.0`, `name@^1`, `name@latest`.
+    #[arg(long = "default")]
+    pub reference: Option<String>,
+    /// How to use it.
+    #[arg(long = "default-mode", value_enum)]
+    pub mode: Option<DefaultModeArg>,
+}
+
+/// `--default-mode`.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum DefaultModeArg {
+    /// Loaded, never updated.
+    Frozen,
+    /// Loaded, then trained.
+    Finetune,
+}
+
+/// `infoasym eval`
+#[derive(Debug, Args)]
+pub struct EvalArgs {
+    /// Run folder.
+    pub run_dir: PathBuf,
+    /// Episodes.
+    #[arg(long, default_value_t = 10)]
+    pub episodes: usize,
+    /// Seed of the evaluation episodes.
+    #[arg(long, default_value_t = 1000)]
+    pub seed: u64,
+    /// Write per-step position and KL[π‖π0] to this CSV (and a PNG beside it).
+    #[arg(long)]
+    pub record: Option<PathBuf>,
 }

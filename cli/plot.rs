@@ -179,3 +179,39 @@ pub fn heatmaps(
     root.present().map_err(err)?;
     Ok(())
 }
+
+/// A line (e.g. a trajectory) plus marked points (targets), equal axes.
+pub fn scatter_and_line(path: &Path, title: &str, line: &Series, points: &[(f64, f64)]) -> anyhow::Result<()> {
+    let text = fonts();
+    let root = BitMapBackend::new(path, (640, 640)).into_drawing_area();
+    let err = |e: DrawingAreaErrorKind<_>| anyhow!("drawing {}: {e:?}", path.display());
+    root.fill(&WHITE).map_err(err)?;
+    let all: Vec<(f64, f64)> = line.points.iter().chain(points).copied().collect();
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for (x, y) in &all {
+        lo = lo.min(x.min(*y));
+        hi = hi.max(x.max(*y));
+    }
+    if !lo.is_finite() || hi <= lo {
+        (lo, hi) = (-1.0, 1.0);
+    }
+    let pad = (hi - lo) * 0.1 + 0.5;
+    let mut builder = ChartBuilder::on(&root);
+    builder.margin(15).x_label_area_size(if text { 35 } else { 5 }).y_label_area_size(if text { 45 } else { 5 });
+    if text {
+        builder.caption(title, ("sans-serif", 20));
+    }
+    let mut chart = builder.build_cartesian_2d(lo - pad..hi + pad, lo - pad..hi + pad).map_err(err)?;
+    let mut mesh = chart.configure_mesh();
+    if !text {
+        mesh.disable_x_axis().disable_y_axis();
+    }
+    mesh.draw().map_err(err)?;
+    chart.draw_series(LineSeries::new(line.points.iter().copied(), BLUE.stroke_width(2))).map_err(err)?;
+    if let Some(&start) = line.points.first() {
+        chart.draw_series(std::iter::once(Circle::new(start, 6, RED.filled()))).map_err(err)?;
+    }
+    chart.draw_series(points.iter().map(|&p| TriangleMarker::new(p, 9, GREEN.filled()))).map_err(err)?;
+    root.present().map_err(err)?;
+    Ok(())
+}

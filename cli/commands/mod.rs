@@ -1,7 +1,10 @@
 //! One file per subcommand.
 
 mod env;
+pub mod eval;
 mod oracle;
+mod train;
+pub mod zoo;
 
 use crate::flags::{Cli, Command};
 use std::process::ExitCode;
@@ -11,5 +14,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Command::Env(cmd) => env::run(cmd),
         Command::Oracle(args) => oracle::run(args),
+        Command::Train(args) => train::run(args),
+        Command::Eval(args) => eval::run(args),
     }
 }

@@ -368,7 +368,22 @@ impl Learner {
     }
 
     /// Serialises every network (online and target) to safetensors bytes, in a fixed order.
+    /// Non-finite parameters are an error: a checkpoint never stores a diverged network.
     pub fn network_bytes(&self) -> Result<Vec<(String, Vec<u8>)>, LearnError> {
+        let out = self.network_bytes_unchecked()?;
+        for (name, bytes) in &out {
+            crate::weights::check_finite(bytes).map_err(|value| LearnError::NonFinite { loss: "parameter", value, step: self.step })
+                .map_err(|e| match e {
+                    LearnError::NonFinite { value, step, .. } => LearnError::Weights(format!(
+                        "network `{name}` has a non-finite parameter ({value}) at learner step {step}; not checkpointed"
+                    )),
+                    other => other,
+                })?;
+        }
+        Ok(out)
+    }
+
+    fn network_bytes_unchecked(&self) -> Result<Vec<(String, Vec<u8>)>, LearnError> {
         let mut out = vec![
             ("policy".to_string(), module_bytes(&self.policy.valid())?),
             ("policy_target".to_string(), module_bytes(&self.policy_target.valid())?),

@@ -8,7 +8,7 @@
 
 use burn::module::{Module, ModuleMapper, Param, ParamId};
 use burn::nn::{Initializer, Linear, LinearConfig};
-use burn::tensor::activation::{elu, sigmoid, tanh};
+use burn::tensor::activation::{sigmoid, tanh};
 use burn::tensor::{Device, Tensor};
 use infoasym_spec::PolicyArchitecture;
 
@@ -38,7 +38,7 @@ impl Encoder {
                 if off > 0 {
                     parts.push(x.clone().narrow(1, 0, off));
                 }
-                parts.push(elu(enc.forward(x.clone().narrow(1, off, d)), 1.0));
+                parts.push(elu(enc.forward(x.clone().narrow(1, off, d))));
                 let rest = self.input_dim - off - d;
                 if rest > 0 {
                     parts.push(x.narrow(1, off + d, rest));
@@ -48,6 +48,16 @@ impl Encoder {
             _ => x,
         }
     }
+}
+
+/// ELU (α = 1) as relu(x) + exp(min(x, 0)) − 1.
+///
+/// burn's `elu` evaluates exp(x) on both branches and masks one: for x > 88 the masked branch is
+/// +inf in f32 and its zero gradient times inf is NaN, which silently poisoned every weight in a
+/// jumping-ball run (the kick's accelerometer spikes drive pre-activations that high). This form
+/// never overflows.
+pub fn elu(x: Tensor<2>) -> Tensor<2> {
+    x.clone().clamp_min(0.0) + x.clamp_max(0.0).exp() - 1.0
 }
 
 /// A stack of ELU-activated linear layers.
@@ -74,7 +84,7 @@ impl Mlp {
     /// ELU after every layer (acme's `activate_final=True`).
     pub fn forward(&self, mut x: Tensor<2>) -> Tensor<2> {
         for l in &self.layers {
-            x = elu(l.forward(x), 1.0);
+            x = elu(l.forward(x));
         }
         x
     }

@@ -57,3 +57,17 @@ pub fn load_critic(arch: &PolicyArchitecture, sizes: &[usize], bytes: &[u8], dev
     load_into(&mut critic, bytes, "critic")?;
     Ok(critic)
 }
+
+/// Returns the first non-finite f32 in safetensors `bytes`, if any.
+pub fn check_finite(bytes: &[u8]) -> Result<(), f32> {
+    let Ok(st) = safetensors::SafeTensors::deserialize(bytes) else { return Ok(()) };
+    for (_, view) in st.tensors() {
+        for c in view.data().chunks_exact(4) {
+            let v = f32::from_le_bytes([c[0], c[1], c[2], c[3]]);
+            if !v.is_finite() {
+                return Err(v);
+            }
+        }
+    }
+    Ok(())
+}

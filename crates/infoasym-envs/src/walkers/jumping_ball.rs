@@ -52,7 +52,9 @@ pub fn definition() -> WalkerDef {
             anchor: Vector::ZERO,
             joint: JointDef::Hinge { axis: Vector::Y, range: None },
             shapes: vec![ShapeDef::Ball { center: Vector::ZERO, radius: SHELL_RADIUS }],
-            damping: 0.05,
+            // Rolling friction of the shell's axle: caps the speed at gear/damping = 3 rad/s
+            // (≈ 0.9 m/s), so an 8 m arena is crossed in seconds but not overshot in one.
+            damping: 0.5,
             armature: 0.01,
         spring: 0.0,
         },
@@ -73,7 +75,7 @@ pub fn definition() -> WalkerDef {
         spec_version: 1,
         links,
         actuators: vec![
-            ActuatorDef { name: "roll", link: 5, gear: 6.0 },
+            ActuatorDef { name: "roll", link: 5, gear: 1.5 },
             ActuatorDef { name: "steer", link: 4, gear: 1.0 },
             ActuatorDef { name: "kick", link: 6, gear: 120.0 },
         ],
