@@ -24,6 +24,9 @@ pub enum Command {
     Eval(EvalArgs),
     /// Exact tabular oracle for KL-regularised RL.
     Oracle(OracleArgs),
+    /// The default-policy registry.
+    #[command(subcommand)]
+    Zoo(ZooCommand),
 }
 
 /// `infoasym env ...`
@@ -144,4 +147,110 @@ pub struct EvalArgs {
     /// Write per-step position and KL[π‖π0] to this CSV (and a PNG beside it).
     #[arg(long)]
     pub record: Option<PathBuf>,
+}
+
+/// `infoasym zoo ...`
+#[derive(Debug, Subcommand)]
+pub enum ZooCommand {
+    /// Releases in a registry.
+    List {
+        /// Zoo folder or http(s) URL.
+        #[arg(long, default_value = "zoo")]
+        registry: String,
+        /// Cache folder for remote registries.
+        #[arg(long)]
+        cache: Option<PathBuf>,
+    },
+    /// A release's manifest.
+    Show {
+        /// Reference.
+        reference: String,
+        /// Zoo folder or URL.
+        #[arg(long, default_value = "zoo")]
+        registry: String,
+        /// Cache folder.
+        #[arg(long)]
+        cache: Option<PathBuf>,
+    },
+    /// Re-hash and strictly re-parse releases; with --eval, re-run their evaluation protocol.
+    Verify {
+        /// Reference (or --all).
+        reference: Option<String>,
+        /// Every release in the index.
+        #[arg(long)]
+        all: bool,
+        /// Re-run the declared evaluation and compare with the recorded metrics.
+        #[arg(long)]
+        eval: bool,
+        /// Zoo folder or URL.
+        #[arg(long, default_value = "zoo")]
+        registry: String,
+        /// Cache folder.
+        #[arg(long)]
+        cache: Option<PathBuf>,
+    },
+    /// Publish a run's default policy.
+    Publish(PublishArgs),
+    /// Download and verify a release into the cache.
+    Pull {
+        /// Reference.
+        reference: String,
+        /// Registry URL.
+        #[arg(long)]
+        registry: String,
+        /// Cache folder.
+        #[arg(long)]
+        cache: Option<PathBuf>,
+    },
+    /// Forward pass from manifest + weights: prints {"mean": [...], "std": [...]}.
+    Infer {
+        /// Reference.
+        reference: String,
+        /// The selected observation (the manifest's input layout) as a JSON array.
+        #[arg(long)]
+        obs: String,
+        /// Zoo folder or URL.
+        #[arg(long, default_value = "zoo")]
+        registry: String,
+        /// Cache folder.
+        #[arg(long)]
+        cache: Option<PathBuf>,
+    },
+    /// Point an alias (e.g. `paper`) at a version; the history is kept.
+    Alias {
+        /// Release name.
+        name: String,
+        /// Alias.
+        alias: String,
+        /// Version.
+        version: String,
+        /// Zoo folder.
+        #[arg(long, default_value = "zoo")]
+        to: String,
+    },
+}
+
+/// `infoasym zoo publish`
+#[derive(Debug, Args)]
+pub struct PublishArgs {
+    /// Run folder (with run.json and default.safetensors).
+    pub run_dir: PathBuf,
+    /// Release name.
+    #[arg(long)]
+    pub name: String,
+    /// Semantic version.
+    #[arg(long)]
+    pub version: String,
+    /// Description.
+    #[arg(long, default_value = "")]
+    pub description: String,
+    /// Zoo folder or WebDAV URL.
+    #[arg(long, default_value = "zoo")]
+    pub to: String,
+    /// Episodes of the recorded evaluation.
+    #[arg(long, default_value_t = 5)]
+    pub eval_episodes: usize,
+    /// Cache folder (remote publishes stage here).
+    #[arg(long)]
+    pub cache: Option<PathBuf>,
 }

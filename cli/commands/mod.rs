@@ -16,5 +16,6 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Oracle(args) => oracle::run(args),
         Command::Train(args) => train::run(args),
         Command::Eval(args) => eval::run(args),
+        Command::Zoo(cmd) => zoo::run(cmd),
     }
 }

@@ -24,7 +24,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<ExitCode> {
     if let Some(n) = args.actors {
         exp.run.actors = n;
     }
-    let loaded = crate::commands::zoo::resolve_default(&args.default, exp, &args.registry, &args.cache)?;
+    let loaded = crate::commands::zoo::resolve_default(&args.default, exp, &args.registry, &args.cache, &resolved.task_spec)?;
     let out = args.out.clone().unwrap_or_else(|| {
         let stem = args.experiment.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
         std::path::PathBuf::from("runs").join(format!("{stem}-seed{}", exp.run.seed))

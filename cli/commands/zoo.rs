@@ -1,16 +1,91 @@
 //! `infoasym zoo ...` and the `--default` resolution used by `train`.
 
-use crate::flags::DefaultArgs;
+use crate::commands::eval::{evaluate, run_task_spec};
 use crate::experiment::ExperimentSpec;
+use crate::flags::{DefaultArgs, ZooCommand};
+use anyhow::{Context, bail};
+use infoasym_envs::{PhysicsEnv, TaskSpec};
 use infoasym_learn::LoadedDefault;
-use std::path::PathBuf;
+use infoasym_learn::acting::Actor;
+use infoasym_spec::Env;
+use infoasym_zoo::manifest::{ArchitectureRecord, Evaluation, Manifest, Normalization, Provenance, SCHEMA_VERSION, WeightsRecord, json_to_toml};
+use infoasym_zoo::remote::{RemoteZoo, default_cache};
+use infoasym_zoo::store::{LoadedRelease, PublishOutcome};
+use infoasym_zoo::{LocalZoo, Reference, ZooIndex, sha256_hex};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Duration;
+
+/// A local folder or an HTTP registry.
+pub enum Registry {
+    /// A zoo folder.
+    Local(LocalZoo),
+    /// A remote registry.
+    Remote(RemoteZoo),
+}
+
+impl Registry {
+    /// `http(s)://...` is remote, anything else a folder.
+    pub fn open(spec: &str, cache: &Option<PathBuf>) -> anyhow::Result<Self> {
+        if spec.starts_with("http://") || spec.starts_with("https://") {
+            let cache = cache.clone().unwrap_or_else(default_cache);
+            Ok(Registry::Remote(RemoteZoo::new(spec, cache, Duration::from_secs(10))?))
+        } else {
+            Ok(Registry::Local(LocalZoo::open(spec)))
+        }
+    }
+
+    fn index(&self) -> anyhow::Result<ZooIndex> {
+        Ok(match self {
+            Registry::Local(z) => z.index()?,
+            Registry::Remote(z) => z.index()?,
+        })
+    }
+
+    /// Resolves and verifies a release.
+    pub fn load(&self, r: &Reference) -> anyhow::Result<LoadedRelease> {
+        Ok(match self {
+            Registry::Local(z) => z.load(r)?,
+            Registry::Remote(z) => z.pull(r)?,
+        })
+    }
+}
+
+/// sha256 of a walker definition's canonical text.
+pub fn walker_hash(def: &infoasym_envs::walkers::WalkerDef) -> String {
+    sha256_hex(def.fingerprint().as_bytes())
+}
+
+/// Checks a release against the task it will regularise: walker, walker definition, layout.
+fn check_fits(rel: &LoadedRelease, task: &TaskSpec) -> anyhow::Result<()> {
+    let env = PhysicsEnv::new(task)?;
+    let m = &rel.manifest;
+    let who = format!("{}@{}", m.name, m.version);
+    if m.walker.name != task.walker.name() {
+        bail!("{who} was trained on walker `{}`; this task uses `{}`", m.walker.name, task.walker.name());
+    }
+    let here = walker_hash(env.walker_def());
+    if m.walker.definition_sha256 != here {
+        bail!(
+            "{who} was trained on {} definition {} (spec version {}); this build's is {} (spec version {}): physics or layout changed — retrain or use a matching release",
+            m.walker.name,
+            m.walker.definition_sha256,
+            m.walker.spec_version,
+            here,
+            env.walker_def().spec_version
+        );
+    }
+    m.architecture.policy.layout.check_against(env.observation_spec()).map_err(|e| anyhow::anyhow!("{who}: {e}"))?;
+    Ok(())
+}
 
 /// Resolves `--default` (or the experiment's `default`) to verified weights and a lock line.
 pub fn resolve_default(
     args: &DefaultArgs,
     exp: &mut ExperimentSpec,
-    _registry: &str,
-    _cache: &Option<PathBuf>,
+    registry: &str,
+    cache: &Option<PathBuf>,
+    task: &TaskSpec,
 ) -> anyhow::Result<Option<(LoadedDefault, String)>> {
     if let Some(mode) = args.mode {
         exp.agent.default_mode = match mode {
@@ -18,9 +93,199 @@ pub fn resolve_default(
             crate::flags::DefaultModeArg::Finetune => infoasym_learn::DefaultMode::Finetune,
         };
     }
-    let reference = args.reference.clone().or_else(|| exp.default.clone());
-    match reference {
-        None => Ok(None),
-        Some(r) => anyhow::bail!("loading {r}: the zoo is not wired yet"),
+    let Some(text) = args.reference.clone().or_else(|| exp.default.clone()) else { return Ok(None) };
+    if !matches!(exp.agent.default_mode, infoasym_learn::DefaultMode::Frozen | infoasym_learn::DefaultMode::Finetune) {
+        bail!("--default {text} needs --default-mode frozen|finetune (or default_mode in the experiment)");
     }
+    let r = Reference::parse(&text)?;
+    let rel = Registry::open(registry, cache)?.load(&r)?;
+    check_fits(&rel, task)?;
+    let lock = format!(
+        "# resolved by infoasym train; the weights loaded into this run\n[[default]]\nreference = \"{text}\"\nrelease = \"{}@{}\"\nsha256 = \"{}\"\nregistry = \"{registry}\"\n",
+        rel.release.name, rel.release.version, rel.release.sha256
+    );
+    exp.default = Some(text);
+    let source = format!("{}@{}", rel.release.name, rel.release.version);
+    Ok(Some((LoadedDefault { arch: rel.manifest.architecture.policy.clone(), weights: rel.weights, source }, lock)))
+}
+
+/// Runs a `zoo` subcommand.
+pub fn run(cmd: ZooCommand) -> anyhow::Result<ExitCode> {
+    match cmd {
+        ZooCommand::List { registry, cache } => {
+            let index = Registry::open(&registry, &cache)?.index()?;
+            println!("{:<20} {:<10} {:<14} {:<16} sha256", "name", "version", "walker", "info set");
+            for r in &index.releases {
+                println!("{:<20} {:<10} {:<14} {:<16} {}", r.name, r.version, r.walker, r.info_set, r.sha256);
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        ZooCommand::Show { reference, registry, cache } => {
+            let rel = Registry::open(&registry, &cache)?.load(&Reference::parse(&reference)?)?;
+            print!("{}", rel.manifest.to_toml()?);
+            Ok(ExitCode::SUCCESS)
+        }
+        ZooCommand::Verify { reference, all, eval, registry, cache } => verify(reference, all, eval, &registry, &cache),
+        ZooCommand::Publish(args) => publish(args),
+        ZooCommand::Pull { reference, registry, cache } => {
+            let rel = Registry::open(&registry, &cache)?.load(&Reference::parse(&reference)?)?;
+            println!("pulled {}@{} (sha256 {}), verified", rel.release.name, rel.release.version, rel.release.sha256);
+            Ok(ExitCode::SUCCESS)
+        }
+        ZooCommand::Infer { reference, obs, registry, cache } => {
+            let rel = Registry::open(&registry, &cache)?.load(&Reference::parse(&reference)?)?;
+            let obs: Vec<f32> = serde_json::from_str(&obs).context("--obs must be a JSON array of numbers")?;
+            let (mean, std) = infoasym_zoo::infer::infer(&rel.manifest, &rel.tensors, &obs)?;
+            println!("{}", serde_json::json!({ "mean": mean, "std": std }));
+            Ok(ExitCode::SUCCESS)
+        }
+        ZooCommand::Alias { name, alias, version, to } => {
+            let zoo = LocalZoo::open(&to);
+            zoo.set_alias(&name, &alias, &version, &now())?;
+            println!("{name}@{alias} -> {version}");
+            Ok(ExitCode::SUCCESS)
+        }
+    }
+}
+
+fn now() -> String {
+    let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
+    format!("{secs}")
+}
+
+/// The default policy of a release as an actor for `task`.
+fn default_actor(rel: &LoadedRelease, task: &TaskSpec) -> anyhow::Result<Actor> {
+    let env = PhysicsEnv::new(task)?;
+    let plain = burn_device();
+    let arch = &rel.manifest.architecture.policy;
+    let net = infoasym_learn::weights::load_policy(arch, &rel.weights, &plain)?;
+    Ok(Actor::new(net, arch.layout.check_against(env.observation_spec())?, plain))
+}
+
+fn burn_device() -> infoasym_learn::networks::PlainDevice {
+    infoasym_learn::networks::plain_device()
+}
+
+fn source_task(m: &Manifest) -> anyhow::Result<TaskSpec> {
+    let text = toml::to_string(&m.source_task)?;
+    Ok(TaskSpec::parse(&text, None)?)
+}
+
+fn verify(reference: Option<String>, all: bool, eval: bool, registry: &str, cache: &Option<PathBuf>) -> anyhow::Result<ExitCode> {
+    let reg = Registry::open(registry, cache)?;
+    let refs: Vec<Reference> = match (reference, all) {
+        (Some(r), false) => vec![Reference::parse(&r)?],
+        (None, true) => reg
+            .index()?
+            .releases
+            .iter()
+            .map(|r| Reference::parse(&format!("{}@{}", r.name, r.version)))
+            .collect::<Result<_, _>>()?,
+        _ => bail!("give a reference or --all"),
+    };
+    let mut failed = 0;
+    for r in refs {
+        match reg.load(&r) {
+            Ok(rel) => {
+                print!("{}@{}: sha256 and strict checks ok", rel.release.name, rel.release.version);
+                if eval {
+                    let m = &rel.manifest;
+                    let task = source_task(m)?;
+                    let actor = default_actor(&rel, &task)?;
+                    let rep = evaluate(&task, &actor, None, m.evaluation.episodes, m.evaluation.seed, None)?;
+                    let diff = (rep.mean_return - m.evaluation.mean_return).abs();
+                    let ok = diff <= m.evaluation.tolerance;
+                    print!(
+                        "; eval {} (recorded {}, |diff| {diff:.4}, tolerance {}): {}",
+                        rep.mean_return,
+                        m.evaluation.mean_return,
+                        m.evaluation.tolerance,
+                        if ok { "verified" } else { "MISMATCH" }
+                    );
+                    failed += usize::from(!ok);
+                }
+                println!();
+            }
+            Err(e) => {
+                println!("{r}: FAILED: {e:#}");
+                failed += 1;
+            }
+        }
+    }
+    if failed > 0 {
+        eprintln!("{failed} release(s) failed verification");
+        return Ok(ExitCode::from(1));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Builds the manifest for a finished run's default policy, running its evaluation protocol.
+pub fn manifest_for_run(run_dir: &Path, name: &str, version: &str, description: &str, episodes: usize) -> anyhow::Result<(Manifest, Vec<u8>)> {
+    let info = infoasym_learn::trainer::read_run_info(run_dir)?;
+    let arch = info.default_arch.clone().context("this run has no default policy to publish (entropy schemes train none)")?;
+    let weights = std::fs::read(run_dir.join("default.safetensors")).with_context(|| format!("reading {}/default.safetensors", run_dir.display()))?;
+    let task = run_task_spec(&info)?;
+    let env = PhysicsEnv::new(&task)?;
+    let plain = burn_device();
+    let net = infoasym_learn::weights::load_policy(&arch, &weights, &plain)?;
+    let actor = Actor::new(net, arch.layout.check_against(env.observation_spec())?, plain);
+    let seed = 1000;
+    let rep = evaluate(&task, &actor, None, episodes, seed, None)?;
+    let prov = &info.provenance;
+    let get_str = |k: &str| prov.get(k).and_then(|v| v.as_str()).unwrap_or("unknown").to_string();
+    let table = |v: Option<&serde_json::Value>| match v.and_then(json_to_toml) {
+        Some(toml::Value::Table(t)) => t,
+        _ => toml::Table::new(),
+    };
+    let def = env.walker_def();
+    let manifest = Manifest {
+        schema_version: SCHEMA_VERSION,
+        name: name.into(),
+        version: infoasym_zoo::reference::parse_version(version)?,
+        description: description.into(),
+        walker: infoasym_zoo::manifest::WalkerRecord {
+            name: def.name.into(),
+            spec_version: def.spec_version,
+            definition_sha256: walker_hash(def),
+        },
+        architecture: ArchitectureRecord::new(arch),
+        normalization: Normalization { kind: "none".into(), shift: vec![], scale: vec![] },
+        source_task: table(prov.get("task_spec")),
+        provenance: Provenance {
+            experiment: table(prov.get("experiment")),
+            seed: info.run.seed,
+            learner_steps: info.learner_steps,
+            env_steps: info.env_steps,
+            git_commit: get_str("git_commit"),
+            git_dirty: prov.get("git_dirty").and_then(|v| v.as_bool()).unwrap_or(true),
+            crate_versions: [("infoasym", env!("CARGO_PKG_VERSION")), ("burn", "0.22.1"), ("rapier3d", "0.36.1")]
+                .iter()
+                .map(|(a, b)| (a.to_string(), b.to_string()))
+                .collect(),
+            date: get_str("commit_date"),
+        },
+        evaluation: Evaluation {
+            protocol: "default policy acting alone, mean actions, on the source task; episode seeds from `seed`".into(),
+            episodes,
+            seed,
+            mean_return: rep.mean_return,
+            success_rate: rep.success_rate,
+            tolerance: (0.05 * rep.mean_return.abs()).max(0.5),
+        },
+        weights: WeightsRecord { file: "weights.safetensors".into(), bytes: weights.len() as u64, sha256: sha256_hex(&weights) },
+    };
+    Ok((manifest, weights))
+}
+
+fn publish(args: crate::flags::PublishArgs) -> anyhow::Result<ExitCode> {
+    let (manifest, weights) = manifest_for_run(&args.run_dir, &args.name, &args.version, &args.description, args.eval_episodes)?;
+    let outcome = match Registry::open(&args.to, &args.cache)? {
+        Registry::Local(z) => z.publish(&manifest, &weights)?,
+        Registry::Remote(z) => z.publish(&manifest, &weights)?,
+    };
+    match outcome {
+        PublishOutcome::Published => println!("published {}@{} to {} (sha256 {})", manifest.name, manifest.version, args.to, manifest.weights.sha256),
+        PublishOutcome::AlreadyPresent => println!("{}@{} is already published with these bytes; nothing changed", manifest.name, manifest.version),
+    }
+    Ok(ExitCode::SUCCESS)
 }

@@ -288,6 +288,12 @@ impl Learner {
         if !critic_value.is_finite() {
             return Err(LearnError::NonFinite { loss: "critic", value: critic_value, step: self.step });
         }
+        // Each loss is differentiated and applied before the next graph is built: burn frees
+        // autodiff graph nodes on `backward`, and a second loss whose graph was built before the
+        // first backward silently lost its gradients (a learned default then froze the actor).
+        let grads = critic_loss.backward();
+        let gp = GradientsParams::from_grads(grads, &self.critic);
+        let new_critic = self.opt_critic.step(cfg.lr_critic, self.critic.clone(), gp);
 
         // 3. Actor (SVG(0)) through the target critic, which takes no gradient itself.
         let (m, s) = self.policy.forward(xa.clone());
@@ -307,6 +313,9 @@ impl Learner {
         if !policy_value.is_finite() {
             return Err(LearnError::NonFinite { loss: "policy", value: policy_value, step: self.step });
         }
+        let grads = policy_loss.backward();
+        let gp = GradientsParams::from_grads(grads, &self.policy);
+        let new_policy = self.opt_policy.step(cfg.lr_actor, self.policy.clone(), gp);
 
         // 4. Default policy: distil π_O into π0_O.
         let mut default_value = 0.0;
@@ -331,13 +340,9 @@ impl Learner {
         }
         let _ = xd;
 
-        // Apply the three updates (all losses were computed from the pre-update networks).
-        let grads = critic_loss.backward();
-        let gp = GradientsParams::from_grads(grads, &self.critic);
-        self.critic = self.opt_critic.step(cfg.lr_critic, self.critic.clone(), gp);
-        let grads = policy_loss.backward();
-        let gp = GradientsParams::from_grads(grads, &self.policy);
-        self.policy = self.opt_policy.step(cfg.lr_actor, self.policy.clone(), gp);
+        // All losses were computed from the pre-update networks; now swap in the updates.
+        self.critic = new_critic;
+        self.policy = new_policy;
         if let Some(d) = new_default {
             self.default = Some(d);
         }

@@ -21,27 +21,52 @@ pub struct MetricsRow {
     /// Episodes finished so far.
     pub episodes: u64,
     /// Mean return of this round's episodes.
+    #[serde(with = "nullable_f32")]
     pub episode_return: f32,
     /// Fraction of this round's episodes with a success.
+    #[serde(with = "nullable_f32")]
     pub success_rate: f32,
     /// Mean KL[π‖π0] over this round's updates.
+    #[serde(with = "nullable_f32")]
     pub mean_kl: f32,
     /// Mean entropy of π0.
+    #[serde(with = "nullable_f32")]
     pub default_entropy: f32,
     /// Mean entropy of π.
+    #[serde(with = "nullable_f32")]
     pub policy_entropy: f32,
     /// Mean critic loss.
+    #[serde(with = "nullable_f32")]
     pub critic_loss: f32,
     /// Mean actor loss.
+    #[serde(with = "nullable_f32")]
     pub policy_loss: f32,
     /// Mean default-policy loss.
+    #[serde(with = "nullable_f32")]
     pub default_loss: f32,
     /// Mean Retrace target.
+    #[serde(with = "nullable_f32")]
     pub q_target: f32,
     /// Environment steps per second in this round (wall clock; not reproducible).
+    #[serde(with = "nullable_f32")]
     pub env_steps_per_second: f32,
     /// Learner updates per second in this round (wall clock; not reproducible).
+    #[serde(with = "nullable_f32")]
     pub updates_per_second: f32,
+}
+
+/// JSON has no NaN: metrics that do not apply (e.g. the KL of a run without a default policy)
+/// are written as `null` and read back as NaN.
+mod nullable_f32 {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &f32, s: S) -> Result<S::Ok, S::Error> {
+        if v.is_finite() { s.serialize_f32(*v) } else { s.serialize_none() }
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f32, D::Error> {
+        Ok(Option::<f32>::deserialize(d)?.unwrap_or(f32::NAN))
+    }
 }
 
 const CSV_HEADER: &str = "round,env_steps,learner_steps,transitions_processed,episodes,episode_return,success_rate,mean_kl,default_entropy,policy_entropy,critic_loss,policy_loss,default_loss,q_target,env_steps_per_second,updates_per_second";

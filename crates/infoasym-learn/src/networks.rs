@@ -12,6 +12,14 @@ use burn::tensor::activation::{sigmoid, tanh};
 use burn::tensor::{Device, Tensor};
 use infoasym_spec::PolicyArchitecture;
 
+/// The device type of inference snapshots.
+pub type PlainDevice = Device;
+
+/// The plain (no autodiff) CPU device actors and evaluators run on.
+pub fn plain_device() -> Device {
+    Device::flex()
+}
+
 /// Replaces the task slice of the input by its ELU encoding (or passes the input through).
 #[derive(Module, Debug)]
 pub struct Encoder {

@@ -208,6 +208,10 @@ fn every_regularisation_scheme_trains() {
         let last = info.last_metrics.unwrap();
         assert!(last.critic_loss.is_finite() && last.policy_loss.is_finite(), "{scheme:?}");
         assert_eq!(scheme.uses_default() || scheme == Regularization::KlOldPolicy, last.mean_kl.is_finite(), "{scheme:?}");
+        // Metrics without a value (NaN) survive the JSON round trip.
+        let rows = MetricsLog::read(dir.path()).unwrap();
+        assert_eq!(rows.last().unwrap().mean_kl.is_nan(), last.mean_kl.is_nan());
+        infoasym_learn::trainer::read_run_info(dir.path()).unwrap();
     }
 }
 
@@ -221,4 +225,50 @@ fn two_actors_are_deterministic_too() {
     };
     let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
     assert_eq!(run(a.path()), run(b.path()));
+}
+
+#[test]
+fn with_alpha_zero_the_default_policy_path_leaves_the_actor_untouched() {
+    //! Regression: a learned default must influence the actor only through α. With α = 0 (and
+    //! λ = 0) the KL-regularised learner and the entropy baseline must produce bit-identical
+    //! actors and critics from the same data.
+    use infoasym_learn::adder::SequenceAdder;
+    use infoasym_learn::batch::Batch;
+    use infoasym_learn::learning::{Learner, LearnerSetup};
+    use infoasym_learn::replay::Replay;
+    use infoasym_spec::Env;
+    let mut env = PointGoal::default();
+    let spec = env.observation_spec().clone();
+    let mut replay = Replay::new(10_000);
+    let mut adder = SequenceAdder::new(5, 4, 1);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    for ep in 0..20 {
+        let mut obs = env.reset(ep);
+        loop {
+            let a = vec![rng.random_range(-1.0..1.0)];
+            let r = env.step(&a).unwrap();
+            if let Some(s) = adder.add(&obs, &a, -0.5, r.reward, &r.obs, r.end) {
+                replay.insert(s);
+            }
+            obs = r.obs;
+            if r.end.is_end() {
+                break;
+            }
+        }
+    }
+    let run = |scheme: Regularization| {
+        let agent = AgentConfig { regularization: scheme, alpha: 0.0, entropy_bonus: 0.0, ..small_agent() };
+        let mut l = Learner::new(agent, LearnerSetup { obs_spec: &spec, action_dim: 1, loaded_default: None, seed: 9 }).unwrap();
+        let mut sample_rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        for _ in 0..30 {
+            let seqs = replay.sample(16, &mut sample_rng);
+            let b = Batch::build(&seqs, 4, 1, 0.9, l.policy_selector(), l.default_selector()).unwrap();
+            l.update(&b).unwrap();
+        }
+        let nets = l.network_bytes().unwrap();
+        (nets[0].1.clone(), nets[2].1.clone())
+    };
+    let baseline = run(Regularization::EntropyBonus);
+    assert_eq!(run(Regularization::KlRegularized), baseline, "kl_regularized with α = 0 must equal the baseline");
+    assert_eq!(run(Regularization::KlBonus), baseline, "kl_bonus with α = 0 must equal the baseline");
 }

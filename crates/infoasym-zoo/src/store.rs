@@ -1,0 +1,320 @@
+//! The local zoo: `<root>/<name>/<version>/{manifest.toml, weights.safetensors}`, plus
+//! `<root>/index.toml` (every release with its sha256s) and `<root>/aliases.toml` (append-only
+//! alias history). The same layout is served over HTTP by [`crate::remote`].
+//!
+//! Publishing is atomic: files are written into a temporary folder, fsynced and renamed into
+//! place, and the index is rewritten (temp + fsync + rename) last — readers only see releases in
+//! the index, so a publish killed at any point leaves the zoo as before or fully updated.
+//! Releases are immutable: the same bytes again is a no-op, different bytes are refused.
+
+use crate::manifest::Manifest;
+use crate::reference::{Reference, Selector, parse_version, validate_name};
+use crate::strict::{self, Tensor};
+use crate::{ZooError, sha256_hex};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// Manifest file name inside a release folder.
+pub const MANIFEST: &str = "manifest.toml";
+/// Weights file name inside a release folder.
+pub const WEIGHTS: &str = "weights.safetensors";
+
+/// One release in the index.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Release {
+    /// Name.
+    pub name: String,
+    /// Version.
+    pub version: String,
+    /// sha256 of `weights.safetensors`.
+    pub sha256: String,
+    /// sha256 of `manifest.toml`.
+    pub manifest_sha256: String,
+    /// Walker.
+    pub walker: String,
+    /// Information set, e.g. `proprio+box`.
+    pub info_set: String,
+}
+
+/// One alias assignment (the history is append-only; the last one per name+alias wins).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AliasEntry {
+    /// Release name.
+    pub name: String,
+    /// Alias.
+    pub alias: String,
+    /// Version it points to.
+    pub version: String,
+    /// When it was set (RFC 3339 or seconds since the epoch).
+    pub date: String,
+}
+
+/// `index.toml`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ZooIndex {
+    /// Index schema version.
+    #[serde(default = "one")]
+    pub schema_version: u32,
+    /// Releases.
+    #[serde(default, rename = "release")]
+    pub releases: Vec<Release>,
+}
+
+/// `aliases.toml`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AliasHistory {
+    /// Every assignment ever made, in order.
+    #[serde(default, rename = "alias")]
+    pub entries: Vec<AliasEntry>,
+}
+
+fn one() -> u32 {
+    1
+}
+
+impl ZooIndex {
+    /// Parses index text.
+    pub fn parse(text: &str, file: &str) -> Result<Self, ZooError> {
+        toml::from_str(text).map_err(|e| ZooError::BadManifest { file: file.into(), why: e.to_string() })
+    }
+
+    /// Resolves a reference against this index and `aliases`.
+    pub fn resolve(&self, r: &Reference, aliases: &AliasHistory, registry: &str) -> Result<Release, ZooError> {
+        let mut candidates: Vec<(semver::Version, &Release)> = self
+            .releases
+            .iter()
+            .filter(|rel| rel.name == r.name)
+            .filter_map(|rel| semver::Version::parse(&rel.version).ok().map(|v| (v, rel)))
+            .collect();
+        candidates.sort_by(|a, b| a.0.cmp(&b.0));
+        let not_found = || ZooError::NotFound {
+            reference: r.to_string(),
+            registry: registry.into(),
+            available: if candidates.is_empty() {
+                format!("no releases named {}", r.name)
+            } else {
+                candidates.iter().map(|(v, _)| v.to_string()).collect::<Vec<_>>().join(", ")
+            },
+        };
+        let pick = match &r.selector {
+            Selector::Latest => candidates.last().map(|c| c.1),
+            Selector::Exact(v) => candidates.iter().find(|c| &c.0 == v).map(|c| c.1),
+            Selector::Range(req) => candidates.iter().rev().find(|c| req.matches(&c.0)).map(|c| c.1),
+            Selector::Alias(a) => {
+                let target = aliases.entries.iter().rev().find(|e| e.name == r.name && &e.alias == a).map(|e| e.version.clone());
+                match target {
+                    Some(v) => candidates.iter().find(|c| c.0.to_string() == v).map(|c| c.1),
+                    None if a == "latest" => candidates.last().map(|c| c.1),
+                    None => None,
+                }
+            }
+        };
+        pick.cloned().ok_or_else(not_found)
+    }
+}
+
+/// A release read and verified: manifest, raw weight bytes, parsed tensors.
+#[derive(Debug, Clone)]
+pub struct LoadedRelease {
+    /// The index entry.
+    pub release: Release,
+    /// The manifest.
+    pub manifest: Manifest,
+    /// The exact weight bytes (sha256-verified).
+    pub weights: Vec<u8>,
+    /// The strictly parsed tensors.
+    pub tensors: BTreeMap<String, Tensor>,
+}
+
+/// What a publish did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PublishOutcome {
+    /// A new release was added.
+    Published,
+    /// The same bytes were already published under that version: nothing changed.
+    AlreadyPresent,
+}
+
+/// Verifies manifest and weights bytes of `release` and parses the weights strictly.
+pub fn verify_release(release: &Release, manifest_bytes: &[u8], weights: Vec<u8>, label: &str) -> Result<LoadedRelease, ZooError> {
+    let msha = sha256_hex(manifest_bytes);
+    if msha != release.manifest_sha256 {
+        return Err(ZooError::HashMismatch { file: format!("{label}/{MANIFEST}"), expected: release.manifest_sha256.clone(), actual: msha });
+    }
+    let text = std::str::from_utf8(manifest_bytes).map_err(|_| ZooError::BadManifest { file: label.into(), why: "not UTF-8".into() })?;
+    let manifest = Manifest::parse(text, &format!("{label}/{MANIFEST}"))?;
+    let wsha = sha256_hex(&weights);
+    for expected in [&release.sha256, &manifest.weights.sha256] {
+        if &wsha != expected {
+            return Err(ZooError::HashMismatch { file: format!("{label}/{WEIGHTS}"), expected: expected.clone(), actual: wsha });
+        }
+    }
+    if weights.len() as u64 != manifest.weights.bytes {
+        return Err(ZooError::BadWeights {
+            file: format!("{label}/{WEIGHTS}"),
+            why: format!("{} bytes, manifest says {}", weights.len(), manifest.weights.bytes),
+        });
+    }
+    let tensors = strict::load(&weights, &manifest.architecture.policy.tensor_shapes(), &format!("{label}/{WEIGHTS}"))?;
+    Ok(LoadedRelease { release: release.clone(), manifest, weights, tensors })
+}
+
+/// Writes `bytes` to `path` atomically (temp file in the same folder, fsync, rename).
+pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<(), ZooError> {
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
+    let res = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)?;
+        sync_dir(dir);
+        Ok(())
+    })();
+    res.map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        ZooError::io(path, e)
+    })
+}
+
+fn sync_dir(dir: &Path) {
+    if let Ok(d) = std::fs::File::open(dir) {
+        let _ = d.sync_all();
+    }
+}
+
+/// A zoo in a local folder.
+#[derive(Debug, Clone)]
+pub struct LocalZoo {
+    root: PathBuf,
+}
+
+impl LocalZoo {
+    /// A zoo rooted at `root` (it need not exist until the first publish).
+    pub fn open(root: impl Into<PathBuf>) -> Self {
+        LocalZoo { root: root.into() }
+    }
+
+    /// The root folder.
+    pub fn root(&self) -> &Path {
+        &self.root
+    }
+
+    /// Reads the index (an absent index is an empty zoo).
+    pub fn index(&self) -> Result<ZooIndex, ZooError> {
+        let p = self.root.join("index.toml");
+        match std::fs::read_to_string(&p) {
+            Ok(t) => ZooIndex::parse(&t, &p.display().to_string()),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(ZooIndex { schema_version: 1, releases: vec![] }),
+            Err(e) => Err(ZooError::io(p, e)),
+        }
+    }
+
+    /// Reads the alias history.
+    pub fn aliases(&self) -> Result<AliasHistory, ZooError> {
+        let p = self.root.join("aliases.toml");
+        match std::fs::read_to_string(&p) {
+            Ok(t) => toml::from_str(&t).map_err(|e| ZooError::BadManifest { file: p.display().to_string(), why: e.to_string() }),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(AliasHistory::default()),
+            Err(e) => Err(ZooError::io(p, e)),
+        }
+    }
+
+    /// Resolves a reference to a release.
+    pub fn resolve(&self, r: &Reference) -> Result<Release, ZooError> {
+        self.index()?.resolve(r, &self.aliases()?, &self.root.display().to_string())
+    }
+
+    fn release_dir(&self, name: &str, version: &str) -> PathBuf {
+        self.root.join(name).join(version)
+    }
+
+    /// Loads and fully verifies a release (every load re-hashes; sizes and names are never trusted).
+    pub fn load(&self, r: &Reference) -> Result<LoadedRelease, ZooError> {
+        let rel = self.resolve(r)?;
+        self.load_release(&rel)
+    }
+
+    /// Loads and verifies a specific index entry.
+    pub fn load_release(&self, rel: &Release) -> Result<LoadedRelease, ZooError> {
+        let dir = self.release_dir(&rel.name, &rel.version);
+        let m = std::fs::read(dir.join(MANIFEST)).map_err(|e| ZooError::io(dir.join(MANIFEST), e))?;
+        let w = std::fs::read(dir.join(WEIGHTS)).map_err(|e| ZooError::io(dir.join(WEIGHTS), e))?;
+        verify_release(rel, &m, w, &dir.display().to_string())
+    }
+
+    /// Publishes `manifest` + `weights` (the manifest's weights record must describe them).
+    pub fn publish(&self, manifest: &Manifest, weights: &[u8]) -> Result<PublishOutcome, ZooError> {
+        let (name, version) = (manifest.name.clone(), manifest.version.to_string());
+        validate_name(&name)?;
+        parse_version(&version)?;
+        let sha = sha256_hex(weights);
+        if manifest.weights.sha256 != sha || manifest.weights.bytes != weights.len() as u64 {
+            return Err(ZooError::HashMismatch { file: "weights to publish".into(), expected: manifest.weights.sha256.clone(), actual: sha });
+        }
+        strict::load(weights, &manifest.architecture.policy.tensor_shapes(), "weights to publish")?;
+        let manifest_text = manifest.to_toml()?;
+        let mut index = self.index()?;
+        if let Some(existing) = index.releases.iter().find(|r| r.name == name && r.version == version) {
+            if existing.sha256 == sha {
+                return Ok(PublishOutcome::AlreadyPresent);
+            }
+            return Err(ZooError::Immutable { name, version, existing: existing.sha256.clone() });
+        }
+        let parent = self.root.join(&name);
+        std::fs::create_dir_all(&parent).map_err(|e| ZooError::io(&parent, e))?;
+        let final_dir = self.release_dir(&name, &version);
+        let tmp = parent.join(format!(".tmp-{version}-{}", std::process::id()));
+        let write_tmp = || -> std::io::Result<()> {
+            let _ = std::fs::remove_dir_all(&tmp);
+            std::fs::create_dir(&tmp)?;
+            for (file, bytes) in [(WEIGHTS, weights), (MANIFEST, manifest_text.as_bytes())] {
+                let mut f = std::fs::File::create(tmp.join(file))?;
+                f.write_all(bytes)?;
+                f.sync_all()?;
+            }
+            sync_dir(&tmp);
+            // A folder left by a publish killed before its index write is not a release: replace it.
+            if final_dir.exists() {
+                std::fs::remove_dir_all(&final_dir)?;
+            }
+            std::fs::rename(&tmp, &final_dir)?;
+            sync_dir(&parent);
+            Ok(())
+        };
+        if let Err(e) = write_tmp() {
+            let _ = std::fs::remove_dir_all(&tmp);
+            return Err(ZooError::io(&final_dir, e));
+        }
+        index.releases.push(Release {
+            name,
+            version,
+            sha256: sha,
+            manifest_sha256: sha256_hex(manifest_text.as_bytes()),
+            walker: manifest.walker.name.clone(),
+            info_set: manifest.architecture.policy.layout.info_set().map(|s| s.to_string()).unwrap_or_default(),
+        });
+        index.releases.sort_by(|a, b| (a.name.as_str(), semver::Version::parse(&a.version).ok()).cmp(&(b.name.as_str(), semver::Version::parse(&b.version).ok())));
+        let text = toml::to_string(&index).map_err(|e| ZooError::BadManifest { file: "index.toml".into(), why: e.to_string() })?;
+        atomic_write(&self.root.join("index.toml"), text.as_bytes())?;
+        Ok(PublishOutcome::Published)
+    }
+
+    /// Points `name@alias` at `version` (appends to the history; versions never move).
+    pub fn set_alias(&self, name: &str, alias: &str, version: &str, date: &str) -> Result<(), ZooError> {
+        validate_name(alias)?;
+        let r = Reference { name: name.into(), selector: Selector::Exact(parse_version(version)?) };
+        self.resolve(&r)?;
+        let mut hist = self.aliases()?;
+        hist.entries.push(AliasEntry { name: name.into(), alias: alias.into(), version: version.into(), date: date.into() });
+        let text = toml::to_string(&hist).map_err(|e| ZooError::BadManifest { file: "aliases.toml".into(), why: e.to_string() })?;
+        atomic_write(&self.root.join("aliases.toml"), text.as_bytes())
+    }
+}

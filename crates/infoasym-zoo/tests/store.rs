@@ -1,0 +1,165 @@
+//! The local zoo: publish, resolve, verify, immutability, atomicity, aliases, hostile input.
+
+mod common;
+
+use common as fixtures;
+use common::{manifest, weights};
+use infoasym_zoo::store::PublishOutcome;
+use infoasym_zoo::{LocalZoo, Reference, ZooError};
+
+fn zoo_with(versions: &[&str]) -> (tempfile::TempDir, LocalZoo) {
+    let dir = tempfile::tempdir().unwrap();
+    let zoo = LocalZoo::open(dir.path());
+    for (i, v) in versions.iter().enumerate() {
+        let w = weights(1.0 + i as f32);
+        assert_eq!(zoo.publish(&manifest("mb-box", v, &w), &w).unwrap(), PublishOutcome::Published);
+    }
+    (dir, zoo)
+}
+
+#[test]
+fn publish_then_resolve_by_semver_and_load_verified() {
+    let (_d, zoo) = zoo_with(&["1.0.0", "1.2.0", "2.0.0"]);
+    let v = |r: &str| zoo.resolve(&Reference::parse(r).unwrap()).unwrap().version;
+    assert_eq!(v("mb-box"), "2.0.0");
+    assert_eq!(v("mb-box@^1"), "1.2.0");
+    assert_eq!(v("mb-box@1.0.0"), "1.0.0");
+    assert_eq!(v("mb-box@latest"), "2.0.0");
+    let err = zoo.resolve(&Reference::parse("mb-box@^3").unwrap()).unwrap_err().to_string();
+    assert!(err.contains("1.0.0, 1.2.0, 2.0.0"), "{err}");
+    let rel = zoo.load(&Reference::parse("mb-box@1.2.0").unwrap()).unwrap();
+    assert_eq!(rel.weights, weights(2.0));
+    assert_eq!(rel.tensors.len(), fixtures::arch().tensor_shapes().len());
+}
+
+#[test]
+fn same_weights_same_bytes_same_sha() {
+    assert_eq!(weights(1.0), weights(1.0));
+    assert_eq!(infoasym_zoo::sha256_hex(&weights(1.0)), infoasym_zoo::sha256_hex(&weights(1.0)));
+}
+
+#[test]
+fn releases_are_immutable() {
+    let (_d, zoo) = zoo_with(&["1.0.0"]);
+    let same = weights(1.0);
+    assert_eq!(zoo.publish(&manifest("mb-box", "1.0.0", &same), &same).unwrap(), PublishOutcome::AlreadyPresent);
+    let other = weights(5.0);
+    let err = zoo.publish(&manifest("mb-box", "1.0.0", &other), &other).unwrap_err();
+    assert!(matches!(err, ZooError::Immutable { .. }), "{err}");
+    assert_eq!(zoo.load(&Reference::parse("mb-box@1.0.0").unwrap()).unwrap().weights, same, "nothing changed");
+}
+
+#[test]
+fn tampered_bytes_and_manifests_are_refused_with_names_and_hashes() {
+    let (d, zoo) = zoo_with(&["1.0.0"]);
+    let wpath = d.path().join("mb-box/1.0.0/weights.safetensors");
+    let mut bytes = std::fs::read(&wpath).unwrap();
+    let last = bytes.len() - 1;
+    bytes[last] ^= 0x40;
+    std::fs::write(&wpath, &bytes).unwrap();
+    let err = zoo.load(&Reference::parse("mb-box").unwrap()).unwrap_err().to_string();
+    assert!(err.contains("weights.safetensors") && err.contains("expected") && err.contains("got"), "{err}");
+    let (d, zoo) = zoo_with(&["1.0.0"]);
+    let mpath = d.path().join("mb-box/1.0.0/manifest.toml");
+    let text = std::fs::read_to_string(&mpath).unwrap().replace("test release", "evil release");
+    std::fs::write(&mpath, text).unwrap();
+    assert!(zoo.load(&Reference::parse("mb-box").unwrap()).unwrap_err().to_string().contains("manifest.toml"));
+}
+
+#[test]
+fn unknown_schema_versions_are_refused() {
+    let w = weights(1.0);
+    let text = manifest("a", "1.0.0", &w).to_toml().unwrap().replace("schema_version = 1", "schema_version = 7");
+    let err = infoasym_zoo::Manifest::parse(&text, "m.toml").unwrap_err().to_string();
+    assert!(err.contains("schema_version 7 is not supported"), "{err}");
+}
+
+#[test]
+fn bad_names_and_versions_are_refused_before_anything_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let zoo = LocalZoo::open(dir.path());
+    let w = weights(1.0);
+    for name in ["../escape", "a/b", "ctl\u{1b}", "Caps"] {
+        let mut m = manifest("ok", "1.0.0", &w);
+        m.name = name.into();
+        assert!(zoo.publish(&m, &w).is_err(), "{name:?}");
+    }
+    assert!(infoasym_zoo::reference::parse_version("1.0").is_err(), "a release version must be full semver");
+    assert!(Reference::parse("ok@=>1").is_err());
+    let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert!(left.is_empty(), "nothing written, found {left:?}");
+}
+
+#[test]
+fn weights_not_matching_the_architecture_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let zoo = LocalZoo::open(dir.path());
+    let w = weights(1.0);
+    let mut m = manifest("ok", "1.0.0", &w);
+    m.architecture.policy.hidden = vec![5];
+    let err = zoo.publish(&m, &w).unwrap_err().to_string();
+    assert!(err.contains("shape"), "{err}");
+}
+
+#[test]
+fn a_publish_killed_before_the_index_write_is_invisible_and_recoverable() {
+    let (d, zoo) = zoo_with(&["1.0.0"]);
+    // Simulate a kill after the release folder was renamed in but before the index was written.
+    let w = weights(9.0);
+    std::fs::create_dir_all(d.path().join("mb-box/1.1.0")).unwrap();
+    std::fs::write(d.path().join("mb-box/1.1.0/weights.safetensors"), &w[..10]).unwrap();
+    assert_eq!(zoo.resolve(&Reference::parse("mb-box").unwrap()).unwrap().version, "1.0.0", "readers only trust the index");
+    assert_eq!(zoo.publish(&manifest("mb-box", "1.1.0", &w), &w).unwrap(), PublishOutcome::Published);
+    assert_eq!(zoo.load(&Reference::parse("mb-box@1.1.0").unwrap()).unwrap().weights, w);
+    // And leftovers of temp files never show up as releases.
+    assert!(std::fs::read_dir(d.path().join("mb-box")).unwrap().all(|e| !e.unwrap().file_name().to_string_lossy().starts_with(".tmp")));
+}
+
+#[test]
+fn aliases_move_with_history_and_versions_never_move() {
+    let (d, zoo) = zoo_with(&["1.0.0", "1.1.0"]);
+    zoo.set_alias("mb-box", "paper", "1.0.0", "t1").unwrap();
+    assert_eq!(zoo.resolve(&Reference::parse("mb-box@paper").unwrap()).unwrap().version, "1.0.0");
+    zoo.set_alias("mb-box", "paper", "1.1.0", "t2").unwrap();
+    assert_eq!(zoo.resolve(&Reference::parse("mb-box@paper").unwrap()).unwrap().version, "1.1.0");
+    assert_eq!(zoo.aliases().unwrap().entries.len(), 2, "append-only history");
+    assert!(zoo.set_alias("mb-box", "paper", "9.9.9", "t3").is_err(), "aliases point at existing versions only");
+    let text = std::fs::read_to_string(d.path().join("aliases.toml")).unwrap();
+    assert!(text.contains("t1") && text.contains("t2"));
+}
+
+#[test]
+fn an_unwritable_zoo_is_a_clear_error_and_is_left_as_it_was() {
+    // (Permission bits do not stop root, which CI runs as; a zoo whose folder cannot be created
+    // exercises the same error path on every machine.)
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("not-a-dir"), b"x").unwrap();
+    let zoo = LocalZoo::open(dir.path().join("not-a-dir").join("zoo"));
+    let w = weights(3.0);
+    let err = zoo.publish(&manifest("other", "1.0.0", &w), &w).unwrap_err();
+    assert!(matches!(err, ZooError::Io { .. }), "{err}");
+    assert!(err.to_string().contains("not-a-dir"), "{err}");
+    assert_eq!(std::fs::read(dir.path().join("not-a-dir")).unwrap(), b"x");
+}
+
+#[test]
+fn infer_matches_a_hand_computed_forward_pass() {
+    let w = weights(0.3);
+    let m = manifest("inf", "1.0.0", &w);
+    let t = infoasym_zoo::strict::load(&w, &m.architecture.policy.tensor_shapes(), "w").unwrap();
+    let obs = [0.1f32, -0.2, 0.3, 1.0, -1.0];
+    let (mean, std) = infoasym_zoo::infer::infer(&m, &t, &obs).unwrap();
+    // Hand-rolled: encoder on obs[3..5], then the hidden layer, then the head.
+    let get = |n: &str| &t[n].data;
+    let dense = |x: &[f32], w: &[f32], b: &[f32]| -> Vec<f32> {
+        (0..b.len()).map(|j| b[j] + x.iter().enumerate().map(|(i, xi)| xi * w[i * b.len() + j]).sum::<f32>()).collect()
+    };
+    let elu = |v: Vec<f32>| v.into_iter().map(|x| if x > 0.0 { x } else { x.exp() - 1.0 }).collect::<Vec<_>>();
+    let enc = elu(dense(&obs[3..5], get("encoder.task.weight"), get("encoder.task.bias")));
+    let x: Vec<f32> = obs[..3].iter().copied().chain(enc).collect();
+    let h = elu(dense(&x, get("mlp.layers.0.weight"), get("mlp.layers.0.bias")));
+    let o = dense(&h, get("head.weight"), get("head.bias"));
+    assert!((mean[0] - o[0].tanh()).abs() < 1e-6);
+    assert!((std[1] - (0.1 + 0.9 / (1.0 + (-o[3]).exp()))).abs() < 1e-6);
+    assert!(infoasym_zoo::infer::infer(&m, &t, &obs[..4]).unwrap_err().to_string().contains("needs 5"));
+}
