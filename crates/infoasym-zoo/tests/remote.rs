@@ -1,0 +1,220 @@
+//! Remote registries against real HTTP servers this project does not write: Python's
+//! `http.server` for pulls and nginx's WebDAV module for publishing (`.ci/run` installs nginx).
+//! Faults the real servers cannot produce on demand (500, short bodies, stalls) come from a
+//! scripted TCP responder.
+
+mod common;
+
+use common::{manifest, weights};
+use infoasym_zoo::remote::RemoteZoo;
+use infoasym_zoo::store::PublishOutcome;
+use infoasym_zoo::{LocalZoo, Reference, ZooError};
+use std::io::{Read, Write};
+use std::net::{TcpListener, TcpStream};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+struct Server(Child);
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn free_port() -> u16 {
+    TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
+}
+
+fn wait_for(port: u16) {
+    let t0 = Instant::now();
+    while TcpStream::connect(("127.0.0.1", port)).is_err() {
+        assert!(t0.elapsed() < Duration::from_secs(15), "server on port {port} did not start");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+fn python_server(dir: &std::path::Path) -> (Server, String) {
+    let port = free_port();
+    let child = Command::new("python3")
+        .args(["-m", "http.server", &port.to_string(), "--bind", "127.0.0.1", "--directory"])
+        .arg(dir)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("python3 is needed for the pull tests");
+    wait_for(port);
+    (Server(child), format!("http://127.0.0.1:{port}"))
+}
+
+fn client(url: &str, cache: &std::path::Path) -> RemoteZoo {
+    let mut z = RemoteZoo::new(url, cache.to_path_buf(), Duration::from_secs(2)).unwrap();
+    z.backoff = Duration::from_millis(20);
+    z
+}
+
+fn published_zoo() -> (tempfile::TempDir, Vec<u8>) {
+    let dir = tempfile::tempdir().unwrap();
+    let zoo = LocalZoo::open(dir.path());
+    let w = weights(1.5);
+    zoo.publish(&manifest("gtt-proprio", "1.0.0", &w), &w).unwrap();
+    (dir, w)
+}
+
+#[test]
+fn pull_verifies_caches_and_rechecks_cache_hits() {
+    let (zoo_dir, w) = published_zoo();
+    let (_srv, url) = python_server(zoo_dir.path());
+    let cache = tempfile::tempdir().unwrap();
+    let remote = client(&url, cache.path());
+    assert_eq!(remote.index().unwrap().releases.len(), 1);
+    let rel = remote.pull(&Reference::parse("gtt-proprio@^1").unwrap()).unwrap();
+    assert_eq!(rel.weights, w);
+    // Second pull is a cache hit — still verified: corrupt the cached weights and it is refused.
+    let cached: Vec<_> = walk(cache.path()).into_iter().filter(|p| p.ends_with("weights.safetensors")).collect();
+    assert_eq!(cached.len(), 1);
+    assert_eq!(remote.pull(&Reference::parse("gtt-proprio").unwrap()).unwrap().weights, w);
+    let mut bad = std::fs::read(&cached[0]).unwrap();
+    let n = bad.len() - 2;
+    bad[n] ^= 1;
+    std::fs::write(&cached[0], &bad).unwrap();
+    let err = remote.pull(&Reference::parse("gtt-proprio").unwrap()).unwrap_err().to_string();
+    assert!(err.contains("cached") && err.contains("expected") && err.contains("got"), "{err}");
+}
+
+#[test]
+fn missing_releases_and_blobs_name_the_url_status_and_remedy() {
+    let (zoo_dir, _) = published_zoo();
+    let (_srv, url) = python_server(zoo_dir.path());
+    let cache = tempfile::tempdir().unwrap();
+    let remote = client(&url, cache.path());
+    let err = remote.pull(&Reference::parse("nope").unwrap()).unwrap_err();
+    assert!(matches!(err, ZooError::NotFound { .. }), "{err}");
+    std::fs::remove_file(zoo_dir.path().join("gtt-proprio/1.0.0/weights.safetensors")).unwrap();
+    let err = remote.pull(&Reference::parse("gtt-proprio").unwrap()).unwrap_err().to_string();
+    assert!(err.contains("HTTP 404") && err.contains("/gtt-proprio/1.0.0/weights.safetensors") && err.contains("zoo list"), "{err}");
+    assert!(walk(cache.path()).iter().all(|p| !p.ends_with("weights.safetensors")), "nothing half-cached");
+}
+
+#[test]
+fn a_registry_that_is_down_is_a_clear_error() {
+    let port = free_port(); // nothing listens here
+    let cache = tempfile::tempdir().unwrap();
+    let err = client(&format!("http://127.0.0.1:{port}"), cache.path()).index().unwrap_err().to_string();
+    assert!(err.contains("connection refused") && err.contains("after 3 attempts") && err.contains("down or unreachable"), "{err}");
+}
+
+/// Serves one canned response to every connection, recording how many arrived.
+fn scripted(response: &'static [u8], stall: bool) -> (String, std::sync::Arc<std::sync::atomic::AtomicUsize>) {
+    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = listener.local_addr().unwrap().port();
+    let hits = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(0));
+    let h = hits.clone();
+    std::thread::spawn(move || {
+        for stream in listener.incoming() {
+            let Ok(mut s) = stream else { continue };
+            h.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+            let mut buf = [0u8; 4096];
+            let _ = s.read(&mut buf);
+            if stall {
+                std::thread::sleep(Duration::from_secs(5));
+            } else {
+                let _ = s.write_all(response);
+            }
+        }
+    });
+    (format!("http://127.0.0.1:{port}"), hits)
+}
+
+#[test]
+fn server_errors_are_retried_then_reported() {
+    let (url, hits) = scripted(b"HTTP/1.1 500 Internal Server Error\r\nContent-Length: 0\r\nConnection: close\r\n\r\n", false);
+    let cache = tempfile::tempdir().unwrap();
+    let err = client(&url, cache.path()).index().unwrap_err().to_string();
+    assert!(err.contains("HTTP 500") && err.contains("index.toml"), "{err}");
+    assert_eq!(hits.load(std::sync::atomic::Ordering::SeqCst), 3, "retried with back-off");
+}
+
+#[test]
+fn a_body_shorter_than_declared_is_refused() {
+    let (url, _) = scripted(b"HTTP/1.1 200 OK\r\nContent-Length: 100\r\nConnection: close\r\n\r\nschema_version = 1\n", false);
+    let cache = tempfile::tempdir().unwrap();
+    let err = client(&url, cache.path()).index().unwrap_err().to_string();
+    assert!(err.contains("body") && err.contains("index.toml"), "{err}");
+}
+
+#[test]
+fn a_stalled_server_times_out() {
+    let (url, _) = scripted(b"", true);
+    let cache = tempfile::tempdir().unwrap();
+    let mut remote = RemoteZoo::new(&url, cache.path().to_path_buf(), Duration::from_millis(300)).unwrap();
+    remote.attempts = 2;
+    remote.backoff = Duration::from_millis(10);
+    let t0 = Instant::now();
+    let err = remote.index().unwrap_err().to_string();
+    assert!(err.contains("timed out"), "{err}");
+    assert!(t0.elapsed() < Duration::from_secs(4));
+}
+
+fn nginx_dav(root: &std::path::Path) -> (Server, String) {
+    let nginx = ["/usr/sbin/nginx", "/usr/bin/nginx"].into_iter().find(|p| std::path::Path::new(p).exists()).expect(
+        "nginx is needed for the WebDAV publish test: `apt-get install nginx-light` (.ci/run does this)",
+    );
+    let port = free_port();
+    let www = root.join("www");
+    std::fs::create_dir_all(www.join("zoo")).unwrap();
+    let conf = root.join("nginx.conf");
+    std::fs::write(
+        &conf,
+        format!(
+            "daemon off; worker_processes 1; pid {r}/nginx.pid; error_log {r}/error.log; user root;\n\
+             events {{}}\n\
+             http {{ access_log off; client_body_temp_path {r}/body; proxy_temp_path {r}/proxy; fastcgi_temp_path {r}/fcgi; uwsgi_temp_path {r}/uwsgi; scgi_temp_path {r}/scgi;\n\
+               server {{ listen 127.0.0.1:{port}; root {w};\n\
+                 location / {{ dav_methods PUT DELETE MKCOL; create_full_put_path on; dav_access user:rw group:r all:r; }} }} }}\n",
+            r = root.display(),
+            w = www.display()
+        ),
+    )
+    .unwrap();
+    let child = Command::new(nginx).arg("-c").arg(&conf).arg("-p").arg(root).stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap();
+    wait_for(port);
+    (Server(child), format!("http://127.0.0.1:{port}/zoo"))
+}
+
+#[test]
+fn publish_by_webdav_put_then_pull_back() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (_srv, url) = nginx_dav(tmp.path());
+    let cache = tempfile::tempdir().unwrap();
+    let remote = client(&url, cache.path());
+    let w = weights(0.7);
+    assert_eq!(remote.publish(&manifest("mb-box", "1.0.0", &w), &w).unwrap(), PublishOutcome::Published);
+    assert_eq!(remote.publish(&manifest("mb-box", "1.0.0", &w), &w).unwrap(), PublishOutcome::AlreadyPresent);
+    let other = weights(0.9);
+    assert!(matches!(remote.publish(&manifest("mb-box", "1.0.0", &other), &other).unwrap_err(), ZooError::Immutable { .. }));
+    let w2 = weights(0.8);
+    remote.publish(&manifest("mb-box", "1.1.0", &w2), &w2).unwrap();
+    let rel = remote.pull(&Reference::parse("mb-box@^1").unwrap()).unwrap();
+    assert_eq!((rel.release.version.as_str(), rel.weights), ("1.1.0", w2));
+    // The served tree is a plain local zoo.
+    let served = LocalZoo::open(tmp.path().join("www/zoo"));
+    assert_eq!(served.index().unwrap().releases.len(), 2);
+    served.load(&Reference::parse("mb-box@1.0.0").unwrap()).unwrap();
+}
+
+fn walk(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
+    let mut out = Vec::new();
+    if let Ok(rd) = std::fs::read_dir(dir) {
+        for e in rd.flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                out.extend(walk(&p));
+            } else {
+                out.push(p);
+            }
+        }
+    }
+    out
+}
