@@ -2,6 +2,10 @@
 //! joints (x, y, z) from a world anchor, turns on `steer` (hinge about z), rolls its shell on
 //! `roll` (hinge about the heading's lateral axis) and kicks the floor with `kick` (a slide that
 //! pushes a foot out of the shell, 0–0.4 m). 3 actuators: roll, steer, kick.
+//!
+//! The kick's force (20 N) is below the ball's weight (≈ 24 N): a held kick unloads the shell
+//! but cannot keep the ball standing on its foot. With a stronger kick, learners found "kick and
+//! stand still" in most seeds and never learned to roll (the shell, off the ground, cannot move).
 
 use super::body_tree::{ActuatorDef, FallRule, JointDef, LinkDef, ShapeDef, WalkerDef};
 use rapier3d::prelude::Vector;
@@ -72,12 +76,12 @@ pub fn definition() -> WalkerDef {
     ];
     WalkerDef {
         name: "jumping_ball",
-        spec_version: 1,
+        spec_version: 2,
         links,
         actuators: vec![
             ActuatorDef { name: "roll", link: 5, gear: 1.5 },
             ActuatorDef { name: "steer", link: 4, gear: 1.0 },
-            ActuatorDef { name: "kick", link: 6, gear: 120.0 },
+            ActuatorDef { name: "kick", link: 6, gear: 20.0 },
         ],
         frame_link: 4,
         end_effectors: vec![(6, Vector::new(0.0, 0.0, -0.2))],

@@ -1,0 +1,67 @@
+//! The learner learns on real physics: the jumping ball, dense go-to-target on a 4 × 4 m area,
+//! small networks, the paper's method (KL-regularised towards a learned proprioceptive default),
+//! 16k environment steps (about 1.5 minutes on 2 cores). The trained policy, acting with mean
+//! actions, must clearly beat the random policy on the same evaluation episodes.
+//!
+//! Measured when this test was written (seed 0): trained 63.2, random 14.5 (mean return over the
+//! 10 evaluation episodes); seed 1 reached 33.2 with the same budget.
+
+use infoasym::envs::{PhysicsEnv, TaskSpec};
+use infoasym::learn::trainer::{TrainRequest, load_run, train};
+use infoasym::learn::{AgentConfig, RunConfig};
+use infoasym::spec::Env;
+use rand::{Rng, SeedableRng};
+use serde::Deserialize;
+
+#[derive(Deserialize)]
+struct Experiment {
+    agent: AgentConfig,
+    run: RunConfig,
+}
+
+fn mean_return(spec: &TaskSpec, mut act: impl FnMut(&[f32]) -> Vec<f32>) -> f32 {
+    let mut env = PhysicsEnv::new(spec).unwrap();
+    let mut total = 0.0;
+    for ep in 0..10u64 {
+        let mut obs = env.reset(infoasym::envs::vec_env::episode_seed(1000, 0, ep));
+        loop {
+            let r = env.step(&act(&obs)).unwrap();
+            total += r.reward;
+            obs = r.obs;
+            if r.end.is_end() {
+                break;
+            }
+        }
+    }
+    total / 10.0
+}
+
+#[test]
+fn kl_regularised_learner_beats_random_on_the_jumping_ball() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let exp: Experiment = toml::from_str(&std::fs::read_to_string(format!("{root}/tasks/experiments/ball_shaped_small.toml")).unwrap()).unwrap();
+    let spec = TaskSpec::load(std::path::Path::new(&format!("{root}/tasks/jumping_ball/go_to_target_small.toml"))).unwrap();
+    let mut run = exp.run.clone();
+    run.seed = 0;
+    let dir = tempfile::tempdir().unwrap();
+    let envs = (0..run.actors).map(|_| PhysicsEnv::new(&spec).unwrap()).collect();
+    train(TrainRequest {
+        agent: exp.agent,
+        run,
+        envs,
+        out: dir.path().to_path_buf(),
+        resume: false,
+        loaded_default: None,
+        provenance: serde_json::json!({}),
+        stop_after_rounds: None,
+        on_round: None,
+    })
+    .unwrap();
+    let probe = PhysicsEnv::new(&spec).unwrap();
+    let (_, policy, _) = load_run(dir.path(), probe.observation_spec()).unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    let trained = mean_return(&spec, |o| policy.act(&[o], &mut rng, true).unwrap().remove(0).action);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+    let random = mean_return(&spec, |_| (0..3).map(|_| rng.random_range(-1.0..1.0)).collect());
+    assert!(trained > 2.0 * random && trained > random + 15.0, "trained {trained} vs random {random}");
+}
