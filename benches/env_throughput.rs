@@ -3,6 +3,8 @@
 //! physics 0.005 s) so the figure compares with the dm_control anchor
 //! (GoToTarget(Ant): 1355 steps/s/core incl. resets, `../shared/anchors/RESULTS.md`).
 
+#![allow(clippy::unwrap_used)]
+
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use infoasym::envs::task_spec::{GoToKTargets, TaskConfig, TaskSpec, WalkerKind};
 use infoasym::envs::{PhysicsEnv, VecEnv};

@@ -7,6 +7,8 @@
 //! Two configurations are measured: `anchor` (one action sample for the values, like the JAX
 //! update) and `ours` (the default 4 value samples, Retrace, default-policy distillation).
 
+#![allow(clippy::unwrap_used)]
+
 use criterion::{Criterion, criterion_group, criterion_main};
 use infoasym::learn::adder::Sequence;
 use infoasym::learn::batch::Batch;
@@ -66,8 +68,10 @@ fn bench(c: &mut Criterion) {
     for (name, samples) in [("anchor", 1usize), ("ours", 4)] {
         let agent = AgentConfig { value_samples: samples, ..AgentConfig::default() };
         let mut learner =
-            Learner::new(agent, LearnerSetup { obs_spec: &spec(), action_dim: ACT, loaded_default: None, seed: 0 }).expect("learner");
-        let batch = Batch::build(&refs, OBS, ACT, 0.99, learner.policy_selector(), learner.default_selector()).expect("batch");
+            Learner::new(agent, LearnerSetup { obs_spec: &spec(), action_dim: ACT, loaded_default: None, seed: 0 })
+                .expect("learner");
+        let batch =
+            Batch::build(&refs, OBS, ACT, 0.99, learner.policy_selector(), learner.default_selector()).expect("batch");
         learner.update(&batch).expect("warm-up update");
         let t0 = Instant::now();
         let n = 5;
@@ -84,16 +88,23 @@ fn bench(c: &mut Criterion) {
             100.0 * g / per / if threads > 1 { 185.0 } else { 90.0 },
             if threads > 1 { 185 } else { 90 }
         );
-        group.bench_function(format!("update_{name}"), |b| b.iter(|| black_box(learner.update(&batch).expect("update"))));
+        group.bench_function(format!("update_{name}"), |b| {
+            b.iter(|| black_box(learner.update(&batch).expect("update")))
+        });
     }
     // Actor inference: batch of 1, the per-step cost of acting.
-    let learner = Learner::new(AgentConfig::default(), LearnerSetup { obs_spec: &spec(), action_dim: ACT, loaded_default: None, seed: 0 })
-        .expect("learner");
+    let learner = Learner::new(
+        AgentConfig::default(),
+        LearnerSetup { obs_spec: &spec(), action_dim: ACT, loaded_default: None, seed: 0 },
+    )
+    .expect("learner");
     let actor = learner.actor();
     let obs = vec![0.1f32; OBS];
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
     group.sample_size(50);
-    group.bench_function("actor_inference_batch1", |b| b.iter(|| black_box(actor.act(&[&obs], &mut rng, false).expect("act"))));
+    group.bench_function("actor_inference_batch1", |b| {
+        b.iter(|| black_box(actor.act(&[&obs], &mut rng, false).expect("act")))
+    });
     group.finish();
 }
 

@@ -143,7 +143,10 @@ pub fn heatmaps(
     let text = fonts();
     let (rows, cols) = (row_labels.len(), col_labels.len());
     let cell = 24u32;
-    let (ph, pw) = (panels.first().map_or(1, |p| p.len()) as u32, panels.first().and_then(|p| p.first()).map_or(1, |r| r.len()) as u32);
+    let (ph, pw) = (
+        panels.first().map_or(1, |p| p.len()) as u32,
+        panels.first().and_then(|p| p.first()).map_or(1, |r| r.len()) as u32,
+    );
     let (left, top) = (130u32, 60u32);
     let width = left + cols as u32 * (pw * cell + 12) + 10;
     let height = top + rows as u32 * (ph * cell + 12) + 10;
@@ -153,8 +156,8 @@ pub fn heatmaps(
     if text {
         root.draw_text(title, &("sans-serif", 18).into_text_style(&root), (10, 8)).map_err(err)?;
     }
-    for r in 0..rows {
-        for c in 0..cols {
+    for (r, row_label) in row_labels.iter().enumerate() {
+        for (c, col_label) in col_labels.iter().enumerate() {
             let Some(panel) = panels.get(r * cols + c) else { continue };
             let (ox, oy) = (left + c as u32 * (pw * cell + 12), top + r as u32 * (ph * cell + 12));
             for (y, row) in panel.iter().enumerate() {
@@ -162,18 +165,21 @@ pub fn heatmaps(
                     let shade = (255.0 * (1.0 - v.clamp(0.0, 1.0))) as u8;
                     let x0 = (ox + x as u32 * cell) as i32;
                     let y0 = (oy + (ph - 1 - y as u32) * cell) as i32;
-                    root.draw(&Rectangle::new([(x0, y0), (x0 + cell as i32, y0 + cell as i32)], RGBColor(shade, shade, 255).filled()))
-                        .map_err(err)?;
+                    root.draw(&Rectangle::new(
+                        [(x0, y0), (x0 + cell as i32, y0 + cell as i32)],
+                        RGBColor(shade, shade, 255).filled(),
+                    ))
+                    .map_err(err)?;
                 }
             }
             if text && r == 0 {
-                root.draw_text(&col_labels[c], &("sans-serif", 14).into_text_style(&root), (ox as i32, top as i32 - 20))
+                root.draw_text(col_label, &("sans-serif", 14).into_text_style(&root), (ox as i32, top as i32 - 20))
                     .map_err(err)?;
             }
         }
         if text {
             let y = (top + r as u32 * (ph * cell + 12) + ph * cell / 2) as i32;
-            root.draw_text(&row_labels[r], &("sans-serif", 14).into_text_style(&root), (8, y)).map_err(err)?;
+            root.draw_text(row_label, &("sans-serif", 14).into_text_style(&root), (8, y)).map_err(err)?;
         }
     }
     root.present().map_err(err)?;

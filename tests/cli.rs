@@ -1,10 +1,20 @@
 //! The one binary, end to end: environments, oracle, bad input, exit codes.
 
+#![allow(clippy::unwrap_used)]
+
 use std::process::Command;
 
 fn infoasym(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_infoasym")).args(args).current_dir(env!("CARGO_MANIFEST_DIR")).output().expect("run infoasym");
-    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stdout).into_owned(), String::from_utf8_lossy(&out.stderr).into_owned())
+    let out = Command::new(env!("CARGO_BIN_EXE_infoasym"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("run infoasym");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
 }
 
 #[test]
@@ -49,7 +59,8 @@ fn oracle_prints_the_exact_solution_and_draws_heatmaps() {
     let (code, out, err) = infoasym(&["oracle", "tasks/oracle/gridworld.toml", "--out", dir.path().to_str().unwrap()]);
     assert_eq!(code, 0, "{err}");
     assert!(out.contains("monotone: true"), "{out}");
-    let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("report.json")).unwrap()).unwrap();
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("report.json")).unwrap()).unwrap();
     assert!(report["fixed_default"]["objective_gap"].as_f64().unwrap() < 1e-6);
     for info in ["position", "full"] {
         let png = std::fs::read(dir.path().join(format!("policies_{info}.png"))).unwrap();

@@ -6,6 +6,8 @@
 //! Measured when this test was written (seed 0): trained 63.2, random 14.5 (mean return over the
 //! 10 evaluation episodes); seed 1 reached 33.2 with the same budget.
 
+#![allow(clippy::unwrap_used)]
+
 use infoasym::envs::{PhysicsEnv, TaskSpec};
 use infoasym::learn::trainer::{TrainRequest, load_run, train};
 use infoasym::learn::{AgentConfig, RunConfig};
@@ -39,8 +41,11 @@ fn mean_return(spec: &TaskSpec, mut act: impl FnMut(&[f32]) -> Vec<f32>) -> f32 
 #[test]
 fn kl_regularised_learner_beats_random_on_the_jumping_ball() {
     let root = env!("CARGO_MANIFEST_DIR");
-    let exp: Experiment = toml::from_str(&std::fs::read_to_string(format!("{root}/tasks/experiments/ball_shaped_small.toml")).unwrap()).unwrap();
-    let spec = TaskSpec::load(std::path::Path::new(&format!("{root}/tasks/jumping_ball/go_to_target_small.toml"))).unwrap();
+    let exp: Experiment =
+        toml::from_str(&std::fs::read_to_string(format!("{root}/tasks/experiments/ball_shaped_small.toml")).unwrap())
+            .unwrap();
+    let spec =
+        TaskSpec::load(std::path::Path::new(&format!("{root}/tasks/jumping_ball/go_to_target_small.toml"))).unwrap();
     let mut run = exp.run.clone();
     run.seed = 0;
     let dir = tempfile::tempdir().unwrap();

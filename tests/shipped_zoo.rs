@@ -1,6 +1,8 @@
 //! The defaults shipped in `zoo/` load, pass their hash, strict and compatibility checks, re-run
 //! their recorded evaluation, and behave differently from a fresh (untrained) default.
 
+#![allow(clippy::unwrap_used)]
+
 use infoasym::envs::{PhysicsEnv, TaskSpec};
 use infoasym::learn::acting::Actor;
 use infoasym::learn::networks::{GaussianPolicy, plain_device};
@@ -48,7 +50,8 @@ fn the_shipped_ball_default_alone_moves_towards_targets_a_fresh_one_does_not() {
     let arch = &rel.manifest.architecture.policy;
     let sel = arch.layout.check_against(env.observation_spec()).unwrap();
     let dev = plain_device();
-    let trained = Actor::new(infoasym::learn::weights::load_policy(arch, &rel.weights, &dev).unwrap(), sel.clone(), dev.clone());
+    let trained =
+        Actor::new(infoasym::learn::weights::load_policy(arch, &rel.weights, &dev).unwrap(), sel.clone(), dev.clone());
     dev.seed(5);
     let fresh = Actor::new(GaussianPolicy::new(arch, &dev), sel, dev.clone());
     let (t, f) = (mean_return(&spec, &trained), mean_return(&spec, &fresh));

@@ -3,12 +3,22 @@
 //! the learner's own forward pass, then load it frozen into training on another task — and refuse
 //! a default whose information set the task cannot provide.
 
+#![allow(clippy::unwrap_used)]
+
 use std::path::Path;
 use std::process::Command;
 
 fn infoasym(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_infoasym")).args(args).current_dir(env!("CARGO_MANIFEST_DIR")).output().expect("run");
-    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stdout).into_owned(), String::from_utf8_lossy(&out.stderr).into_owned())
+    let out = Command::new(env!("CARGO_BIN_EXE_infoasym"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("run");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
 }
 
 fn experiment(dir: &Path, name: &str, task: &str, default_info: &str, extra: &str) -> String {
@@ -29,10 +39,34 @@ fn train_publish_verify_infer_and_load_frozen() {
     let exp = experiment(tmp.path(), "pre.toml", "jumping_ball/go_to_target_small.toml", "[\"proprio\"]", "");
     let (c, _, e) = infoasym(&["train", &exp, "--out", run.to_str().unwrap()]);
     assert_eq!(c, 0, "{e}");
-    let (c, out, e) = infoasym(&["zoo", "publish", run.to_str().unwrap(), "--name", "ball-test", "--version", "1.0.0", "--to", zoo.to_str().unwrap(), "--eval-episodes", "2"]);
+    let (c, out, e) = infoasym(&[
+        "zoo",
+        "publish",
+        run.to_str().unwrap(),
+        "--name",
+        "ball-test",
+        "--version",
+        "1.0.0",
+        "--to",
+        zoo.to_str().unwrap(),
+        "--eval-episodes",
+        "2",
+    ]);
     assert_eq!(c, 0, "{e}");
     assert!(out.contains("published ball-test@1.0.0"), "{out}");
-    let (c, out, _) = infoasym(&["zoo", "publish", run.to_str().unwrap(), "--name", "ball-test", "--version", "1.0.0", "--to", zoo.to_str().unwrap(), "--eval-episodes", "2"]);
+    let (c, out, _) = infoasym(&[
+        "zoo",
+        "publish",
+        run.to_str().unwrap(),
+        "--name",
+        "ball-test",
+        "--version",
+        "1.0.0",
+        "--to",
+        zoo.to_str().unwrap(),
+        "--eval-episodes",
+        "2",
+    ]);
     assert_eq!(c, 0);
     assert!(out.contains("nothing changed"), "re-publishing the same bytes is a no-op: {out}");
     let (c, out, e) = infoasym(&["zoo", "verify", "ball-test@^1", "--eval", "--registry", zoo.to_str().unwrap()]);
@@ -42,7 +76,16 @@ fn train_publish_verify_infer_and_load_frozen() {
     assert_eq!(c, 0);
     assert!(out.contains("ball-test") && out.contains("proprio"), "{out}");
     let manifest = std::fs::read_to_string(zoo.join("ball-test/1.0.0/manifest.toml")).unwrap();
-    for key in ["schema_version", "definition_sha256", "sigma_max", "git_commit", "[source_task", "[provenance.experiment", "mean_return", "sha256"] {
+    for key in [
+        "schema_version",
+        "definition_sha256",
+        "sigma_max",
+        "git_commit",
+        "[source_task",
+        "[provenance.experiment",
+        "mean_return",
+        "sha256",
+    ] {
         assert!(manifest.contains(key), "manifest lacks {key}");
     }
 
@@ -60,10 +103,26 @@ fn train_publish_verify_infer_and_load_frozen() {
         info.default_arch.unwrap()
     };
     let weights = std::fs::read(run.join("default.safetensors")).unwrap();
-    let net = infoasym::learn::weights::load_policy(&arch, &weights, &infoasym::learn::networks::plain_device()).unwrap();
-    let sel = arch.layout.info_set().unwrap().resolve(&infoasym::spec::ObservationSpec {
-        groups: arch.layout.groups.iter().map(|g| infoasym::spec::GroupLayout { group: g.group, offset: g.offset, dim: g.dim, fields: g.fields.clone() }).collect(),
-    }).unwrap();
+    let net =
+        infoasym::learn::weights::load_policy(&arch, &weights, &infoasym::learn::networks::plain_device()).unwrap();
+    let sel = arch
+        .layout
+        .info_set()
+        .unwrap()
+        .resolve(&infoasym::spec::ObservationSpec {
+            groups: arch
+                .layout
+                .groups
+                .iter()
+                .map(|g| infoasym::spec::GroupLayout {
+                    group: g.group,
+                    offset: g.offset,
+                    dim: g.dim,
+                    fields: g.fields.clone(),
+                })
+                .collect(),
+        })
+        .unwrap();
     let actor = infoasym::learn::acting::Actor::new(net, sel, infoasym::learn::networks::plain_device());
     let (m2, s2) = actor.distribution(&[&obs]).unwrap();
     for (a, b) in mean.iter().zip(&m2[0]).chain(std.iter().zip(&s2[0])) {
@@ -77,11 +136,26 @@ fn train_publish_verify_infer_and_load_frozen() {
     let exp2 = experiment(tmp.path(), "transfer.toml", "jumping_ball/move_box_to_k_targets.toml", "[\"proprio\"]", "");
     let out2 = tmp.path().join("transfer");
     let zoo_s = zoo.to_str().unwrap();
-    let (c, _, e) = infoasym(&["train", &exp2, "--out", out2.to_str().unwrap(), "--default", "ball-test@^1", "--default-mode", "frozen", "--registry", zoo_s]);
+    let (c, _, e) = infoasym(&[
+        "train",
+        &exp2,
+        "--out",
+        out2.to_str().unwrap(),
+        "--default",
+        "ball-test@^1",
+        "--default-mode",
+        "frozen",
+        "--registry",
+        zoo_s,
+    ]);
     assert_eq!(c, 0, "{e}");
     let lock = std::fs::read_to_string(out2.join("default.lock")).unwrap();
     assert!(lock.contains("ball-test@1.0.0") && lock.contains(&infoasym::zoo::sha256_hex(&weights)), "{lock}");
-    assert_eq!(std::fs::read(out2.join("default.safetensors")).unwrap(), weights, "frozen default unchanged by training");
+    assert_eq!(
+        std::fs::read(out2.join("default.safetensors")).unwrap(),
+        weights,
+        "frozen default unchanged by training"
+    );
 
     // Tampered weights are refused before training starts.
     let wpath = zoo.join("ball-test/1.0.0/weights.safetensors");
@@ -89,7 +163,18 @@ fn train_publish_verify_infer_and_load_frozen() {
     let n = bytes.len() - 1;
     bytes[n] ^= 1;
     std::fs::write(&wpath, &bytes).unwrap();
-    let (c, _, e) = infoasym(&["train", &exp2, "--out", tmp.path().join("t3").to_str().unwrap(), "--default", "ball-test", "--default-mode", "frozen", "--registry", zoo_s]);
+    let (c, _, e) = infoasym(&[
+        "train",
+        &exp2,
+        "--out",
+        tmp.path().join("t3").to_str().unwrap(),
+        "--default",
+        "ball-test",
+        "--default-mode",
+        "frozen",
+        "--registry",
+        zoo_s,
+    ]);
     assert_eq!(c, 2);
     assert!(e.contains("sha256 mismatch") && e.contains("weights.safetensors"), "{e}");
     let (c, out, _) = infoasym(&["zoo", "verify", "--all", "--registry", zoo_s]);
@@ -101,13 +186,37 @@ fn a_default_needing_the_box_is_refused_on_a_task_without_one() {
     let tmp = tempfile::tempdir().unwrap();
     let zoo = tmp.path().join("zoo");
     let run = tmp.path().join("pre");
-    let exp = experiment(tmp.path(), "pre.toml", "jumping_ball/move_box_to_k_targets.toml", "[\"proprio\", \"box\"]", "");
+    let exp =
+        experiment(tmp.path(), "pre.toml", "jumping_ball/move_box_to_k_targets.toml", "[\"proprio\", \"box\"]", "");
     let (c, _, e) = infoasym(&["train", &exp, "--out", run.to_str().unwrap()]);
     assert_eq!(c, 0, "{e}");
-    let (c, _, e) = infoasym(&["zoo", "publish", run.to_str().unwrap(), "--name", "ball-box", "--version", "0.1.0", "--to", zoo.to_str().unwrap(), "--eval-episodes", "1"]);
+    let (c, _, e) = infoasym(&[
+        "zoo",
+        "publish",
+        run.to_str().unwrap(),
+        "--name",
+        "ball-box",
+        "--version",
+        "0.1.0",
+        "--to",
+        zoo.to_str().unwrap(),
+        "--eval-episodes",
+        "1",
+    ]);
     assert_eq!(c, 0, "{e}");
     let exp2 = experiment(tmp.path(), "gtt.toml", "jumping_ball/go_to_target_small.toml", "[\"proprio\"]", "");
-    let (c, _, e) = infoasym(&["train", &exp2, "--out", tmp.path().join("x").to_str().unwrap(), "--default", "ball-box", "--default-mode", "finetune", "--registry", zoo.to_str().unwrap()]);
+    let (c, _, e) = infoasym(&[
+        "train",
+        &exp2,
+        "--out",
+        tmp.path().join("x").to_str().unwrap(),
+        "--default",
+        "ball-box",
+        "--default-mode",
+        "finetune",
+        "--registry",
+        zoo.to_str().unwrap(),
+    ]);
     assert_eq!(c, 2);
     assert!(e.contains("needs box[22..31]") && e.contains("proprio[0..22]"), "{e}");
     assert!(!tmp.path().join("x/checkpoint.bin").exists(), "nothing trained");

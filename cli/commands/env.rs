@@ -3,7 +3,7 @@
 use crate::flags::{EnvCommand, RolloutArgs, RolloutPolicy};
 use anyhow::Context;
 use infoasym_envs::{PhysicsEnv, TaskSpec, registry};
-use infoasym_spec::{EpisodeEnd, Env};
+use infoasym_spec::{Env, EpisodeEnd};
 use rand::{Rng, SeedableRng};
 use serde::Serialize;
 use std::process::ExitCode;
@@ -104,7 +104,10 @@ fn rollout(args: &RolloutArgs) -> anyhow::Result<ExitCode> {
         println!("returns       {:?}", report.returns);
         println!("lengths       {:?}", report.lengths);
         println!("success       {}", report.successes);
-        println!("ends          {} terminated, {} truncated, {} failed", report.terminations, report.truncations, report.failures);
+        println!(
+            "ends          {} terminated, {} truncated, {} failed",
+            report.terminations, report.truncations, report.failures
+        );
         println!("env steps/s   {:.0}", report.env_steps_per_second);
     }
     Ok(ExitCode::SUCCESS)

@@ -38,7 +38,7 @@ pub fn evaluate(
     default: Option<&Actor>,
     episodes: usize,
     seed: u64,
-    mut record: Option<&mut Vec<(usize, usize, [f32; 3], f32, f32, Vec<[f32; 3]>)>>,
+    mut record: Option<&mut Vec<Rec>>,
 ) -> anyhow::Result<EvalReport> {
     let mut env = PhysicsEnv::new(spec)?;
     let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(seed);
@@ -96,7 +96,8 @@ pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
     let env = PhysicsEnv::new(&spec)?;
     let (_, policy, default) = load_run(&args.run_dir, env.observation_spec())?;
     let mut rec = Vec::new();
-    let report = evaluate(&spec, &policy, default.as_ref(), args.episodes, args.seed, args.record.as_ref().map(|_| &mut rec))?;
+    let report =
+        evaluate(&spec, &policy, default.as_ref(), args.episodes, args.seed, args.record.as_ref().map(|_| &mut rec))?;
     println!("{}", serde_json::to_string_pretty(&report)?);
     if let Some(path) = &args.record {
         let mut f = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
@@ -111,12 +112,17 @@ pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-type Rec = (usize, usize, [f32; 3], f32, f32, Vec<[f32; 3]>);
+/// One recorded step: episode, step, position, reward, KL[π‖π0], target positions.
+pub type Rec = (usize, usize, [f32; 3], f32, f32, Vec<[f32; 3]>);
 
 /// Trajectory of the first episode (with its targets) and KL[π‖π0] over time (Figure 4).
 fn plot_record(path: &Path, rec: &[Rec]) -> anyhow::Result<()> {
     let first: Vec<&Rec> = rec.iter().filter(|r| r.0 == 0).collect();
-    let traj = Series { label: "walker (x, y)".into(), points: first.iter().map(|r| (r.2[0] as f64, r.2[1] as f64)).collect(), band: None };
+    let traj = Series {
+        label: "walker (x, y)".into(),
+        points: first.iter().map(|r| (r.2[0] as f64, r.2[1] as f64)).collect(),
+        band: None,
+    };
     let mut targets = Vec::new();
     for r in &first {
         for t in &r.5 {
@@ -128,10 +134,26 @@ fn plot_record(path: &Path, rec: &[Rec]) -> anyhow::Result<()> {
     }
     let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     let dir = path.parent().unwrap_or(Path::new("."));
-    plot::scatter_and_line(&dir.join(format!("{stem}_trajectory.png")), "trajectory (episode 0) and targets", &traj, &targets)?;
-    let kl = Series { label: "KL[pi || pi0]".into(), points: first.iter().map(|r| (r.1 as f64, r.4 as f64)).collect(), band: None };
-    let reward = Series { label: "reward".into(), points: first.iter().map(|r| (r.1 as f64, r.3 as f64)).collect(), band: None };
-    plot::line_chart(path, "KL to the default policy along the trajectory", "control step", "nats / reward", &[kl, reward])
+    plot::scatter_and_line(
+        &dir.join(format!("{stem}_trajectory.png")),
+        "trajectory (episode 0) and targets",
+        &traj,
+        &targets,
+    )?;
+    let kl = Series {
+        label: "KL[pi || pi0]".into(),
+        points: first.iter().map(|r| (r.1 as f64, r.4 as f64)).collect(),
+        band: None,
+    };
+    let reward =
+        Series { label: "reward".into(), points: first.iter().map(|r| (r.1 as f64, r.3 as f64)).collect(), band: None };
+    plot::line_chart(
+        path,
+        "KL to the default policy along the trajectory",
+        "control step",
+        "nats / reward",
+        &[kl, reward],
+    )
 }
 
 /// `curves.png` in a run folder: return and success vs transitions processed by the learner.

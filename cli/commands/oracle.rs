@@ -46,7 +46,13 @@ pub fn run(args: OracleArgs) -> anyhow::Result<ExitCode> {
 }
 
 /// Heatmaps of π0(a | cell) and π(a | cell, goal), one panel per action.
-fn draw(mdp: &TabularMdp, pi: &[f64], pi0: &[f64], info: &str, out: &std::path::Path) -> anyhow::Result<Option<std::path::PathBuf>> {
+fn draw(
+    mdp: &TabularMdp,
+    pi: &[f64],
+    pi0: &[f64],
+    info: &str,
+    out: &std::path::Path,
+) -> anyhow::Result<Option<std::path::PathBuf>> {
     let Some(grid) = &mdp.grid else { return Ok(None) };
     let (w, h, m) = (grid.width, grid.height, mdp.n_actions);
     let cells = w * h;
@@ -60,6 +66,12 @@ fn draw(mdp: &TabularMdp, pi: &[f64], pi0: &[f64], info: &str, out: &std::path::
         panels.extend((0..m).map(|a| table(pi, g, a)));
     }
     let path = out.join(format!("policies_{info}.png"));
-    plot::heatmaps(&path, &format!("action probabilities per cell, default sees {info}"), &rows, &mdp.action_names, &panels)?;
+    plot::heatmaps(
+        &path,
+        &format!("action probabilities per cell, default sees {info}"),
+        &rows,
+        &mdp.action_names,
+        &panels,
+    )?;
     Ok(Some(path))
 }

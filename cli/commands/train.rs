@@ -24,7 +24,8 @@ pub fn run(args: TrainArgs) -> anyhow::Result<ExitCode> {
     if let Some(n) = args.actors {
         exp.run.actors = n;
     }
-    let loaded = crate::commands::zoo::resolve_default(&args.default, exp, &args.registry, &args.cache, &resolved.task_spec)?;
+    let loaded =
+        crate::commands::zoo::resolve_default(&args.default, exp, &args.registry, &args.cache, &resolved.task_spec)?;
     let out = args.out.clone().unwrap_or_else(|| {
         let stem = args.experiment.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
         std::path::PathBuf::from("runs").join(format!("{stem}-seed{}", exp.run.seed))
@@ -33,7 +34,8 @@ pub fn run(args: TrainArgs) -> anyhow::Result<ExitCode> {
     if let Some((_, lock)) = &loaded {
         std::fs::write(out.join("default.lock"), lock).with_context(|| "writing default.lock")?;
     }
-    let envs = (0..exp.run.actors.max(1)).map(|_| PhysicsEnv::new(&resolved.task_spec)).collect::<Result<Vec<_>, _>>()?;
+    let envs =
+        (0..exp.run.actors.max(1)).map(|_| PhysicsEnv::new(&resolved.task_spec)).collect::<Result<Vec<_>, _>>()?;
     let total = exp.run.total_env_steps;
     let bar = ProgressBar::new(total);
     bar.set_style(

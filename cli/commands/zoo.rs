@@ -8,7 +8,9 @@ use infoasym_envs::{PhysicsEnv, TaskSpec};
 use infoasym_learn::LoadedDefault;
 use infoasym_learn::acting::Actor;
 use infoasym_spec::Env;
-use infoasym_zoo::manifest::{ArchitectureRecord, Evaluation, Manifest, Normalization, Provenance, SCHEMA_VERSION, WeightsRecord, json_to_toml};
+use infoasym_zoo::manifest::{
+    ArchitectureRecord, Evaluation, Manifest, Normalization, Provenance, SCHEMA_VERSION, WeightsRecord, json_to_toml,
+};
 use infoasym_zoo::remote::{RemoteZoo, default_cache};
 use infoasym_zoo::store::{LoadedRelease, PublishOutcome};
 use infoasym_zoo::{LocalZoo, Reference, ZooIndex, sha256_hex};
@@ -171,7 +173,13 @@ fn source_task(m: &Manifest) -> anyhow::Result<TaskSpec> {
     Ok(TaskSpec::parse(&text, None)?)
 }
 
-fn verify(reference: Option<String>, all: bool, eval: bool, registry: &str, cache: &Option<PathBuf>) -> anyhow::Result<ExitCode> {
+fn verify(
+    reference: Option<String>,
+    all: bool,
+    eval: bool,
+    registry: &str,
+    cache: &Option<PathBuf>,
+) -> anyhow::Result<ExitCode> {
     let reg = Registry::open(registry, cache)?;
     let refs: Vec<Reference> = match (reference, all) {
         (Some(r), false) => vec![Reference::parse(&r)?],
@@ -220,10 +228,18 @@ fn verify(reference: Option<String>, all: bool, eval: bool, registry: &str, cach
 }
 
 /// Builds the manifest for a finished run's default policy, running its evaluation protocol.
-pub fn manifest_for_run(run_dir: &Path, name: &str, version: &str, description: &str, episodes: usize) -> anyhow::Result<(Manifest, Vec<u8>)> {
+pub fn manifest_for_run(
+    run_dir: &Path,
+    name: &str,
+    version: &str,
+    description: &str,
+    episodes: usize,
+) -> anyhow::Result<(Manifest, Vec<u8>)> {
     let info = infoasym_learn::trainer::read_run_info(run_dir)?;
-    let arch = info.default_arch.clone().context("this run has no default policy to publish (entropy schemes train none)")?;
-    let weights = std::fs::read(run_dir.join("default.safetensors")).with_context(|| format!("reading {}/default.safetensors", run_dir.display()))?;
+    let arch =
+        info.default_arch.clone().context("this run has no default policy to publish (entropy schemes train none)")?;
+    let weights = std::fs::read(run_dir.join("default.safetensors"))
+        .with_context(|| format!("reading {}/default.safetensors", run_dir.display()))?;
     let task = run_task_spec(&info)?;
     let env = PhysicsEnv::new(&task)?;
     let plain = burn_device();
@@ -272,20 +288,30 @@ pub fn manifest_for_run(run_dir: &Path, name: &str, version: &str, description: 
             success_rate: rep.success_rate,
             tolerance: (0.05 * rep.mean_return.abs()).max(0.5),
         },
-        weights: WeightsRecord { file: "weights.safetensors".into(), bytes: weights.len() as u64, sha256: sha256_hex(&weights) },
+        weights: WeightsRecord {
+            file: "weights.safetensors".into(),
+            bytes: weights.len() as u64,
+            sha256: sha256_hex(&weights),
+        },
     };
     Ok((manifest, weights))
 }
 
 fn publish(args: crate::flags::PublishArgs) -> anyhow::Result<ExitCode> {
-    let (manifest, weights) = manifest_for_run(&args.run_dir, &args.name, &args.version, &args.description, args.eval_episodes)?;
+    let (manifest, weights) =
+        manifest_for_run(&args.run_dir, &args.name, &args.version, &args.description, args.eval_episodes)?;
     let outcome = match Registry::open(&args.to, &args.cache)? {
         Registry::Local(z) => z.publish(&manifest, &weights)?,
         Registry::Remote(z) => z.publish(&manifest, &weights)?,
     };
     match outcome {
-        PublishOutcome::Published => println!("published {}@{} to {} (sha256 {})", manifest.name, manifest.version, args.to, manifest.weights.sha256),
-        PublishOutcome::AlreadyPresent => println!("{}@{} is already published with these bytes; nothing changed", manifest.name, manifest.version),
+        PublishOutcome::Published => println!(
+            "published {}@{} to {} (sha256 {})",
+            manifest.name, manifest.version, args.to, manifest.weights.sha256
+        ),
+        PublishOutcome::AlreadyPresent => {
+            println!("{}@{} is already published with these bytes; nothing changed", manifest.name, manifest.version)
+        }
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -1,12 +1,12 @@
 //! `PhysicsEnv`: a walker, an arena and a task composed into an [`Env`].
 
+use crate::EnvError;
 use crate::arenas::Arena;
 use crate::task_spec::{ResolvedTiming, TaskSpec};
 use crate::tasks::{self, StepContext, Task};
 use crate::walkers::{self, Walker, WalkerDef, articulated::proprio_fields};
 use crate::world::{PhysicsSettings, World};
-use crate::EnvError;
-use infoasym_spec::{ActionSpec, EpisodeEnd, Env, ObsGroup, ObservationSpec, SpecError, StepResult};
+use infoasym_spec::{ActionSpec, Env, EpisodeEnd, ObsGroup, ObservationSpec, SpecError, StepResult};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rapier3d::prelude::*;

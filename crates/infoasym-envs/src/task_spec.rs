@@ -79,7 +79,12 @@ struct RawTaskSpec {
 impl TryFrom<RawTaskSpec> for TaskSpec {
     type Error = String;
     fn try_from(raw: RawTaskSpec) -> Result<Self, String> {
-        Ok(TaskSpec { walker: raw.walker, task: TaskConfig::from_table(raw.task)?, timing: raw.timing, physics: raw.physics })
+        Ok(TaskSpec {
+            walker: raw.walker,
+            task: TaskConfig::from_table(raw.task)?,
+            timing: raw.timing,
+            physics: raw.physics,
+        })
     }
 }
 
@@ -357,8 +362,8 @@ impl TaskSpec {
 
     /// Reads and validates a task file; errors name the file and the field.
     pub fn load(path: &Path) -> Result<Self, EnvError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|source| EnvError::Read { path: path.to_path_buf(), source })?;
+        let text =
+            std::fs::read_to_string(path).map_err(|source| EnvError::Read { path: path.to_path_buf(), source })?;
         Self::parse(&text, Some(path))
     }
 
@@ -398,7 +403,11 @@ impl TaskSpec {
             message,
         };
         let positive = |field: &str, v: f32| {
-            if v.is_finite() && v > 0.0 { Ok(()) } else { Err(bad(field, format!("must be a positive number, got {v}"))) }
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(bad(field, format!("must be a positive number, got {v}")))
+            }
         };
         let t = self.timing;
         if let Some(v) = t.control_dt {
@@ -459,7 +468,10 @@ impl TaskSpec {
             TaskConfig::Walking(c) => {
                 positive("task.target_speed", c.target_speed)?;
                 if !(0.0..=1.0).contains(&c.resample_fraction) {
-                    return Err(bad("task.resample_fraction", format!("must be in [0, 1], got {}", c.resample_fraction)));
+                    return Err(bad(
+                        "task.resample_fraction",
+                        format!("must be in [0, 1], got {}", c.resample_fraction),
+                    ));
                 }
             }
             TaskConfig::GoToTargetShaped(c) => {

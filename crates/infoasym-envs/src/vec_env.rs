@@ -25,13 +25,7 @@ pub struct VecEnv<E: Env> {
     pool: Option<rayon::ThreadPool>,
 }
 
-/// Seed of episode `episode` of environment `index` (SplitMix64 of the triple).
-pub fn episode_seed(seed: u64, index: usize, episode: u64) -> u64 {
-    let mut z = seed ^ (index as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ episode.wrapping_mul(0xD1B5_4A32_D192_ED03);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
+pub use infoasym_spec::atomic::episode_seed;
 
 impl<E: Env> VecEnv<E> {
     /// Wraps `envs`, stepping them on up to `threads` threads.

@@ -1,9 +1,11 @@
 //! Behavioural tests of walkers and tasks: no learning, just physics and task semantics
 //! (teleport the walker or the box, expect the reward), as dm_control's task tests.
 
+#![allow(clippy::unwrap_used)]
+
 use infoasym_envs::task_spec::*;
 use infoasym_envs::{PhysicsEnv, VecEnv};
-use infoasym_spec::{EpisodeEnd, Env, ObsGroup, SpecError};
+use infoasym_spec::{Env, EpisodeEnd, ObsGroup, SpecError};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 

@@ -29,6 +29,9 @@ pub struct Acted {
     pub std: Vec<f32>,
 }
 
+/// Per-row means and standard deviations.
+pub type GaussianBatch = (Vec<Vec<f32>>, Vec<Vec<f32>>);
+
 /// Builds a `[rows, cols]` input tensor; an empty information set reads a constant 1.
 pub fn input_tensor(selector: &Selector, obs: &[&[f32]], device: &Device) -> Result<Tensor<2>, SpecError> {
     let cols = selector.dim();
@@ -50,7 +53,7 @@ impl Actor {
     }
 
     /// Means and standard deviations for a batch of full observations.
-    pub fn distribution(&self, obs: &[&[f32]]) -> Result<(Vec<Vec<f32>>, Vec<Vec<f32>>), SpecError> {
+    pub fn distribution(&self, obs: &[&[f32]]) -> Result<GaussianBatch, SpecError> {
         let x = input_tensor(&self.selector, obs, &self.device)?;
         let (mean, std) = self.policy.forward(x);
         let a = mean.dims()[1];

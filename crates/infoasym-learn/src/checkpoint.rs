@@ -5,7 +5,6 @@
 use crate::LearnError;
 use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
-use std::io::Write;
 use std::path::Path;
 
 const MAGIC: &[u8; 8] = b"IACKPT01";
@@ -26,25 +25,9 @@ pub fn write(path: &Path, parts: &BTreeMap<String, Vec<u8>>) -> Result<(), Learn
     atomic_write(path, &body)
 }
 
-/// Writes `bytes` to `path` via a temporary file in the same folder, fsynced, then renamed.
+/// Writes `bytes` to `path` atomically (see [`infoasym_spec::atomic::atomic_write`]).
 pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<(), LearnError> {
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)?;
-        if let Ok(d) = std::fs::File::open(dir) {
-            let _ = d.sync_all();
-        }
-        Ok(())
-    })();
-    result.map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        LearnError::io(path, e)
-    })
+    infoasym_spec::atomic::atomic_write(path, bytes).map_err(|e| LearnError::io(path, e))
 }
 
 /// Reads a checkpoint written by [`write`], verifying its seal.

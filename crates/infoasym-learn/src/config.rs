@@ -181,7 +181,9 @@ impl AgentConfig {
 
     /// Checks ranges.
     pub fn validate(&self) -> Result<(), String> {
-        let positive = |name: &str, v: f64| if v > 0.0 && v.is_finite() { Ok(()) } else { Err(format!("`{name}` must be positive, got {v}")) };
+        let positive = |name: &str, v: f64| {
+            if v > 0.0 && v.is_finite() { Ok(()) } else { Err(format!("`{name}` must be positive, got {v}")) }
+        };
         positive("lr_actor", self.lr_actor)?;
         positive("lr_critic", self.lr_critic)?;
         positive("lr_default", self.lr_default)?;

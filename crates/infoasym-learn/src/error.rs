@@ -7,7 +7,9 @@ use thiserror::Error;
 #[derive(Debug, Error)]
 pub enum LearnError {
     /// A loss or gradient became NaN or infinite; the last good checkpoint is kept.
-    #[error("{loss} loss is {value} at learner step {step}; training stopped, the last good checkpoint is kept (lower the learning rates or alpha)")]
+    #[error(
+        "{loss} loss is {value} at learner step {step}; training stopped, the last good checkpoint is kept (lower the learning rates or alpha)"
+    )]
     NonFinite {
         /// Which loss.
         loss: &'static str,

@@ -26,8 +26,8 @@ use crate::networks::{Critic, GaussianPolicy, with_stable_ids};
 const POLICY_IDS: u64 = 1_000_000;
 const CRITIC_IDS: u64 = 2_000_000;
 const DEFAULT_IDS: u64 = 3_000_000;
-use crate::weights::{LoadedDefault, load_policy, module_bytes};
 use crate::LearnError;
+use crate::weights::{LoadedDefault, load_policy, module_bytes};
 use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use burn::tensor::{Device, Tensor, TensorData};
@@ -142,36 +142,44 @@ impl Learner {
         let policy = with_stable_ids(GaussianPolicy::new(&policy_arch, &device), POLICY_IDS);
         let critic = with_stable_ids(Critic::new(&policy_arch, &config.critic_sizes, &device), CRITIC_IDS);
         let needs_loaded = matches!(config.default_mode, DefaultMode::Frozen | DefaultMode::Finetune);
-        let (default, default_arch, default_sel, train_default) = if config.regularization == Regularization::KlOldPolicy {
-            (Some(policy.clone()), Some(policy_arch.clone()), policy_sel.clone(), false)
-        } else if !config.regularization.uses_default() {
-            (None, None, InfoSet::empty().resolve(setup.obs_spec)?, false)
-        } else if needs_loaded {
-            let loaded = setup.loaded_default.ok_or_else(|| {
-                LearnError::Config(format!("default_mode {:?} needs a pretrained default (--default <ref>)", config.default_mode))
-            })?;
-            let sel = loaded.arch.layout.check_against(setup.obs_spec)?;
-            if loaded.arch.action_dim != setup.action_dim {
-                return Err(LearnError::Weights(format!(
-                    "{} acts in {} dimensions; this walker has {}",
-                    loaded.source, loaded.arch.action_dim, setup.action_dim
-                )));
-            }
-            let net = with_stable_ids(load_policy(&loaded.arch, &loaded.weights, &device)?, DEFAULT_IDS);
-            (Some(net), Some(loaded.arch.clone()), sel, config.default_mode == DefaultMode::Finetune)
-        } else {
-            let info = if config.default_mode == DefaultMode::Expert { policy_info.clone() } else { config.default_info.clone() };
-            let sel = info.resolve(setup.obs_spec)?;
-            let arch = PolicyArchitecture {
-                layout: sel.layout(),
-                action_dim: setup.action_dim,
-                hidden: config.default_sizes.clone(),
-                task_encoder: config.task_encoder,
-                sigma_min: config.sigma_min,
-                sigma_max: config.sigma_max,
+        let (default, default_arch, default_sel, train_default) =
+            if config.regularization == Regularization::KlOldPolicy {
+                (Some(policy.clone()), Some(policy_arch.clone()), policy_sel.clone(), false)
+            } else if !config.regularization.uses_default() {
+                (None, None, InfoSet::empty().resolve(setup.obs_spec)?, false)
+            } else if needs_loaded {
+                let loaded = setup.loaded_default.ok_or_else(|| {
+                    LearnError::Config(format!(
+                        "default_mode {:?} needs a pretrained default (--default <ref>)",
+                        config.default_mode
+                    ))
+                })?;
+                let sel = loaded.arch.layout.check_against(setup.obs_spec)?;
+                if loaded.arch.action_dim != setup.action_dim {
+                    return Err(LearnError::Weights(format!(
+                        "{} acts in {} dimensions; this walker has {}",
+                        loaded.source, loaded.arch.action_dim, setup.action_dim
+                    )));
+                }
+                let net = with_stable_ids(load_policy(&loaded.arch, &loaded.weights, &device)?, DEFAULT_IDS);
+                (Some(net), Some(loaded.arch.clone()), sel, config.default_mode == DefaultMode::Finetune)
+            } else {
+                let info = if config.default_mode == DefaultMode::Expert {
+                    policy_info.clone()
+                } else {
+                    config.default_info.clone()
+                };
+                let sel = info.resolve(setup.obs_spec)?;
+                let arch = PolicyArchitecture {
+                    layout: sel.layout(),
+                    action_dim: setup.action_dim,
+                    hidden: config.default_sizes.clone(),
+                    task_encoder: config.task_encoder,
+                    sigma_min: config.sigma_min,
+                    sigma_max: config.sigma_max,
+                };
+                (Some(with_stable_ids(GaussianPolicy::new(&arch, &device), DEFAULT_IDS)), Some(arch), sel, true)
             };
-            (Some(with_stable_ids(GaussianPolicy::new(&arch, &device), DEFAULT_IDS)), Some(arch), sel, true)
-        };
         Ok(Learner {
             policy_target: policy.clone(),
             critic_target: critic.clone(),
@@ -324,7 +332,11 @@ impl Learner {
         if let Some(d) = &self.default {
             let (m0, s0) = d.forward(tensor(batch.default_obs.clone(), n, dd, &dev));
             let (mc, sc) = (tensor(mo_c, n, a, &dev), tensor(so_c, n, a, &dev));
-            let kl_t = if scheme.flipped() { kl(m0.clone(), s0.clone(), mc.clone(), sc.clone()) } else { kl(mc, sc, m0, s0.clone()) };
+            let kl_t = if scheme.flipped() {
+                kl(m0.clone(), s0.clone(), mc.clone(), sc.clone())
+            } else {
+                kl(mc, sc, m0, s0.clone())
+            };
             let loss = (kl_t * mask.clone()).sum() / count;
             default_value = scalar(loss.clone().inner());
             mean_kl = default_value;
@@ -349,16 +361,16 @@ impl Learner {
 
         // 5. Targets.
         self.step += 1;
-        if self.step % cfg.target_period == 0 {
+        if self.step.is_multiple_of(cfg.target_period) {
             self.policy_target = self.policy.clone();
             self.critic_target = self.critic.clone();
         }
         if scheme == Regularization::KlOldPolicy {
-            if self.step % cfg.old_policy_period == 0 {
+            if self.step.is_multiple_of(cfg.old_policy_period) {
                 self.default = Some(self.policy.clone());
                 self.default_target = Some(self.policy.clone());
             }
-        } else if self.step % cfg.default_target_period == 0 {
+        } else if self.step.is_multiple_of(cfg.default_target_period) {
             self.default_target.clone_from(&self.default);
         }
         Ok(StepStats {
@@ -377,7 +389,8 @@ impl Learner {
     pub fn network_bytes(&self) -> Result<Vec<(String, Vec<u8>)>, LearnError> {
         let out = self.network_bytes_unchecked()?;
         for (name, bytes) in &out {
-            crate::weights::check_finite(bytes).map_err(|value| LearnError::NonFinite { loss: "parameter", value, step: self.step })
+            crate::weights::check_finite(bytes)
+                .map_err(|value| LearnError::NonFinite { loss: "parameter", value, step: self.step })
                 .map_err(|e| match e {
                     LearnError::NonFinite { value, step, .. } => LearnError::Weights(format!(
                         "network `{name}` has a non-finite parameter ({value}) at learner step {step}; not checkpointed"
@@ -404,7 +417,8 @@ impl Learner {
 
     /// Optimiser states as bytes, in a fixed order.
     pub fn optimizer_bytes(&self) -> Result<Vec<(String, Vec<u8>)>, LearnError> {
-        let enc = |o: &ModuleOptimizer| o.into_bytes().map(|b| b.to_vec()).map_err(|e| LearnError::Weights(format!("{e:?}")));
+        let enc =
+            |o: &ModuleOptimizer| o.into_bytes().map(|b| b.to_vec()).map_err(|e| LearnError::Weights(format!("{e:?}")));
         Ok(vec![
             ("opt_policy".into(), enc(&self.opt_policy)?),
             ("opt_critic".into(), enc(&self.opt_critic)?),
@@ -432,7 +446,8 @@ impl Learner {
         }
         let dec = |o: ModuleOptimizer, k: &str| -> Result<ModuleOptimizer, LearnError> {
             let bytes = parts.get(k).ok_or_else(|| LearnError::Weights(format!("checkpoint lacks `{k}`")))?;
-            o.from_bytes(burn::tensor::Bytes::from_bytes_vec(bytes.clone())).map_err(|e| LearnError::Weights(format!("{k}: {e:?}")))
+            o.from_bytes(burn::tensor::Bytes::from_bytes_vec(bytes.clone()))
+                .map_err(|e| LearnError::Weights(format!("{k}: {e:?}")))
         };
         self.opt_policy = dec(adam(), "opt_policy")?;
         self.opt_critic = dec(adam(), "opt_critic")?;

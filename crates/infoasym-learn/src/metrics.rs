@@ -126,7 +126,11 @@ impl MetricsLog {
     pub fn append(&self, row: &MetricsRow) -> Result<(), LearnError> {
         let json = serde_json::to_string(row).map_err(|e| LearnError::Config(e.to_string()))?;
         for (path, line) in [(&self.jsonl, json), (&self.csv, row.csv())] {
-            let mut f = std::fs::OpenOptions::new().append(true).create(true).open(path).map_err(|e| LearnError::io(path, e))?;
+            let mut f = std::fs::OpenOptions::new()
+                .append(true)
+                .create(true)
+                .open(path)
+                .map_err(|e| LearnError::io(path, e))?;
             writeln!(f, "{line}").map_err(|e| LearnError::io(path, e))?;
         }
         Ok(())
@@ -138,7 +142,11 @@ impl MetricsLog {
         let text = std::fs::read_to_string(&path).map_err(|e| LearnError::io(&path, e))?;
         text.lines()
             .map(|l| {
-                serde_json::from_str(l).map_err(|e| LearnError::Corrupt { what: "metrics", path: path.clone(), message: e.to_string() })
+                serde_json::from_str(l).map_err(|e| LearnError::Corrupt {
+                    what: "metrics",
+                    path: path.clone(),
+                    message: e.to_string(),
+                })
             })
             .collect()
     }

@@ -101,9 +101,7 @@ impl Mlp {
 /// A near-zero-initialised readout, so that initial means are ≈ 0 and σ ≈ (σ_min + σ_max)/2
 /// (acme's `VarianceScaling(1e-4)` head).
 fn small_linear(input: usize, output: usize, device: &Device) -> Linear {
-    LinearConfig::new(input, output)
-        .with_initializer(Initializer::Uniform { min: -1e-3, max: 1e-3 })
-        .init(device)
+    LinearConfig::new(input, output).with_initializer(Initializer::Uniform { min: -1e-3, max: 1e-3 }).init(device)
 }
 
 /// The Gaussian policy (actor or default policy).

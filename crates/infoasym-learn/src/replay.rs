@@ -81,7 +81,10 @@ impl Replay {
             for _ in 0..6 {
                 let len = read_u64(r)? as usize;
                 if len > (1 << 28) {
-                    return Err(std::io::Error::new(std::io::ErrorKind::InvalidData, "implausible replay field length"));
+                    return Err(std::io::Error::new(
+                        std::io::ErrorKind::InvalidData,
+                        "implausible replay field length",
+                    ));
                 }
                 let mut bytes = vec![0u8; len * 4];
                 r.read_exact(&mut bytes)?;

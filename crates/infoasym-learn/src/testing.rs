@@ -5,7 +5,7 @@
 //! Action: 1-D force in [-1, 1]. Reward: 1 − |goal − position| per step (dense). 20 steps, then
 //! a truncation. `nan_reward_after` injects a NaN reward for NaN-handling tests.
 
-use infoasym_spec::{ActionSpec, EpisodeEnd, Env, ObsGroup, ObservationSpec, SpecError, StepResult};
+use infoasym_spec::{ActionSpec, Env, EpisodeEnd, ObsGroup, ObservationSpec, SpecError, StepResult};
 use rand::{Rng, SeedableRng};
 
 /// The fake environment.

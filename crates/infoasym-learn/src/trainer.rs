@@ -11,6 +11,7 @@
 //! Deviation from the paper's distributed setup: acting and learning alternate instead of running
 //! asynchronously, and snapshots are refreshed once per episode rather than every M steps.
 
+use crate::LearnError;
 use crate::acting::Actor;
 use crate::adder::SequenceAdder;
 use crate::batch::Batch;
@@ -20,7 +21,6 @@ use crate::learning::{Learner, LearnerSetup, StepStats};
 use crate::metrics::{MetricsLog, MetricsRow};
 use crate::replay::Replay;
 use crate::weights::LoadedDefault;
-use crate::LearnError;
 use infoasym_spec::{Env, PolicyArchitecture};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -169,9 +169,14 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
         let started = Instant::now();
         let actor = learner.actor();
         let n = req.envs.len();
-        let mut obs: Vec<Vec<f32>> =
-            req.envs.iter_mut().enumerate().map(|(i, e)| e.reset(infoasym_envs_seed(run.seed, i, rounds))).collect();
-        let mut adders: Vec<SequenceAdder> = (0..n).map(|_| SequenceAdder::new(agent.unroll, obs_dim, action_dim)).collect();
+        let mut obs: Vec<Vec<f32>> = req
+            .envs
+            .iter_mut()
+            .enumerate()
+            .map(|(i, e)| e.reset(infoasym_spec::atomic::episode_seed(run.seed, i, rounds)))
+            .collect();
+        let mut adders: Vec<SequenceAdder> =
+            (0..n).map(|_| SequenceAdder::new(agent.unroll, obs_dim, action_dim)).collect();
         let mut active = vec![true; n];
         let (mut returns, mut successes) = (vec![0.0f32; n], vec![false; n]);
         let (mut stats_sum, mut updates) = (StepStats::default(), 0u32);
@@ -207,7 +212,14 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
                 let t0 = Instant::now();
                 let batch = {
                     let seqs = replay.sample(agent.batch_size, &mut learner.rng);
-                    Batch::build(&seqs, obs_dim, action_dim, agent.discount, learner.policy_selector(), learner.default_selector())?
+                    Batch::build(
+                        &seqs,
+                        obs_dim,
+                        action_dim,
+                        agent.discount,
+                        learner.policy_selector(),
+                        learner.default_selector(),
+                    )?
                 };
                 let s = learner.update(&batch)?;
                 update_time += t0.elapsed().as_secs_f64();
@@ -248,7 +260,7 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
         last_row = Some(row);
         let done = env_steps >= run.total_env_steps;
         let stopping = req.stop_after_rounds.is_some_and(|r| rounds >= r);
-        if (done || rounds % run.checkpoint_every.max(1) == 0) && !stopping {
+        if (done || rounds.is_multiple_of(run.checkpoint_every.max(1))) && !stopping {
             let state = LoopState {
                 config: fingerprint.clone(),
                 rounds,
@@ -279,14 +291,6 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
     let json = serde_json::to_vec_pretty(&info).map_err(|e| LearnError::Config(e.to_string()))?;
     checkpoint::atomic_write(&req.out.join("run.json"), &json)?;
     Ok(info)
-}
-
-/// Episode seed of actor `i` in round `r` (SplitMix64, as the environments' vector stepping).
-fn infoasym_envs_seed(seed: u64, i: usize, r: u64) -> u64 {
-    let mut z = seed ^ (i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ r.wrapping_mul(0xD1B5_4A32_D192_ED03);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
 }
 
 fn accumulate(sum: &mut StepStats, s: &StepStats) {
@@ -322,12 +326,19 @@ fn write_artifacts(out: &Path, learner: &Learner) -> Result<(), LearnError> {
 pub fn read_run_info(dir: &Path) -> Result<RunInfo, LearnError> {
     let path = dir.join("run.json");
     let text = std::fs::read(&path).map_err(|e| LearnError::io(&path, e))?;
-    serde_json::from_slice(&text).map_err(|e| LearnError::Corrupt { what: "run info", path: path.clone(), message: e.to_string() })
+    serde_json::from_slice(&text).map_err(|e| LearnError::Corrupt {
+        what: "run info",
+        path: path.clone(),
+        message: e.to_string(),
+    })
 }
 
 /// Loads a finished run's policy (and default policy) as actors for an environment with
 /// observation layout `obs_spec` (checked against the layouts the networks were trained on).
-pub fn load_run(dir: &Path, obs_spec: &infoasym_spec::ObservationSpec) -> Result<(RunInfo, Actor, Option<Actor>), LearnError> {
+pub fn load_run(
+    dir: &Path,
+    obs_spec: &infoasym_spec::ObservationSpec,
+) -> Result<(RunInfo, Actor, Option<Actor>), LearnError> {
     let info = read_run_info(dir)?;
     let plain = burn::tensor::Device::flex();
     let read = |name: &str| std::fs::read(dir.join(name)).map_err(|e| LearnError::io(dir.join(name), e));

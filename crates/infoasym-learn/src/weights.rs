@@ -4,8 +4,8 @@
 //! in iteration order (5 byte images in 8 saves, measured in `../shared/notes/`), so it is
 //! cleared before every save.
 
-use crate::networks::{Critic, GaussianPolicy};
 use crate::LearnError;
+use crate::networks::{Critic, GaussianPolicy};
 use burn::module::Module;
 use burn::store::{ModuleSnapshot, SafetensorsStore};
 use burn::tensor::Device;
@@ -52,7 +52,12 @@ pub fn load_policy(arch: &PolicyArchitecture, bytes: &[u8], device: &Device) -> 
 }
 
 /// A critic with weights from `bytes`.
-pub fn load_critic(arch: &PolicyArchitecture, sizes: &[usize], bytes: &[u8], device: &Device) -> Result<Critic, LearnError> {
+pub fn load_critic(
+    arch: &PolicyArchitecture,
+    sizes: &[usize],
+    bytes: &[u8],
+    device: &Device,
+) -> Result<Critic, LearnError> {
     let mut critic = Critic::new(arch, sizes, device);
     load_into(&mut critic, bytes, "critic")?;
     Ok(critic)

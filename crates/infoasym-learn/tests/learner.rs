@@ -1,6 +1,8 @@
 //! Learner behaviour on small, seeded budgets: distillation (eq. 4), learning, NaN handling,
 //! exact resume, frozen defaults and layout checks.
 
+#![allow(clippy::unwrap_used)]
+
 use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams};
 use burn::tensor::{Device, Tensor, TensorData};
@@ -46,7 +48,12 @@ fn small_run(total: u64) -> RunConfig {
     }
 }
 
-fn request<'a>(agent: AgentConfig, run: RunConfig, out: &std::path::Path, envs: Vec<PointGoal>) -> TrainRequest<'a, PointGoal> {
+fn request<'a>(
+    agent: AgentConfig,
+    run: RunConfig,
+    out: &std::path::Path,
+    envs: Vec<PointGoal>,
+) -> TrainRequest<'a, PointGoal> {
     TrainRequest {
         agent,
         run,
@@ -68,8 +75,10 @@ fn distilling_a_hidden_variable_gives_the_average_policy() {
     let dev = Device::flex().autodiff();
     dev.seed(1);
     let spec = PointGoal::default();
-    let layout = InfoSet::parse("proprio").unwrap().resolve(infoasym_spec::Env::observation_spec(&spec)).unwrap().layout();
-    let arch = PolicyArchitecture { layout, action_dim: 1, hidden: vec![16], task_encoder: 0, sigma_min: 0.1, sigma_max: 1.0 };
+    let layout =
+        InfoSet::parse("proprio").unwrap().resolve(infoasym_spec::Env::observation_spec(&spec)).unwrap().layout();
+    let arch =
+        PolicyArchitecture { layout, action_dim: 1, hidden: vec![16], task_encoder: 0, sigma_min: 0.1, sigma_max: 1.0 };
     let mut net = GaussianPolicy::new(&arch, &dev);
     let mut opt = AdamConfig::new().init();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
@@ -108,9 +117,7 @@ fn learns_to_reach_the_goal_on_the_fake_env() {
 }
 
 fn deterministic(rows: &[MetricsRow]) -> Vec<MetricsRow> {
-    rows.iter()
-        .map(|r| MetricsRow { env_steps_per_second: 0.0, updates_per_second: 0.0, ..r.clone() })
-        .collect()
+    rows.iter().map(|r| MetricsRow { env_steps_per_second: 0.0, updates_per_second: 0.0, ..r.clone() }).collect()
 }
 
 #[test]
@@ -148,7 +155,8 @@ fn nan_loss_stops_training_and_keeps_the_last_good_checkpoint() {
     let err = train(request(small_agent(), run.clone(), dir.path(), vec![env])).unwrap_err();
     assert!(matches!(err, LearnError::NonFinite { .. }), "{err}");
     assert!(err.to_string().contains("last good checkpoint"));
-    let ck = infoasym_learn::checkpoint::read(&dir.path().join("checkpoint.bin")).expect("last good checkpoint is intact");
+    let ck =
+        infoasym_learn::checkpoint::read(&dir.path().join("checkpoint.bin")).expect("last good checkpoint is intact");
     let state: serde_json::Value = serde_json::from_slice(&ck["state"]).unwrap();
     assert!(state["env_steps"].as_u64().unwrap() <= 420);
     // It resumes cleanly (and fails again only when the NaN comes back).
@@ -163,7 +171,11 @@ fn frozen_default_is_loaded_checked_and_never_updated() {
     let pre = tempfile::tempdir().unwrap();
     let info = train(request(small_agent(), small_run(400), pre.path(), vec![PointGoal::default()])).unwrap();
     let weights = std::fs::read(pre.path().join("default.safetensors")).unwrap();
-    let loaded = LoadedDefault { arch: info.default_arch.clone().unwrap(), weights: weights.clone(), source: "test@0.1.0".into() };
+    let loaded = LoadedDefault {
+        arch: info.default_arch.clone().unwrap(),
+        weights: weights.clone(),
+        source: "test@0.1.0".into(),
+    };
 
     let dir = tempfile::tempdir().unwrap();
     let agent = AgentConfig { default_mode: DefaultMode::Frozen, ..small_agent() };
@@ -207,7 +219,11 @@ fn every_regularisation_scheme_trains() {
         assert!(info.learner_steps > 50, "{scheme:?}");
         let last = info.last_metrics.unwrap();
         assert!(last.critic_loss.is_finite() && last.policy_loss.is_finite(), "{scheme:?}");
-        assert_eq!(scheme.uses_default() || scheme == Regularization::KlOldPolicy, last.mean_kl.is_finite(), "{scheme:?}");
+        assert_eq!(
+            scheme.uses_default() || scheme == Regularization::KlOldPolicy,
+            last.mean_kl.is_finite(),
+            "{scheme:?}"
+        );
         // Metrics without a value (NaN) survive the JSON round trip.
         let rows = MetricsLog::read(dir.path()).unwrap();
         assert_eq!(rows.last().unwrap().mean_kl.is_nan(), last.mean_kl.is_nan());
@@ -258,7 +274,8 @@ fn with_alpha_zero_the_default_policy_path_leaves_the_actor_untouched() {
     }
     let run = |scheme: Regularization| {
         let agent = AgentConfig { regularization: scheme, alpha: 0.0, entropy_bonus: 0.0, ..small_agent() };
-        let mut l = Learner::new(agent, LearnerSetup { obs_spec: &spec, action_dim: 1, loaded_default: None, seed: 9 }).unwrap();
+        let mut l = Learner::new(agent, LearnerSetup { obs_spec: &spec, action_dim: 1, loaded_default: None, seed: 9 })
+            .unwrap();
         let mut sample_rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
         for _ in 0..30 {
             let seqs = replay.sample(16, &mut sample_rng);

@@ -39,7 +39,9 @@ pub enum OracleError {
     #[error("clarabel could not set up the problem: {0}")]
     SolverSetup(String),
     /// An iterative method hit its iteration cap.
-    #[error("{method} did not converge in {iterations} iterations (last change {residual:e}); raise the cap or lower gamma")]
+    #[error(
+        "{method} did not converge in {iterations} iterations (last change {residual:e}); raise the cap or lower gamma"
+    )]
     NotConverged {
         /// Which method.
         method: &'static str,

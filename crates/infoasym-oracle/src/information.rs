@@ -5,9 +5,9 @@
 //! states sharing x^D — exactly the eq. 4 default. For any other π0 the gap is
 //! E_ρ(x^D)[KL[π̄ ‖ π0]] ≥ 0.
 
+use crate::TabularMdp;
 use crate::default_policy::optimal_default;
 use crate::soft_vi::kl_per_state;
-use crate::TabularMdp;
 
 /// Occupancy-weighted mean of KL[π(·|s) ‖ π0(·|s)], normalised per step.
 pub fn expected_kl(mdp: &TabularMdp, pi: &[f64], pi0: &[f64], occupancy: &[f64]) -> f64 {

@@ -92,7 +92,10 @@ impl TabularMdp {
                 for a in 0..m {
                     let total: f64 = self.next(s, a).iter().sum();
                     if (total - 1.0).abs() > 1e-9 {
-                        return bad(format!("P(.|{}, {}) sums to {total}, not 1", self.labels[s], self.action_names[a]));
+                        return bad(format!(
+                            "P(.|{}, {}) sums to {total}, not 1",
+                            self.labels[s], self.action_names[a]
+                        ));
                     }
                 }
             }
@@ -158,7 +161,8 @@ impl TabularMdp {
             GridInfo::Position => ((0..n).map(|s| s % cells).collect(), cells),
             GridInfo::None => (vec![0; n], 1),
         };
-        let labels = (0..n).map(|s| format!("goal{}@({},{})", s / cells, s % cells % width, s % cells / width)).collect();
+        let labels =
+            (0..n).map(|s| format!("goal{}@({},{})", s / cells, s % cells % width, s % cells / width)).collect();
         let mdp = TabularMdp {
             n_states: n,
             n_actions: m,

@@ -14,7 +14,8 @@
 use crate::{OracleError, TabularMdp};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
-    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT::{ExponentialConeT, ZeroConeT},
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus,
+    SupportedConeT::{ExponentialConeT, ZeroConeT},
 };
 
 /// Solver settings.
@@ -129,7 +130,11 @@ pub fn solve_occupancy(
                 SolverStatus::MaxIterations | SolverStatus::MaxTime => "raise max_iter or loosen the tolerance",
                 _ => "numerical trouble; try a smaller gamma or a larger alpha",
             };
-            return Err(OracleError::Solver { status: format!("{status:?}"), iterations: sol.iterations, hint: hint.into() });
+            return Err(OracleError::Solver {
+                status: format!("{status:?}"),
+                iterations: sol.iterations,
+                hint: hint.into(),
+            });
         }
     }
     let occupancy: Vec<f64> = sol.x[..k].iter().map(|&x| x.max(0.0)).collect();

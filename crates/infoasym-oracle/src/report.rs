@@ -52,8 +52,11 @@ pub struct OracleReport {
     pub learned: Vec<LearnedDefault>,
 }
 
+/// An MDP with its learned policy and default (`[state][action]` tables), for plotting.
+pub type Solved = (TabularMdp, Vec<f64>, Vec<f64>);
+
 /// Runs everything for `spec`; also returns the MDPs, policies and defaults for plotting.
-pub fn run(spec: &OracleSpec) -> Result<(OracleReport, Vec<(TabularMdp, Vec<f64>, Vec<f64>)>), OracleError> {
+pub fn run(spec: &OracleSpec) -> Result<(OracleReport, Vec<Solved>), OracleError> {
     let mdp = spec.build()?;
     let pi0 = mdp.uniform_policy();
     let vi = soft_value_iteration(&mdp, &pi0, spec.alpha, 1e-12, 200_000)?;
@@ -86,8 +89,9 @@ pub fn run(spec: &OracleSpec) -> Result<(OracleReport, Vec<(TabularMdp, Vec<f64>
         };
         let mdp_i = spec.build_with(kind)?;
         let alt = learn_default(&mdp_i, spec.alpha, spec.iterations)?;
-        let monotone = alt.history.windows(2).all(|w| w[1].objective_after_policy >= w[0].objective_after_default - 1e-9)
-            && alt.history.iter().all(|h| h.objective_after_default >= h.objective_after_policy - 1e-9);
+        let monotone =
+            alt.history.windows(2).all(|w| w[1].objective_after_policy >= w[0].objective_after_default - 1e-9)
+                && alt.history.iter().all(|h| h.objective_after_default >= h.objective_after_policy - 1e-9);
         let uniform = mdp_i.uniform_policy();
         learned.push(LearnedDefault {
             info: info.clone(),

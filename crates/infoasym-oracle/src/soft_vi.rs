@@ -44,7 +44,8 @@ pub fn soft_value_iteration(
                 q[mdp.sa(s, a)] = mdp.rewards[mdp.sa(s, a)] + mdp.gamma * ev;
             }
         }
-        let new_v: Vec<f64> = (0..n).map(|s| soft_max(&q[s * m..(s + 1) * m], &pi0[s * m..(s + 1) * m], alpha)).collect();
+        let new_v: Vec<f64> =
+            (0..n).map(|s| soft_max(&q[s * m..(s + 1) * m], &pi0[s * m..(s + 1) * m], alpha)).collect();
         residual = new_v.iter().zip(&v).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
         v = new_v;
         if residual < tol {
@@ -83,7 +84,13 @@ pub fn kl_per_state(mdp: &TabularMdp, pi: &[f64], pi0: &[f64]) -> Vec<f64> {
             (0..m)
                 .map(|a| {
                     let (p, q) = (pi[s * m + a], pi0[s * m + a]);
-                    if p <= 0.0 { 0.0 } else if q <= 0.0 { f64::INFINITY } else { p * (p / q).ln() }
+                    if p <= 0.0 {
+                        0.0
+                    } else if q <= 0.0 {
+                        f64::INFINITY
+                    } else {
+                        p * (p / q).ln()
+                    }
                 })
                 .sum()
         })

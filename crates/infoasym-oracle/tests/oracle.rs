@@ -1,6 +1,8 @@
 //! The oracle against itself: two independent solutions of objective (1), eq. 4 against brute
 //! force, monotone alternation, the information bound, the paper's qualitative point, failures.
 
+#![allow(clippy::unwrap_used)]
+
 use infoasym_oracle::default_policy::{learn_default, optimal_default};
 use infoasym_oracle::information::{conditional_mutual_information, expected_kl};
 use infoasym_oracle::mdp::GridInfo;
@@ -106,7 +108,8 @@ fn eq4_closed_form_matches_brute_force() {
     }
     // And it is a minimum: perturbing it raises the expected KL.
     let best = expected_kl(&mdp, &pi, &mdp.expand_default(&closed), &d);
-    let other = expected_kl(&mdp, &pi, &mdp.expand_default(&brute.iter().map(|x| x * 0.9 + 0.1 / 3.0).collect::<Vec<_>>()), &d);
+    let other =
+        expected_kl(&mdp, &pi, &mdp.expand_default(&brute.iter().map(|x| x * 0.9 + 0.1 / 3.0).collect::<Vec<_>>()), &d);
     assert!(best < other);
 }
 
@@ -116,7 +119,11 @@ fn alternation_never_decreases_the_objective() {
         let alt = learn_default(&mdp, 0.3, 15).unwrap();
         let mut last = f64::NEG_INFINITY;
         for h in &alt.history {
-            assert!(h.objective_after_policy >= last - 1e-9, "π step decreased: {last} -> {}", h.objective_after_policy);
+            assert!(
+                h.objective_after_policy >= last - 1e-9,
+                "π step decreased: {last} -> {}",
+                h.objective_after_policy
+            );
             assert!(h.objective_after_default >= h.objective_after_policy - 1e-9, "π0 step decreased");
             last = h.objective_after_default;
         }
@@ -173,7 +180,8 @@ fn solver_failures_are_clear_errors() {
     assert!(err.to_string().contains("not stochastic"), "{err}");
 
     let ok = TabularMdp::random(4, 2, 2, 0.9, 1).unwrap();
-    let err = solve_occupancy(&ok, &ok.uniform_policy(), 0.5, ConicSettings { tolerance: 1e-10, max_iter: 1 }).unwrap_err();
+    let err =
+        solve_occupancy(&ok, &ok.uniform_policy(), 0.5, ConicSettings { tolerance: 1e-10, max_iter: 1 }).unwrap_err();
     assert!(matches!(&err, OracleError::Solver { status, .. } if status.contains("MaxIterations")), "{err}");
     let err = soft_value_iteration(&ok, &ok.uniform_policy(), 0.5, 1e-12, 3).unwrap_err();
     assert!(matches!(err, OracleError::NotConverged { iterations: 3, .. }), "{err}");
@@ -184,7 +192,11 @@ fn solver_failures_are_clear_errors() {
 fn bad_specs_name_the_field() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("bad.toml");
-    std::fs::write(&path, "gamma = 1.0\nalpha = 0.2\n[mdp]\nkind = \"random\"\nstates = 3\nactions = 2\nclasses = 1\nseed = 0\n").unwrap();
+    std::fs::write(
+        &path,
+        "gamma = 1.0\nalpha = 0.2\n[mdp]\nkind = \"random\"\nstates = 3\nactions = 2\nclasses = 1\nseed = 0\n",
+    )
+    .unwrap();
     let e = OracleSpec::load(&path).unwrap_err().to_string();
     assert!(e.contains("gamma") && e.contains("bad.toml"), "{e}");
     std::fs::write(&path, "gamma = 0.9\nalpha = 0.2\n[mdp]\nkind = \"maze\"\n").unwrap();

@@ -56,10 +56,7 @@ mod tests {
     #[test]
     fn rejects_wrong_length_and_nan() {
         assert!(matches!(spec().validate(&[0.0]), Err(SpecError::ActionLength { got: 1, expected: 2, .. })));
-        assert!(matches!(
-            spec().validate(&[0.0, f32::NAN]),
-            Err(SpecError::ActionNotFinite { index: 1, .. })
-        ));
+        assert!(matches!(spec().validate(&[0.0, f32::NAN]), Err(SpecError::ActionNotFinite { index: 1, .. })));
         assert!(spec().validate(&[f32::INFINITY, 0.0]).is_err());
     }
 }

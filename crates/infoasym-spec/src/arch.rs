@@ -93,7 +93,8 @@ impl PolicyArchitecture {
         let o = dense(&h, tensor("head.weight"), tensor("head.bias"), false);
         let a = self.action_dim;
         let mean = o[..a].iter().map(|v| v.tanh()).collect();
-        let std = o[a..].iter().map(|v| self.sigma_min + (self.sigma_max - self.sigma_min) / (1.0 + (-v).exp())).collect();
+        let std =
+            o[a..].iter().map(|v| self.sigma_min + (self.sigma_max - self.sigma_min) / (1.0 + (-v).exp())).collect();
         (mean, std)
     }
 }

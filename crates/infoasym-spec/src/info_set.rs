@@ -63,10 +63,9 @@ impl InfoSet {
         let mut slices = Vec::with_capacity(self.groups.len());
         let mut offset = 0;
         for &g in &self.groups {
-            let layout = spec.group(g).ok_or_else(|| SpecError::MissingGroup {
-                group: g.to_string(),
-                provided: spec.describe(),
-            })?;
+            let layout = spec
+                .group(g)
+                .ok_or_else(|| SpecError::MissingGroup { group: g.to_string(), provided: spec.describe() })?;
             slices.push(SelectedGroup { source_offset: layout.offset, slice: GroupSlice::from_layout(layout, offset) });
             offset += layout.dim;
         }
@@ -146,11 +145,7 @@ impl InfoLayout {
         let mut diffs = Vec::new();
         for need in &self.groups {
             match spec.group(need.group) {
-                None => diffs.push(format!(
-                    "needs {}; the task provides {} only",
-                    need.describe(),
-                    spec.describe()
-                )),
+                None => diffs.push(format!("needs {}; the task provides {} only", need.describe(), spec.describe())),
                 Some(have) if have.dim != need.dim || have.fields != need.fields => diffs.push(format!(
                     "{} differs: needs {} values {:?}, the task provides {} values {:?}",
                     need.group, need.dim, need.fields, have.dim, have.fields
@@ -197,9 +192,9 @@ impl Selector {
     /// too-short vector is an error, not a panic.
     pub fn select_into(&self, obs: &[f32], out: &mut Vec<f32>) -> Result<(), SpecError> {
         for s in &self.slices {
-            let src = obs.get(s.source_offset..s.source_offset + s.slice.dim).ok_or(
-                SpecError::ObservationLength { got: obs.len(), expected: s.source_offset + s.slice.dim },
-            )?;
+            let src = obs
+                .get(s.source_offset..s.source_offset + s.slice.dim)
+                .ok_or(SpecError::ObservationLength { got: obs.len(), expected: s.source_offset + s.slice.dim })?;
             out.extend_from_slice(src);
         }
         Ok(())
@@ -263,7 +258,10 @@ mod tests {
         let layout = InfoSet::parse("proprio+box").unwrap().resolve(&with_box).unwrap().layout();
         assert!(layout.check_against(&with_box).is_ok());
         let err = layout.check_against(&spec()).unwrap_err().to_string();
-        assert!(err.contains("needs box[4..7]; the task provides proprio[0..4], task[4..7], global[7..10] only"), "{err}");
+        assert!(
+            err.contains("needs box[4..7]; the task provides proprio[0..4], task[4..7], global[7..10] only"),
+            "{err}"
+        );
         let wider = ObservationSpec::from_groups(vec![
             (ObsGroup::Proprio, vec![("joints_pos".into(), 3), ("joints_vel".into(), 3)]),
             (ObsGroup::Box, vec![("box_pos".into(), 3)]),

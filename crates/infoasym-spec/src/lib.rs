@@ -7,6 +7,7 @@
 
 pub mod action;
 pub mod arch;
+pub mod atomic;
 pub mod env;
 pub mod error;
 pub mod info_set;

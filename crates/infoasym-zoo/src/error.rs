@@ -27,7 +27,9 @@ pub enum ZooError {
         available: String,
     },
     /// A file's sha256 differs from the recorded one.
-    #[error("sha256 mismatch for {file}: expected {expected}, got {actual}; the file is corrupt or was tampered with — delete it and pull again")]
+    #[error(
+        "sha256 mismatch for {file}: expected {expected}, got {actual}; the file is corrupt or was tampered with — delete it and pull again"
+    )]
     HashMismatch {
         /// File.
         file: String,
@@ -53,7 +55,9 @@ pub enum ZooError {
         why: String,
     },
     /// Re-publishing an existing version with different bytes.
-    #[error("{name}@{version} already exists with different weights (sha256 {existing}); releases are immutable — publish a new version")]
+    #[error(
+        "{name}@{version} already exists with different weights (sha256 {existing}); releases are immutable — publish a new version"
+    )]
     Immutable {
         /// Name.
         name: String,

@@ -73,7 +73,12 @@ pub struct ArchitectureRecord {
 impl ArchitectureRecord {
     /// The record for `policy`.
     pub fn new(policy: PolicyArchitecture) -> Self {
-        ArchitectureRecord { kind: "gaussian_mlp".into(), activation: "elu".into(), forward: FORWARD_DOC.into(), policy }
+        ArchitectureRecord {
+            kind: "gaussian_mlp".into(),
+            activation: "elu".into(),
+            forward: FORWARD_DOC.into(),
+            policy,
+        }
     }
 }
 
@@ -150,7 +155,11 @@ impl Manifest {
         let raw: toml::Table = toml::from_str(text).map_err(|e| bad(e.to_string()))?;
         match raw.get("schema_version").and_then(|v| v.as_integer()) {
             Some(v) if v == SCHEMA_VERSION as i64 => {}
-            Some(v) => return Err(bad(format!("schema_version {v} is not supported (this build reads {SCHEMA_VERSION}); upgrade infoasym"))),
+            Some(v) => {
+                return Err(bad(format!(
+                    "schema_version {v} is not supported (this build reads {SCHEMA_VERSION}); upgrade infoasym"
+                )));
+            }
             None => return Err(bad("missing schema_version".into())),
         }
         let m: Manifest = toml::from_str(text).map_err(|e| bad(e.to_string()))?;
@@ -160,7 +169,8 @@ impl Manifest {
 
     /// Serialises to TOML.
     pub fn to_toml(&self) -> Result<String, ZooError> {
-        toml::to_string(self).map_err(|e| ZooError::BadManifest { file: format!("{}@{}", self.name, self.version), why: e.to_string() })
+        toml::to_string(self)
+            .map_err(|e| ZooError::BadManifest { file: format!("{}@{}", self.name, self.version), why: e.to_string() })
     }
 }
 
@@ -176,6 +186,8 @@ pub fn json_to_toml(v: &serde_json::Value) -> Option<toml::Value> {
         },
         J::String(s) => toml::Value::String(s.clone()),
         J::Array(a) => toml::Value::Array(a.iter().filter_map(json_to_toml).collect()),
-        J::Object(o) => toml::Value::Table(o.iter().filter_map(|(k, v)| json_to_toml(v).map(|t| (k.clone(), t))).collect()),
+        J::Object(o) => {
+            toml::Value::Table(o.iter().filter_map(|(k, v)| json_to_toml(v).map(|t| (k.clone(), t))).collect())
+        }
     })
 }

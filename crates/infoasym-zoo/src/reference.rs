@@ -50,7 +50,11 @@ pub fn validate_name(name: &str) -> Result<(), ZooError> {
 
 /// Parses a semantic version, with a clear error.
 pub fn parse_version(v: &str) -> Result<semver::Version, ZooError> {
-    semver::Version::parse(v).map_err(|e| ZooError::Invalid { what: "version", value: v.into(), why: format!("{e} (use MAJOR.MINOR.PATCH, e.g. 1.0.0)") })
+    semver::Version::parse(v).map_err(|e| ZooError::Invalid {
+        what: "version",
+        value: v.into(),
+        why: format!("{e} (use MAJOR.MINOR.PATCH, e.g. 1.0.0)"),
+    })
 }
 
 impl Reference {
@@ -67,7 +71,11 @@ impl Reference {
                 Selector::Exact(parse_version(s)?)
             }
             Some(s) if s.chars().next().is_some_and(|c| c.is_ascii_alphabetic()) => {
-                validate_name(s).map_err(|_| ZooError::Invalid { what: "alias", value: s.into(), why: "aliases use [a-z0-9._-]".into() })?;
+                validate_name(s).map_err(|_| ZooError::Invalid {
+                    what: "alias",
+                    value: s.into(),
+                    why: "aliases use [a-z0-9._-]".into(),
+                })?;
                 Selector::Alias(s.to_string())
             }
             Some(s) => Selector::Range(semver::VersionReq::parse(s).map_err(|e| ZooError::Invalid {

@@ -5,7 +5,9 @@
 
 use crate::manifest::Manifest;
 use crate::reference::Reference;
-use crate::store::{AliasHistory, LoadedRelease, MANIFEST, PublishOutcome, Release, WEIGHTS, ZooIndex, atomic_write, verify_release};
+use crate::store::{
+    AliasHistory, LoadedRelease, MANIFEST, PublishOutcome, Release, WEIGHTS, ZooIndex, atomic_write, verify_release,
+};
 use crate::{ZooError, sha256_hex};
 use std::path::PathBuf;
 use std::time::Duration;
@@ -38,12 +40,22 @@ enum Failure {
 impl RemoteZoo {
     /// A client for `base` (e.g. `http://host:8000/zoo`), caching under `cache`.
     pub fn new(base: &str, cache: PathBuf, timeout: Duration) -> Result<Self, ZooError> {
-        let client = reqwest::blocking::Client::builder()
-            .timeout(timeout)
-            .connect_timeout(timeout)
-            .build()
-            .map_err(|e| ZooError::Http { method: "GET", url: base.into(), detail: e.to_string(), remedy: "check the URL".into() })?;
-        Ok(RemoteZoo { base: base.trim_end_matches('/').to_string(), cache, client, attempts: 3, backoff: Duration::from_millis(200) })
+        let client =
+            reqwest::blocking::Client::builder().timeout(timeout).connect_timeout(timeout).build().map_err(|e| {
+                ZooError::Http {
+                    method: "GET",
+                    url: base.into(),
+                    detail: e.to_string(),
+                    remedy: "check the URL".into(),
+                }
+            })?;
+        Ok(RemoteZoo {
+            base: base.trim_end_matches('/').to_string(),
+            cache,
+            client,
+            attempts: 3,
+            backoff: Duration::from_millis(200),
+        })
     }
 
     fn url(&self, path: &str) -> String {
@@ -180,29 +192,39 @@ impl RemoteZoo {
             Some(b) => ZooIndex::parse(&String::from_utf8_lossy(&b), &self.url("index.toml"))?,
             None => ZooIndex { schema_version: 1, releases: vec![] },
         };
-        let staged = local.index()?.releases.into_iter().next().ok_or_else(|| ZooError::BadManifest {
-            file: "staging".into(),
-            why: "staged release missing".into(),
-        })?;
+        let staged =
+            local.index()?.releases.into_iter().next().ok_or_else(|| ZooError::BadManifest {
+                file: "staging".into(),
+                why: "staged release missing".into(),
+            })?;
         let _ = std::fs::remove_dir_all(&staging);
         if let Some(existing) = index.releases.iter().find(|r| r.name == staged.name && r.version == staged.version) {
             if existing.sha256 == staged.sha256 {
                 return Ok(PublishOutcome::AlreadyPresent);
             }
-            return Err(ZooError::Immutable { name: staged.name, version: staged.version, existing: existing.sha256.clone() });
+            return Err(ZooError::Immutable {
+                name: staged.name,
+                version: staged.version,
+                existing: existing.sha256.clone(),
+            });
         }
         let prefix = format!("{}/{}", staged.name, staged.version);
         self.put(&format!("{prefix}/{WEIGHTS}"), weights.to_vec())?;
         self.put(&format!("{prefix}/{MANIFEST}"), manifest.to_toml()?.into_bytes())?;
         index.releases.push(staged);
-        let text = toml::to_string(&index).map_err(|e| ZooError::BadManifest { file: "index.toml".into(), why: e.to_string() })?;
+        let text = toml::to_string(&index)
+            .map_err(|e| ZooError::BadManifest { file: "index.toml".into(), why: e.to_string() })?;
         self.put("index.toml", text.into_bytes())?;
         Ok(PublishOutcome::Published)
     }
 }
 
 fn tempdir_in(base: &std::path::Path) -> Result<PathBuf, ZooError> {
-    let dir = base.join(format!(".staging-{}-{}", std::process::id(), sha256_hex(format!("{:?}", std::time::SystemTime::now()).as_bytes()).get(..8).unwrap_or("0")));
+    let dir = base.join(format!(
+        ".staging-{}-{}",
+        std::process::id(),
+        sha256_hex(format!("{:?}", std::time::SystemTime::now()).as_bytes()).get(..8).unwrap_or("0")
+    ));
     std::fs::create_dir_all(&dir).map_err(|e| ZooError::io(&dir, e))?;
     Ok(dir)
 }

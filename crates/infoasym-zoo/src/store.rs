@@ -107,7 +107,8 @@ impl ZooIndex {
             Selector::Exact(v) => candidates.iter().find(|c| &c.0 == v).map(|c| c.1),
             Selector::Range(req) => candidates.iter().rev().find(|c| req.matches(&c.0)).map(|c| c.1),
             Selector::Alias(a) => {
-                let target = aliases.entries.iter().rev().find(|e| e.name == r.name && &e.alias == a).map(|e| e.version.clone());
+                let target =
+                    aliases.entries.iter().rev().find(|e| e.name == r.name && &e.alias == a).map(|e| e.version.clone());
                 match target {
                     Some(v) => candidates.iter().find(|c| c.0.to_string() == v).map(|c| c.1),
                     None if a == "latest" => candidates.last().map(|c| c.1),
@@ -142,17 +143,31 @@ pub enum PublishOutcome {
 }
 
 /// Verifies manifest and weights bytes of `release` and parses the weights strictly.
-pub fn verify_release(release: &Release, manifest_bytes: &[u8], weights: Vec<u8>, label: &str) -> Result<LoadedRelease, ZooError> {
+pub fn verify_release(
+    release: &Release,
+    manifest_bytes: &[u8],
+    weights: Vec<u8>,
+    label: &str,
+) -> Result<LoadedRelease, ZooError> {
     let msha = sha256_hex(manifest_bytes);
     if msha != release.manifest_sha256 {
-        return Err(ZooError::HashMismatch { file: format!("{label}/{MANIFEST}"), expected: release.manifest_sha256.clone(), actual: msha });
+        return Err(ZooError::HashMismatch {
+            file: format!("{label}/{MANIFEST}"),
+            expected: release.manifest_sha256.clone(),
+            actual: msha,
+        });
     }
-    let text = std::str::from_utf8(manifest_bytes).map_err(|_| ZooError::BadManifest { file: label.into(), why: "not UTF-8".into() })?;
+    let text = std::str::from_utf8(manifest_bytes)
+        .map_err(|_| ZooError::BadManifest { file: label.into(), why: "not UTF-8".into() })?;
     let manifest = Manifest::parse(text, &format!("{label}/{MANIFEST}"))?;
     let wsha = sha256_hex(&weights);
     for expected in [&release.sha256, &manifest.weights.sha256] {
         if &wsha != expected {
-            return Err(ZooError::HashMismatch { file: format!("{label}/{WEIGHTS}"), expected: expected.clone(), actual: wsha });
+            return Err(ZooError::HashMismatch {
+                file: format!("{label}/{WEIGHTS}"),
+                expected: expected.clone(),
+                actual: wsha,
+            });
         }
     }
     if weights.len() as u64 != manifest.weights.bytes {
@@ -165,30 +180,12 @@ pub fn verify_release(release: &Release, manifest_bytes: &[u8], weights: Vec<u8>
     Ok(LoadedRelease { release: release.clone(), manifest, weights, tensors })
 }
 
-/// Writes `bytes` to `path` atomically (temp file in the same folder, fsync, rename).
+/// Writes `bytes` to `path` atomically (see [`infoasym_spec::atomic::atomic_write`]).
 pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<(), ZooError> {
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
-    let res = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)?;
-        sync_dir(dir);
-        Ok(())
-    })();
-    res.map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        ZooError::io(path, e)
-    })
+    infoasym_spec::atomic::atomic_write(path, bytes).map_err(|e| ZooError::io(path, e))
 }
 
-fn sync_dir(dir: &Path) {
-    if let Ok(d) = std::fs::File::open(dir) {
-        let _ = d.sync_all();
-    }
-}
+use infoasym_spec::atomic::sync_dir;
 
 /// A zoo in a local folder.
 #[derive(Debug, Clone)]
@@ -221,7 +218,8 @@ impl LocalZoo {
     pub fn aliases(&self) -> Result<AliasHistory, ZooError> {
         let p = self.root.join("aliases.toml");
         match std::fs::read_to_string(&p) {
-            Ok(t) => toml::from_str(&t).map_err(|e| ZooError::BadManifest { file: p.display().to_string(), why: e.to_string() }),
+            Ok(t) => toml::from_str(&t)
+                .map_err(|e| ZooError::BadManifest { file: p.display().to_string(), why: e.to_string() }),
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(AliasHistory::default()),
             Err(e) => Err(ZooError::io(p, e)),
         }
@@ -257,7 +255,11 @@ impl LocalZoo {
         parse_version(&version)?;
         let sha = sha256_hex(weights);
         if manifest.weights.sha256 != sha || manifest.weights.bytes != weights.len() as u64 {
-            return Err(ZooError::HashMismatch { file: "weights to publish".into(), expected: manifest.weights.sha256.clone(), actual: sha });
+            return Err(ZooError::HashMismatch {
+                file: "weights to publish".into(),
+                expected: manifest.weights.sha256.clone(),
+                actual: sha,
+            });
         }
         strict::load(weights, &manifest.architecture.policy.tensor_shapes(), "weights to publish")?;
         let manifest_text = manifest.to_toml()?;
@@ -301,8 +303,12 @@ impl LocalZoo {
             walker: manifest.walker.name.clone(),
             info_set: manifest.architecture.policy.layout.info_set().map(|s| s.to_string()).unwrap_or_default(),
         });
-        index.releases.sort_by(|a, b| (a.name.as_str(), semver::Version::parse(&a.version).ok()).cmp(&(b.name.as_str(), semver::Version::parse(&b.version).ok())));
-        let text = toml::to_string(&index).map_err(|e| ZooError::BadManifest { file: "index.toml".into(), why: e.to_string() })?;
+        index.releases.sort_by(|a, b| {
+            (a.name.as_str(), semver::Version::parse(&a.version).ok())
+                .cmp(&(b.name.as_str(), semver::Version::parse(&b.version).ok()))
+        });
+        let text = toml::to_string(&index)
+            .map_err(|e| ZooError::BadManifest { file: "index.toml".into(), why: e.to_string() })?;
         atomic_write(&self.root.join("index.toml"), text.as_bytes())?;
         Ok(PublishOutcome::Published)
     }
@@ -313,8 +319,14 @@ impl LocalZoo {
         let r = Reference { name: name.into(), selector: Selector::Exact(parse_version(version)?) };
         self.resolve(&r)?;
         let mut hist = self.aliases()?;
-        hist.entries.push(AliasEntry { name: name.into(), alias: alias.into(), version: version.into(), date: date.into() });
-        let text = toml::to_string(&hist).map_err(|e| ZooError::BadManifest { file: "aliases.toml".into(), why: e.to_string() })?;
+        hist.entries.push(AliasEntry {
+            name: name.into(),
+            alias: alias.into(),
+            version: version.into(),
+            date: date.into(),
+        });
+        let text = toml::to_string(&hist)
+            .map_err(|e| ZooError::BadManifest { file: "aliases.toml".into(), why: e.to_string() })?;
         atomic_write(&self.root.join("aliases.toml"), text.as_bytes())
     }
 }

@@ -64,7 +64,8 @@ pub fn load(bytes: &[u8], expected: &[(String, Vec<usize>)], file: &str) -> Resu
     }
     let header = &bytes[8..end as usize];
     let data = &bytes[end as usize..];
-    let obj: StrictObject = serde_json::from_slice(header).map_err(|e| bad(format!("header is not a valid JSON object: {e}")))?;
+    let obj: StrictObject =
+        serde_json::from_slice(header).map_err(|e| bad(format!("header is not a valid JSON object: {e}")))?;
     let mut entries: Vec<(String, Vec<usize>, usize, usize)> = Vec::new();
     for (name, v) in obj.0 {
         if name == "__metadata__" {
@@ -73,7 +74,8 @@ pub fn load(bytes: &[u8], expected: &[(String, Vec<usize>)], file: &str) -> Resu
             }
             continue;
         }
-        let dtype = v.get("dtype").and_then(|d| d.as_str()).ok_or_else(|| bad(format!("tensor `{name}` has no dtype")))?;
+        let dtype =
+            v.get("dtype").and_then(|d| d.as_str()).ok_or_else(|| bad(format!("tensor `{name}` has no dtype")))?;
         if dtype != "F32" {
             return Err(bad(format!("tensor `{name}` has dtype {dtype}; only F32 is allowed")));
         }
@@ -91,11 +93,21 @@ pub fn load(bytes: &[u8], expected: &[(String, Vec<usize>)], file: &str) -> Resu
             _ => return Err(bad(format!("tensor `{name}` needs data_offsets [begin, end]"))),
         };
         if b > e || e > data.len() {
-            return Err(bad(format!("tensor `{name}` offsets [{b}, {e}] are outside the {}-byte data section", data.len())));
+            return Err(bad(format!(
+                "tensor `{name}` offsets [{b}, {e}] are outside the {}-byte data section",
+                data.len()
+            )));
         }
-        let count = shape.iter().try_fold(1usize, |acc, &d| acc.checked_mul(d)).ok_or_else(|| bad(format!("tensor `{name}` shape overflows")))?;
+        let count = shape
+            .iter()
+            .try_fold(1usize, |acc, &d| acc.checked_mul(d))
+            .ok_or_else(|| bad(format!("tensor `{name}` shape overflows")))?;
         if count.checked_mul(4) != Some(e - b) {
-            return Err(bad(format!("tensor `{name}` has {} bytes but shape {shape:?} needs {}", e - b, count.saturating_mul(4))));
+            return Err(bad(format!(
+                "tensor `{name}` has {} bytes but shape {shape:?} needs {}",
+                e - b,
+                count.saturating_mul(4)
+            )));
         }
         entries.push((name, shape, b, e));
     }
@@ -119,7 +131,9 @@ pub fn load(bytes: &[u8], expected: &[(String, Vec<usize>)], file: &str) -> Resu
     let missing: Vec<&&str> = want.keys().filter(|k| !have.contains_key(*k)).collect();
     let extra: Vec<&&str> = have.keys().filter(|k| !want.contains_key(*k)).collect();
     if !missing.is_empty() || !extra.is_empty() {
-        return Err(bad(format!("tensor names differ from the architecture: missing {missing:?}, unexpected {extra:?}")));
+        return Err(bad(format!(
+            "tensor names differ from the architecture: missing {missing:?}, unexpected {extra:?}"
+        )));
     }
     for (n, s) in &want {
         if have[n] != *s {
@@ -128,9 +142,13 @@ pub fn load(bytes: &[u8], expected: &[(String, Vec<usize>)], file: &str) -> Resu
     }
     let mut out = BTreeMap::new();
     for (name, shape, b, e) in entries {
-        let values: Vec<f32> = data[b..e].chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
+        let values: Vec<f32> =
+            data[b..e].chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
         if let Some(i) = values.iter().position(|v| !v.is_finite()) {
-            return Err(bad(format!("tensor `{name}` holds {} at index {i}: non-finite weights are refused", values[i])));
+            return Err(bad(format!(
+                "tensor `{name}` holds {} at index {i}: non-finite weights are refused",
+                values[i]
+            )));
         }
         out.insert(name, Tensor { shape, data: values });
     }
@@ -172,16 +190,75 @@ pub(crate) mod tests {
         let data = f32s(&[1.0, 2.0, 3.0]);
         let cases: Vec<(&str, Vec<u8>, &str)> = vec![
             ("truncated", vec![1, 2, 3], "truncated"),
-            ("header past end", { let mut f = file(good_header(), &data); f[..8].copy_from_slice(&10_000u64.to_le_bytes()); f }, "past the end"),
-            ("oversized header", { let mut f = file(good_header(), &data); f[..8].copy_from_slice(&(MAX_HEADER + 1).to_le_bytes()); f }, "100 MB"),
-            ("dtype", file(&good_header().replace("\"F32\",\"shape\":[1]", "\"F64\",\"shape\":[1]"), &data), "only F32"),
+            (
+                "header past end",
+                {
+                    let mut f = file(good_header(), &data);
+                    f[..8].copy_from_slice(&10_000u64.to_le_bytes());
+                    f
+                },
+                "past the end",
+            ),
+            (
+                "oversized header",
+                {
+                    let mut f = file(good_header(), &data);
+                    f[..8].copy_from_slice(&(MAX_HEADER + 1).to_le_bytes());
+                    f
+                },
+                "100 MB",
+            ),
+            (
+                "dtype",
+                file(&good_header().replace("\"F32\",\"shape\":[1]", "\"F64\",\"shape\":[1]"), &data),
+                "only F32",
+            ),
             ("shape vs bytes", file(&good_header().replace("[2],", "[3],"), &data), "needs"),
-            ("missing tensor", file(r#"{"a":{"dtype":"F32","shape":[2],"data_offsets":[0,8]}}"#, &data[..8]), "missing"),
-            ("extra tensor", file(&good_header().replace("}}", r#"},"c":{"dtype":"F32","shape":[0],"data_offsets":[12,12]}}"#), &data), "unexpected"),
-            ("duplicate key", file(r#"{"a":{"dtype":"F32","shape":[2],"data_offsets":[0,8]},"a":{"dtype":"F32","shape":[1],"data_offsets":[8,12]}}"#, &data), "duplicate"),
-            ("overlap", file(r#"{"a":{"dtype":"F32","shape":[2],"data_offsets":[0,8]},"b":{"dtype":"F32","shape":[1],"data_offsets":[4,8]}}"#, &data[..8]), "overlaps"),
-            ("gap", file(r#"{"a":{"dtype":"F32","shape":[2],"data_offsets":[4,12]},"b":{"dtype":"F32","shape":[1],"data_offsets":[12,16]}}"#, &f32s(&[0.0; 4])), "gap"),
-            ("out of bounds", file(r#"{"a":{"dtype":"F32","shape":[2],"data_offsets":[0,8]},"b":{"dtype":"F32","shape":[1],"data_offsets":[8,12]}}"#, &data[..8]), "outside"),
+            (
+                "missing tensor",
+                file(r#"{"a":{"dtype":"F32","shape":[2],"data_offsets":[0,8]}}"#, &data[..8]),
+                "missing",
+            ),
+            (
+                "extra tensor",
+                file(
+                    &good_header().replace("}}", r#"},"c":{"dtype":"F32","shape":[0],"data_offsets":[12,12]}}"#),
+                    &data,
+                ),
+                "unexpected",
+            ),
+            (
+                "duplicate key",
+                file(
+                    r#"{"a":{"dtype":"F32","shape":[2],"data_offsets":[0,8]},"a":{"dtype":"F32","shape":[1],"data_offsets":[8,12]}}"#,
+                    &data,
+                ),
+                "duplicate",
+            ),
+            (
+                "overlap",
+                file(
+                    r#"{"a":{"dtype":"F32","shape":[2],"data_offsets":[0,8]},"b":{"dtype":"F32","shape":[1],"data_offsets":[4,8]}}"#,
+                    &data[..8],
+                ),
+                "overlaps",
+            ),
+            (
+                "gap",
+                file(
+                    r#"{"a":{"dtype":"F32","shape":[2],"data_offsets":[4,12]},"b":{"dtype":"F32","shape":[1],"data_offsets":[12,16]}}"#,
+                    &f32s(&[0.0; 4]),
+                ),
+                "gap",
+            ),
+            (
+                "out of bounds",
+                file(
+                    r#"{"a":{"dtype":"F32","shape":[2],"data_offsets":[0,8]},"b":{"dtype":"F32","shape":[1],"data_offsets":[8,12]}}"#,
+                    &data[..8],
+                ),
+                "outside",
+            ),
             ("nan", file(good_header(), &f32s(&[1.0, f32::NAN, 3.0])), "non-finite"),
             ("inf", file(good_header(), &f32s(&[1.0, 2.0, f32::INFINITY])), "non-finite"),
             ("not json", file("{nope", &data), "JSON"),

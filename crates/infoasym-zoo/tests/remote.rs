@@ -3,6 +3,8 @@
 //! Faults the real servers cannot produce on demand (500, short bodies, stalls) come from a
 //! scripted TCP responder.
 
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use common::{manifest, weights};
@@ -93,7 +95,10 @@ fn missing_releases_and_blobs_name_the_url_status_and_remedy() {
     assert!(matches!(err, ZooError::NotFound { .. }), "{err}");
     std::fs::remove_file(zoo_dir.path().join("gtt-proprio/1.0.0/weights.safetensors")).unwrap();
     let err = remote.pull(&Reference::parse("gtt-proprio").unwrap()).unwrap_err().to_string();
-    assert!(err.contains("HTTP 404") && err.contains("/gtt-proprio/1.0.0/weights.safetensors") && err.contains("zoo list"), "{err}");
+    assert!(
+        err.contains("HTTP 404") && err.contains("/gtt-proprio/1.0.0/weights.safetensors") && err.contains("zoo list"),
+        "{err}"
+    );
     assert!(walk(cache.path()).iter().all(|p| !p.ends_with("weights.safetensors")), "nothing half-cached");
 }
 
@@ -102,7 +107,10 @@ fn a_registry_that_is_down_is_a_clear_error() {
     let port = free_port(); // nothing listens here
     let cache = tempfile::tempdir().unwrap();
     let err = client(&format!("http://127.0.0.1:{port}"), cache.path()).index().unwrap_err().to_string();
-    assert!(err.contains("connection refused") && err.contains("after 3 attempts") && err.contains("down or unreachable"), "{err}");
+    assert!(
+        err.contains("connection refused") && err.contains("after 3 attempts") && err.contains("down or unreachable"),
+        "{err}"
+    );
 }
 
 /// Serves one canned response to every connection, recording how many arrived.
@@ -129,7 +137,8 @@ fn scripted(response: &'static [u8], stall: bool) -> (String, std::sync::Arc<std
 
 #[test]
 fn server_errors_are_retried_then_reported() {
-    let (url, hits) = scripted(b"HTTP/1.1 500 Internal Server Error\r\nContent-Length: 0\r\nConnection: close\r\n\r\n", false);
+    let (url, hits) =
+        scripted(b"HTTP/1.1 500 Internal Server Error\r\nContent-Length: 0\r\nConnection: close\r\n\r\n", false);
     let cache = tempfile::tempdir().unwrap();
     let err = client(&url, cache.path()).index().unwrap_err().to_string();
     assert!(err.contains("HTTP 500") && err.contains("index.toml"), "{err}");
@@ -138,7 +147,8 @@ fn server_errors_are_retried_then_reported() {
 
 #[test]
 fn a_body_shorter_than_declared_is_refused() {
-    let (url, _) = scripted(b"HTTP/1.1 200 OK\r\nContent-Length: 100\r\nConnection: close\r\n\r\nschema_version = 1\n", false);
+    let (url, _) =
+        scripted(b"HTTP/1.1 200 OK\r\nContent-Length: 100\r\nConnection: close\r\n\r\nschema_version = 1\n", false);
     let cache = tempfile::tempdir().unwrap();
     let err = client(&url, cache.path()).index().unwrap_err().to_string();
     assert!(err.contains("body") && err.contains("index.toml"), "{err}");
@@ -158,9 +168,10 @@ fn a_stalled_server_times_out() {
 }
 
 fn nginx_dav(root: &std::path::Path) -> (Server, String) {
-    let nginx = ["/usr/sbin/nginx", "/usr/bin/nginx"].into_iter().find(|p| std::path::Path::new(p).exists()).expect(
-        "nginx is needed for the WebDAV publish test: `apt-get install nginx-light` (.ci/run does this)",
-    );
+    let nginx = ["/usr/sbin/nginx", "/usr/bin/nginx"]
+        .into_iter()
+        .find(|p| std::path::Path::new(p).exists())
+        .expect("nginx is needed for the WebDAV publish test: `apt-get install nginx-light` (.ci/run does this)");
     let port = free_port();
     let www = root.join("www");
     std::fs::create_dir_all(www.join("zoo")).unwrap();
@@ -178,7 +189,15 @@ fn nginx_dav(root: &std::path::Path) -> (Server, String) {
         ),
     )
     .unwrap();
-    let child = Command::new(nginx).arg("-c").arg(&conf).arg("-p").arg(root).stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap();
+    let child = Command::new(nginx)
+        .arg("-c")
+        .arg(&conf)
+        .arg("-p")
+        .arg(root)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
     wait_for(port);
     (Server(child), format!("http://127.0.0.1:{port}/zoo"))
 }
@@ -193,7 +212,10 @@ fn publish_by_webdav_put_then_pull_back() {
     assert_eq!(remote.publish(&manifest("mb-box", "1.0.0", &w), &w).unwrap(), PublishOutcome::Published);
     assert_eq!(remote.publish(&manifest("mb-box", "1.0.0", &w), &w).unwrap(), PublishOutcome::AlreadyPresent);
     let other = weights(0.9);
-    assert!(matches!(remote.publish(&manifest("mb-box", "1.0.0", &other), &other).unwrap_err(), ZooError::Immutable { .. }));
+    assert!(matches!(
+        remote.publish(&manifest("mb-box", "1.0.0", &other), &other).unwrap_err(),
+        ZooError::Immutable { .. }
+    ));
     let w2 = weights(0.8);
     remote.publish(&manifest("mb-box", "1.1.0", &w2), &w2).unwrap();
     let rel = remote.pull(&Reference::parse("mb-box@^1").unwrap()).unwrap();

@@ -1,5 +1,7 @@
 //! The local zoo: publish, resolve, verify, immutability, atomicity, aliases, hostile input.
 
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use common as fixtures;
@@ -108,11 +110,21 @@ fn a_publish_killed_before_the_index_write_is_invisible_and_recoverable() {
     let w = weights(9.0);
     std::fs::create_dir_all(d.path().join("mb-box/1.1.0")).unwrap();
     std::fs::write(d.path().join("mb-box/1.1.0/weights.safetensors"), &w[..10]).unwrap();
-    assert_eq!(zoo.resolve(&Reference::parse("mb-box").unwrap()).unwrap().version, "1.0.0", "readers only trust the index");
+    assert_eq!(
+        zoo.resolve(&Reference::parse("mb-box").unwrap()).unwrap().version,
+        "1.0.0",
+        "readers only trust the index"
+    );
     assert_eq!(zoo.publish(&manifest("mb-box", "1.1.0", &w), &w).unwrap(), PublishOutcome::Published);
     assert_eq!(zoo.load(&Reference::parse("mb-box@1.1.0").unwrap()).unwrap().weights, w);
     // And leftovers of temp files never show up as releases.
-    assert!(std::fs::read_dir(d.path().join("mb-box")).unwrap().all(|e| !e.unwrap().file_name().to_string_lossy().starts_with(".tmp")));
+    assert!(
+        std::fs::read_dir(d.path().join("mb-box")).unwrap().all(|e| !e
+            .unwrap()
+            .file_name()
+            .to_string_lossy()
+            .starts_with(".tmp"))
+    );
 }
 
 #[test]

@@ -20,10 +20,7 @@ impl PushBox {
             .rotation(Vector::new(0.0, 0.0, yaw))
             .can_sleep(false);
         let body = world.physics.bodies.insert(rb);
-        let coll = ColliderBuilder::cuboid(half, half, half)
-            .mass(mass)
-            .friction(0.5)
-            .collision_groups(prop_groups());
+        let coll = ColliderBuilder::cuboid(half, half, half).mass(mass).friction(0.5).collision_groups(prop_groups());
         let (bodies, colliders) = (&mut world.physics.bodies, &mut world.physics.colliders);
         colliders.insert_with_parent(coll, body, bodies);
         PushBox { body, half }

@@ -20,11 +20,7 @@ impl Targets {
             let mut best_gap = f32::NEG_INFINITY;
             for _ in 0..64 {
                 let p = Vector::new(rng.random_range(-half..=half), rng.random_range(-half..=half), 0.0);
-                let gap = positions
-                    .iter()
-                    .chain(avoid)
-                    .map(|q| xy_distance(p, *q))
-                    .fold(f32::INFINITY, f32::min);
+                let gap = positions.iter().chain(avoid).map(|q| xy_distance(p, *q)).fold(f32::INFINITY, f32::min);
                 if gap >= min_sep {
                     best = p;
                     break;

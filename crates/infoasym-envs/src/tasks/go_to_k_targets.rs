@@ -1,8 +1,8 @@
 //! `go_to_k_targets`: K targets on an 8 × 8 area; the command (one-hot) says which one to reach.
 //! r = 60 on reaching it (xy distance < reach radius) and the episode ends (a termination).
 
-use super::common::{Outcome, StepContext, push_egocentric, push_one_hot, random_yaw, walker_distance};
 use super::Task;
+use super::common::{Outcome, StepContext, push_egocentric, push_one_hot, random_yaw, walker_distance};
 use crate::arenas::{Arena, Floor};
 use crate::props::Targets;
 use crate::task_spec::GoToKTargets;

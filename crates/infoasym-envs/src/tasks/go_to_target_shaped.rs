@@ -1,8 +1,8 @@
 //! `go_to_target_shaped`: the dense variant of go-to-target, r = exp(−d / length_scale) every
 //! step, where d is the walker's xy distance to the target. No termination other than falling.
 
-use super::common::{Outcome, StepContext, push_egocentric, random_yaw, walker_distance};
 use super::Task;
+use super::common::{Outcome, StepContext, push_egocentric, random_yaw, walker_distance};
 use crate::arenas::{Arena, Floor};
 use crate::props::Targets;
 use crate::task_spec::GoToTargetShaped;

@@ -1,10 +1,8 @@
 //! `move_box_to_k_targets`: a walled room, one box, K targets; r = 60 when the box centre is
 //! within `on_target_radius` of the commanded target, and the episode ends (30 s).
 
-use super::common::{
-    Outcome, StepContext, box_fields, push_box_obs, push_egocentric, push_one_hot, random_yaw,
-};
 use super::Task;
+use super::common::{Outcome, StepContext, box_fields, push_box_obs, push_egocentric, push_one_hot, random_yaw};
 use crate::arenas::{Arena, WalledRoom};
 use crate::props::target::xy_distance;
 use crate::props::{PushBox, Targets};

@@ -2,11 +2,11 @@
 //! second, different target. Each sub-task pays `reward_task` (10) the first time it holds; when
 //! both hold at once the episode ends with `reward_end` (50) on top — the paper's transfer task.
 
+use super::Task;
 use super::common::{
     Outcome, StepContext, box_fields, push_box_obs, push_egocentric, push_one_hot, random_yaw, walker_distance,
 };
 use super::move_box::{RoomLayout, sample_room_layout};
-use super::Task;
 use crate::arenas::{Arena, WalledRoom};
 use crate::props::PushBox;
 use crate::props::target::xy_distance;

@@ -1,8 +1,8 @@
 //! `go_to_moving_target`: one target; r = 1 per step on it; after 10 rewarded steps it respawns
 //! elsewhere. No termination other than falling; 25 s.
 
-use super::common::{Outcome, StepContext, push_egocentric, random_yaw, walker_distance};
 use super::Task;
+use super::common::{Outcome, StepContext, push_egocentric, random_yaw, walker_distance};
 use crate::arenas::{Arena, Floor};
 use crate::props::Targets;
 use crate::task_spec::GoToMovingTarget;

@@ -3,8 +3,8 @@
 //! The `task` group holds the one-hot command and the direction in the egocentric frame (without
 //! the latter a policy that sees no global heading could not know where "+x" is).
 
-use super::common::{Outcome, StepContext, push_one_hot, random_yaw};
 use super::Task;
+use super::common::{Outcome, StepContext, push_one_hot, random_yaw};
 use crate::arenas::{Arena, Floor};
 use crate::task_spec::Walking;
 use rand::Rng;

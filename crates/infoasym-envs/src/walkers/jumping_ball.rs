@@ -34,7 +34,7 @@ pub fn definition() -> WalkerDef {
             shapes: vec![],
             damping: 0.0,
             armature: 0.0,
-        spring: 0.0,
+            spring: 0.0,
         },
         slide("root_x", 0, Vector::X),
         slide("root_y", 1, Vector::Y),
@@ -48,7 +48,7 @@ pub fn definition() -> WalkerDef {
             shapes: vec![ShapeDef::Ball { center: Vector::new(0.0, 0.0, SHELL_RADIUS + 0.05), radius: 0.06 }],
             damping: 0.5,
             armature: 0.01,
-        spring: 0.0,
+            spring: 0.0,
         },
         LinkDef {
             name: "roll",
@@ -60,7 +60,7 @@ pub fn definition() -> WalkerDef {
             // (≈ 0.9 m/s), so an 8 m arena is crossed in seconds but not overshot in one.
             damping: 0.5,
             armature: 0.01,
-        spring: 0.0,
+            spring: 0.0,
         },
         LinkDef {
             name: "kick",

@@ -43,7 +43,7 @@ pub fn definition() -> WalkerDef {
             shapes: vec![ShapeDef::Capsule { a: -hip_anchor * 0.9, b: dir * 0.283, radius: 0.08 }],
             damping: 0.5,
             armature: 0.01,
-        spring: 0.0,
+            spring: 0.0,
         });
         // Ankle axis: horizontal, perpendicular to the leg; positive angle lifts the foot.
         let ankle_axis = Vector::new(-dir.y, dir.x, 0.0);
@@ -58,7 +58,7 @@ pub fn definition() -> WalkerDef {
             shapes: vec![ShapeDef::Capsule { a: Vector::ZERO, b: foot, radius: 0.08 }],
             damping: 0.5,
             armature: 0.01,
-        spring: 0.0,
+            spring: 0.0,
         });
         actuators.push(ActuatorDef { name: hip, link: hip_link, gear: 8.0 });
         actuators.push(ActuatorDef { name: ankle, link: ankle_link, gear: 8.0 });

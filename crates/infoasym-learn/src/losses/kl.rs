@@ -21,7 +21,9 @@ pub fn regularizer(
 ) -> Option<Tensor<2>> {
     match (scheme, prior) {
         (Regularization::EntropyBonus | Regularization::EntropyRegularized, _) => Some(-entropy(s)),
-        (Regularization::KlFlippedBonus | Regularization::KlFlippedRegularized, Some((m0, s0))) => Some(kl(m0, s0, m, s)),
+        (Regularization::KlFlippedBonus | Regularization::KlFlippedRegularized, Some((m0, s0))) => {
+            Some(kl(m0, s0, m, s))
+        }
         (_, Some((m0, s0))) => Some(kl(m, s, m0, s0)),
         (_, None) => None,
     }

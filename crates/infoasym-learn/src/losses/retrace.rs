@@ -64,6 +64,7 @@ pub fn retrace_targets(x: &RetraceInputs<'_>) -> Vec<f32> {
 }
 
 #[cfg(test)]
+#[allow(clippy::needless_range_loop)] // the tests index like the equations
 mod tests {
     use super::*;
 

@@ -1,5 +1,7 @@
 //! Test fixtures: a tiny architecture with deterministic weights and a manifest for it.
 
+#![allow(clippy::unwrap_used)]
+
 use infoasym_spec::{InfoSet, ObsGroup, ObservationSpec, PolicyArchitecture};
 use infoasym_zoo::manifest::*;
 use infoasym_zoo::sha256_hex;
@@ -33,7 +35,9 @@ pub fn weights(scale: f32) -> Vec<u8> {
         .collect();
     let views: Vec<(String, safetensors::tensor::TensorView)> = data
         .iter()
-        .map(|(n, s, b)| (n.clone(), safetensors::tensor::TensorView::new(safetensors::Dtype::F32, s.clone(), b).unwrap()))
+        .map(|(n, s, b)| {
+            (n.clone(), safetensors::tensor::TensorView::new(safetensors::Dtype::F32, s.clone(), b).unwrap())
+        })
         .collect();
     safetensors::serialize(views, None).unwrap()
 }
