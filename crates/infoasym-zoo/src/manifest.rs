@@ -114,7 +114,7 @@ pub struct Provenance {
     pub git_dirty: bool,
     /// Crate versions.
     pub crate_versions: BTreeMap<String, String>,
-    /// Publication date (RFC 3339).
+    /// Date of the commit that trained it (RFC 3339), from `git log -1 --format=%cI`.
     pub date: String,
 }
 
