@@ -22,6 +22,8 @@ pub enum Command {
     Train(TrainArgs),
     /// Evaluate a run with mean actions; record trajectories and KL.
     Eval(EvalArgs),
+    /// Run variants × seeds of an experiment and write a comparison report.
+    Compare(CompareArgs),
     /// Exact tabular oracle for KL-regularised RL.
     Oracle(OracleArgs),
     /// The default-policy registry.
@@ -253,4 +255,20 @@ pub struct PublishArgs {
     /// Cache folder (remote publishes stage here).
     #[arg(long)]
     pub cache: Option<PathBuf>,
+}
+
+/// `infoasym compare`
+#[derive(Debug, Args)]
+pub struct CompareArgs {
+    /// Comparison file (e.g. tasks/experiments/compare_ball_transfer.toml).
+    pub spec: PathBuf,
+    /// Report folder (default runs/<comparison>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Override every run's environment-step budget.
+    #[arg(long)]
+    pub steps: Option<u64>,
+    /// Registry for variants that load a default.
+    #[arg(long, default_value = "zoo")]
+    pub registry: String,
 }

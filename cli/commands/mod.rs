@@ -1,9 +1,10 @@
 //! One file per subcommand.
 
+mod compare;
 mod env;
 pub mod eval;
 mod oracle;
-mod train;
+pub mod train;
 pub mod zoo;
 
 use crate::flags::{Cli, Command};
@@ -17,5 +18,6 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Train(args) => train::run(args),
         Command::Eval(args) => eval::run(args),
         Command::Zoo(cmd) => zoo::run(cmd),
+        Command::Compare(args) => compare::run(args),
     }
 }
