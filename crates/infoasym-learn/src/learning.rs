@@ -330,28 +330,31 @@ impl Learner {
         let (mut mean_kl, mut default_entropy) = (f32::NAN, f32::NAN);
         let mut new_default = None;
         if let Some(d) = &self.default {
-            let (m0, s0) = d.forward(tensor(batch.default_obs.clone(), n, dd, &dev));
-            let (mc, sc) = (tensor(mo_c, n, a, &dev), tensor(so_c, n, a, &dev));
-            let kl_t = if scheme.flipped() {
-                kl(m0.clone(), s0.clone(), mc.clone(), sc.clone())
-            } else {
-                kl(mc, sc, m0, s0.clone())
-            };
-            let loss = (kl_t * mask.clone()).sum() / count;
-            default_value = scalar(loss.clone().inner());
-            mean_kl = default_value;
-            default_entropy = scalar((entropy(s0.inner()) * mask_p.clone()).sum()) / count;
-            if !default_value.is_finite() {
-                return Err(LearnError::NonFinite { loss: "default policy", value: default_value, step: self.step });
-            }
             if self.train_default {
+                let (m0, s0) = d.forward(tensor(batch.default_obs.clone(), n, dd, &dev));
+                let (mc, sc) = (tensor(mo_c, n, a, &dev), tensor(so_c, n, a, &dev));
+                let kl_t = if scheme.flipped() { kl(m0, s0.clone(), mc, sc) } else { kl(mc, sc, m0, s0.clone()) };
+                let loss = (kl_t * mask.clone()).sum() / count;
+                default_value = scalar(loss.clone().inner());
+                default_entropy = scalar((entropy(s0.inner()) * mask_p.clone()).sum()) / count;
+                if !default_value.is_finite() {
+                    return Err(LearnError::NonFinite { loss: "default policy", value: default_value, step: self.step });
+                }
                 let grads = loss.backward();
                 let gp = GradientsParams::from_grads(grads, d);
                 new_default = Some(self.opt_default.step(cfg.lr_default, d.clone(), gp));
+            } else {
+                // Not trained (frozen, old-policy copy): diagnostics only, on the plain device.
+                // An autodiff graph built here would never be consumed by `backward` and would
+                // grow without bound (updates slowed 10x within a few hundred steps).
+                let (m0, s0) = d.valid().forward(xd.clone());
+                let (mc, sc) = (tensor(mo_c, n, a, &plain), tensor(so_c, n, a, &plain));
+                let kl_t = if scheme.flipped() { kl(m0, s0.clone(), mc, sc) } else { kl(mc, sc, m0, s0.clone()) };
+                default_value = scalar((kl_t * mask_p.clone()).sum()) / count;
+                default_entropy = scalar((entropy(s0) * mask_p.clone()).sum()) / count;
             }
+            mean_kl = default_value;
         }
-        let _ = xd;
-
         // All losses were computed from the pre-update networks; now swap in the updates.
         self.critic = new_critic;
         self.policy = new_policy;
