@@ -338,7 +338,11 @@ impl Learner {
                 default_value = scalar(loss.clone().inner());
                 default_entropy = scalar((entropy(s0.inner()) * mask_p.clone()).sum()) / count;
                 if !default_value.is_finite() {
-                    return Err(LearnError::NonFinite { loss: "default policy", value: default_value, step: self.step });
+                    return Err(LearnError::NonFinite {
+                        loss: "default policy",
+                        value: default_value,
+                        step: self.step,
+                    });
                 }
                 let grads = loss.backward();
                 let gp = GradientsParams::from_grads(grads, d);
