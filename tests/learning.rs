@@ -8,6 +8,9 @@
 
 #![allow(clippy::unwrap_used)]
 
+mod common;
+
+use common::mean_return;
 use infoasym::envs::{PhysicsEnv, TaskSpec};
 use infoasym::learn::trainer::{TrainRequest, load_run, train};
 use infoasym::learn::{AgentConfig, RunConfig};
@@ -19,23 +22,6 @@ use serde::Deserialize;
 struct Experiment {
     agent: AgentConfig,
     run: RunConfig,
-}
-
-fn mean_return(spec: &TaskSpec, mut act: impl FnMut(&[f32]) -> Vec<f32>) -> f32 {
-    let mut env = PhysicsEnv::new(spec).unwrap();
-    let mut total = 0.0;
-    for ep in 0..10u64 {
-        let mut obs = env.reset(infoasym::envs::vec_env::episode_seed(1000, 0, ep));
-        loop {
-            let r = env.step(&act(&obs)).unwrap();
-            total += r.reward;
-            obs = r.obs;
-            if r.end.is_end() {
-                break;
-            }
-        }
-    }
-    total / 10.0
 }
 
 #[test]
@@ -65,8 +51,8 @@ fn kl_regularised_learner_beats_random_on_the_jumping_ball() {
     let probe = PhysicsEnv::new(&spec).unwrap();
     let (_, policy, _) = load_run(dir.path(), probe.observation_spec()).unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-    let trained = mean_return(&spec, |o| policy.act(&[o], &mut rng, true).unwrap().remove(0).action);
+    let trained = mean_return(&spec, 10, 1000, |o| policy.act(&[o], &mut rng, true).unwrap().remove(0).action);
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
-    let random = mean_return(&spec, |_| (0..3).map(|_| rng.random_range(-1.0..1.0)).collect());
+    let random = mean_return(&spec, 10, 1000, |_| (0..3).map(|_| rng.random_range(-1.0..1.0)).collect());
     assert!(trained > 2.0 * random && trained > random + 15.0, "trained {trained} vs random {random}");
 }

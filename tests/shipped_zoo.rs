@@ -3,6 +3,8 @@
 
 #![allow(clippy::unwrap_used)]
 
+mod common;
+
 use infoasym::envs::{PhysicsEnv, TaskSpec};
 use infoasym::learn::acting::Actor;
 use infoasym::learn::networks::{GaussianPolicy, plain_device};
@@ -22,23 +24,9 @@ fn shipped_releases_verify_including_their_evaluation() {
     assert!(text.matches("verified").count() >= 1, "{text}");
 }
 
-fn mean_return(spec: &TaskSpec, actor: &Actor) -> f32 {
-    let mut env = PhysicsEnv::new(spec).unwrap();
+fn actor_return(spec: &TaskSpec, actor: &Actor) -> f32 {
     let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
-    let mut total = 0.0;
-    for ep in 0..8u64 {
-        let mut obs = env.reset(infoasym::envs::vec_env::episode_seed(77, 0, ep));
-        loop {
-            let a = actor.act(&[&obs], &mut rng, true).unwrap().remove(0).action;
-            let r = env.step(&a).unwrap();
-            total += r.reward;
-            obs = r.obs;
-            if r.end.is_end() {
-                break;
-            }
-        }
-    }
-    total / 8.0
+    common::mean_return(spec, 8, 77, |o| actor.act(&[o], &mut rng, true).unwrap().remove(0).action)
 }
 
 #[test]
@@ -54,7 +42,7 @@ fn the_shipped_ball_default_alone_moves_towards_targets_a_fresh_one_does_not() {
         Actor::new(infoasym::learn::weights::load_policy(arch, &rel.weights, &dev).unwrap(), sel.clone(), dev.clone());
     dev.seed(5);
     let fresh = Actor::new(GaussianPolicy::new(arch, &dev), sel, dev.clone());
-    let (t, f) = (mean_return(&spec, &trained), mean_return(&spec, &fresh));
+    let (t, f) = (actor_return(&spec, &trained), actor_return(&spec, &fresh));
     eprintln!("shipped default alone: {t:.2}, fresh default: {f:.2}");
     // Measured when shipped: 18.69 vs 12.12 on these 8 episodes. The default sees no target, yet
     // its average behaviour (rolling, turning) earns more of the dense reward than a fresh one.

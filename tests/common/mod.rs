@@ -3,6 +3,7 @@
 use std::process::Command;
 
 /// Runs the `infoasym` binary from the repository root: (exit code, stdout, stderr).
+#[allow(dead_code)] // not every test crate that includes `common` uses it
 pub fn infoasym(args: &[&str]) -> (i32, String, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_infoasym"))
         .args(args)
@@ -14,4 +15,30 @@ pub fn infoasym(args: &[&str]) -> (i32, String, String) {
         String::from_utf8_lossy(&out.stdout).into_owned(),
         String::from_utf8_lossy(&out.stderr).into_owned(),
     )
+}
+
+/// Mean return of `episodes` episodes of `spec`, episode seeds derived from `seed`, acting with
+/// `act(observation) -> action`.
+#[allow(dead_code)] // not every test crate that includes `common` uses it
+pub fn mean_return(
+    spec: &infoasym::envs::TaskSpec,
+    episodes: u64,
+    seed: u64,
+    mut act: impl FnMut(&[f32]) -> Vec<f32>,
+) -> f32 {
+    use infoasym::spec::Env;
+    let mut env = infoasym::envs::PhysicsEnv::new(spec).expect("valid task spec");
+    let mut total = 0.0;
+    for ep in 0..episodes {
+        let mut obs = env.reset(infoasym::envs::vec_env::episode_seed(seed, 0, ep));
+        loop {
+            let r = env.step(&act(&obs)).expect("valid action");
+            total += r.reward;
+            obs = r.obs;
+            if r.end.is_end() {
+                break;
+            }
+        }
+    }
+    total / episodes as f32
 }

@@ -396,14 +396,12 @@ impl Learner {
     pub fn network_bytes(&self) -> Result<Vec<(String, Vec<u8>)>, LearnError> {
         let out = self.network_bytes_unchecked()?;
         for (name, bytes) in &out {
-            crate::weights::check_finite(bytes)
-                .map_err(|value| LearnError::NonFinite { loss: "parameter", value, step: self.step })
-                .map_err(|e| match e {
-                    LearnError::NonFinite { value, step, .. } => LearnError::Weights(format!(
-                        "network `{name}` has a non-finite parameter ({value}) at learner step {step}; not checkpointed"
-                    )),
-                    other => other,
-                })?;
+            crate::weights::check_finite(bytes).map_err(|value| {
+                LearnError::Weights(format!(
+                    "network `{name}` has a non-finite parameter ({value}) at learner step {}; not checkpointed",
+                    self.step
+                ))
+            })?;
         }
         Ok(out)
     }

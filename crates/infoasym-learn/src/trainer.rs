@@ -181,7 +181,6 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
         let (mut returns, mut successes) = (vec![0.0f32; n], vec![false; n]);
         let (mut stats_sum, mut updates) = (StepStats::default(), 0u32);
         let mut round_steps = 0u64;
-        let update_started = Instant::now();
         let mut update_time = 0.0f64;
         while active.iter().any(|&a| a) {
             let idx: Vec<usize> = (0..n).filter(|&i| active[i]).collect();
@@ -231,7 +230,6 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
             }
         }
         rounds += 1;
-        let _ = update_started;
         let secs = started.elapsed().as_secs_f64().max(1e-9);
         let u = updates.max(1) as f32;
         let row = MetricsRow {
