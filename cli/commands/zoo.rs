@@ -66,18 +66,30 @@ fn check_fits(rel: &LoadedRelease, task: &TaskSpec) -> anyhow::Result<()> {
     if m.walker.name != task.walker.name() {
         bail!("{who} was trained on walker `{}`; this task uses `{}`", m.walker.name, task.walker.name());
     }
-    let here = walker_hash(env.walker_def());
+    check_walker_definition(rel, env.walker_def())?;
+    m.architecture.policy.layout.check_against(env.observation_spec()).map_err(|e| anyhow::anyhow!("{who}: {e}"))?;
+    Ok(())
+}
+
+/// A release is only meaningful on the walker physics it was trained on: the manifest's walker
+/// hash must be this build's.
+fn check_walker_definition(rel: &LoadedRelease, def: &infoasym_envs::walkers::WalkerDef) -> anyhow::Result<()> {
+    let m = &rel.manifest;
+    let here = walker_hash(def);
     if m.walker.definition_sha256 != here {
         bail!(
-            "{who} was trained on {} definition {} (spec version {}); this build's is {} (spec version {}): physics or layout changed — retrain or use a matching release",
+            "{}@{} was trained on {} spec version {} (definition {}); this build's {} is spec version {} ({}): physics or layout changed — use a release trained on spec version {} (see `infoasym zoo list`) or retrain",
+            m.name,
+            m.version,
             m.walker.name,
-            m.walker.definition_sha256,
             m.walker.spec_version,
+            m.walker.definition_sha256,
+            m.walker.name,
+            def.spec_version,
             here,
-            env.walker_def().spec_version
+            def.spec_version
         );
     }
-    m.architecture.policy.layout.check_against(env.observation_spec()).map_err(|e| anyhow::anyhow!("{who}: {e}"))?;
     Ok(())
 }
 
@@ -191,7 +203,7 @@ fn verify(
             .collect::<Result<_, _>>()?,
         _ => bail!("give a reference or --all"),
     };
-    let mut failed = 0;
+    let (mut failed, mut superseded) = (0, 0);
     for r in refs {
         match reg.load(&r) {
             Ok(rel) => {
@@ -199,6 +211,13 @@ fn verify(
                 if eval {
                     let m = &rel.manifest;
                     let task = source_task(m)?;
+                    // A release for an older walker keeps its integrity (and stays loadable),
+                    // but its evaluation cannot be reproduced on this build's physics.
+                    if let Err(e) = check_walker_definition(&rel, PhysicsEnv::new(&task)?.walker_def()) {
+                        println!("; evaluation not re-run: {e:#}");
+                        superseded += 1;
+                        continue;
+                    }
                     let actor = default_actor(&rel, &task)?;
                     let rep = evaluate(&task, &actor, None, m.evaluation.episodes, m.evaluation.seed, None)?;
                     let diff = (rep.mean_return - m.evaluation.mean_return).abs();
@@ -219,6 +238,9 @@ fn verify(
                 failed += 1;
             }
         }
+    }
+    if superseded > 0 {
+        eprintln!("{superseded} release(s) were trained on an older walker definition: integrity verified, evaluation not re-run");
     }
     if failed > 0 {
         eprintln!("{failed} release(s) failed verification");

@@ -53,7 +53,11 @@ fn quadruped_stands_for_five_seconds() {
     assert!(z > 0.25, "torso sank to {z} m");
 }
 
-fn random_rollout_keeps_limits(walker: WalkerKind, steps: usize) {
+/// Random actions keep every limited joint within `overshoot` of its range. Limits are soft as
+/// MuJoCo's (see `WalkerDef::limit_time_constant`), so the bound is what dm_control's walkers
+/// reach under uniform random actions (2000 steps, measured with the anchor venv): the ant
+/// 0.104 rad, the suite humanoid 0.54 rad; the ball's limits are stiff.
+fn random_rollout_keeps_limits(walker: WalkerKind, steps: usize, overshoot: f32) {
     let mut e = env(walker, TaskConfig::GoToTargetShaped(GoToTargetShaped::default()));
     let def = e.walker_def().clone();
     let mut rng = ChaCha8Rng::seed_from_u64(7);
@@ -71,7 +75,11 @@ fn random_rollout_keeps_limits(walker: WalkerKind, steps: usize) {
             };
             if let Some([lo, hi]) = range {
                 let (q, _) = e.walker().joint_state(e.world(), k);
-                assert!(q >= lo - 0.1 && q <= hi + 0.1, "{} at {q} outside [{lo}, {hi}]", link.name);
+                assert!(
+                    q >= lo - overshoot && q <= hi + overshoot,
+                    "{} at {q} outside [{lo}, {hi}] by more than {overshoot}",
+                    link.name
+                );
             }
         }
         if r.end.is_end() {
@@ -82,17 +90,17 @@ fn random_rollout_keeps_limits(walker: WalkerKind, steps: usize) {
 
 #[test]
 fn random_actions_keep_joints_in_limits_quadruped() {
-    random_rollout_keeps_limits(WalkerKind::Quadruped, 1000);
+    random_rollout_keeps_limits(WalkerKind::Quadruped, 1000, 0.15);
 }
 
 #[test]
 fn random_actions_keep_joints_in_limits_ball() {
-    random_rollout_keeps_limits(WalkerKind::JumpingBall, 1000);
+    random_rollout_keeps_limits(WalkerKind::JumpingBall, 1000, 0.02);
 }
 
 #[test]
 fn random_actions_keep_joints_in_limits_humanoid() {
-    random_rollout_keeps_limits(WalkerKind::Humanoid, 1000);
+    random_rollout_keeps_limits(WalkerKind::Humanoid, 1000, 0.6);
 }
 
 #[test]

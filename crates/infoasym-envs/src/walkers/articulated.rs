@@ -1,7 +1,7 @@
 //! The generic walker runtime: builds a [`WalkerDef`] into rapier multibodies, applies torques
 //! and reads proprioception.
 
-use super::body_tree::{FallRule, JointDef, ShapeDef, WalkerDef};
+use super::body_tree::{FallRule, JointDef, LinkMass, ShapeDef, WalkerDef};
 use crate::world::{World, walker_groups};
 use rapier3d::prelude::*;
 
@@ -41,6 +41,11 @@ impl Walker {
         let mut rest = vec![Vector::ZERO; n];
         let mut bodies = Vec::with_capacity(n);
         let mut joints = vec![None; n];
+        // Soft limits as rapier's constraint spring: natural frequency 1 / (2π τ), damping ratio 1.
+        let limit_softness = def.limit_time_constant.map(|tau| SpringCoefficients {
+            natural_frequency: 1.0 / (2.0 * std::f32::consts::PI * tau),
+            damping_ratio: 1.0,
+        });
         for (i, link) in def.links.iter().enumerate() {
             rest[i] = match link.parent {
                 Some(p) => rest[p] + link.anchor,
@@ -52,19 +57,31 @@ impl Walker {
                 _ => RigidBodyBuilder::dynamic().can_sleep(false),
             }
             .pose(pose);
-            let builder = if link.shapes.is_empty() && !matches!(link.joint, JointDef::FixedRoot) {
-                let m = def.intermediate_mass;
-                builder.additional_mass_properties(MassProperties::new(Vector::ZERO, m, Vector::splat(m * 1e-2)))
-            } else {
-                builder
+            let fixed = matches!(link.joint, JointDef::FixedRoot);
+            let mut densities = vec![def.density; link.shapes.len()];
+            let builder = match &link.mass {
+                _ if fixed => builder,
+                _ if link.shapes.is_empty() => {
+                    let m = def.intermediate_mass;
+                    builder.additional_mass_properties(MassProperties::new(Vector::ZERO, m, Vector::splat(m * 1e-2)))
+                }
+                LinkMass::FromShapes => builder,
+                LinkMass::Densities(d) => {
+                    densities.iter_mut().zip(d).for_each(|(out, &d)| *out = d);
+                    builder
+                }
+                &LinkMass::Explicit { center, mass, inertia } => {
+                    densities.fill(0.0);
+                    builder.additional_mass_properties(MassProperties::new(center, mass, inertia))
+                }
             };
             let body = world.physics.bodies.insert(builder);
-            for shape in &link.shapes {
+            for (shape, &density) in link.shapes.iter().zip(&densities) {
                 let coll = match *shape {
                     ShapeDef::Ball { center, radius } => ColliderBuilder::ball(radius).translation(center),
                     ShapeDef::Capsule { a, b, radius } => ColliderBuilder::capsule_from_endpoints(a, b, radius),
                 }
-                .density(def.density)
+                .density(density)
                 .friction(def.friction)
                 .collision_groups(walker_groups());
                 let (b, c) = (&mut world.physics.bodies, &mut world.physics.colliders);
@@ -80,6 +97,9 @@ impl Walker {
                             .contacts_enabled(false);
                         if let Some(r) = range {
                             j = j.limits(r);
+                            if let Some(softness) = limit_softness {
+                                j = j.softness(softness);
+                            }
                         }
                         j.build().into()
                     }
@@ -90,6 +110,9 @@ impl Walker {
                             .contacts_enabled(false);
                         if let Some(r) = range {
                             j = j.limits(r);
+                            if let Some(softness) = limit_softness {
+                                j = j.softness(softness);
+                            }
                         }
                         j.build().into()
                     }
@@ -239,6 +262,22 @@ impl Walker {
                 world.physics.bodies[self.bodies[link]].position().transform_point(offset).z < min_height
             }
         }
+    }
+
+    /// True when a link other than a foot (an end-effector link) touches static geometry:
+    /// dm_control's `GoToTarget` ends the episode on such a "disallowed contact" (for the ant,
+    /// the torso, a leg stub or an upper leg on the floor).
+    pub fn non_foot_ground_contact(&self, world: &World) -> bool {
+        let feet: Vec<usize> = self.def.end_effectors.iter().map(|&(link, _)| link).collect();
+        let (bodies, colliders) = (&world.physics.bodies, &world.physics.colliders);
+        self.bodies.iter().enumerate().filter(|(i, _)| !feet.contains(i)).any(|(_, &h)| {
+            bodies[h].colliders().iter().any(|&c| {
+                world.physics.narrow_phase.contact_pairs_with(c).any(|pair| {
+                    let other = if pair.collider1 == c { pair.collider2 } else { pair.collider1 };
+                    colliders.get(other).is_some_and(|o| o.parent().is_none()) && pair.has_any_active_contact()
+                })
+            })
+        })
     }
 
     /// True when any body's state is non-finite or runaway (a physics blow-up).

@@ -51,6 +51,26 @@ pub enum JointDef {
     },
 }
 
+/// Where a link's mass comes from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LinkMass {
+    /// The colliders at the walker's [`WalkerDef::density`].
+    FromShapes,
+    /// One density (kg/m³) per collider, in `shapes` order: dm_control's per-geom `density`
+    /// (the ant's torso sphere is 100, its leg stubs 50).
+    Densities(Vec<f32>),
+    /// An explicit inertial, as MJCF's `<inertial>` (or a geom's `mass`): the colliders carry no
+    /// mass. `inertia` is the principal moments about axes parallel to the link frame.
+    Explicit {
+        /// Centre of mass in the link frame.
+        center: Vector,
+        /// Mass in kg.
+        mass: f32,
+        /// Principal moments of inertia (kg·m²).
+        inertia: Vector,
+    },
+}
+
 /// One rigid link of the walker.
 #[derive(Debug, Clone)]
 pub struct LinkDef {
@@ -64,6 +84,8 @@ pub struct LinkDef {
     pub joint: JointDef,
     /// Colliders; empty for intermediate links of multi-axis joints.
     pub shapes: Vec<ShapeDef>,
+    /// Mass of the link (ignored for collider-less links, which get the intermediate mass).
+    pub mass: LinkMass,
     /// Joint damping (N·m·s/rad or N·s/m).
     pub damping: f32,
     /// Joint armature (reflected rotor inertia), as MuJoCo's `armature`.
@@ -122,6 +144,16 @@ pub struct WalkerDef {
     pub density: f32,
     /// Mass given to collider-less intermediate links (kg).
     pub intermediate_mass: f32,
+    /// Softness of the joint limits as a time constant τ (s): rapier's limit-constraint spring at
+    /// natural frequency 1 / (2π τ), damping ratio 1; `None` for rapier's stiff limits.
+    ///
+    /// MuJoCo limits are soft (stiffness 1 / (dmax² τ²) for `solreflimit = "τ 1"` and
+    /// `solimplimit`'s `dmax`): a joint driven at full torque overshoots its range, and with
+    /// stiff limits the ant's open-loop gaits were 0.74× as fast as dm_control's. rapier's
+    /// limit only acts once the range is crossed (MuJoCo's ramps in), so τ is calibrated per
+    /// walker against two dm_control measurements: the overshoot under uniform random actions
+    /// and the open-loop gait speeds (`tests/parity.rs`, `tests/behaviour.rs`).
+    pub limit_time_constant: Option<f32>,
     /// Ground friction coefficient of the walker's colliders.
     pub friction: f32,
     /// The fall rule.
