@@ -45,6 +45,12 @@ pub struct ResolvedExperiment {
 }
 
 impl ExperimentSpec {
+    /// Checks every size, count and rate; the error names the field (`agent.actor_sizes[0]: ...`).
+    pub fn validate(&self) -> Result<(), String> {
+        self.agent.validate().map_err(|e| format!("agent.{e}"))?;
+        self.run.validate(&self.agent).map_err(|e| format!("run.{e}"))
+    }
+
     /// Reads an experiment file and the task file it names.
     pub fn load(path: &Path) -> anyhow::Result<ResolvedExperiment> {
         let text = std::fs::read_to_string(path).with_context(|| format!("reading experiment {}", path.display()))?;
@@ -53,7 +59,7 @@ impl ExperimentSpec {
         if experiment.seeds.is_empty() {
             bail!("experiment {}: `seeds` must list at least one seed", path.display());
         }
-        experiment.agent.validate().map_err(|e| anyhow::anyhow!("experiment {}: agent: {e}", path.display()))?;
+        experiment.validate().map_err(|e| anyhow::anyhow!("experiment {}: {e}", path.display()))?;
         let task_path = path.parent().unwrap_or(Path::new(".")).join(&experiment.task);
         let task_spec = TaskSpec::load(&task_path)?;
         Ok(ResolvedExperiment { source: path.display().to_string(), experiment, task_spec })

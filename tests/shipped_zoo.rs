@@ -29,10 +29,15 @@ fn actor_return(spec: &TaskSpec, actor: &Actor) -> f32 {
     common::mean_return(spec, 8, 77, |o| actor.act(&[o], &mut rng, true).unwrap().remove(0).action)
 }
 
+fn actor_distance(spec: &TaskSpec, actor: &Actor) -> f32 {
+    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
+    common::mean_distance_covered(spec, 8, 77, |o| actor.act(&[o], &mut rng, true).unwrap().remove(0).action)
+}
+
 #[test]
-fn the_shipped_ball_default_alone_moves_towards_targets_a_fresh_one_does_not() {
+fn the_shipped_ball_default_alone_rolls_and_earns_more_than_a_fresh_one() {
     let zoo = LocalZoo::open(format!("{}/zoo", env!("CARGO_MANIFEST_DIR")));
-    let rel = zoo.load(&Reference::parse("ball-gtt-proprio@^1").unwrap()).unwrap();
+    let rel = zoo.load(&Reference::parse("ball-gtt-proprio@^2").unwrap()).unwrap();
     let spec: TaskSpec = TaskSpec::parse(&toml::to_string(&rel.manifest.source_task).unwrap(), None).unwrap();
     let env = PhysicsEnv::new(&spec).unwrap();
     let arch = &rel.manifest.architecture.policy;
@@ -44,7 +49,11 @@ fn the_shipped_ball_default_alone_moves_towards_targets_a_fresh_one_does_not() {
     let fresh = Actor::new(GaussianPolicy::new(arch, &dev), sel, dev.clone());
     let (t, f) = (actor_return(&spec, &trained), actor_return(&spec, &fresh));
     eprintln!("shipped default alone: {t:.2}, fresh default: {f:.2}");
-    // Measured when shipped: 18.69 vs 12.12 on these 8 episodes. The default sees no target, yet
-    // its average behaviour (rolling, turning) earns more of the dense reward than a fresh one.
-    assert!(t > f * 1.3 && t > f + 5.0, "shipped default {t} vs fresh default {f}");
+    let (dt, df) = (actor_distance(&spec, &trained), actor_distance(&spec, &fresh));
+    eprintln!("distance covered: shipped {dt:.2} m, fresh {df:.2} m");
+    // Measured when 2.0.0 shipped (spec-3 ball), on these 8 episodes: return 14.31 vs 10.23,
+    // distance covered 3.02 m vs 1.03 m. The default sees no target; what it learned is to
+    // roll and turn, which covers ground and earns more of the dense reward than a fresh one.
+    assert!(dt > 2.0 * df && dt > df + 1.0, "shipped default covers {dt} m vs fresh default {df} m");
+    assert!(t > f * 1.2, "shipped default {t} vs fresh default {f}");
 }

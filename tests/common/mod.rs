@@ -42,3 +42,32 @@ pub fn mean_return(
     }
     total / episodes as f32
 }
+
+/// Mean horizontal distance covered per episode (the path length of the walker's root), over
+/// `episodes` episodes of `spec` with episode seeds derived from `seed`.
+#[allow(dead_code)] // not every test crate that includes `common` uses it
+pub fn mean_distance_covered(
+    spec: &infoasym::envs::TaskSpec,
+    episodes: u64,
+    seed: u64,
+    mut act: impl FnMut(&[f32]) -> Vec<f32>,
+) -> f32 {
+    use infoasym::spec::Env;
+    let mut env = infoasym::envs::PhysicsEnv::new(spec).expect("valid task spec");
+    let mut total = 0.0;
+    for ep in 0..episodes {
+        let mut obs = env.reset(infoasym::envs::vec_env::episode_seed(seed, 0, ep));
+        let mut at = env.position();
+        loop {
+            let r = env.step(&act(&obs)).expect("valid action");
+            let p = env.position();
+            total += ((p[0] - at[0]).powi(2) + (p[1] - at[1]).powi(2)).sqrt();
+            at = p;
+            obs = r.obs;
+            if r.end.is_end() {
+                break;
+            }
+        }
+    }
+    total / episodes as f32
+}

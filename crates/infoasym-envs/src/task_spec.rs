@@ -488,6 +488,12 @@ mod tests {
     use super::*;
 
     #[test]
+    fn walker_names_are_the_ones_manifests_may_name() {
+        let names: Vec<&str> = WalkerKind::ALL.iter().map(|k| k.name()).collect();
+        assert_eq!(names, infoasym_spec::WALKER_NAMES);
+    }
+
+    #[test]
     fn serialised_spec_parses_back() {
         let s = TaskSpec::new(WalkerKind::Quadruped, TaskConfig::MoveBoxToKTargets(MoveBoxToKTargets::default()));
         let text = toml::to_string(&s).unwrap();

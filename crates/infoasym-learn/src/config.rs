@@ -179,31 +179,94 @@ impl AgentConfig {
         }
     }
 
-    /// Checks ranges.
+    /// Checks every size, count and rate; the error starts with the field's path
+    /// (`actor_sizes[1]: ...`), relative to the `[agent]` table.
     pub fn validate(&self) -> Result<(), String> {
         let positive = |name: &str, v: f64| {
-            if v > 0.0 && v.is_finite() { Ok(()) } else { Err(format!("`{name}` must be positive, got {v}")) }
+            if v > 0.0 && v.is_finite() { Ok(()) } else { Err(format!("{name}: must be a positive number, got {v}")) }
+        };
+        let non_negative = |name: &str, v: f32| {
+            if v >= 0.0 && v.is_finite() { Ok(()) } else { Err(format!("{name}: must be a finite number ≥ 0, got {v}")) }
         };
         positive("lr_actor", self.lr_actor)?;
         positive("lr_critic", self.lr_critic)?;
         positive("lr_default", self.lr_default)?;
-        if self.batch_size == 0 || self.unroll == 0 || self.value_samples == 0 {
-            return Err("`batch_size`, `unroll` and `value_samples` must be at least 1".into());
+        for (name, v) in [("batch_size", self.batch_size), ("unroll", self.unroll), ("value_samples", self.value_samples)] {
+            if v == 0 {
+                return Err(format!("{name}: must be at least 1"));
+            }
         }
         if !(0.0..1.0).contains(&self.discount) {
-            return Err(format!("`discount` must be in [0, 1), got {}", self.discount));
+            return Err(format!("discount: must be in [0, 1), got {}", self.discount));
         }
-        if !(self.sigma_min > 0.0 && self.sigma_max > self.sigma_min) {
-            return Err(format!("need 0 < sigma_min < sigma_max, got {} and {}", self.sigma_min, self.sigma_max));
+        if !(0.0..=1.0).contains(&self.retrace_lambda) {
+            return Err(format!("retrace_lambda: must be in [0, 1], got {}", self.retrace_lambda));
         }
-        if !(self.alpha >= 0.0 && self.alpha.is_finite()) {
-            return Err(format!("`alpha` must be ≥ 0, got {}", self.alpha));
+        if !(self.sigma_min > 0.0 && self.sigma_min.is_finite()) {
+            return Err(format!("sigma_min: must be a positive number, got {}", self.sigma_min));
         }
-        if self.actor_sizes.is_empty() || self.critic_sizes.is_empty() || self.default_sizes.is_empty() {
-            return Err("network size lists must not be empty".into());
+        if !(self.sigma_max > self.sigma_min && self.sigma_max.is_finite()) {
+            return Err(format!("sigma_max: must be finite and above sigma_min {}, got {}", self.sigma_min, self.sigma_max));
         }
-        if self.target_period == 0 || self.default_target_period == 0 || self.old_policy_period == 0 {
-            return Err("target periods must be at least 1".into());
+        non_negative("alpha", self.alpha)?;
+        non_negative("entropy_bonus", self.entropy_bonus)?;
+        if let AlphaSchedule::Linear { final_alpha, steps } = self.alpha_schedule {
+            non_negative("alpha_schedule.final_alpha", final_alpha)?;
+            if steps == 0 {
+                return Err("alpha_schedule.steps: must be at least 1".into());
+            }
+        }
+        for (name, sizes) in
+            [("actor_sizes", &self.actor_sizes), ("critic_sizes", &self.critic_sizes), ("default_sizes", &self.default_sizes)]
+        {
+            if sizes.is_empty() {
+                return Err(format!("{name}: must list at least one layer width"));
+            }
+            if let Some(i) = sizes.iter().position(|&w| w == 0) {
+                return Err(format!("{name}[{i}]: a layer width must be at least 1"));
+            }
+        }
+        for (name, v) in [
+            ("target_period", self.target_period),
+            ("default_target_period", self.default_target_period),
+            ("old_policy_period", self.old_policy_period),
+        ] {
+            if v == 0 {
+                return Err(format!("{name}: must be at least 1"));
+            }
+        }
+        Ok(())
+    }
+}
+
+impl RunConfig {
+    /// Checks every count against the agent it feeds; the error starts with the field's path
+    /// relative to the `[run]` table.
+    pub fn validate(&self, agent: &AgentConfig) -> Result<(), String> {
+        for (name, v) in [
+            ("total_env_steps", self.total_env_steps),
+            ("actors", self.actors as u64),
+            ("env_steps_per_update", self.env_steps_per_update as u64),
+            ("checkpoint_every", self.checkpoint_every),
+        ] {
+            if v == 0 {
+                return Err(format!("{name}: must be at least 1"));
+            }
+        }
+        let sequence = agent.unroll + 1;
+        if self.replay_capacity < agent.batch_size * sequence {
+            return Err(format!(
+                "replay_capacity: {} cannot hold one batch of {} sequences of {sequence} steps (agent.batch_size × (agent.unroll + 1) = {})",
+                self.replay_capacity,
+                agent.batch_size,
+                agent.batch_size * sequence
+            ));
+        }
+        if self.min_replay > self.replay_capacity {
+            return Err(format!(
+                "min_replay: {} is more than replay_capacity {}: learning would never start",
+                self.min_replay, self.replay_capacity
+            ));
         }
         Ok(())
     }

@@ -34,6 +34,25 @@ pub struct PolicyArchitecture {
 }
 
 impl PolicyArchitecture {
+    /// Checks every size, bound and offset that must hold for the network to exist and the
+    /// layout to be readable; the error names the field (`sigma_min`, `hidden[1]`,
+    /// `layout.groups[0].offset`, ...).
+    pub fn validate(&self) -> Result<(), String> {
+        if self.action_dim == 0 {
+            return Err("action_dim: must be at least 1".into());
+        }
+        if let Some(i) = self.hidden.iter().position(|&h| h == 0) {
+            return Err(format!("hidden[{i}]: a layer width must be at least 1"));
+        }
+        if !(self.sigma_min.is_finite() && self.sigma_min > 0.0) {
+            return Err(format!("sigma_min: {} must be a positive number", self.sigma_min));
+        }
+        if !(self.sigma_max.is_finite() && self.sigma_max > self.sigma_min) {
+            return Err(format!("sigma_max: {} must be finite and above sigma_min {}", self.sigma_max, self.sigma_min));
+        }
+        self.layout.validate().map_err(|e| format!("layout.{e}"))
+    }
+
     /// Width of the raw network input (1 for the empty information set: a constant).
     pub fn input_dim(&self) -> usize {
         self.layout.dim().max(1)

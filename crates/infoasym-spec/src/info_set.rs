@@ -127,6 +127,29 @@ pub struct InfoLayout {
 }
 
 impl InfoLayout {
+    /// Checks the layout is self-consistent: groups distinct, each at least one value wide,
+    /// packed from offset 0 in order, and its field widths summing to its width.
+    pub fn validate(&self) -> Result<(), String> {
+        let mut offset = 0;
+        for (i, g) in self.groups.iter().enumerate() {
+            if self.groups[..i].iter().any(|h| h.group == g.group) {
+                return Err(format!("groups[{i}].group: `{}` appears twice", g.group.name()));
+            }
+            if g.dim == 0 {
+                return Err(format!("groups[{i}].dim: `{}` must be at least 1 value wide", g.group.name()));
+            }
+            if g.offset != offset {
+                return Err(format!("groups[{i}].offset: {} but the groups before it end at {offset}", g.offset));
+            }
+            let fields: usize = g.fields.iter().map(|(_, w)| w).sum();
+            if fields != g.dim {
+                return Err(format!("groups[{i}].fields: widths sum to {fields}, the group is {} wide", g.dim));
+            }
+            offset += g.dim;
+        }
+        Ok(())
+    }
+
     /// Input width.
     pub fn dim(&self) -> usize {
         self.groups.iter().map(|g| g.dim).sum()

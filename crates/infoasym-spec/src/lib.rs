@@ -21,3 +21,7 @@ pub use error::SpecError;
 pub use info_set::{GroupSlice, InfoLayout, InfoSet, Selector};
 pub use obs::{GroupLayout, ObsGroup, ObservationSpec};
 pub use timestep::{EpisodeEnd, StepResult};
+
+/// Names of the walkers this build simulates: what a manifest's `walker.name` may say
+/// (`infoasym-envs`'s `WalkerKind::name`; a test there keeps the two in step).
+pub const WALKER_NAMES: &[&str] = &["jumping_ball", "quadruped", "humanoid"];

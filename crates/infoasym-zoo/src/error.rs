@@ -66,6 +66,14 @@ pub enum ZooError {
         /// Existing weights sha256.
         existing: String,
     },
+    /// A local registry folder that does not exist (only `publish` creates one).
+    #[error(
+        "no zoo at {path}: the folder does not exist — check the --registry path (publishing to it creates it)"
+    )]
+    NoRegistry {
+        /// The folder.
+        path: PathBuf,
+    },
     /// Local I/O failed (disk full, read-only zoo, permissions).
     #[error("{path}: {source}{}", hint(source))]
     Io {

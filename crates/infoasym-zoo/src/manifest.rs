@@ -164,13 +164,85 @@ impl Manifest {
         }
         let m: Manifest = toml::from_str(text).map_err(|e| bad(e.to_string()))?;
         crate::reference::validate_name(&m.name)?;
+        m.validate().map_err(bad)?;
         Ok(m)
+    }
+
+    /// The semantic checks a manifest that parses must still pass (every field with a legal
+    /// range or that must agree with another); the error names the field. Run on every parse,
+    /// so on every load, pull and verify.
+    pub fn validate(&self) -> Result<(), String> {
+        let w = &self.walker;
+        if !infoasym_spec::WALKER_NAMES.contains(&w.name.as_str()) {
+            return Err(format!(
+                "walker.name: unknown walker `{}` (this build has {})",
+                w.name.escape_default(),
+                infoasym_spec::WALKER_NAMES.join(", ")
+            ));
+        }
+        if w.spec_version == 0 {
+            return Err("walker.spec_version: must be at least 1".into());
+        }
+        check_sha256("walker.definition_sha256", &w.definition_sha256)?;
+        let a = &self.architecture;
+        if a.kind != "gaussian_mlp" {
+            return Err(format!("architecture.kind: `{}` is not supported (only `gaussian_mlp`)", a.kind.escape_default()));
+        }
+        if a.activation != "elu" {
+            return Err(format!(
+                "architecture.activation: `{}` is not supported (only `elu`)",
+                a.activation.escape_default()
+            ));
+        }
+        a.policy.validate().map_err(|e| format!("architecture.policy.{e}"))?;
+        let n = &self.normalization;
+        match n.kind.as_str() {
+            "none" if n.shift.is_empty() && n.scale.is_empty() => {}
+            "none" => return Err("normalization: kind `none` carries no shift or scale".into()),
+            other => {
+                return Err(format!("normalization.kind: `{}` is not supported (only `none`)", other.escape_default()));
+            }
+        }
+        let e = &self.evaluation;
+        if e.episodes == 0 {
+            return Err("evaluation.episodes: must be at least 1".into());
+        }
+        if !e.mean_return.is_finite() {
+            return Err(format!("evaluation.mean_return: {} is not a finite number", e.mean_return));
+        }
+        if !(0.0..=1.0).contains(&e.success_rate) {
+            return Err(format!("evaluation.success_rate: {} is outside [0, 1]", e.success_rate));
+        }
+        if !(e.tolerance.is_finite() && e.tolerance >= 0.0) {
+            return Err(format!("evaluation.tolerance: {} must be a finite number ≥ 0", e.tolerance));
+        }
+        let wr = &self.weights;
+        if wr.file != crate::store::WEIGHTS {
+            return Err(format!(
+                "weights.file: `{}` must be the plain file name `{}` next to the manifest (no folders, no `..`)",
+                wr.file.escape_default(),
+                crate::store::WEIGHTS
+            ));
+        }
+        if wr.bytes < 8 {
+            return Err(format!("weights.bytes: {} is too small for a safetensors file", wr.bytes));
+        }
+        check_sha256("weights.sha256", &wr.sha256)
     }
 
     /// Serialises to TOML.
     pub fn to_toml(&self) -> Result<String, ZooError> {
         toml::to_string(self)
             .map_err(|e| ZooError::BadManifest { file: format!("{}@{}", self.name, self.version), why: e.to_string() })
+    }
+}
+
+/// A sha256 as 64 lowercase hex digits.
+fn check_sha256(field: &str, value: &str) -> Result<(), String> {
+    if value.len() == 64 && value.bytes().all(|b| b.is_ascii_digit() || (b'a'..=b'f').contains(&b)) {
+        Ok(())
+    } else {
+        Err(format!("{field}: `{}` is not a sha256 (64 lowercase hex digits)", value.escape_default()))
     }
 }
 

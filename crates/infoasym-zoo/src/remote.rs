@@ -35,11 +35,44 @@ pub fn default_cache() -> PathBuf {
 enum Failure {
     Status(u16),
     Transport(String),
+    /// The body is larger than the limit for that file: not retried.
+    TooLarge(String),
+}
+
+/// Largest index or alias history accepted, bytes (a zoo of thousands of releases is ~1 MB).
+pub const MAX_INDEX_BYTES: u64 = 4 * 1024 * 1024;
+/// Largest manifest accepted, bytes.
+pub const MAX_MANIFEST_BYTES: u64 = 1024 * 1024;
+
+/// Why a document that should be a zoo index is not one, with what to check.
+fn not_an_index(url: &str, bytes: &[u8], why: &str) -> ZooError {
+    let head = String::from_utf8_lossy(&bytes[..bytes.len().min(512)]).trim_start().to_ascii_lowercase();
+    let looks_like = if head.starts_with("<!doctype html") || head.starts_with("<html") || head.starts_with('<') {
+        "an HTML/XML page"
+    } else if std::str::from_utf8(bytes).is_err() {
+        "binary data"
+    } else {
+        "a TOML document that is not a zoo index"
+    };
+    ZooError::Http {
+        method: "GET",
+        url: url.into(),
+        detail: format!("the server answered with {looks_like} ({} bytes), not a zoo index: {why}", bytes.len()),
+        remedy: "check that --registry is the zoo's root URL, the folder that holds index.toml (a login page, a proxy or a web UI in front of it answers with HTML)".into(),
+    }
 }
 
 impl RemoteZoo {
     /// A client for `base` (e.g. `http://host:8000/zoo`), caching under `cache`.
     pub fn new(base: &str, cache: PathBuf, timeout: Duration) -> Result<Self, ZooError> {
+        if base.starts_with("https://") && !cfg!(feature = "https") {
+            return Err(ZooError::Http {
+                method: "GET",
+                url: base.into(),
+                detail: "this build has no HTTPS support (TLS is an optional feature)".into(),
+                remedy: "rebuild with `cargo build --release --features https` (the `infoasym-zoo/https` feature; it builds rustls with aws-lc, which needs cmake and a C compiler), or use an http:// mirror".into(),
+            });
+        }
         let client =
             reqwest::blocking::Client::builder().timeout(timeout).connect_timeout(timeout).build().map_err(|e| {
                 ZooError::Http {
@@ -62,30 +95,52 @@ impl RemoteZoo {
         format!("{}/{}", self.base, path)
     }
 
-    fn once(&self, url: &str) -> Result<Vec<u8>, Failure> {
+    /// One GET, reading at most `limit` bytes of body (a larger body is refused unread).
+    fn once(&self, url: &str, limit: u64) -> Result<Vec<u8>, Failure> {
+        use std::io::Read;
         let resp = self.client.get(url).send().map_err(|e| Failure::Transport(describe(&e)))?;
         let status = resp.status();
         if !status.is_success() {
             return Err(Failure::Status(status.as_u16()));
         }
         let declared = resp.content_length();
-        let body = resp.bytes().map_err(|e| Failure::Transport(format!("reading the body: {}", describe(&e))))?;
+        let too_large = |n: u64| Failure::TooLarge(format!("the body is {n} bytes, more than the {limit} this file may have"));
+        if let Some(n) = declared
+            && n > limit
+        {
+            return Err(too_large(n));
+        }
+        let mut body = Vec::new();
+        resp.take(limit + 1)
+            .read_to_end(&mut body)
+            .map_err(|e| Failure::Transport(format!("reading the body: {e}")))?;
+        if body.len() as u64 > limit {
+            return Err(Failure::TooLarge(format!("the body runs past the {limit} bytes this file may have")));
+        }
         if let Some(n) = declared
             && n != body.len() as u64
         {
             return Err(Failure::Transport(format!("body has {} bytes but Content-Length says {n}", body.len())));
         }
-        Ok(body.to_vec())
+        Ok(body)
     }
 
-    /// GET with retries; `Ok(None)` on 404 when `optional`.
-    fn fetch(&self, path: &str, optional: bool) -> Result<Option<Vec<u8>>, ZooError> {
+    /// GET with retries, the body bounded by `limit` bytes; `Ok(None)` on 404 when `optional`.
+    fn fetch(&self, path: &str, optional: bool, limit: u64) -> Result<Option<Vec<u8>>, ZooError> {
         let url = self.url(path);
         let mut delay = self.backoff;
         let mut last = String::new();
         for attempt in 1..=self.attempts.max(1) {
-            match self.once(&url) {
+            match self.once(&url, limit) {
                 Ok(b) => return Ok(Some(b)),
+                Err(Failure::TooLarge(detail)) => {
+                    return Err(ZooError::Http {
+                        method: "GET",
+                        url,
+                        detail,
+                        remedy: "the registry serves something other than this zoo file: check the URL (nothing was read past the limit)".into(),
+                    });
+                }
                 Err(Failure::Status(404)) if optional => return Ok(None),
                 Err(Failure::Status(s)) if (400..500).contains(&s) => {
                     return Err(ZooError::Http {
@@ -117,13 +172,23 @@ impl RemoteZoo {
 
     /// The registry's index.
     pub fn index(&self) -> Result<ZooIndex, ZooError> {
-        let bytes = self.fetch("index.toml", false)?.unwrap_or_default();
-        ZooIndex::parse(&String::from_utf8_lossy(&bytes), &self.url("index.toml"))
+        let bytes = self.fetch("index.toml", false, MAX_INDEX_BYTES)?.unwrap_or_default();
+        self.parse_index(&bytes)
+    }
+
+    /// Parses a fetched index, saying so plainly when the server sent something else.
+    fn parse_index(&self, bytes: &[u8]) -> Result<ZooIndex, ZooError> {
+        let url = self.url("index.toml");
+        let text = std::str::from_utf8(bytes).map_err(|_| not_an_index(&url, bytes, "not UTF-8"))?;
+        ZooIndex::parse(text, &url).map_err(|e| match e {
+            ZooError::BadManifest { why, .. } => not_an_index(&url, bytes, why.lines().next().unwrap_or("")),
+            other => other,
+        })
     }
 
     /// The registry's alias history (none if absent).
     pub fn aliases(&self) -> Result<AliasHistory, ZooError> {
-        match self.fetch("aliases.toml", true)? {
+        match self.fetch("aliases.toml", true, MAX_INDEX_BYTES)? {
             Some(b) => toml::from_str(&String::from_utf8_lossy(&b))
                 .map_err(|e| ZooError::BadManifest { file: self.url("aliases.toml"), why: e.to_string() }),
             None => Ok(AliasHistory::default()),
@@ -153,13 +218,27 @@ impl RemoteZoo {
             });
         }
         let prefix = format!("{}/{}", rel.name, rel.version);
-        let m = self.fetch(&format!("{prefix}/{MANIFEST}"), false)?.unwrap_or_default();
-        let w = self.fetch(&format!("{prefix}/{WEIGHTS}"), false)?.unwrap_or_default();
+        let m = self.fetch(&format!("{prefix}/{MANIFEST}"), false, MAX_MANIFEST_BYTES)?.unwrap_or_default();
+        // The weights may be exactly as long as the (index-verified) manifest says, no longer.
+        let weights_limit = self.weights_limit(&rel, &m, &prefix)?;
+        let w = self.fetch(&format!("{prefix}/{WEIGHTS}"), false, weights_limit)?.unwrap_or_default();
         let loaded = verify_release(&rel, &m, w, &self.url(&prefix))?;
         std::fs::create_dir_all(&dir).map_err(|e| ZooError::io(&dir, e))?;
         atomic_write(&dir.join(WEIGHTS), &loaded.weights)?;
         atomic_write(&dir.join(MANIFEST), &m)?;
         Ok(loaded)
+    }
+
+    /// The manifest's weights byte count, once the manifest is known to be the index's.
+    fn weights_limit(&self, rel: &Release, manifest: &[u8], prefix: &str) -> Result<u64, ZooError> {
+        let file = format!("{}/{MANIFEST}", self.url(prefix));
+        let sha = sha256_hex(manifest);
+        if sha != rel.manifest_sha256 {
+            return Err(ZooError::HashMismatch { file, expected: rel.manifest_sha256.clone(), actual: sha });
+        }
+        let text =
+            std::str::from_utf8(manifest).map_err(|_| ZooError::BadManifest { file: file.clone(), why: "not UTF-8".into() })?;
+        Ok(Manifest::parse(text, &file)?.weights.bytes)
     }
 
     fn put(&self, path: &str, body: Vec<u8>) -> Result<(), ZooError> {
@@ -188,8 +267,8 @@ impl RemoteZoo {
         let local = crate::LocalZoo::open(&staging);
         // Validate exactly as a local publish would (names, sha, strict weights).
         local.publish(manifest, weights)?;
-        let mut index = match self.fetch("index.toml", true)? {
-            Some(b) => ZooIndex::parse(&String::from_utf8_lossy(&b), &self.url("index.toml"))?,
+        let mut index = match self.fetch("index.toml", true, MAX_INDEX_BYTES)? {
+            Some(b) => self.parse_index(&b)?,
             None => ZooIndex { schema_version: 1, releases: vec![] },
         };
         let staged =

@@ -160,6 +160,17 @@ pub fn verify_release(
     let text = std::str::from_utf8(manifest_bytes)
         .map_err(|_| ZooError::BadManifest { file: label.into(), why: "not UTF-8".into() })?;
     let manifest = Manifest::parse(text, &format!("{label}/{MANIFEST}"))?;
+    // The index entry (and the folder named after it) must be what the manifest says it is.
+    for (field, said, entry) in
+        [("name", manifest.name.clone(), &release.name), ("version", manifest.version.to_string(), &release.version)]
+    {
+        if &said != entry {
+            return Err(ZooError::BadManifest {
+                file: format!("{label}/{MANIFEST}"),
+                why: format!("{field}: the manifest says `{said}` but its folder and index entry say `{entry}`"),
+            });
+        }
+    }
     let wsha = sha256_hex(&weights);
     for expected in [&release.sha256, &manifest.weights.sha256] {
         if &wsha != expected {
@@ -204,8 +215,18 @@ impl LocalZoo {
         &self.root
     }
 
-    /// Reads the index (an absent index is an empty zoo).
+    /// Reads the index. A folder without an index is an empty zoo; a folder that does not exist
+    /// is an error ([`ZooError::NoRegistry`]), so a mistyped path is never "an empty zoo".
     pub fn index(&self) -> Result<ZooIndex, ZooError> {
+        if !self.root.is_dir() {
+            return Err(ZooError::NoRegistry { path: self.root.clone() });
+        }
+        self.index_or_empty()
+    }
+
+    /// The index, or an empty one where there is none yet (the folder may not exist): what a
+    /// publish starts from.
+    fn index_or_empty(&self) -> Result<ZooIndex, ZooError> {
         let p = self.root.join("index.toml");
         match std::fs::read_to_string(&p) {
             Ok(t) => ZooIndex::parse(&t, &p.display().to_string()),
@@ -263,7 +284,7 @@ impl LocalZoo {
         }
         strict::load(weights, &manifest.architecture.policy.tensor_shapes(), "weights to publish")?;
         let manifest_text = manifest.to_toml()?;
-        let mut index = self.index()?;
+        let mut index = self.index_or_empty()?;
         if let Some(existing) = index.releases.iter().find(|r| r.name == name && r.version == version) {
             if existing.sha256 == sha {
                 return Ok(PublishOutcome::AlreadyPresent);
