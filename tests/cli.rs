@@ -56,3 +56,60 @@ fn oracle_prints_the_exact_solution_and_draws_heatmaps() {
         assert_eq!(&png[1..4], b"PNG");
     }
 }
+
+#[test]
+fn experiment_specs_that_cannot_be_built_are_refused_naming_the_field_and_write_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let base =
+        std::fs::read_to_string(format!("{}/tasks/experiments/ball_shaped_small.toml", env!("CARGO_MANIFEST_DIR")))
+            .unwrap()
+            .replace("../jumping_ball/", &format!("{}/tasks/jumping_ball/", env!("CARGO_MANIFEST_DIR")));
+    let cases = [
+        ("actor_sizes = [64, 64]", "actor_sizes = [64, 0]", "agent.actor_sizes[1]"),
+        ("critic_sizes = [128, 128]", "critic_sizes = []", "agent.critic_sizes"),
+        ("batch_size = 32", "batch_size = 0", "agent.batch_size"),
+        ("discount = 0.99", "discount = 1.5", "agent.discount"),
+        ("lr_actor = 1e-3", "lr_actor = -1.0", "agent.lr_actor"),
+        ("actors = 2", "actors = 0", "run.actors"),
+        ("env_steps_per_update = 2", "env_steps_per_update = 0", "run.env_steps_per_update"),
+        ("replay_capacity = 200000", "replay_capacity = 100", "run.replay_capacity"),
+        ("min_replay = 1000", "min_replay = 300000", "run.min_replay"),
+    ];
+    for (from, to, field) in cases {
+        assert!(base.contains(from), "{from}");
+        let spec = dir.path().join("bad.toml");
+        std::fs::write(&spec, base.replace(from, to)).unwrap();
+        let out = dir.path().join("run");
+        let (code, _, err) = infoasym(&["train", spec.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        assert_eq!(code, 2, "{to}: {err}");
+        assert!(err.contains(field), "expected `{field}` in: {err}");
+        assert!(!out.exists(), "{to}: a run folder was written");
+    }
+}
+
+#[test]
+fn a_missing_registry_folder_is_an_error() {
+    let (code, _, err) = infoasym(&["zoo", "list", "--registry", "/no/such/zoo"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("/no/such/zoo") && err.contains("does not exist"), "{err}");
+}
+
+#[test]
+fn a_closed_stdout_exits_quietly_with_141() {
+    use std::process::{Command, Stdio};
+    for args in [&["env", "list", "--json"][..], &["zoo", "list"][..], &["zoo", "show", "ball-gtt-proprio"][..]] {
+        // The pipe's read end is closed before the child starts: its first write fails.
+        let (reader, writer) = std::io::pipe().unwrap();
+        drop(reader);
+        let out = Command::new(env!("CARGO_BIN_EXE_infoasym"))
+            .args(args)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .stdout(writer)
+            .stderr(Stdio::piped())
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(141), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+}

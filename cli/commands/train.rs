@@ -24,7 +24,8 @@ pub fn run(args: TrainArgs) -> anyhow::Result<ExitCode> {
     if let Some(n) = args.actors {
         exp.run.actors = n;
     }
-    exp.validate().map_err(|e| anyhow::anyhow!("experiment {} with the flags given: {e}", args.experiment.display()))?;
+    exp.validate()
+        .map_err(|e| anyhow::anyhow!("experiment {} with the flags given: {e}", args.experiment.display()))?;
     let loaded =
         crate::commands::zoo::resolve_default(&args.default, exp, &args.registry, &args.cache, &resolved.task_spec)?;
     let out = args.out.clone().unwrap_or_else(|| {

@@ -240,7 +240,9 @@ fn verify(
         }
     }
     if superseded > 0 {
-        eprintln!("{superseded} release(s) were trained on an older walker definition: integrity verified, evaluation not re-run");
+        eprintln!(
+            "{superseded} release(s) were trained on an older walker definition: integrity verified, evaluation not re-run"
+        );
     }
     if failed > 0 {
         eprintln!("{failed} release(s) failed verification");

@@ -123,7 +123,10 @@ fn jumping_ball_constant_roll_matches_dm_control() {
     let mut env = floor_env(WalkerKind::JumpingBall);
     let v = speed(&mut env, |_| vec![1.0, 0.0, 0.0]);
     eprintln!("jumping ball constant roll {v:.3} m/s (dm_control {DMC_ROLL_SPEED})");
-    assert!(within(v, DMC_ROLL_SPEED, 0.25), "constant roll {v:.3} m/s, dm_control {DMC_ROLL_SPEED} m/s: outside ±25 %");
+    assert!(
+        within(v, DMC_ROLL_SPEED, 0.25),
+        "constant roll {v:.3} m/s, dm_control {DMC_ROLL_SPEED} m/s: outside ±25 %"
+    );
 }
 
 /// The spec-v2 attractor: a held kick must not stop the ball rolling (the shell stays on the

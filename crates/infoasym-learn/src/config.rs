@@ -186,12 +186,18 @@ impl AgentConfig {
             if v > 0.0 && v.is_finite() { Ok(()) } else { Err(format!("{name}: must be a positive number, got {v}")) }
         };
         let non_negative = |name: &str, v: f32| {
-            if v >= 0.0 && v.is_finite() { Ok(()) } else { Err(format!("{name}: must be a finite number ≥ 0, got {v}")) }
+            if v >= 0.0 && v.is_finite() {
+                Ok(())
+            } else {
+                Err(format!("{name}: must be a finite number ≥ 0, got {v}"))
+            }
         };
         positive("lr_actor", self.lr_actor)?;
         positive("lr_critic", self.lr_critic)?;
         positive("lr_default", self.lr_default)?;
-        for (name, v) in [("batch_size", self.batch_size), ("unroll", self.unroll), ("value_samples", self.value_samples)] {
+        for (name, v) in
+            [("batch_size", self.batch_size), ("unroll", self.unroll), ("value_samples", self.value_samples)]
+        {
             if v == 0 {
                 return Err(format!("{name}: must be at least 1"));
             }
@@ -206,7 +212,10 @@ impl AgentConfig {
             return Err(format!("sigma_min: must be a positive number, got {}", self.sigma_min));
         }
         if !(self.sigma_max > self.sigma_min && self.sigma_max.is_finite()) {
-            return Err(format!("sigma_max: must be finite and above sigma_min {}, got {}", self.sigma_min, self.sigma_max));
+            return Err(format!(
+                "sigma_max: must be finite and above sigma_min {}, got {}",
+                self.sigma_min, self.sigma_max
+            ));
         }
         non_negative("alpha", self.alpha)?;
         non_negative("entropy_bonus", self.entropy_bonus)?;
@@ -216,9 +225,11 @@ impl AgentConfig {
                 return Err("alpha_schedule.steps: must be at least 1".into());
             }
         }
-        for (name, sizes) in
-            [("actor_sizes", &self.actor_sizes), ("critic_sizes", &self.critic_sizes), ("default_sizes", &self.default_sizes)]
-        {
+        for (name, sizes) in [
+            ("actor_sizes", &self.actor_sizes),
+            ("critic_sizes", &self.critic_sizes),
+            ("default_sizes", &self.default_sizes),
+        ] {
             if sizes.is_empty() {
                 return Err(format!("{name}: must list at least one layer width"));
             }

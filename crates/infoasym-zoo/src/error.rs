@@ -67,9 +67,7 @@ pub enum ZooError {
         existing: String,
     },
     /// A local registry folder that does not exist (only `publish` creates one).
-    #[error(
-        "no zoo at {path}: the folder does not exist — check the --registry path (publishing to it creates it)"
-    )]
+    #[error("no zoo at {path}: the folder does not exist — check the --registry path (publishing to it creates it)")]
     NoRegistry {
         /// The folder.
         path: PathBuf,

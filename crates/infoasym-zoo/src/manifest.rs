@@ -186,7 +186,10 @@ impl Manifest {
         check_sha256("walker.definition_sha256", &w.definition_sha256)?;
         let a = &self.architecture;
         if a.kind != "gaussian_mlp" {
-            return Err(format!("architecture.kind: `{}` is not supported (only `gaussian_mlp`)", a.kind.escape_default()));
+            return Err(format!(
+                "architecture.kind: `{}` is not supported (only `gaussian_mlp`)",
+                a.kind.escape_default()
+            ));
         }
         if a.activation != "elu" {
             return Err(format!(

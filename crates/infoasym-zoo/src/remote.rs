@@ -104,7 +104,8 @@ impl RemoteZoo {
             return Err(Failure::Status(status.as_u16()));
         }
         let declared = resp.content_length();
-        let too_large = |n: u64| Failure::TooLarge(format!("the body is {n} bytes, more than the {limit} this file may have"));
+        let too_large =
+            |n: u64| Failure::TooLarge(format!("the body is {n} bytes, more than the {limit} this file may have"));
         if let Some(n) = declared
             && n > limit
         {
@@ -236,8 +237,8 @@ impl RemoteZoo {
         if sha != rel.manifest_sha256 {
             return Err(ZooError::HashMismatch { file, expected: rel.manifest_sha256.clone(), actual: sha });
         }
-        let text =
-            std::str::from_utf8(manifest).map_err(|_| ZooError::BadManifest { file: file.clone(), why: "not UTF-8".into() })?;
+        let text = std::str::from_utf8(manifest)
+            .map_err(|_| ZooError::BadManifest { file: file.clone(), why: "not UTF-8".into() })?;
         Ok(Manifest::parse(text, &file)?.weights.bytes)
     }
 

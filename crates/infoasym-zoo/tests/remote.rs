@@ -240,3 +240,61 @@ fn walk(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
     }
     out
 }
+
+#[test]
+fn a_url_that_serves_an_html_page_is_named_as_not_a_zoo() {
+    let (url, _) = scripted(
+        b"HTTP/1.1 200 OK\r\nContent-Type: text/html\r\nContent-Length: 44\r\nConnection: close\r\n\r\n<!DOCTYPE html><html><body>Login</body></html>",
+        false,
+    );
+    let cache = tempfile::tempdir().unwrap();
+    let err = client(&url, cache.path()).index().unwrap_err().to_string();
+    assert!(err.contains("index.toml") && err.contains("HTML") && err.contains("not a zoo index"), "{err}");
+    assert!(err.contains("root URL"), "says what to check: {err}");
+}
+
+#[test]
+fn an_oversized_index_is_refused_without_reading_it_whole() {
+    // Declares 200 MiB; the client must refuse on the header, before the body.
+    let (url, hits) =
+        scripted(b"HTTP/1.1 200 OK\r\nContent-Length: 209715200\r\nConnection: close\r\n\r\nschema", false);
+    let cache = tempfile::tempdir().unwrap();
+    let err = client(&url, cache.path()).index().unwrap_err().to_string();
+    assert!(err.contains("209715200") && err.contains("index.toml"), "{err}");
+    assert_eq!(hits.load(std::sync::atomic::Ordering::SeqCst), 1, "a too-large body is not retried");
+}
+
+#[test]
+fn an_endless_body_without_a_length_stops_at_the_limit() {
+    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = listener.local_addr().unwrap().port();
+    std::thread::spawn(move || {
+        if let Some(Ok(mut s)) = listener.incoming().next() {
+            let mut buf = [0u8; 4096];
+            let _ = s.read(&mut buf);
+            let _ = s.write_all(b"HTTP/1.1 200 OK\r\nConnection: close\r\n\r\n");
+            let chunk = vec![b'#'; 1 << 16];
+            // 6 MiB of comments, past the 4 MiB index limit; stops when the client hangs up.
+            for _ in 0..96 {
+                if s.write_all(&chunk).is_err() {
+                    break;
+                }
+            }
+        }
+    });
+    let cache = tempfile::tempdir().unwrap();
+    let err = client(&format!("http://127.0.0.1:{port}"), cache.path()).index().unwrap_err().to_string();
+    assert!(err.contains("runs past") && err.contains(&infoasym_zoo::remote::MAX_INDEX_BYTES.to_string()), "{err}");
+}
+
+#[test]
+fn an_https_registry_without_the_feature_names_the_feature() {
+    let cache = tempfile::tempdir().unwrap();
+    let made = RemoteZoo::new("https://zoo.example.invalid/zoo", cache.path().to_path_buf(), Duration::from_secs(1));
+    if cfg!(feature = "https") {
+        assert!(made.is_ok());
+    } else {
+        let err = made.err().map(|e| e.to_string()).unwrap_or_default();
+        assert!(err.contains("--features https") && err.contains("zoo.example.invalid"), "{err}");
+    }
+}

@@ -175,3 +175,68 @@ fn infer_matches_a_hand_computed_forward_pass() {
     assert!((std[1] - (0.1 + 0.9 / (1.0 + (-o[3]).exp()))).abs() < 1e-6);
     assert!(infoasym_zoo::infer::infer(&m, &t, &obs[..4]).unwrap_err().to_string().contains("needs 5"));
 }
+
+/// Writes `m` as the manifest of the (valid) release `mb-box@1.0.0` in place, re-indexing its
+/// sha so that only the semantic checks can catch it; returns the load error.
+fn load_with_manifest(edit: impl Fn(&mut infoasym_zoo::Manifest)) -> String {
+    let (d, zoo) = zoo_with(&["1.0.0"]);
+    let w = weights(1.0);
+    let mut m = manifest("mb-box", "1.0.0", &w);
+    edit(&mut m);
+    let text = toml::to_string(&m).unwrap();
+    std::fs::write(d.path().join("mb-box/1.0.0/manifest.toml"), &text).unwrap();
+    let index = std::fs::read_to_string(d.path().join("index.toml")).unwrap();
+    let old = zoo.resolve(&Reference::parse("mb-box@1.0.0").unwrap()).unwrap().manifest_sha256;
+    let index = index.replace(&old, &infoasym_zoo::sha256_hex(text.as_bytes()));
+    std::fs::write(d.path().join("index.toml"), index).unwrap();
+    zoo.load(&Reference::parse("mb-box@1.0.0").unwrap()).unwrap_err().to_string()
+}
+
+#[test]
+fn manifests_that_parse_but_cannot_be_right_are_refused_naming_the_field() {
+    type Edit = Box<dyn Fn(&mut infoasym_zoo::Manifest)>;
+    let cases: Vec<(&str, Edit)> = vec![
+        ("architecture.policy.sigma_max", Box::new(|m| m.architecture.policy.sigma_min = 2.0)),
+        ("architecture.policy.sigma_min", Box::new(|m| m.architecture.policy.sigma_min = -0.1)),
+        ("architecture.policy.hidden[0]", Box::new(|m| m.architecture.policy.hidden = vec![0])),
+        ("architecture.policy.action_dim", Box::new(|m| m.architecture.policy.action_dim = 0)),
+        (
+            "architecture.policy.layout.groups[1].offset",
+            Box::new(|m| m.architecture.policy.layout.groups[1].offset = 7),
+        ),
+        (
+            "architecture.policy.layout.groups[0].fields",
+            Box::new(|m| m.architecture.policy.layout.groups[0].fields[0].1 = 9),
+        ),
+        ("architecture.activation", Box::new(|m| m.architecture.activation = "relu".into())),
+        ("walker.name", Box::new(|m| m.walker.name = "dragon".into())),
+        ("walker.definition_sha256", Box::new(|m| m.walker.definition_sha256 = "xyz".into())),
+        ("weights.file", Box::new(|m| m.weights.file = "../../etc/passwd".into())),
+        ("weights.sha256", Box::new(|m| m.weights.sha256 = "AB".repeat(32))),
+        ("evaluation.episodes", Box::new(|m| m.evaluation.episodes = 0)),
+        ("evaluation.success_rate", Box::new(|m| m.evaluation.success_rate = 1.5)),
+        ("evaluation.tolerance", Box::new(|m| m.evaluation.tolerance = -1.0)),
+        ("normalization.kind", Box::new(|m| m.normalization.kind = "magic".into())),
+        ("name: the manifest says `other`", Box::new(|m| m.name = "other".into())),
+        ("version: the manifest says `9.9.9`", Box::new(|m| m.version = semver::Version::new(9, 9, 9))),
+    ];
+    for (field, edit) in cases {
+        let err = load_with_manifest(edit);
+        assert!(err.contains(field), "expected `{field}` in: {err}");
+    }
+}
+
+#[test]
+fn a_registry_folder_that_does_not_exist_is_an_error_and_publish_creates_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let zoo = LocalZoo::open(dir.path().join("no-such-zoo"));
+    let err = zoo.index().unwrap_err();
+    assert!(matches!(err, ZooError::NoRegistry { .. }), "{err}");
+    assert!(err.to_string().contains("no-such-zoo") && err.to_string().contains("does not exist"), "{err}");
+    let w = weights(1.0);
+    assert_eq!(zoo.publish(&manifest("mb-box", "1.0.0", &w), &w).unwrap(), PublishOutcome::Published);
+    assert_eq!(zoo.index().unwrap().releases.len(), 1);
+    // An existing folder without an index is an empty zoo, not an error.
+    let empty = tempfile::tempdir().unwrap();
+    assert!(LocalZoo::open(empty.path()).index().unwrap().releases.is_empty());
+}

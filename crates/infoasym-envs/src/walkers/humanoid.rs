@@ -122,7 +122,10 @@ pub fn definition() -> WalkerDef {
         let foot = b.hinges(
             shin,
             v(0.0, 0.0, -0.39),
-            &[(name("ankle_y"), Vector::Y, [-50.0, 50.0], 20.0, Class(0.2, 6.0)), (name("ankle_x"), Vector::X, [-50.0, 50.0], 20.0, Class(0.2, 3.0))],
+            &[
+                (name("ankle_y"), Vector::Y, [-50.0, 50.0], 20.0, Class(0.2, 6.0)),
+                (name("ankle_x"), Vector::X, [-50.0, 50.0], 20.0, Class(0.2, 3.0)),
+            ],
             vec![
                 cap(v(-0.07, -0.02 * s, -0.03), v(0.14, -0.02 * s, -0.03), 0.027),
                 cap(v(-0.07, 0.02 * s, -0.03), v(0.14, 0.02 * s, -0.03), 0.027),
