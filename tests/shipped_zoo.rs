@@ -21,7 +21,34 @@ fn shipped_releases_verify_including_their_evaluation() {
         .unwrap();
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "{text}{}", String::from_utf8_lossy(&out.stderr));
-    assert!(text.matches("verified").count() >= 1, "{text}");
+    let line = |r: &str| text.lines().find(|l| l.starts_with(r)).unwrap_or_default().to_string();
+    assert!(line("ball-gtt-proprio@2.0.0").contains("): verified"), "{text}");
+    // 1.0.0 was trained on the spec-2 ball: intact and loadable, but not re-evaluable here.
+    let old = line("ball-gtt-proprio@1.0.0");
+    assert!(old.contains("sha256 and strict checks ok") && old.contains("evaluation not re-run"), "{text}");
+    assert!(old.contains("spec version 2") && old.contains("spec version 3"), "{text}");
+}
+
+#[test]
+fn a_release_for_an_older_walker_is_refused_as_a_default_naming_both_spec_versions() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let (code, _, err) = common::infoasym(&[
+        "train",
+        "tasks/experiments/ball_shaped_small.toml",
+        "--steps",
+        "200",
+        "--default",
+        "ball-gtt-proprio@1.0.0",
+        "--default-mode",
+        "frozen",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("ball-gtt-proprio@1.0.0") && err.contains("spec version 2"), "{err}");
+    assert!(err.contains("spec version 3") && err.contains("retrain"), "{err}");
+    assert!(!out.exists(), "a run folder was written");
 }
 
 fn actor_return(spec: &TaskSpec, actor: &Actor) -> f32 {
