@@ -6,13 +6,26 @@
 //! axes and collider geometry are written in one frame.
 
 use rapier3d::prelude::Vector;
+use serde::{Serialize, Serializer};
+
+/// A vector as `[x, y, z]` in the canonical serialisation.
+fn vec3<S: Serializer>(v: &Vector, s: S) -> Result<S::Ok, S::Error> {
+    [v.x, v.y, v.z].serialize(s)
+}
+
+/// End effectors as `[[link, [x, y, z]], ...]`.
+fn end_effectors<S: Serializer>(e: &[(usize, Vector)], s: S) -> Result<S::Ok, S::Error> {
+    e.iter().map(|&(link, p)| (link, [p.x, p.y, p.z])).collect::<Vec<_>>().serialize(s)
+}
 
 /// A collision shape attached to a link, in the link's frame.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Serialize)]
+#[serde(rename_all = "snake_case")]
 pub enum ShapeDef {
     /// Sphere at `center`.
     Ball {
         /// Centre in the link frame.
+        #[serde(serialize_with = "vec3")]
         center: Vector,
         /// Radius in metres.
         radius: f32,
@@ -20,8 +33,10 @@ pub enum ShapeDef {
     /// Capsule between two points.
     Capsule {
         /// First end.
+        #[serde(serialize_with = "vec3")]
         a: Vector,
         /// Second end.
+        #[serde(serialize_with = "vec3")]
         b: Vector,
         /// Radius in metres.
         radius: f32,
@@ -29,7 +44,8 @@ pub enum ShapeDef {
 }
 
 /// How a link is joined to its parent.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Serialize)]
+#[serde(rename_all = "snake_case")]
 pub enum JointDef {
     /// The root link: a free-floating body.
     FreeRoot,
@@ -38,6 +54,7 @@ pub enum JointDef {
     /// A hinge about `axis` (link frame), limited to `range` radians.
     Hinge {
         /// Rotation axis.
+        #[serde(serialize_with = "vec3")]
         axis: Vector,
         /// `[lo, hi]` in radians; `None` for a continuous joint.
         range: Option<[f32; 2]>,
@@ -45,6 +62,7 @@ pub enum JointDef {
     /// A slide along `axis`, limited to `range` metres.
     Slide {
         /// Translation axis.
+        #[serde(serialize_with = "vec3")]
         axis: Vector,
         /// `[lo, hi]` in metres; `None` for unlimited.
         range: Option<[f32; 2]>,
@@ -52,7 +70,8 @@ pub enum JointDef {
 }
 
 /// Where a link's mass comes from.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
 pub enum LinkMass {
     /// The colliders at the walker's [`WalkerDef::density`].
     FromShapes,
@@ -63,22 +82,25 @@ pub enum LinkMass {
     /// mass. `inertia` is the principal moments about axes parallel to the link frame.
     Explicit {
         /// Centre of mass in the link frame.
+        #[serde(serialize_with = "vec3")]
         center: Vector,
         /// Mass in kg.
         mass: f32,
         /// Principal moments of inertia (kg·m²).
+        #[serde(serialize_with = "vec3")]
         inertia: Vector,
     },
 }
 
 /// One rigid link of the walker.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize)]
 pub struct LinkDef {
     /// Link name (also the joint name for non-root links).
     pub name: &'static str,
     /// Index of the parent link (`None` only for the root, index 0).
     pub parent: Option<usize>,
     /// Position of this link's origin (the joint anchor) in the parent's frame at rest.
+    #[serde(serialize_with = "vec3")]
     pub anchor: Vector,
     /// The joint to the parent.
     pub joint: JointDef,
@@ -95,7 +117,7 @@ pub struct LinkDef {
 }
 
 /// A torque (or force) actuator on one joint.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Serialize)]
 pub struct ActuatorDef {
     /// Actuator name.
     pub name: &'static str,
@@ -106,7 +128,8 @@ pub struct ActuatorDef {
 }
 
 /// When a walker has fallen (a termination).
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Serialize)]
+#[serde(rename_all = "snake_case")]
 pub enum FallRule {
     /// Never falls.
     Never,
@@ -117,6 +140,7 @@ pub enum FallRule {
         /// Head link.
         link: usize,
         /// Head centre in that link's frame.
+        #[serde(serialize_with = "vec3")]
         offset: Vector,
         /// Minimum height.
         min_height: f32,
@@ -124,7 +148,7 @@ pub enum FallRule {
 }
 
 /// Everything needed to build and sense one walker kind.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize)]
 pub struct WalkerDef {
     /// Walker name.
     pub name: &'static str,
@@ -137,6 +161,7 @@ pub struct WalkerDef {
     /// Link whose frame is the egocentric frame (the root for most walkers).
     pub frame_link: usize,
     /// End effectors: `(link, point in link frame)`.
+    #[serde(serialize_with = "end_effectors")]
     pub end_effectors: Vec<(usize, Vector)>,
     /// Height of the root above the floor at spawn, in metres.
     pub spawn_height: f32,
@@ -161,10 +186,19 @@ pub struct WalkerDef {
 }
 
 impl WalkerDef {
-    /// A stable text rendering of the definition (hashed into zoo manifests: environments that
-    /// silently change physics or layouts are caught on load).
+    /// The canonical serialisation of the definition, hashed (sha256) into zoo manifests as
+    /// `walker.definition_sha256`, so that environments whose physics or layout change are
+    /// caught on load.
+    ///
+    /// It is compact JSON (serde_json): struct fields in declaration order, enums as
+    /// `{"variant": {...}}` in snake_case, vectors as `[x, y, z]`, floats as the shortest decimal
+    /// that round-trips to the same `f32`. Unlike `{:?}` output, this form does not change with
+    /// the compiler or a dependency's `Debug`; it changes when a field is added, renamed or
+    /// reordered, which is a definition change and bumps `spec_version`.
     pub fn fingerprint(&self) -> String {
-        format!("{self:?}")
+        // Serialising plain data to a string cannot fail; an empty string would never match a
+        // manifest, so a failure could only make loads refuse, never accept.
+        serde_json::to_string(self).unwrap_or_default()
     }
 
     /// Indices of the links whose joints are actuated, in action order.

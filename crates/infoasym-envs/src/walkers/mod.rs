@@ -22,3 +22,23 @@ pub fn definition(kind: WalkerKind) -> WalkerDef {
         WalkerKind::Humanoid => humanoid::definition(),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fingerprints_are_canonical_json_naming_walker_and_version() {
+        for kind in WalkerKind::ALL {
+            let def = definition(kind);
+            let text = def.fingerprint();
+            let v: serde_json::Value = serde_json::from_str(&text).expect("fingerprint is JSON");
+            assert_eq!(v["name"], def.name);
+            assert_eq!(v["spec_version"], def.spec_version);
+            assert_eq!(v["links"].as_array().map(Vec::len), Some(def.links.len()));
+            // Vectors are plain arrays, not a type's Debug rendering.
+            assert!(!text.contains("Vec3") && text.contains("\"anchor\":[0.0,0.0,0.0]"), "{text}");
+            assert_eq!(text, definition(kind).fingerprint(), "deterministic");
+        }
+    }
+}
