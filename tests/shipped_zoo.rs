@@ -84,3 +84,44 @@ fn the_shipped_ball_default_alone_rolls_and_earns_more_than_a_fresh_one() {
     assert!(dt > 2.0 * df && dt > df + 1.0, "shipped default covers {dt} m vs fresh default {df} m");
     assert!(t > f * 1.2, "shipped default {t} vs fresh default {f}");
 }
+
+#[test]
+fn the_shipped_quadruped_default_alone_walks_further_than_a_random_policy() {
+    let zoo = LocalZoo::open(format!("{}/zoo", env!("CARGO_MANIFEST_DIR")));
+    let rel = zoo.load(&Reference::parse("quadruped-gtt-proprio@^1").unwrap()).unwrap();
+    let spec: TaskSpec = TaskSpec::parse(&toml::to_string(&rel.manifest.source_task).unwrap(), None).unwrap();
+    let env = PhysicsEnv::new(&spec).unwrap();
+    let arch = &rel.manifest.architecture.policy;
+    let sel = arch.layout.check_against(env.observation_spec()).unwrap();
+    let dev = plain_device();
+    let trained = Actor::new(infoasym::learn::weights::load_policy(arch, &rel.weights, &dev).unwrap(), sel, dev);
+    let walked = actor_distance(&spec, &trained);
+    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(3);
+    let random = common::mean_distance_covered(&spec, 8, 77, |_| {
+        (0..8).map(|_| rand::Rng::random_range(&mut rng, -1.0f32..1.0)).collect()
+    });
+    eprintln!("quadruped default alone covers {walked:.2} m per episode, a random policy {random:.2} m");
+    assert!(walked > 1.5 * random && walked > random + 1.0, "default {walked} m vs random {random} m");
+}
+
+#[test]
+fn a_quadruped_default_is_refused_on_the_ball() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let (code, _, err) = common::infoasym(&[
+        "train",
+        "tasks/experiments/ball_shaped_small.toml",
+        "--steps",
+        "200",
+        "--default",
+        "quadruped-gtt-proprio@^1",
+        "--default-mode",
+        "frozen",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("quadruped-gtt-proprio@1.0.0") && err.contains("`quadruped`"), "{err}");
+    assert!(err.contains("`jumping_ball`"), "{err}");
+    assert!(!out.exists(), "a run folder was written");
+}
