@@ -134,6 +134,10 @@ pub struct AgentConfig {
     pub old_policy_period: u64,
     /// Action samples for E_π[Q_T] in the values (acme 10).
     pub value_samples: usize,
+    /// A LayerNorm after every hidden layer of the critic (SimBa / BRO / DroQ; off in the paper).
+    /// Omitted from serialisations when off, so older run configs keep their fingerprint.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub critic_layer_norm: bool,
 }
 
 impl Default for AgentConfig {
@@ -163,6 +167,7 @@ impl Default for AgentConfig {
             default_target_period: 100,
             old_policy_period: 100,
             value_samples: 4,
+            critic_layer_norm: false,
         }
     }
 }
@@ -301,6 +306,15 @@ pub struct RunConfig {
     pub checkpoint_every: u64,
     /// Seed.
     pub seed: u64,
+    /// Uniform random actions for the first this many env steps (SAC-style warm-up), recorded
+    /// with their behaviour log-probability −A·ln 2; 0 (the paper) acts with the policy from the
+    /// start. Omitted from serialisations when 0, so older run configs keep their fingerprint.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub warmup_env_steps: u64,
+}
+
+fn is_zero(v: &u64) -> bool {
+    *v == 0
 }
 
 impl Default for RunConfig {
@@ -313,6 +327,7 @@ impl Default for RunConfig {
             replay_capacity: 1_000_000,
             checkpoint_every: 5,
             seed: 0,
+            warmup_env_steps: 0,
         }
     }
 }

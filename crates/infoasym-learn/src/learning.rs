@@ -140,7 +140,10 @@ impl Learner {
             sigma_max: config.sigma_max,
         };
         let policy = with_stable_ids(GaussianPolicy::new(&policy_arch, &device), POLICY_IDS);
-        let critic = with_stable_ids(Critic::new(&policy_arch, &config.critic_sizes, &device), CRITIC_IDS);
+        let critic = with_stable_ids(
+            Critic::new(&policy_arch, &config.critic_sizes, config.critic_layer_norm, &device),
+            CRITIC_IDS,
+        );
         let needs_loaded = matches!(config.default_mode, DefaultMode::Frozen | DefaultMode::Finetune);
         let (default, default_arch, default_sel, train_default) =
             if config.regularization == Regularization::KlOldPolicy {
@@ -439,10 +442,10 @@ impl Learner {
         let arch = self.policy_arch.clone();
         self.policy = with_stable_ids(load_policy(&arch, get("policy")?, &dev)?, POLICY_IDS);
         self.policy_target = with_stable_ids(load_policy(&arch, get("policy_target")?, &dev)?, POLICY_IDS);
-        let sizes = self.config.critic_sizes.clone();
-        self.critic = with_stable_ids(crate::weights::load_critic(&arch, &sizes, get("critic")?, &dev)?, CRITIC_IDS);
-        self.critic_target =
-            with_stable_ids(crate::weights::load_critic(&arch, &sizes, get("critic_target")?, &dev)?, CRITIC_IDS);
+        let (sizes, ln) = (self.config.critic_sizes.clone(), self.config.critic_layer_norm);
+        let critic = |k: &str| crate::weights::load_critic(&arch, &sizes, ln, get(k)?, &dev);
+        self.critic = with_stable_ids(critic("critic")?, CRITIC_IDS);
+        self.critic_target = with_stable_ids(critic("critic_target")?, CRITIC_IDS);
         if let Some(darch) = self.default_arch.clone() {
             // The old-policy scheme's "default" is a copy of the policy and keeps its ids.
             let ids = if self.config.regularization == Regularization::KlOldPolicy { POLICY_IDS } else { DEFAULT_IDS };

@@ -7,7 +7,7 @@
 //! [`PolicyArchitecture::tensor_shapes`] so saved weights can be checked without burn.
 
 use burn::module::{Module, ModuleMapper, Param, ParamId};
-use burn::nn::{Initializer, Linear, LinearConfig};
+use burn::nn::{Initializer, LayerNorm, LayerNormConfig, Linear, LinearConfig};
 use burn::tensor::activation::{sigmoid, tanh};
 use burn::tensor::{Device, Tensor};
 use infoasym_spec::PolicyArchitecture;
@@ -68,15 +68,19 @@ pub fn elu(x: Tensor<2>) -> Tensor<2> {
     x.clone().clamp_min(0.0) + x.clamp_max(0.0).exp() - 1.0
 }
 
-/// A stack of ELU-activated linear layers.
+/// A stack of ELU-activated linear layers, optionally with a LayerNorm between each linear
+/// layer and its ELU (the critic's `critic_layer_norm` option).
 #[derive(Module, Debug)]
 pub struct Mlp {
     /// The layers.
     pub layers: Vec<Linear>,
+    /// One LayerNorm per layer, or none (the policies never have them, so their tensor names
+    /// stay those of [`PolicyArchitecture::tensor_shapes`]).
+    pub norms: Vec<LayerNorm>,
 }
 
 impl Mlp {
-    fn new(input: usize, sizes: &[usize], device: &Device) -> Self {
+    fn new(input: usize, sizes: &[usize], layer_norm: bool, device: &Device) -> Self {
         let mut width = input;
         let layers = sizes
             .iter()
@@ -86,13 +90,19 @@ impl Mlp {
                 l
             })
             .collect();
-        Mlp { layers }
+        let norms =
+            if layer_norm { sizes.iter().map(|&h| LayerNormConfig::new(h).init(device)).collect() } else { vec![] };
+        Mlp { layers, norms }
     }
 
-    /// ELU after every layer (acme's `activate_final=True`).
+    /// ELU after every layer (acme's `activate_final=True`), LayerNorm before it when enabled.
     pub fn forward(&self, mut x: Tensor<2>) -> Tensor<2> {
-        for l in &self.layers {
-            x = elu(l.forward(x));
+        for (i, l) in self.layers.iter().enumerate() {
+            x = l.forward(x);
+            if let Some(norm) = self.norms.get(i) {
+                x = norm.forward(x);
+            }
+            x = elu(x);
         }
         x
     }
@@ -125,7 +135,7 @@ impl GaussianPolicy {
     /// Builds a freshly initialised policy for `arch`.
     pub fn new(arch: &PolicyArchitecture, device: &Device) -> Self {
         let encoder = Encoder::new(arch, device);
-        let mlp = Mlp::new(arch.encoded_dim(), &arch.hidden, device);
+        let mlp = Mlp::new(arch.encoded_dim(), &arch.hidden, false, device);
         let last = arch.hidden.last().copied().unwrap_or(arch.encoded_dim());
         GaussianPolicy {
             encoder,
@@ -159,10 +169,11 @@ pub struct Critic {
 }
 
 impl Critic {
-    /// Builds a critic reading `arch.layout` plus `arch.action_dim` actions.
-    pub fn new(arch: &PolicyArchitecture, sizes: &[usize], device: &Device) -> Self {
+    /// Builds a critic reading `arch.layout` plus `arch.action_dim` actions; `layer_norm` puts a
+    /// LayerNorm after every hidden linear layer (as SimBa / BRO / DroQ critics do).
+    pub fn new(arch: &PolicyArchitecture, sizes: &[usize], layer_norm: bool, device: &Device) -> Self {
         let encoder = Encoder::new(arch, device);
-        let mlp = Mlp::new(arch.encoded_dim() + arch.action_dim, sizes, device);
+        let mlp = Mlp::new(arch.encoded_dim() + arch.action_dim, sizes, layer_norm, device);
         let last = sizes.last().copied().unwrap_or(1);
         Critic { encoder, mlp, head: small_linear(last, 1, device) }
     }

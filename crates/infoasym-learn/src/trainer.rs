@@ -185,7 +185,11 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
         while active.iter().any(|&a| a) {
             let idx: Vec<usize> = (0..n).filter(|&i| active[i]).collect();
             let views: Vec<&[f32]> = idx.iter().map(|&i| obs[i].as_slice()).collect();
-            let acted = actor.act(&views, &mut actor_rng, false)?;
+            let acted = if env_steps < run.warmup_env_steps {
+                uniform_actions(views.len(), action_dim, &mut actor_rng)
+            } else {
+                actor.act(&views, &mut actor_rng, false)?
+            };
             let mut jobs: Vec<(usize, &mut E)> = req.envs.iter_mut().enumerate().filter(|(i, _)| active[*i]).collect();
             let results: Vec<_> = pool.install(|| {
                 jobs.par_iter_mut().zip(acted.par_iter()).map(|((_, env), a)| env.step(&a.action)).collect::<Vec<_>>()
@@ -289,6 +293,18 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
     let json = serde_json::to_vec_pretty(&info).map_err(|e| LearnError::Config(e.to_string()))?;
     checkpoint::atomic_write(&req.out.join("run.json"), &json)?;
     Ok(info)
+}
+
+/// Warm-up actions: uniform on [-1, 1]^A, whose density is 2^−A (log μ = −A·ln 2).
+fn uniform_actions(n: usize, action_dim: usize, rng: &mut ChaCha8Rng) -> Vec<crate::acting::Acted> {
+    use rand::Rng;
+    let log_mu = -(action_dim as f32) * std::f32::consts::LN_2;
+    (0..n)
+        .map(|_| {
+            let action: Vec<f32> = (0..action_dim).map(|_| rng.random_range(-1.0f32..=1.0)).collect();
+            crate::acting::Acted { mean: vec![0.0; action_dim], std: vec![1.0; action_dim], action, log_mu }
+        })
+        .collect()
 }
 
 fn accumulate(sum: &mut StepStats, s: &StepStats) {

@@ -55,10 +55,11 @@ pub fn load_policy(arch: &PolicyArchitecture, bytes: &[u8], device: &Device) -> 
 pub fn load_critic(
     arch: &PolicyArchitecture,
     sizes: &[usize],
+    layer_norm: bool,
     bytes: &[u8],
     device: &Device,
 ) -> Result<Critic, LearnError> {
-    let mut critic = Critic::new(arch, sizes, device);
+    let mut critic = Critic::new(arch, sizes, layer_norm, device);
     load_into(&mut critic, bytes, "critic")?;
     Ok(critic)
 }

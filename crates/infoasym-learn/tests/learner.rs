@@ -45,6 +45,7 @@ fn small_run(total: u64) -> RunConfig {
         replay_capacity: 100_000,
         checkpoint_every: 5,
         seed: 3,
+        warmup_env_steps: 0,
     }
 }
 
@@ -114,6 +115,37 @@ fn learns_to_reach_the_goal_on_the_fake_env() {
     assert!(late > early + 4.0, "return should improve clearly: early {early}, late {late}");
     assert!(info.learner_steps > 2000);
     assert!(rows.last().unwrap().mean_kl.is_finite());
+}
+
+#[test]
+fn with_a_layer_norm_critic_and_a_random_warm_up_it_still_learns_and_resumes_exactly() {
+    let agent = AgentConfig { critic_layer_norm: true, ..small_agent() };
+    let run = RunConfig { warmup_env_steps: 500, ..small_run(6000) };
+    let dir = tempfile::tempdir().unwrap();
+    train(request(agent.clone(), run.clone(), dir.path(), vec![PointGoal::default()])).unwrap();
+    let rows = MetricsLog::read(dir.path()).unwrap();
+    let early: f32 = rows[..20].iter().map(|r| r.episode_return).sum::<f32>() / 20.0;
+    let late: f32 = rows[rows.len() - 20..].iter().map(|r| r.episode_return).sum::<f32>() / 20.0;
+    assert!(late > early + 4.0, "return should improve clearly: early {early}, late {late}");
+
+    let short = RunConfig { total_env_steps: 600, warmup_env_steps: 200, ..run };
+    let whole = tempfile::tempdir().unwrap();
+    train(request(agent.clone(), short.clone(), whole.path(), vec![PointGoal::default()])).unwrap();
+    let split = tempfile::tempdir().unwrap();
+    let mut first = request(agent.clone(), short.clone(), split.path(), vec![PointGoal::default()]);
+    first.stop_after_rounds = Some(13);
+    assert!(train(first).is_err());
+    let mut second = request(agent, short, split.path(), vec![PointGoal::default()]);
+    second.resume = true;
+    train(second).unwrap();
+    assert_eq!(
+        deterministic(&MetricsLog::read(split.path()).unwrap()),
+        deterministic(&MetricsLog::read(whole.path()).unwrap())
+    );
+    assert_eq!(
+        std::fs::read(whole.path().join("policy.safetensors")).unwrap(),
+        std::fs::read(split.path().join("policy.safetensors")).unwrap(),
+    );
 }
 
 fn deterministic(rows: &[MetricsRow]) -> Vec<MetricsRow> {
