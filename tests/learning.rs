@@ -3,8 +3,8 @@
 //! 16k environment steps (about 1.5 minutes on 2 cores). The trained policy, acting with mean
 //! actions, must clearly beat the random policy on the same evaluation episodes.
 //!
-//! Measured when this test was written (seed 0): trained 63.2, random 14.5 (mean return over the
-//! 10 evaluation episodes); seed 1 reached 33.2 with the same budget.
+//! Measured on the spec-3 (dm_control-actuated) ball, seed 0: trained 55.0, random 17.0 (mean
+//! return over 10 evaluation episodes, `infoasym eval` / `env rollout`); seed 1 reached 67.9.
 
 #![allow(clippy::unwrap_used)]
 
