@@ -101,6 +101,11 @@ impl PhysicsEnv {
         self.task.targets()
     }
 
+    /// World position of the box `[x, y, z]`, for tasks with a box (box displacement in tests).
+    pub fn box_position(&self) -> Option<[f32; 3]> {
+        self.task.box_position(&self.world).map(|p| [p.x, p.y, p.z])
+    }
+
     /// Control steps per episode.
     pub fn max_steps(&self) -> usize {
         self.timing.max_steps

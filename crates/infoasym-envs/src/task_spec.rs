@@ -233,6 +233,12 @@ pub struct MoveBoxToKTargets {
     pub on_target_radius: f32,
     /// Reward when the box is on the commanded target (paper: 60).
     pub reward: f32,
+    /// A dense, laptop-scale *pretraining* variant (not the paper's task): when set, every step
+    /// pays exp(−d(box, target) / ℓ) + 0.5·exp(−d(walker, box) / ℓ) with ℓ this length in
+    /// metres, and reaching the target counts as a success without ending the episode (the
+    /// sparse `reward` is not paid). Unset: the paper's sparse reward.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub shaped_length_scale: Option<f32>,
 }
 
 impl Default for MoveBoxToKTargets {
@@ -244,6 +250,7 @@ impl Default for MoveBoxToKTargets {
             box_mass: 1.5,
             on_target_radius: 0.5,
             reward: 60.0,
+            shaped_length_scale: None,
         }
     }
 }
@@ -456,6 +463,9 @@ impl TaskSpec {
                 positive("task.box_half", c.box_half)?;
                 positive("task.box_mass", c.box_mass)?;
                 positive("task.on_target_radius", c.on_target_radius)?;
+                if let Some(l) = c.shaped_length_scale {
+                    positive("task.shaped_length_scale", l)?;
+                }
             }
             TaskConfig::MoveBoxAndGoToAnother(c) => {
                 k_at_least("task.num_targets", c.num_targets, 2)?;

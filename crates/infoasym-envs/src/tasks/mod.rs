@@ -44,6 +44,10 @@ pub trait Task: Send {
     fn targets(&self) -> Vec<Vector>;
     /// Moves the box's spawn point (test and scripting helper; takes effect on the next rebuild).
     fn set_box_spawn(&mut self, _x: f32, _y: f32) {}
+    /// World position of the box, for tasks with a box.
+    fn box_position(&self, _world: &World) -> Option<Vector> {
+        None
+    }
 }
 
 /// Builds the task for a config.

@@ -1,5 +1,6 @@
 //! `move_box_to_k_targets`: a walled room, one box, K targets; r = 60 when the box centre is
-//! within `on_target_radius` of the commanded target, and the episode ends (30 s).
+//! within `on_target_radius` of the commanded target, and the episode ends (30 s). With
+//! `shaped_length_scale` set, a dense laptop-scale pretraining variant instead (see the config).
 
 use super::Task;
 use super::common::{Outcome, StepContext, box_fields, push_box_obs, push_egocentric, push_one_hot, random_yaw};
@@ -75,11 +76,18 @@ impl Task for MoveBoxTask {
     fn after_step(&mut self, ctx: &StepContext<'_>, _rng: &mut ChaCha8Rng) -> Outcome {
         let Some(b) = &self.push_box else { return Outcome::default() };
         let box_pos = b.pose(ctx.world).translation;
-        if xy_distance(box_pos, self.layout.targets.positions[self.command]) < self.config.on_target_radius {
-            Outcome { reward: self.config.reward, terminal: true, success: true }
-        } else {
-            Outcome::default()
+        let to_target = xy_distance(box_pos, self.layout.targets.positions[self.command]);
+        let on_target = to_target < self.config.on_target_radius;
+        if let Some(l) = self.config.shaped_length_scale {
+            let to_box = xy_distance(ctx.walker.position(ctx.world), box_pos);
+            let reward = (-to_target / l).exp() + 0.5 * (-to_box / l).exp();
+            return Outcome { reward, terminal: false, success: on_target };
         }
+        if on_target { Outcome { reward: self.config.reward, terminal: true, success: true } } else { Outcome::default() }
+    }
+
+    fn box_position(&self, world: &World) -> Option<Vector> {
+        self.push_box.as_ref().map(|b| b.pose(world).translation)
     }
 
     fn task_obs(&self, ctx: &StepContext<'_>, out: &mut Vec<f32>) {

@@ -114,4 +114,8 @@ impl Task for MoveBoxThenGoTask {
     fn set_box_spawn(&mut self, x: f32, y: f32) {
         self.layout.box_xy = Vector::new(x, y, 0.0);
     }
+
+    fn box_position(&self, world: &World) -> Option<Vector> {
+        self.push_box.as_ref().map(|b| b.pose(world).translation)
+    }
 }
