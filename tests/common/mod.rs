@@ -71,31 +71,3 @@ pub fn mean_distance_covered(
     }
     total / episodes as f32
 }
-
-/// Mean horizontal displacement of the box per episode (start to end), over `episodes`
-/// episodes of a box task `spec`, episode seeds derived from `seed`.
-#[allow(dead_code)] // not every test crate that includes `common` uses it
-pub fn mean_box_displacement(
-    spec: &infoasym::envs::TaskSpec,
-    episodes: u64,
-    seed: u64,
-    mut act: impl FnMut(&[f32]) -> Vec<f32>,
-) -> f32 {
-    use infoasym::spec::Env;
-    let mut env = infoasym::envs::PhysicsEnv::new(spec).expect("valid task spec");
-    let mut total = 0.0;
-    for ep in 0..episodes {
-        let mut obs = env.reset(infoasym::envs::vec_env::episode_seed(seed, 0, ep));
-        let start = env.box_position().expect("a box task");
-        loop {
-            let r = env.step(&act(&obs)).expect("valid action");
-            obs = r.obs;
-            if r.end.is_end() {
-                break;
-            }
-        }
-        let end = env.box_position().expect("a box task");
-        total += ((end[0] - start[0]).powi(2) + (end[1] - start[1]).powi(2)).sqrt();
-    }
-    total / episodes as f32
-}

@@ -83,7 +83,11 @@ impl Task for MoveBoxTask {
             let reward = (-to_target / l).exp() + 0.5 * (-to_box / l).exp();
             return Outcome { reward, terminal: false, success: on_target };
         }
-        if on_target { Outcome { reward: self.config.reward, terminal: true, success: true } } else { Outcome::default() }
+        if on_target {
+            Outcome { reward: self.config.reward, terminal: true, success: true }
+        } else {
+            Outcome::default()
+        }
     }
 
     fn box_position(&self, world: &World) -> Option<Vector> {
