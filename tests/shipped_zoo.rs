@@ -29,26 +29,38 @@ fn shipped_releases_verify_including_their_evaluation() {
     assert!(old.contains("spec version 2") && old.contains("spec version 3"), "{text}");
 }
 
-#[test]
-fn a_release_for_an_older_walker_is_refused_as_a_default_naming_both_spec_versions() {
+/// `infoasym train <experiment> --default <reference> --default-mode frozen` must be refused
+/// (exit 2) before a run folder is written; returns stderr.
+fn refused_as_default(experiment: &str, reference: &str) -> String {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
-    let (code, _, err) = common::infoasym(&[
-        "train",
-        "tasks/experiments/ball_shaped_small.toml",
-        "--steps",
-        "200",
-        "--default",
-        "ball-gtt-proprio@1.0.0",
-        "--default-mode",
-        "frozen",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let args = ["train", experiment, "--steps", "200", "--default", reference, "--default-mode", "frozen", "--out"];
+    let mut args: Vec<&str> = args.to_vec();
+    args.push(out.to_str().unwrap());
+    let (code, _, err) = common::infoasym(&args);
     assert_eq!(code, 2, "{err}");
+    assert!(!out.exists(), "a run folder was written");
+    err
+}
+
+#[test]
+fn a_release_for_an_older_walker_is_refused_as_a_default_naming_both_spec_versions() {
+    let err = refused_as_default("tasks/experiments/ball_shaped_small.toml", "ball-gtt-proprio@1.0.0");
     assert!(err.contains("ball-gtt-proprio@1.0.0") && err.contains("spec version 2"), "{err}");
     assert!(err.contains("spec version 3") && err.contains("retrain"), "{err}");
-    assert!(!out.exists(), "a run folder was written");
+}
+
+/// The shipped default `reference` and the source task it was trained on.
+fn shipped_default(reference: &str) -> (TaskSpec, Actor, infoasym::spec::PolicyArchitecture) {
+    let zoo = LocalZoo::open(format!("{}/zoo", env!("CARGO_MANIFEST_DIR")));
+    let rel = zoo.load(&Reference::parse(reference).unwrap()).unwrap();
+    let spec: TaskSpec = TaskSpec::parse(&toml::to_string(&rel.manifest.source_task).unwrap(), None).unwrap();
+    let env = PhysicsEnv::new(&spec).unwrap();
+    let arch = rel.manifest.architecture.policy.clone();
+    let sel = arch.layout.check_against(env.observation_spec()).unwrap();
+    let dev = plain_device();
+    let actor = Actor::new(infoasym::learn::weights::load_policy(&arch, &rel.weights, &dev).unwrap(), sel, dev);
+    (spec, actor, arch)
 }
 
 fn actor_return(spec: &TaskSpec, actor: &Actor) -> f32 {
@@ -63,17 +75,12 @@ fn actor_distance(spec: &TaskSpec, actor: &Actor) -> f32 {
 
 #[test]
 fn the_shipped_ball_default_alone_rolls_and_earns_more_than_a_fresh_one() {
-    let zoo = LocalZoo::open(format!("{}/zoo", env!("CARGO_MANIFEST_DIR")));
-    let rel = zoo.load(&Reference::parse("ball-gtt-proprio@^2").unwrap()).unwrap();
-    let spec: TaskSpec = TaskSpec::parse(&toml::to_string(&rel.manifest.source_task).unwrap(), None).unwrap();
+    let (spec, trained, arch) = shipped_default("ball-gtt-proprio@^2");
     let env = PhysicsEnv::new(&spec).unwrap();
-    let arch = &rel.manifest.architecture.policy;
     let sel = arch.layout.check_against(env.observation_spec()).unwrap();
     let dev = plain_device();
-    let trained =
-        Actor::new(infoasym::learn::weights::load_policy(arch, &rel.weights, &dev).unwrap(), sel.clone(), dev.clone());
     dev.seed(5);
-    let fresh = Actor::new(GaussianPolicy::new(arch, &dev), sel, dev.clone());
+    let fresh = Actor::new(GaussianPolicy::new(&arch, &dev), sel, dev.clone());
     let (t, f) = (actor_return(&spec, &trained), actor_return(&spec, &fresh));
     eprintln!("shipped default alone: {t:.2}, fresh default: {f:.2}");
     let (dt, df) = (actor_distance(&spec, &trained), actor_distance(&spec, &fresh));
@@ -87,14 +94,7 @@ fn the_shipped_ball_default_alone_rolls_and_earns_more_than_a_fresh_one() {
 
 #[test]
 fn the_shipped_quadruped_default_alone_walks_further_than_a_random_policy() {
-    let zoo = LocalZoo::open(format!("{}/zoo", env!("CARGO_MANIFEST_DIR")));
-    let rel = zoo.load(&Reference::parse("quadruped-gtt-proprio@^1").unwrap()).unwrap();
-    let spec: TaskSpec = TaskSpec::parse(&toml::to_string(&rel.manifest.source_task).unwrap(), None).unwrap();
-    let env = PhysicsEnv::new(&spec).unwrap();
-    let arch = &rel.manifest.architecture.policy;
-    let sel = arch.layout.check_against(env.observation_spec()).unwrap();
-    let dev = plain_device();
-    let trained = Actor::new(infoasym::learn::weights::load_policy(arch, &rel.weights, &dev).unwrap(), sel, dev);
+    let (spec, trained, _) = shipped_default("quadruped-gtt-proprio@^1");
     let walked = actor_distance(&spec, &trained);
     let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(3);
     let random = common::mean_distance_covered(&spec, 8, 77, |_| {
@@ -106,22 +106,7 @@ fn the_shipped_quadruped_default_alone_walks_further_than_a_random_policy() {
 
 #[test]
 fn a_quadruped_default_is_refused_on_the_ball() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("run");
-    let (code, _, err) = common::infoasym(&[
-        "train",
-        "tasks/experiments/ball_shaped_small.toml",
-        "--steps",
-        "200",
-        "--default",
-        "quadruped-gtt-proprio@^1",
-        "--default-mode",
-        "frozen",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert_eq!(code, 2, "{err}");
+    let err = refused_as_default("tasks/experiments/ball_shaped_small.toml", "quadruped-gtt-proprio@^1");
     assert!(err.contains("quadruped-gtt-proprio@1.0.0") && err.contains("`quadruped`"), "{err}");
     assert!(err.contains("`jumping_ball`"), "{err}");
-    assert!(!out.exists(), "a run folder was written");
 }

@@ -17,6 +17,33 @@ pub fn infoasym(args: &[&str]) -> (i32, String, String) {
     )
 }
 
+/// Runs `episodes` episodes of `spec` (episode seeds derived from `seed`), acting with
+/// `act(observation) -> action`; calls `on_event(env, None)` after every reset and
+/// `on_event(env, Some(reward))` after every step.
+#[allow(dead_code)] // not every test crate that includes `common` uses it
+pub fn run_episodes(
+    spec: &infoasym::envs::TaskSpec,
+    episodes: u64,
+    seed: u64,
+    mut act: impl FnMut(&[f32]) -> Vec<f32>,
+    mut on_event: impl FnMut(&infoasym::envs::PhysicsEnv, Option<f32>),
+) {
+    use infoasym::spec::Env;
+    let mut env = infoasym::envs::PhysicsEnv::new(spec).expect("valid task spec");
+    for ep in 0..episodes {
+        let mut obs = env.reset(infoasym::envs::vec_env::episode_seed(seed, 0, ep));
+        on_event(&env, None);
+        loop {
+            let r = env.step(&act(&obs)).expect("valid action");
+            on_event(&env, Some(r.reward));
+            obs = r.obs;
+            if r.end.is_end() {
+                break;
+            }
+        }
+    }
+}
+
 /// Mean return of `episodes` episodes of `spec`, episode seeds derived from `seed`, acting with
 /// `act(observation) -> action`.
 #[allow(dead_code)] // not every test crate that includes `common` uses it
@@ -24,22 +51,10 @@ pub fn mean_return(
     spec: &infoasym::envs::TaskSpec,
     episodes: u64,
     seed: u64,
-    mut act: impl FnMut(&[f32]) -> Vec<f32>,
+    act: impl FnMut(&[f32]) -> Vec<f32>,
 ) -> f32 {
-    use infoasym::spec::Env;
-    let mut env = infoasym::envs::PhysicsEnv::new(spec).expect("valid task spec");
     let mut total = 0.0;
-    for ep in 0..episodes {
-        let mut obs = env.reset(infoasym::envs::vec_env::episode_seed(seed, 0, ep));
-        loop {
-            let r = env.step(&act(&obs)).expect("valid action");
-            total += r.reward;
-            obs = r.obs;
-            if r.end.is_end() {
-                break;
-            }
-        }
-    }
+    run_episodes(spec, episodes, seed, act, |_, r| total += r.unwrap_or(0.0));
     total / episodes as f32
 }
 
@@ -50,24 +65,16 @@ pub fn mean_distance_covered(
     spec: &infoasym::envs::TaskSpec,
     episodes: u64,
     seed: u64,
-    mut act: impl FnMut(&[f32]) -> Vec<f32>,
+    act: impl FnMut(&[f32]) -> Vec<f32>,
 ) -> f32 {
     use infoasym::spec::Env;
-    let mut env = infoasym::envs::PhysicsEnv::new(spec).expect("valid task spec");
-    let mut total = 0.0;
-    for ep in 0..episodes {
-        let mut obs = env.reset(infoasym::envs::vec_env::episode_seed(seed, 0, ep));
-        let mut at = env.position();
-        loop {
-            let r = env.step(&act(&obs)).expect("valid action");
-            let p = env.position();
+    let (mut total, mut at) = (0.0f32, [0.0f32; 3]);
+    run_episodes(spec, episodes, seed, act, |env, stepped| {
+        let p = env.position();
+        if stepped.is_some() {
             total += ((p[0] - at[0]).powi(2) + (p[1] - at[1]).powi(2)).sqrt();
-            at = p;
-            obs = r.obs;
-            if r.end.is_end() {
-                break;
-            }
         }
-    }
+        at = p;
+    });
     total / episodes as f32
 }
