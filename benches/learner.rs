@@ -1,11 +1,18 @@
-//! Learner updates per second at the paper's scale: B = 512 sequences × K = 10, actor (300, 200),
-//! critic (400, 300), default (300, 200); observation 156 = 153 proprio + 3 task, 8 actions —
-//! the configuration of the JAX anchor (`../shared/anchors/learner_jax.py`: 2.67 updates/s on one
-//! core, 5.0–5.6 on two; 16.56 GFLOP per update). Also: actor inference µs per step.
+//! Learner updates per second at the three sizes of `../shared/anchors/learner_sizes.sh` (the JAX
+//! anchor), on random batches of the same shapes; plus actor inference µs per step.
 //!
-//! Threads follow rayon: run `RAYON_NUM_THREADS=1 cargo bench --bench learner` and `=2`.
-//! Two configurations are measured: `anchor` (one action sample for the values, like the JAX
-//! update) and `ours` (the default 4 value samples, Retrace, default-policy distillation).
+//! | size   | B × K   | actor    | critic   | default  | observation         |
+//! |--------|---------|----------|----------|----------|---------------------|
+//! | small  | 32 × 10 | 64-64    | 128-128  | 64-64    | 41 proprio + 3 task |
+//! | medium | 32 × 10 | 256-256  | 256-256  | 256-256  | 41 proprio + 3 task |
+//! | paper  | 512 × 10| 300-200  | 400-300  | 300-200  | 153 proprio + 3 task|
+//!
+//! 8 actions everywhere. Two configurations per size: `anchor` (one action sample for the
+//! values, like the JAX update: the like-for-like figure) and `ours` (the 2 value samples the
+//! experiments use, Retrace, default-policy distillation — identical maths, more samples).
+//!
+//! Threads follow rayon: `RAYON_NUM_THREADS=1 taskset -c 0 cargo bench --bench learner` and
+//! `RAYON_NUM_THREADS=2`. `LEARNER_SIZES=small,medium` restricts the sizes.
 
 #![allow(clippy::unwrap_used)]
 
@@ -17,25 +24,71 @@ use infoasym::learn::learning::{Learner, LearnerSetup};
 use infoasym::spec::{ObsGroup, ObservationSpec};
 use rand::{Rng, SeedableRng};
 use std::hint::black_box;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
-const B: usize = 512;
 const K: usize = 10;
-const OBS: usize = 156;
+const TASK: usize = 3;
 const ACT: usize = 8;
 
-fn spec() -> ObservationSpec {
+/// One of the anchor's sizes.
+struct Size {
+    name: &'static str,
+    batch: usize,
+    proprio: usize,
+    actor: [usize; 2],
+    critic: [usize; 2],
+    default: [usize; 2],
+    task_encoder: usize,
+    /// Updates per timed repetition.
+    updates: usize,
+}
+
+const SIZES: [Size; 3] = [
+    Size {
+        name: "small",
+        batch: 32,
+        proprio: 41,
+        actor: [64, 64],
+        critic: [128, 128],
+        default: [64, 64],
+        task_encoder: 16,
+        updates: 200,
+    },
+    Size {
+        name: "medium",
+        batch: 32,
+        proprio: 41,
+        actor: [256, 256],
+        critic: [256, 256],
+        default: [256, 256],
+        task_encoder: 16,
+        updates: 100,
+    },
+    Size {
+        name: "paper",
+        batch: 512,
+        proprio: 153,
+        actor: [300, 200],
+        critic: [400, 300],
+        default: [300, 200],
+        task_encoder: 50,
+        updates: 5,
+    },
+];
+
+fn spec(size: &Size) -> ObservationSpec {
     ObservationSpec::from_groups(vec![
-        (ObsGroup::Proprio, vec![("proprio".into(), 153)]),
-        (ObsGroup::Task, vec![("task".into(), 3)]),
+        (ObsGroup::Proprio, vec![("proprio".into(), size.proprio)]),
+        (ObsGroup::Task, vec![("task".into(), TASK)]),
     ])
 }
 
-fn sequences() -> Vec<Sequence> {
+fn sequences(size: &Size) -> Vec<Sequence> {
+    let obs = size.proprio + TASK;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
-    (0..B)
+    (0..size.batch)
         .map(|_| Sequence {
-            obs: (0..(K + 1) * OBS).map(|_| rng.random_range(-1.0..1.0)).collect(),
+            obs: (0..(K + 1) * obs).map(|_| rng.random_range(-1.0..1.0)).collect(),
             actions: (0..K * ACT).map(|_| rng.random_range(-1.0..1.0)).collect(),
             rewards: (0..K).map(|_| rng.random::<f32>()).collect(),
             bootstrap: vec![1.0; K],
@@ -45,63 +98,93 @@ fn sequences() -> Vec<Sequence> {
         .collect()
 }
 
-/// Matmul FLOPs of one update (forward 2·n·i·o per layer; backward twice that), per network pass.
-fn gflop(value_samples: usize) -> f64 {
-    let mlp = |n: f64, sizes: &[f64]| -> f64 { sizes.windows(2).map(|w| 2.0 * n * w[0] * w[1]).sum() };
-    let (nk, na) = ((B * K) as f64, (B * (K + 1)) as f64);
-    let actor = |n| mlp(n, &[153.0 + 50.0, 300.0, 200.0, 16.0]) + 2.0 * n * 3.0 * 50.0;
-    let critic = |n| mlp(n, &[153.0 + 50.0 + 8.0, 400.0, 300.0, 1.0]) + 2.0 * n * 3.0 * 50.0;
-    let prior = |n| mlp(n, &[153.0, 300.0, 200.0, 16.0]);
-    let targets = actor(na) * 2.0 + critic(na) * value_samples as f64 + critic(nk) + actor(nk) + prior(na) + actor(nk);
-    let critic_step = critic(nk) * 3.0;
-    let actor_step = actor(nk) * 3.0 + critic(nk) * 2.0 + prior(nk);
-    let prior_step = prior(nk) * 3.0;
+fn agent(size: &Size, value_samples: usize) -> AgentConfig {
+    AgentConfig {
+        value_samples,
+        actor_sizes: size.actor.to_vec(),
+        critic_sizes: size.critic.to_vec(),
+        default_sizes: size.default.to_vec(),
+        task_encoder: size.task_encoder,
+        batch_size: size.batch,
+        ..AgentConfig::default()
+    }
+}
+
+/// Matmul FLOPs of one update as the learner runs it (forward 2·n·i·o per layer, backward twice
+/// that): values on B·K next states, Q_T of the taken actions, the three trained losses.
+fn gflop(size: &Size, value_samples: usize) -> f64 {
+    let mlp = |n: f64, dims: &[f64]| -> f64 { dims.windows(2).map(|w| 2.0 * n * w[0] * w[1]).sum() };
+    let (p, te, a) = (size.proprio as f64, size.task_encoder as f64, ACT as f64);
+    let enc = |n: f64| 2.0 * n * TASK as f64 * te;
+    let actor = |n: f64| mlp(n, &[p + te, size.actor[0] as f64, size.actor[1] as f64, 2.0 * a]) + enc(n);
+    let critic = |n: f64| mlp(n, &[p + te + a, size.critic[0] as f64, size.critic[1] as f64, 1.0]) + enc(n);
+    let prior = |n: f64| mlp(n, &[p, size.default[0] as f64, size.default[1] as f64, 2.0 * a]);
+    let (nk, na) = ((size.batch * K) as f64, (size.batch * (K + 1)) as f64);
+    // Targets: π_T and π_O on every state (t ≤ K), π0_T on every state, Q_T per value sample on
+    // the next states and once on the taken actions.
+    let targets = 2.0 * actor(na) + prior(na) + value_samples as f64 * critic(nk) + critic(nk);
+    let critic_step = 3.0 * critic(nk);
+    let actor_step = 3.0 * actor(nk) + 2.0 * critic(nk);
+    let prior_step = 3.0 * prior(nk);
     (targets + critic_step + actor_step + prior_step) / 1e9
 }
 
 fn bench(c: &mut Criterion) {
     let threads = rayon::current_num_threads();
-    let seqs = sequences();
-    let refs: Vec<&Sequence> = seqs.iter().collect();
+    let wanted = std::env::var("LEARNER_SIZES").unwrap_or_else(|_| "small,medium,paper".into());
     let mut group = c.benchmark_group(format!("learner_{threads}threads"));
-    group.sample_size(10);
-    for (name, samples) in [("anchor", 1usize), ("ours", 4)] {
-        let agent = AgentConfig { value_samples: samples, ..AgentConfig::default() };
-        let mut learner =
-            Learner::new(agent, LearnerSetup { obs_spec: &spec(), action_dim: ACT, loaded_default: None, seed: 0 })
-                .expect("learner");
-        let batch =
-            Batch::build(&refs, OBS, ACT, 0.99, learner.policy_selector(), learner.default_selector()).expect("batch");
-        learner.update(&batch).expect("warm-up update");
-        let t0 = Instant::now();
-        let n = 5;
-        for _ in 0..n {
-            black_box(learner.update(&batch).expect("update"));
+    group.sample_size(10).warm_up_time(Duration::from_millis(500)).measurement_time(Duration::from_secs(3));
+    for size in SIZES.iter().filter(|s| wanted.split(',').any(|w| w == s.name)) {
+        let seqs = sequences(size);
+        let refs: Vec<&Sequence> = seqs.iter().collect();
+        let obs = size.proprio + TASK;
+        for (config, samples) in [("anchor", 1usize), ("ours", 2)] {
+            let setup = LearnerSetup { obs_spec: &spec(size), action_dim: ACT, loaded_default: None, seed: 0 };
+            let mut learner = Learner::new(agent(size, samples), setup).expect("learner");
+            let batch = Batch::build(&refs, obs, ACT, 0.99, learner.policy_selector(), learner.default_selector())
+                .expect("batch");
+            for _ in 0..3 {
+                learner.update(&batch).expect("warm-up update");
+            }
+            // Best of three repetitions, as the anchor reports.
+            let per = (0..3)
+                .map(|_| {
+                    let t0 = Instant::now();
+                    for _ in 0..size.updates {
+                        black_box(learner.update(&batch).expect("update"));
+                    }
+                    t0.elapsed().as_secs_f64() / size.updates as f64
+                })
+                .fold(f64::INFINITY, f64::min);
+            let g = gflop(size, samples);
+            println!(
+                "learner[{}, {config}, {threads} thread(s)]: {:.2} updates/s, {:.0} transitions/s, {g:.3} GFLOP/update, {:.1} GFLOP/s",
+                size.name,
+                1.0 / per,
+                (size.batch * K) as f64 / per,
+                g / per,
+            );
+            group.bench_function(format!("update_{}_{config}", size.name), |b| {
+                b.iter(|| black_box(learner.update(&batch).expect("update")))
+            });
         }
-        let per = t0.elapsed().as_secs_f64() / n as f64;
-        let g = gflop(samples);
-        println!(
-            "learner[{name}, {threads} thread(s)]: {:.2} updates/s, {:.0} transitions/s, {g:.2} GFLOP/update, {:.1} GFLOP/s ({:.0}% of the ~{} GFLOP/s GEMM ceiling)",
-            1.0 / per,
-            (B * K) as f64 / per,
-            g / per,
-            100.0 * g / per / if threads > 1 { 185.0 } else { 90.0 },
-            if threads > 1 { 185 } else { 90 }
-        );
-        group.bench_function(format!("update_{name}"), |b| {
-            b.iter(|| black_box(learner.update(&batch).expect("update")))
-        });
     }
-    // Actor inference: batch of 1, the per-step cost of acting.
+    // Actor inference at the paper's size, batch of 1: the per-step cost of acting.
+    let paper = &SIZES[2];
     let learner = Learner::new(
-        AgentConfig::default(),
-        LearnerSetup { obs_spec: &spec(), action_dim: ACT, loaded_default: None, seed: 0 },
+        agent(paper, 1),
+        LearnerSetup { obs_spec: &spec(paper), action_dim: ACT, loaded_default: None, seed: 0 },
     )
     .expect("learner");
     let actor = learner.actor();
-    let obs = vec![0.1f32; OBS];
+    let obs = vec![0.1f32; paper.proprio + TASK];
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
-    group.sample_size(50);
+    let n = 2000;
+    let t0 = Instant::now();
+    for _ in 0..n {
+        black_box(actor.act(&[&obs], &mut rng, false).expect("act"));
+    }
+    println!("actor inference [paper, batch 1]: {:.1} µs/step", t0.elapsed().as_secs_f64() * 1e6 / n as f64);
     group.bench_function("actor_inference_batch1", |b| {
         b.iter(|| black_box(actor.act(&[&obs], &mut rng, false).expect("act")))
     });

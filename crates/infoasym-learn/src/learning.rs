@@ -121,6 +121,26 @@ fn scalar(t: Tensor<1>) -> f32 {
     t.into_scalar()
 }
 
+/// The rows at t < K of a `[B(K+1), D]` tensor laid out sequence by sequence, `[BK, D]`.
+fn at_now(t: Tensor<2>, b: usize, k: usize) -> Tensor<2> {
+    time_window(t, b, k, 0)
+}
+
+/// The rows at t ≥ 1 (the next states) of a `[B(K+1), D]` tensor, `[BK, D]`.
+fn at_next(t: Tensor<2>, b: usize, k: usize) -> Tensor<2> {
+    time_window(t, b, k, 1)
+}
+
+fn time_window(t: Tensor<2>, b: usize, k: usize, start: usize) -> Tensor<2> {
+    let d = t.dims()[1];
+    t.reshape([b, k + 1, d]).narrow(1, start, k).reshape([b * k, d])
+}
+
+/// A plain-device tensor as a constant on the autodiff device (no graph behind it).
+fn on_device(t: Tensor<2>, device: &Device) -> Tensor<2> {
+    Tensor::from_data(t.into_data(), device)
+}
+
 impl Learner {
     /// Builds networks and optimisers for an environment. Loaded defaults are checked against
     /// the environment's layout first: a mismatch is an error listing the differences.
@@ -243,34 +263,47 @@ impl Learner {
         let dev = self.device.clone();
         let mask_p = tensor(batch.mask.clone(), n, 1, &plain);
 
-        // 1. Targets, no gradients.
+        // 1. Targets, no gradients. Every network that reads the states is evaluated once, on
+        // all K + 1 time indices of the batch; the rows at t < K and at t ≥ 1 are views of that
+        // one pass (`at_now`, `at_next`). Values are only computed where Retrace reads them,
+        // at the next states t = 1..=K.
         let pt = self.policy_target.valid();
         let ct = self.critic_target.valid();
         let po = self.policy.valid();
         let x_all = tensor(batch.policy_obs_all.clone(), n_all, dp, &plain);
-        let x = tensor(batch.policy_obs.clone(), n, dp, &plain);
-        let xd_all = tensor(batch.default_obs_all.clone(), n_all, dd, &plain);
-        let xd = tensor(batch.default_obs.clone(), n, dd, &plain);
+        let x = at_now(x_all.clone(), b, k);
+        let x_next = at_next(x_all.clone(), b, k);
         let acts = tensor(batch.actions.clone(), n, a, &plain);
         let (mt_all, st_all) = pt.forward(x_all.clone());
-        let mut v_all = Tensor::<2>::zeros([n_all, 1], &plain);
+        let (mt_next, st_next) = (at_next(mt_all.clone(), b, k), at_next(st_all.clone(), b, k));
+        let mut v_next = Tensor::<2>::zeros([n, 1], &plain);
         for _ in 0..cfg.value_samples {
-            let eps = tensor(self.noise(n_all * a), n_all, a, &plain);
-            let sample = mt_all.clone() + st_all.clone() * eps;
-            v_all = v_all + ct.forward(x_all.clone(), sample);
+            let eps = tensor(self.noise(n * a), n, a, &plain);
+            let sample = mt_next.clone() + st_next.clone() * eps;
+            v_next = v_next + ct.forward(x_next.clone(), sample);
         }
-        let mut v_all = v_all / cfg.value_samples as f32;
-        let d0t = self.default_target.as_ref().map(|d| d.valid());
-        if scheme.in_values() {
-            let (mo_all, so_all) = po.forward(x_all.clone());
-            let prior = d0t.as_ref().map(|d| d.forward(xd_all.clone()));
-            if let Some(pen) = regularizer(scheme, mo_all, so_all, prior) {
-                v_all = v_all - pen * alpha;
+        let mut v_next = v_next / cfg.value_samples as f32;
+        // π0_T on every state: its t ≥ 1 rows regularise the values, its t < K rows are the
+        // actor's (constant) prior.
+        let prior_all = self
+            .default_target
+            .as_ref()
+            .map(|d| d.valid().forward(tensor(batch.default_obs_all.clone(), n_all, dd, &plain)));
+        let prior_now = prior_all.as_ref().map(|(m0, s0)| (at_now(m0.clone(), b, k), at_now(s0.clone(), b, k)));
+        // Online policy at t < K as constants (the default policy is fit to these).
+        let (mo, so) = if scheme.in_values() {
+            let (mo_all, so_all) = po.forward(x_all);
+            let prior_next = prior_all.as_ref().map(|(m0, s0)| (at_next(m0.clone(), b, k), at_next(s0.clone(), b, k)));
+            let pen = regularizer(scheme, at_next(mo_all.clone(), b, k), at_next(so_all.clone(), b, k), prior_next);
+            if let Some(pen) = pen {
+                v_next = v_next - pen * alpha;
             }
-        }
+            (at_now(mo_all, b, k), at_now(so_all, b, k))
+        } else {
+            po.forward(x.clone())
+        };
         let q_taken = ct.forward(x.clone(), acts.clone());
-        let (mt, st) = pt.forward(x.clone());
-        let log_pi = log_prob(mt, st, acts);
+        let log_pi = log_prob(at_now(mt_all, b, k), at_now(st_all, b, k), acts);
         let traces = trace_coefficients(&to_vec(log_pi), &batch.log_mu, &batch.mask, cfg.retrace_lambda);
         let targets = retrace_targets(&RetraceInputs {
             batch: b,
@@ -280,11 +313,9 @@ impl Learner {
             mask: &batch.mask,
             traces: &traces,
             q_taken: &to_vec(q_taken),
-            values: &to_vec(v_all),
+            next_values: &to_vec(v_next),
         });
         let q_target = targets.iter().zip(&batch.mask).map(|(t, m)| t * m).sum::<f32>() / count;
-        // Online policy at t < K as constants (the default policy is fit to these).
-        let (mo, so) = po.forward(x.clone());
         let (mo_c, so_c) = (to_vec(mo), to_vec(so));
         let policy_entropy = scalar((entropy(tensor(so_c.clone(), n, a, &plain)) * mask_p.clone()).sum()) / count;
 
@@ -312,10 +343,7 @@ impl Learner {
         let sample = m.clone() + s.clone() * eps;
         let q_pi = self.critic_target.clone().no_grad().forward(xa.clone(), sample);
         let mut policy_loss = -(q_pi * mask.clone()).sum() / count;
-        let prior = self.default_target.as_ref().map(|d| {
-            let (m0, s0) = d.clone().no_grad().forward(tensor(batch.default_obs.clone(), n, dd, &dev));
-            (m0.detach(), s0.detach())
-        });
+        let prior = prior_now.as_ref().map(|(m0, s0)| (on_device(m0.clone(), &dev), on_device(s0.clone(), &dev)));
         let weight = if scheme == Regularization::EntropyBonus { cfg.entropy_bonus } else { alpha };
         if let Some(pen) = regularizer(scheme, m, s, prior) {
             policy_loss = policy_loss + (pen * mask.clone()).sum() * (weight / count);
@@ -352,9 +380,11 @@ impl Learner {
                 new_default = Some(self.opt_default.step(cfg.lr_default, d.clone(), gp));
             } else {
                 // Not trained (frozen, old-policy copy): diagnostics only, on the plain device.
-                // An autodiff graph built here would never be consumed by `backward` and would
-                // grow without bound (updates slowed 10x within a few hundred steps).
-                let (m0, s0) = d.valid().forward(xd.clone());
+                // An untrained default equals its target (both are copied together and never
+                // stepped), so the target pass above already holds π0 at t < K.
+                let Some((m0, s0)) = prior_now else {
+                    return Err(LearnError::Config("a default policy without a target".into()));
+                };
                 let (mc, sc) = (tensor(mo_c, n, a, &plain), tensor(so_c, n, a, &plain));
                 let kl_t = if scheme.flipped() { kl(m0, s0.clone(), mc, sc) } else { kl(mc, sc, m0, s0.clone()) };
                 default_value = scalar((kl_t * mask_p.clone()).sum()) / count;

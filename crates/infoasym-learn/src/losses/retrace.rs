@@ -28,8 +28,8 @@ pub struct RetraceInputs<'a> {
     pub traces: &'a [f32],
     /// Q_T(x_t, a_t), `[B, K]`.
     pub q_taken: &'a [f32],
-    /// V(x_t) for t = 0..=K, `[B, K + 1]`.
-    pub values: &'a [f32],
+    /// V(x_{t+1}) for t = 0..K, `[B, K]` (V(x_0) is never read, so never computed).
+    pub next_values: &'a [f32],
 }
 
 /// Trace coefficients c = λ·min(1, exp(log π − log μ)), zero on padding.
@@ -53,7 +53,7 @@ pub fn retrace_targets(x: &RetraceInputs<'_>) -> Vec<f32> {
             if x.mask[i] <= 0.0 {
                 continue;
             }
-            let mut tail = x.values[s * (k + 1) + t + 1];
+            let mut tail = x.next_values[i];
             if t + 1 < k && x.mask[i + 1] > 0.0 {
                 tail += x.traces[i + 1] * (out[i + 1] - x.q_taken[i + 1]);
             }
@@ -73,6 +73,7 @@ mod tests {
         d: Vec<f32>,
         m: Vec<f32>,
         q: Vec<f32>,
+        /// V(x_t) for t = 0..=K (the targets read t ≥ 1).
         v: Vec<f32>,
     }
 
@@ -95,7 +96,7 @@ mod tests {
             mask: &c.m,
             traces,
             q_taken: &c.q,
-            values: &c.v,
+            next_values: &c.v[1..],
         })
     }
 
@@ -141,7 +142,7 @@ mod tests {
             mask: &[1.0, 1.0],
             traces: &[0.7, 0.5],
             q_taken: &[9.0, 2.0],
-            values: &[9.0, 1.0, 4.0],
+            next_values: &[1.0, 4.0],
         });
         assert_eq!(out, vec![2.75, 3.0]);
     }
