@@ -223,8 +223,8 @@ mod tests {
         let x = Tensor::<2>::from_data(TensorData::new(xs.to_vec(), [1, xs.len()]), &dev).require_grad();
         let y = elu(x.clone());
         let grads = y.clone().sum().backward();
-        let dy: Vec<f32> = x.grad(&grads).expect("gradient").into_data().to_vec().expect("f32");
-        let y: Vec<f32> = y.inner().into_data().to_vec().expect("f32");
+        let dy: Vec<f32> = x.grad(&grads).expect("gradient").into_data().try_to_vec::<f32>().expect("f32");
+        let y: Vec<f32> = y.inner().into_data().try_to_vec::<f32>().expect("f32");
         for ((&x, &y), &dy) in xs.iter().zip(&y).zip(&dy) {
             let (want, dwant) = if x > 0.0 { (x, 1.0) } else { (x.exp() - 1.0, x.exp()) };
             assert!((y - want).abs() <= 1e-6 * want.abs().max(1.0), "elu({x}) = {y}, want {want}");
