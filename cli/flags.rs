@@ -218,6 +218,24 @@ pub enum ZooCommand {
         #[arg(long)]
         cache: Option<PathBuf>,
     },
+    /// What a release's default does acting alone (mean actions) on its source task, beside a
+    /// uniformly random policy: return, distance walked, box displacement.
+    Behaviour {
+        /// Reference.
+        reference: String,
+        /// Episodes per policy.
+        #[arg(long, default_value_t = 10)]
+        episodes: usize,
+        /// Seed of the episodes.
+        #[arg(long, default_value_t = 2000)]
+        seed: u64,
+        /// Zoo folder or URL.
+        #[arg(long, default_value = "zoo")]
+        registry: String,
+        /// Cache folder.
+        #[arg(long)]
+        cache: Option<PathBuf>,
+    },
     /// Point an alias (e.g. `paper`) at a version; the history is kept.
     Alias {
         /// Release name.

@@ -153,6 +153,9 @@ pub fn run(cmd: ZooCommand) -> anyhow::Result<ExitCode> {
             println!("{}", serde_json::json!({ "mean": mean, "std": std }));
             Ok(ExitCode::SUCCESS)
         }
+        ZooCommand::Behaviour { reference, episodes, seed, registry, cache } => {
+            behaviour(&reference, episodes, seed, &registry, &cache)
+        }
         ZooCommand::Alias { name, alias, version, to } => {
             let zoo = LocalZoo::open(&to);
             zoo.set_alias(&name, &alias, &version, &now())?;
@@ -160,6 +163,38 @@ pub fn run(cmd: ZooCommand) -> anyhow::Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
     }
+}
+
+/// `zoo behaviour`: the release's default alone versus random actions, as JSON lines.
+fn behaviour(
+    reference: &str,
+    episodes: usize,
+    seed: u64,
+    registry: &str,
+    cache: &Option<PathBuf>,
+) -> anyhow::Result<ExitCode> {
+    let rel = Registry::open(registry, cache)?.load(&Reference::parse(reference)?)?;
+    let task = source_task(&rel.manifest)?;
+    check_walker_definition(&rel, PhysicsEnv::new(&task)?.walker_def())?;
+    let actor = default_actor(&rel, &task)?;
+    let alone = evaluate(&task, &actor, None, episodes, seed, None)?;
+    let action_dim = rel.manifest.architecture.policy.action_dim;
+    let random = crate::commands::eval::evaluate_random(&task, action_dim, episodes, seed)?;
+    let name = format!("{}@{}", rel.release.name, rel.release.version);
+    for (policy, rep) in [(name.as_str(), &alone), ("random", &random)] {
+        println!(
+            "{}",
+            serde_json::json!({
+                "policy": policy,
+                "episodes": rep.episodes,
+                "mean_return": rep.mean_return,
+                "success_rate": rep.success_rate,
+                "mean_distance": rep.mean_distance,
+                "mean_box_displacement": rep.mean_box_displacement,
+            })
+        );
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 fn now() -> String {

@@ -7,6 +7,7 @@
 //! `losses/retrace.rs`, the KL terms in `losses/kl.rs`.
 
 pub mod acting;
+pub mod activation;
 pub mod adder;
 pub mod batch;
 pub mod checkpoint;

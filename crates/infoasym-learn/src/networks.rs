@@ -8,7 +8,7 @@
 
 use burn::module::{Module, ModuleMapper, Param, ParamId};
 use burn::nn::{Initializer, LayerNorm, LayerNormConfig, Linear, LinearConfig};
-use burn::tensor::activation::{relu, sigmoid, tanh};
+use burn::tensor::activation::{sigmoid, tanh};
 use burn::tensor::{Device, Tensor};
 use infoasym_spec::PolicyArchitecture;
 
@@ -58,23 +58,7 @@ impl Encoder {
     }
 }
 
-/// ELU (α = 1) as r + exp(x − r) − 1 with r = relu(x), i.e. relu(x) + exp(min(x, 0)) − 1.
-///
-/// burn's `elu` evaluates exp(x) on both branches and masks one: for x > 88 the masked branch is
-/// +inf in f32 and its zero gradient times inf is NaN, which silently poisoned every weight in a
-/// jumping-ball run (the kick's accelerometer spikes drive pre-activations that high). This form
-/// never overflows.
-///
-/// Why `x − relu(x)` and not `clamp_max(x, 0)`: the autodiff backend has no clamp of its own, so
-/// a clamp there is a comparison plus a `mask_fill` forward and another `mask_fill` backward
-/// (≈ 22 % of a small update, measured with `perf`), while `relu` and its backward are single
-/// fused passes on Flex. Values and gradients are bit-identical to the clamp form away from
-/// x = 0 exactly: at x > 0, x − r is exactly 0 and the two gradient paths through r cancel
-/// exactly.
-pub fn elu(x: Tensor<2>) -> Tensor<2> {
-    let r = relu(x.clone());
-    r.clone() + (x - r).exp() - 1.0
-}
+pub use crate::activation::elu;
 
 /// A stack of ELU-activated linear layers, optionally with a LayerNorm between each linear
 /// layer and its ELU (the critic's `critic_layer_norm` option).
@@ -209,26 +193,4 @@ pub fn with_stable_ids<M: Module>(module: M, base: u64) -> M {
         }
     }
     module.map(&mut Renumber(base))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use burn::tensor::TensorData;
-
-    #[test]
-    fn elu_values_and_gradients_are_exact_and_finite_at_large_inputs() {
-        let dev = Device::flex().autodiff();
-        let xs = [-30.0f32, -2.0, -0.5, 0.25, 3.0, 100.0, 1e30];
-        let x = Tensor::<2>::from_data(TensorData::new(xs.to_vec(), [1, xs.len()]), &dev).require_grad();
-        let y = elu(x.clone());
-        let grads = y.clone().sum().backward();
-        let dy: Vec<f32> = x.grad(&grads).expect("gradient").into_data().try_to_vec::<f32>().expect("f32");
-        let y: Vec<f32> = y.inner().into_data().try_to_vec::<f32>().expect("f32");
-        for ((&x, &y), &dy) in xs.iter().zip(&y).zip(&dy) {
-            let (want, dwant) = if x > 0.0 { (x, 1.0) } else { (x.exp() - 1.0, x.exp()) };
-            assert!((y - want).abs() <= 1e-6 * want.abs().max(1.0), "elu({x}) = {y}, want {want}");
-            assert!((dy - dwant).abs() <= 1e-6, "elu'({x}) = {dy}, want {dwant}");
-        }
-    }
 }
