@@ -65,7 +65,7 @@ pub fn exp_nonpositive(x: f32) -> f32 {
     p = p * r + 8.333_452e-3;
     p = p * r + 4.166_579_6e-2;
     p = p * r + 1.666_666_5e-1;
-    p = p * r + 5.000_000_1e-1;
+    p = p * r + 0.5;
     let er = p * r * r + r + 1.0;
     // 2^n through the exponent bits. n sits in the low mantissa bits of t (two's complement
     // after subtracting ROUND's bits): integer ops only, no float-to-int cast, which would be
