@@ -289,4 +289,8 @@ pub struct CompareArgs {
     /// Registry for variants that load a default.
     #[arg(long, default_value = "zoo")]
     pub registry: String,
+    /// Runs trained at once, each in its own `infoasym train` process (log beside its run
+    /// folder). Every run is deterministic given its seed, so the report does not depend on it.
+    #[arg(long, default_value_t = 1)]
+    pub jobs: usize,
 }

@@ -113,3 +113,39 @@ fn a_closed_stdout_exits_quietly_with_141() {
         assert!(!err.contains("panicked"), "{args:?}: {err}");
     }
 }
+
+/// A two-variant comparison in `dir`, on the ball experiment, one seed.
+fn small_comparison(dir: &std::path::Path) -> std::path::PathBuf {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let spec = dir.join("cmp.toml");
+    let text = format!(
+        "experiment = \"{root}/tasks/experiments/ball_shaped_small.toml\"\nseeds = [0]\nthreshold = 1.0\n\
+         [[variant]]\nname = \"baseline\"\nregularization = \"entropy_bonus\"\n[[variant]]\nname = \"learned\"\n"
+    );
+    std::fs::write(&spec, text).unwrap();
+    spec
+}
+
+#[test]
+fn compare_in_child_processes_reports_exactly_what_the_sequential_run_does_and_resumes() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = small_comparison(dir.path());
+    let run = |out: &str, jobs: &str| {
+        let out = dir.path().join(out);
+        let args =
+            ["compare", spec.to_str().unwrap(), "--steps", "1600", "--jobs", jobs, "--out", out.to_str().unwrap()];
+        let (code, stdout, err) = infoasym(&args);
+        assert_eq!(code, 0, "{stdout}{err}");
+        (std::fs::read_to_string(out.join("summary.csv")).unwrap(), out)
+    };
+    let (sequential, _) = run("seq", "1");
+    let (parallel, out) = run("par", "2");
+    assert_eq!(sequential, parallel, "the report does not depend on --jobs");
+    assert!(parallel.contains("\nbaseline,") && parallel.contains("\nlearned,"), "{parallel}");
+    assert!(out.join("baseline-seed0.log").exists() && out.join("learned-seed0.log").exists());
+    // Finished runs are not retrained: a second call only rewrites the report.
+    let stamp = std::fs::metadata(out.join("learned-seed0/metrics.csv")).unwrap().modified().unwrap();
+    let (again, _) = run("par", "2");
+    assert_eq!(again, parallel);
+    assert_eq!(std::fs::metadata(out.join("learned-seed0/metrics.csv")).unwrap().modified().unwrap(), stamp);
+}

@@ -86,7 +86,8 @@ pub fn run(args: CompareArgs) -> anyhow::Result<ExitCode> {
         PathBuf::from("runs").join(args.spec.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default())
     });
     std::fs::create_dir_all(&out)?;
-    let mut summaries = Vec::new();
+    // Pass 1: every unfinished run, trained in this process or in `--jobs` child processes.
+    let mut pending = Vec::new();
     for v in &cmp.variants {
         let mut e = exp.clone();
         if let Some(r) = v.regularization {
@@ -95,19 +96,17 @@ pub fn run(args: CompareArgs) -> anyhow::Result<ExitCode> {
         e.default = v.default.clone();
         let spec_path = out.join(format!("{}.toml", v.name));
         std::fs::write(&spec_path, toml::to_string(&e)?)?;
-        let mut curves = Vec::new();
+        let mode = match v.default_mode.as_deref() {
+            None => None,
+            Some("frozen") => Some(DefaultModeArg::Frozen),
+            Some("finetune") => Some(DefaultModeArg::Finetune),
+            Some(other) => bail!("variant {}: default_mode must be frozen or finetune, got {other}", v.name),
+        };
         for &seed in &cmp.seeds {
             let dir = out.join(format!("{}-seed{seed}", v.name));
             let done = infoasym_learn::trainer::read_run_info(&dir).map(|i| i.finished).unwrap_or(false);
             if !done {
-                let mode = match v.default_mode.as_deref() {
-                    None => None,
-                    Some("frozen") => Some(DefaultModeArg::Frozen),
-                    Some("finetune") => Some(DefaultModeArg::Finetune),
-                    Some(other) => bail!("variant {}: default_mode must be frozen or finetune, got {other}", v.name),
-                };
-                println!("== {} seed {seed}", v.name);
-                crate::commands::train::run(TrainArgs {
+                pending.push(TrainArgs {
                     experiment: spec_path.clone(),
                     out: Some(dir.clone()),
                     seed: Some(seed),
@@ -117,9 +116,24 @@ pub fn run(args: CompareArgs) -> anyhow::Result<ExitCode> {
                     default: DefaultArgs { reference: v.default.clone(), mode },
                     registry: args.registry.clone(),
                     cache: None,
-                })?;
+                });
             }
-            curves.push(MetricsLog::read(&dir)?);
+        }
+    }
+    if args.jobs <= 1 {
+        for run in pending {
+            println!("== {}", run.out.as_deref().unwrap_or(Path::new("?")).display());
+            crate::commands::train::run(run)?;
+        }
+    } else {
+        train_in_processes(pending, args.jobs)?;
+    }
+    // Pass 2: the report.
+    let mut summaries = Vec::new();
+    for v in &cmp.variants {
+        let mut curves = Vec::new();
+        for &seed in &cmp.seeds {
+            curves.push(MetricsLog::read(&out.join(format!("{}-seed{seed}", v.name)))?);
         }
         let finals: Vec<f32> = curves
             .iter()
@@ -158,6 +172,68 @@ pub fn run(args: CompareArgs) -> anyhow::Result<ExitCode> {
     }
     report(&out, &cmp, &summaries)?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// Trains `runs` as `infoasym train` child processes, `jobs` at a time, each logging to
+/// `<run folder>.log`. A run that fails stops the comparison once the others have finished
+/// (their checkpoints make a rerun resume them).
+fn train_in_processes(runs: Vec<TrainArgs>, jobs: usize) -> anyhow::Result<()> {
+    let exe = std::env::current_exe().context("locating the infoasym binary")?;
+    let mut queue = runs.into_iter();
+    let mut running: Vec<(PathBuf, std::process::Child)> = Vec::new();
+    let mut failed = Vec::new();
+    loop {
+        while running.len() < jobs {
+            let Some(run) = queue.next() else { break };
+            let dir = run.out.clone().context("a comparison run has a folder")?;
+            let log_path = dir.with_extension("log");
+            let log = std::fs::File::create(&log_path).with_context(|| format!("creating {}", log_path.display()))?;
+            let mut cmd = std::process::Command::new(&exe);
+            cmd.arg("train").arg(&run.experiment).arg("--out").arg(&dir).arg("--registry").arg(&run.registry);
+            if let Some(seed) = run.seed {
+                cmd.arg("--seed").arg(seed.to_string());
+            }
+            if let Some(steps) = run.steps {
+                cmd.arg("--steps").arg(steps.to_string());
+            }
+            if run.resume {
+                cmd.arg("--resume");
+            }
+            if let Some(reference) = &run.default.reference {
+                cmd.arg("--default").arg(reference);
+            }
+            if let Some(mode) = run.default.mode {
+                cmd.arg("--default-mode").arg(match mode {
+                    DefaultModeArg::Frozen => "frozen",
+                    DefaultModeArg::Finetune => "finetune",
+                });
+            }
+            println!("== {} (log {})", dir.display(), log_path.display());
+            let child = cmd
+                .stdout(log.try_clone()?)
+                .stderr(log)
+                .spawn()
+                .with_context(|| format!("starting {}", exe.display()))?;
+            running.push((log_path, child));
+        }
+        if running.is_empty() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(500));
+        let mut still = Vec::new();
+        for (log, mut child) in running {
+            match child.try_wait()? {
+                Some(status) if !status.success() => failed.push(format!("{} ({status})", log.display())),
+                Some(_) => {}
+                None => still.push((log, child)),
+            }
+        }
+        running = still;
+    }
+    if !failed.is_empty() {
+        bail!("{} run(s) failed; see {}", failed.len(), failed.join(", "));
+    }
+    Ok(())
 }
 
 fn report(out: &Path, cmp: &Comparison, summaries: &[Summary]) -> anyhow::Result<()> {
