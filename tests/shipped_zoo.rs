@@ -110,3 +110,23 @@ fn a_quadruped_default_is_refused_on_the_ball() {
     assert!(err.contains("quadruped-gtt-proprio@1.0.0") && err.contains("`quadruped`"), "{err}");
     assert!(err.contains("`jumping_ball`"), "{err}");
 }
+
+#[test]
+fn the_shipped_box_default_alone_moves_the_box_more_than_a_random_policy() {
+    let (spec, trained, _) = shipped_default("quadruped-mb-box@^1");
+    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
+    let moved =
+        common::mean_box_displacement(&spec, 10, 77, |o| trained.act(&[o], &mut rng, true).unwrap().remove(0).action);
+    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(3);
+    let random = common::mean_box_displacement(&spec, 10, 77, |_| {
+        (0..8).map(|_| rand::Rng::random_range(&mut rng, -1.0f32..1.0)).collect()
+    });
+    eprintln!("box default alone moves the box {moved:.3} m per episode, a random policy {random:.3} m");
+    assert!(moved > 2.0 * random && moved > random + 0.05, "default {moved} m vs random {random} m");
+}
+
+#[test]
+fn a_box_default_is_refused_on_a_task_without_a_box() {
+    let err = refused_as_default("tasks/experiments/quadruped_3_targets_small.toml", "quadruped-mb-box@^1");
+    assert!(err.contains("quadruped-mb-box@1.0.0") && err.contains("box"), "{err}");
+}

@@ -78,3 +78,28 @@ pub fn mean_distance_covered(
     });
     total / episodes as f32
 }
+
+/// Mean horizontal displacement of the box from its spawn to the end of the episode, over
+/// `episodes` episodes of a box task `spec` with episode seeds derived from `seed`.
+#[allow(dead_code)] // not every test crate that includes `common` uses it
+pub fn mean_box_displacement(
+    spec: &infoasym::envs::TaskSpec,
+    episodes: u64,
+    seed: u64,
+    act: impl FnMut(&[f32]) -> Vec<f32>,
+) -> f32 {
+    let (mut total, mut start, mut last) = (0.0f32, [0.0f32; 3], [0.0f32; 3]);
+    run_episodes(spec, episodes, seed, act, |env, stepped| {
+        let p = env.box_position().expect("a task with a box");
+        match stepped {
+            None => {
+                total += ((last[0] - start[0]).powi(2) + (last[1] - start[1]).powi(2)).sqrt();
+                (start, last) = (p, p);
+            }
+            Some(_) => last = p,
+        }
+    });
+    // The loop above adds each episode when the next one starts; add the last one here.
+    total += ((last[0] - start[0]).powi(2) + (last[1] - start[1]).powi(2)).sqrt();
+    total / episodes as f32
+}

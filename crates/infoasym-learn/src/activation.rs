@@ -4,7 +4,8 @@
 //! first `clamp` (on the autodiff backend a comparison plus `mask_fill` forward and backward,
 //! 22 %), then — after switching to `relu` — Flex's element-wise `exp`, a scalar call into libm
 //! per element (27 %). Here exp(min(x, 0)) is computed once per forward on the raw data with a
-//! branch-free polynomial that the compiler vectorises, and enters the graph as a constant:
+//! branch-free polynomial that the compiler vectorises, and enters the graph as a constant
+//! (on the plain device, for acting and evaluation, one pass with libm's exp; see `elu_exact`):
 //!
 //!   y = r + m ⊙ g + c,  r = relu(x), m = x − r = min(x, 0), g = e^m, c = e^m − 1 − m ⊙ e^m
 //!
@@ -20,26 +21,32 @@ use burn::tensor::{Tensor, TensorData};
 pub fn elu(x: Tensor<2>) -> Tensor<2> {
     let (dims, device) = (x.dims(), x.device());
     let values = tensor_values(x.clone());
+    if !x.is_autodiff() {
+        return Tensor::from_data(TensorData::new(values.into_iter().map(elu_exact).collect(), dims), &device);
+    }
     let (mut g, mut c) = (vec![0.0f32; values.len()], vec![0.0f32; values.len()]);
-    // Plain slices, no branches: these loops vectorise.
+    // Plain slices, no branches: this loop vectorises.
     for ((&v, g), c) in values.iter().zip(&mut g).zip(&mut c) {
         let m = v.min(0.0);
         let e = exp_nonpositive(m);
         *g = e;
         *c = (e - 1.0) - m * e;
     }
-    if !x.is_autodiff() {
-        // y = r + m·g + c with r = max(x, 0), m = min(x, 0); NaN passes through `r`.
-        for ((&v, y), &e) in values.iter().zip(&mut c).zip(&g) {
-            let out = e - 1.0;
-            *y = if v > 0.0 || v.is_nan() { v } else { out };
-        }
-        return Tensor::from_data(TensorData::new(c, dims), &device);
-    }
     let constant = |v: Vec<f32>| Tensor::<2>::from_data(TensorData::new(v, dims), &device);
     let r = relu(x.clone());
     let m = x - r.clone();
     r + m * constant(g) + constant(c)
+}
+
+/// The inference ELU, bit for bit the formula the shipped defaults were evaluated with:
+/// (max(x, 0) + e^min(x, 0)) − 1 with libm's `expf` and Flex's NaN-propagating clamps. Acting,
+/// evaluation and `zoo verify --eval` replay chaotic physics, where a one-ulp change in an
+/// action changes a recorded return beyond its tolerance; so only the training graph gets the
+/// fast exp.
+fn elu_exact(v: f32) -> f32 {
+    let r = if v.is_nan() || v > 0.0 { v } else { 0.0 };
+    let m = if v.is_nan() || v < 0.0 { v } else { 0.0 };
+    (r + m.exp()) - 1.0
 }
 
 fn tensor_values(x: Tensor<2>) -> Vec<f32> {
