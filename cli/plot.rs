@@ -186,13 +186,14 @@ pub fn heatmaps(
     Ok(())
 }
 
-/// A line (e.g. a trajectory) plus marked points (targets), equal axes.
-pub fn scatter_and_line(path: &Path, title: &str, line: &Series, points: &[(f64, f64)]) -> anyhow::Result<()> {
+/// Lines (trajectories: walker, box) each starting at a filled circle, plus marked points
+/// (targets, triangles), equal axes.
+pub fn scatter_and_line(path: &Path, title: &str, lines: &[Series], points: &[(f64, f64)]) -> anyhow::Result<()> {
     let text = fonts();
     let root = BitMapBackend::new(path, (640, 640)).into_drawing_area();
     let err = |e: DrawingAreaErrorKind<_>| anyhow!("drawing {}: {e:?}", path.display());
     root.fill(&WHITE).map_err(err)?;
-    let all: Vec<(f64, f64)> = line.points.iter().chain(points).copied().collect();
+    let all: Vec<(f64, f64)> = lines.iter().flat_map(|l| &l.points).chain(points).copied().collect();
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for (x, y) in &all {
         lo = lo.min(x.min(*y));
@@ -213,9 +214,12 @@ pub fn scatter_and_line(path: &Path, title: &str, line: &Series, points: &[(f64,
         mesh.disable_x_axis().disable_y_axis();
     }
     mesh.draw().map_err(err)?;
-    chart.draw_series(LineSeries::new(line.points.iter().copied(), BLUE.stroke_width(2))).map_err(err)?;
-    if let Some(&start) = line.points.first() {
-        chart.draw_series(std::iter::once(Circle::new(start, 6, RED.filled()))).map_err(err)?;
+    let colours = [BLUE, RGBColor(230, 120, 0), MAGENTA];
+    for (line, colour) in lines.iter().zip(colours.iter().cycle()) {
+        chart.draw_series(LineSeries::new(line.points.iter().copied(), colour.stroke_width(2))).map_err(err)?;
+        if let Some(&start) = line.points.first() {
+            chart.draw_series(std::iter::once(Circle::new(start, 6, colour.filled()))).map_err(err)?;
+        }
     }
     chart.draw_series(points.iter().map(|&p| TriangleMarker::new(p, 9, GREEN.filled()))).map_err(err)?;
     root.present().map_err(err)?;

@@ -97,7 +97,15 @@ fn run_episodes(
             at = env.position();
             if let Some(rec) = record.as_deref_mut() {
                 let targets = env.targets().iter().map(|p| [p.x, p.y, p.z]).collect();
-                rec.push((ep, t, env.position(), r.reward, kl, targets));
+                rec.push(Rec {
+                    episode: ep,
+                    step: t,
+                    position: env.position(),
+                    reward: r.reward,
+                    kl,
+                    targets,
+                    box_position: env.box_position(),
+                });
             }
             t += 1;
             obs = r.obs;
@@ -143,9 +151,11 @@ pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
     println!("{}", serde_json::to_string_pretty(&report)?);
     if let Some(path) = &args.record {
         let mut f = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
-        writeln!(f, "episode,t,x,y,z,reward,kl")?;
-        for (ep, t, p, r, kl, _) in &rec {
-            writeln!(f, "{ep},{t},{},{},{},{r},{kl}", p[0], p[1], p[2])?;
+        writeln!(f, "episode,t,x,y,z,reward,kl,box_x,box_y")?;
+        for r in &rec {
+            let (p, b) = (r.position, r.box_position);
+            let (bx, by) = b.map_or((String::new(), String::new()), |b| (b[0].to_string(), b[1].to_string()));
+            writeln!(f, "{},{},{},{},{},{},{},{bx},{by}", r.episode, r.step, p[0], p[1], p[2], r.reward, r.kl)?;
         }
         let png = path.with_extension("png");
         plot_record(&png, &rec)?;
@@ -154,20 +164,40 @@ pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// One recorded step: episode, step, position, reward, KL[π‖π0], target positions.
-pub type Rec = (usize, usize, [f32; 3], f32, f32, Vec<[f32; 3]>);
+/// One recorded step.
+pub struct Rec {
+    /// Episode index.
+    pub episode: usize,
+    /// Control step within the episode.
+    pub step: usize,
+    /// Walker root position.
+    pub position: [f32; 3],
+    /// Reward of the step.
+    pub reward: f32,
+    /// KL[π‖π0] at the step's observation (NaN without a default).
+    pub kl: f32,
+    /// Target positions.
+    pub targets: Vec<[f32; 3]>,
+    /// Box position, on tasks with a box.
+    pub box_position: Option<[f32; 3]>,
+}
 
 /// Trajectory of the first episode (with its targets) and KL[π‖π0] over time (Figure 4).
 fn plot_record(path: &Path, rec: &[Rec]) -> anyhow::Result<()> {
-    let first: Vec<&Rec> = rec.iter().filter(|r| r.0 == 0).collect();
-    let traj = Series {
+    let first: Vec<&Rec> = rec.iter().filter(|r| r.episode == 0).collect();
+    let mut lines = vec![Series {
         label: "walker (x, y)".into(),
-        points: first.iter().map(|r| (r.2[0] as f64, r.2[1] as f64)).collect(),
+        points: first.iter().map(|r| (r.position[0] as f64, r.position[1] as f64)).collect(),
         band: None,
-    };
+    }];
+    let box_path: Vec<(f64, f64)> =
+        first.iter().filter_map(|r| r.box_position.map(|b| (b[0] as f64, b[1] as f64))).collect();
+    if !box_path.is_empty() {
+        lines.push(Series { label: "box (x, y)".into(), points: box_path, band: None });
+    }
     let mut targets = Vec::new();
     for r in &first {
-        for t in &r.5 {
+        for t in &r.targets {
             let p = (t[0] as f64, t[1] as f64);
             if !targets.contains(&p) {
                 targets.push(p);
@@ -178,17 +208,24 @@ fn plot_record(path: &Path, rec: &[Rec]) -> anyhow::Result<()> {
     let dir = path.parent().unwrap_or(Path::new("."));
     plot::scatter_and_line(
         &dir.join(format!("{stem}_trajectory.png")),
-        "trajectory (episode 0) and targets",
-        &traj,
+        if lines.len() > 1 {
+            "episode 0: walker (blue), box (orange), targets"
+        } else {
+            "trajectory (episode 0) and targets"
+        },
+        &lines,
         &targets,
     )?;
     let kl = Series {
         label: "KL[pi || pi0]".into(),
-        points: first.iter().map(|r| (r.1 as f64, r.4 as f64)).collect(),
+        points: first.iter().map(|r| (r.step as f64, r.kl as f64)).collect(),
         band: None,
     };
-    let reward =
-        Series { label: "reward".into(), points: first.iter().map(|r| (r.1 as f64, r.3 as f64)).collect(), band: None };
+    let reward = Series {
+        label: "reward".into(),
+        points: first.iter().map(|r| (r.step as f64, r.reward as f64)).collect(),
+        band: None,
+    };
     plot::line_chart(
         path,
         "KL to the default policy along the trajectory",
