@@ -17,7 +17,10 @@
 use crate::acting::Actor;
 use crate::batch::Batch;
 use crate::config::{AgentConfig, DefaultMode, Regularization};
-use crate::distributions::{entropy, kl, log_prob};
+use crate::distributions::{entropy, log_prob};
+use crate::losses::actor::actor_loss;
+use crate::losses::critic::critic_loss;
+use crate::losses::distillation::distillation_loss;
 use crate::losses::kl::regularizer;
 use crate::losses::retrace::{RetraceInputs, retrace_targets, trace_coefficients};
 use crate::networks::{Critic, GaussianPolicy, with_stable_ids};
@@ -324,8 +327,7 @@ impl Learner {
         let xa = tensor(batch.policy_obs.clone(), n, dp, &dev);
         let acts_a = tensor(batch.actions.clone(), n, a, &dev);
         let q = self.critic.forward(xa.clone(), acts_a);
-        let err = tensor(targets, n, 1, &dev) - q;
-        let critic_loss = (err.powi_scalar(2) * mask.clone()).sum() * (0.5 / count);
+        let critic_loss = critic_loss(q, tensor(targets, n, 1, &dev), mask.clone(), count);
         let critic_value = scalar(critic_loss.clone().inner());
         if !critic_value.is_finite() {
             return Err(LearnError::NonFinite { loss: "critic", value: critic_value, step: self.step });
@@ -342,12 +344,9 @@ impl Learner {
         let eps = tensor(self.noise(n * a), n, a, &dev);
         let sample = m.clone() + s.clone() * eps;
         let q_pi = self.critic_target.clone().no_grad().forward(xa.clone(), sample);
-        let mut policy_loss = -(q_pi * mask.clone()).sum() / count;
         let prior = prior_now.as_ref().map(|(m0, s0)| (on_device(m0.clone(), &dev), on_device(s0.clone(), &dev)));
         let weight = if scheme == Regularization::EntropyBonus { cfg.entropy_bonus } else { alpha };
-        if let Some(pen) = regularizer(scheme, m, s, prior) {
-            policy_loss = policy_loss + (pen * mask.clone()).sum() * (weight / count);
-        }
+        let policy_loss = actor_loss(q_pi, regularizer(scheme, m, s, prior), weight, mask.clone(), count);
         let policy_value = scalar(policy_loss.clone().inner());
         if !policy_value.is_finite() {
             return Err(LearnError::NonFinite { loss: "policy", value: policy_value, step: self.step });
@@ -363,9 +362,8 @@ impl Learner {
         if let Some(d) = &self.default {
             if self.train_default {
                 let (m0, s0) = d.forward(tensor(batch.default_obs.clone(), n, dd, &dev));
-                let (mc, sc) = (tensor(mo_c, n, a, &dev), tensor(so_c, n, a, &dev));
-                let kl_t = if scheme.flipped() { kl(m0, s0.clone(), mc, sc) } else { kl(mc, sc, m0, s0.clone()) };
-                let loss = (kl_t * mask.clone()).sum() / count;
+                let policy = (tensor(mo_c, n, a, &dev), tensor(so_c, n, a, &dev));
+                let loss = distillation_loss(policy, (m0, s0.clone()), scheme.flipped(), mask.clone(), count);
                 default_value = scalar(loss.clone().inner());
                 default_entropy = scalar((entropy(s0.inner()) * mask_p.clone()).sum()) / count;
                 if !default_value.is_finite() {
@@ -385,9 +383,9 @@ impl Learner {
                 let Some((m0, s0)) = prior_now else {
                     return Err(LearnError::Config("a default policy without a target".into()));
                 };
-                let (mc, sc) = (tensor(mo_c, n, a, &plain), tensor(so_c, n, a, &plain));
-                let kl_t = if scheme.flipped() { kl(m0, s0.clone(), mc, sc) } else { kl(mc, sc, m0, s0.clone()) };
-                default_value = scalar((kl_t * mask_p.clone()).sum()) / count;
+                let policy = (tensor(mo_c, n, a, &plain), tensor(so_c, n, a, &plain));
+                default_value =
+                    scalar(distillation_loss(policy, (m0, s0.clone()), scheme.flipped(), mask_p.clone(), count));
                 default_entropy = scalar((entropy(s0) * mask_p.clone()).sum()) / count;
             }
             mean_kl = default_value;
