@@ -144,6 +144,49 @@ fn on_device(t: Tensor<2>, device: &Device) -> Tensor<2> {
     Tensor::from_data(t.into_data(), device)
 }
 
+/// Sizes of one batch: B sequences of K transitions, A actions, N = BK, N_all = B(K + 1).
+struct Shapes {
+    b: usize,
+    k: usize,
+    a: usize,
+    n: usize,
+    n_all: usize,
+    /// Real (unpadded) transitions.
+    count: f32,
+}
+
+impl Shapes {
+    fn of(batch: &Batch) -> Self {
+        let (b, k) = (batch.batch, batch.len);
+        Shapes { b, k, a: batch.action_dim, n: b * k, n_all: b * (k + 1), count: batch.count() }
+    }
+}
+
+/// What step 1 hands to the three losses.
+struct Targets {
+    /// Q^ret, `[BK]`.
+    targets: Vec<f32>,
+    /// Mean Q^ret over real transitions.
+    q_target: f32,
+    /// π_O at t < K (constants for the distillation), `[BK, A]` each.
+    policy_mean: Vec<f32>,
+    policy_std: Vec<f32>,
+    /// Mean entropy of π_O.
+    policy_entropy: f32,
+    /// π0_T at t < K (the actor's constant prior), when there is a default.
+    prior_now: Option<(Tensor<2>, Tensor<2>)>,
+    /// The mask on the plain device, `[BK, 1]`.
+    mask_plain: Tensor<2>,
+}
+
+/// What step 4 returns.
+struct Distilled {
+    new_default: Option<GaussianPolicy>,
+    loss: f32,
+    mean_kl: f32,
+    default_entropy: f32,
+}
+
 impl Learner {
     /// Builds networks and optimisers for an environment. Loaded defaults are checked against
     /// the environment's layout first: a mismatch is an error listing the differences.
@@ -253,27 +296,49 @@ impl Learner {
         (0..n).map(|_| StandardNormal.sample(&mut self.rng)).collect()
     }
 
-    /// One update on `batch`. A non-finite loss is an error and leaves the networks unchanged.
+    /// One update on `batch` (Algorithm 2's learner step), in the order of the maths. A
+    /// non-finite loss is an error and leaves the networks unchanged.
     pub fn update(&mut self, batch: &Batch) -> Result<StepStats, LearnError> {
-        let cfg = self.config.clone();
-        let scheme = cfg.regularization;
-        let alpha = cfg.alpha_at(self.step);
-        let (b, k, a) = (batch.batch, batch.len, batch.action_dim);
-        let (n_all, n) = (b * (k + 1), b * k);
-        let (dp, dd) = (batch.policy_dim, batch.default_dim);
-        let count = batch.count();
-        let plain = self.plain.clone();
-        let dev = self.device.clone();
-        let mask_p = tensor(batch.mask.clone(), n, 1, &plain);
+        let alpha = self.config.alpha_at(self.step);
+        let shapes = Shapes::of(batch);
+        // 1. Targets, no gradients.
+        let t = self.targets(batch, &shapes, alpha);
+        let actor_noise = self.noise(shapes.n * shapes.a);
+        // 2–4. Three losses, all from the pre-update networks.
+        let (new_critic, critic_loss) = self.critic_step(batch, &shapes, &t)?;
+        let (new_policy, policy_loss) = self.actor_step(batch, &shapes, &t, actor_noise, alpha)?;
+        let distilled = self.default_step(batch, &shapes, &t)?;
+        self.critic = new_critic;
+        self.policy = new_policy;
+        if let Some(d) = distilled.new_default {
+            self.default = Some(d);
+        }
+        // 5. Target networks.
+        self.step += 1;
+        self.copy_targets();
+        Ok(StepStats {
+            critic_loss,
+            policy_loss,
+            default_loss: if self.train_default { distilled.loss } else { 0.0 },
+            mean_kl: distilled.mean_kl,
+            default_entropy: distilled.default_entropy,
+            policy_entropy: t.policy_entropy,
+            q_target: t.q_target,
+        })
+    }
 
-        // 1. Targets, no gradients. Every network that reads the states is evaluated once, on
-        // all K + 1 time indices of the batch; the rows at t < K and at t ≥ 1 are views of that
-        // one pass (`at_now`, `at_next`). Values are only computed where Retrace reads them,
-        // at the next states t = 1..=K.
+    /// Retrace targets and the constants the three losses read. Every network that reads the
+    /// states is evaluated once, on all K + 1 time indices of the batch; the rows at t < K and
+    /// at t ≥ 1 are views of that one pass (`at_now`, `at_next`). Values are only computed where
+    /// Retrace reads them, at the next states t = 1..=K:
+    /// V(x) = E_{a∼π_T}[Q_T(x, a)] − α·penalty(π_O(x), π0_T(x)).
+    fn targets(&mut self, batch: &Batch, sh: &Shapes, alpha: f32) -> Targets {
+        let (cfg, scheme, plain) = (self.config.clone(), self.config.regularization, self.plain.clone());
+        let (b, k, a, n, n_all) = (sh.b, sh.k, sh.a, sh.n, sh.n_all);
         let pt = self.policy_target.valid();
         let ct = self.critic_target.valid();
         let po = self.policy.valid();
-        let x_all = tensor(batch.policy_obs_all.clone(), n_all, dp, &plain);
+        let x_all = tensor(batch.policy_obs_all.clone(), n_all, batch.policy_dim, &plain);
         let x = at_now(x_all.clone(), b, k);
         let x_next = at_next(x_all.clone(), b, k);
         let acts = tensor(batch.actions.clone(), n, a, &plain);
@@ -291,7 +356,7 @@ impl Learner {
         let prior_all = self
             .default_target
             .as_ref()
-            .map(|d| d.valid().forward(tensor(batch.default_obs_all.clone(), n_all, dd, &plain)));
+            .map(|d| d.valid().forward(tensor(batch.default_obs_all.clone(), n_all, batch.default_dim, &plain)));
         let prior_now = prior_all.as_ref().map(|(m0, s0)| (at_now(m0.clone(), b, k), at_now(s0.clone(), b, k)));
         // Online policy at t < K as constants (the default policy is fit to these).
         let (mo, so) = if scheme.in_values() {
@@ -305,7 +370,7 @@ impl Learner {
         } else {
             po.forward(x.clone())
         };
-        let q_taken = ct.forward(x.clone(), acts.clone());
+        let q_taken = ct.forward(x, acts.clone());
         let log_pi = log_prob(at_now(mt_all, b, k), at_now(st_all, b, k), acts);
         let traces = trace_coefficients(&to_vec(log_pi), &batch.log_mu, &batch.mask, cfg.retrace_lambda);
         let targets = retrace_targets(&RetraceInputs {
@@ -318,92 +383,107 @@ impl Learner {
             q_taken: &to_vec(q_taken),
             next_values: &to_vec(v_next),
         });
-        let q_target = targets.iter().zip(&batch.mask).map(|(t, m)| t * m).sum::<f32>() / count;
-        let (mo_c, so_c) = (to_vec(mo), to_vec(so));
-        let policy_entropy = scalar((entropy(tensor(so_c.clone(), n, a, &plain)) * mask_p.clone()).sum()) / count;
+        let q_target = targets.iter().zip(&batch.mask).map(|(t, m)| t * m).sum::<f32>() / sh.count;
+        let (policy_mean, policy_std) = (to_vec(mo), to_vec(so));
+        let mask_plain = tensor(batch.mask.clone(), n, 1, &plain);
+        let policy_entropy =
+            scalar((entropy(tensor(policy_std.clone(), n, a, &plain)) * mask_plain.clone()).sum()) / sh.count;
+        Targets { targets, q_target, policy_mean, policy_std, policy_entropy, prior_now, mask_plain }
+    }
 
-        // 2. Critic.
-        let mask = tensor(batch.mask.clone(), n, 1, &dev);
-        let xa = tensor(batch.policy_obs.clone(), n, dp, &dev);
-        let acts_a = tensor(batch.actions.clone(), n, a, &dev);
-        let q = self.critic.forward(xa.clone(), acts_a);
-        let critic_loss = critic_loss(q, tensor(targets, n, 1, &dev), mask.clone(), count);
-        let critic_value = scalar(critic_loss.clone().inner());
-        if !critic_value.is_finite() {
-            return Err(LearnError::NonFinite { loss: "critic", value: critic_value, step: self.step });
+    /// 2. Critic: ½(Q^ret − Q_O(x_t, a_t))², masked mean. Returns the stepped critic and the loss.
+    fn critic_step(&mut self, batch: &Batch, sh: &Shapes, t: &Targets) -> Result<(Critic, f32), LearnError> {
+        let dev = self.device.clone();
+        let xa = tensor(batch.policy_obs.clone(), sh.n, batch.policy_dim, &dev);
+        let acts = tensor(batch.actions.clone(), sh.n, sh.a, &dev);
+        let mask = tensor(batch.mask.clone(), sh.n, 1, &dev);
+        let q = self.critic.forward(xa, acts);
+        let loss = critic_loss(q, tensor(t.targets.clone(), sh.n, 1, &dev), mask, sh.count);
+        let value = scalar(loss.clone().inner());
+        if !value.is_finite() {
+            return Err(LearnError::NonFinite { loss: "critic", value, step: self.step });
         }
         // Each loss is differentiated and applied before the next graph is built: burn frees
         // autodiff graph nodes on `backward`, and a second loss whose graph was built before the
         // first backward silently lost its gradients (a learned default then froze the actor).
-        let grads = critic_loss.backward();
-        let gp = GradientsParams::from_grads(grads, &self.critic);
-        let new_critic = self.opt_critic.step(cfg.lr_critic, self.critic.clone(), gp);
+        let gp = GradientsParams::from_grads(loss.backward(), &self.critic);
+        Ok((self.opt_critic.step(self.config.lr_critic, self.critic.clone(), gp), value))
+    }
 
-        // 3. Actor (SVG(0)) through the target critic, which takes no gradient itself.
+    /// 3. Actor (SVG(0)): −Q_T(x, μ_O + σ_O·ε) + weight·penalty(π_O, π0_T), through the target
+    /// critic, which takes no gradient itself.
+    fn actor_step(
+        &mut self,
+        batch: &Batch,
+        sh: &Shapes,
+        t: &Targets,
+        noise: Vec<f32>,
+        alpha: f32,
+    ) -> Result<(GaussianPolicy, f32), LearnError> {
+        let (cfg, dev) = (&self.config, self.device.clone());
+        let scheme = cfg.regularization;
+        let xa = tensor(batch.policy_obs.clone(), sh.n, batch.policy_dim, &dev);
+        let mask = tensor(batch.mask.clone(), sh.n, 1, &dev);
         let (m, s) = self.policy.forward(xa.clone());
-        let eps = tensor(self.noise(n * a), n, a, &dev);
-        let sample = m.clone() + s.clone() * eps;
-        let q_pi = self.critic_target.clone().no_grad().forward(xa.clone(), sample);
-        let prior = prior_now.as_ref().map(|(m0, s0)| (on_device(m0.clone(), &dev), on_device(s0.clone(), &dev)));
+        let sample = m.clone() + s.clone() * tensor(noise, sh.n, sh.a, &dev);
+        let q_pi = self.critic_target.clone().no_grad().forward(xa, sample);
+        let prior = t.prior_now.as_ref().map(|(m0, s0)| (on_device(m0.clone(), &dev), on_device(s0.clone(), &dev)));
         let weight = if scheme == Regularization::EntropyBonus { cfg.entropy_bonus } else { alpha };
-        let policy_loss = actor_loss(q_pi, regularizer(scheme, m, s, prior), weight, mask.clone(), count);
-        let policy_value = scalar(policy_loss.clone().inner());
-        if !policy_value.is_finite() {
-            return Err(LearnError::NonFinite { loss: "policy", value: policy_value, step: self.step });
+        let loss = actor_loss(q_pi, regularizer(scheme, m, s, prior), weight, mask, sh.count);
+        let value = scalar(loss.clone().inner());
+        if !value.is_finite() {
+            return Err(LearnError::NonFinite { loss: "policy", value, step: self.step });
         }
-        let grads = policy_loss.backward();
-        let gp = GradientsParams::from_grads(grads, &self.policy);
-        let new_policy = self.opt_policy.step(cfg.lr_actor, self.policy.clone(), gp);
+        let gp = GradientsParams::from_grads(loss.backward(), &self.policy);
+        Ok((self.opt_policy.step(cfg.lr_actor, self.policy.clone(), gp), value))
+    }
 
-        // 4. Default policy: distil π_O into π0_O.
-        let mut default_value = 0.0;
-        let (mut mean_kl, mut default_entropy) = (f32::NAN, f32::NAN);
-        let mut new_default = None;
-        if let Some(d) = &self.default {
-            if self.train_default {
-                let (m0, s0) = d.forward(tensor(batch.default_obs.clone(), n, dd, &dev));
-                let policy = (tensor(mo_c, n, a, &dev), tensor(so_c, n, a, &dev));
-                let loss = distillation_loss(policy, (m0, s0.clone()), scheme.flipped(), mask.clone(), count);
-                default_value = scalar(loss.clone().inner());
-                default_entropy = scalar((entropy(s0.inner()) * mask_p.clone()).sum()) / count;
-                if !default_value.is_finite() {
-                    return Err(LearnError::NonFinite {
-                        loss: "default policy",
-                        value: default_value,
-                        step: self.step,
-                    });
-                }
-                let grads = loss.backward();
-                let gp = GradientsParams::from_grads(grads, d);
-                new_default = Some(self.opt_default.step(cfg.lr_default, d.clone(), gp));
-            } else {
-                // Not trained (frozen, old-policy copy): diagnostics only, on the plain device.
-                // An untrained default equals its target (both are copied together and never
-                // stepped), so the target pass above already holds π0 at t < K.
-                let Some((m0, s0)) = prior_now else {
-                    return Err(LearnError::Config("a default policy without a target".into()));
-                };
-                let policy = (tensor(mo_c, n, a, &plain), tensor(so_c, n, a, &plain));
-                default_value =
-                    scalar(distillation_loss(policy, (m0, s0.clone()), scheme.flipped(), mask_p.clone(), count));
-                default_entropy = scalar((entropy(s0) * mask_p.clone()).sum()) / count;
+    /// 4. Default policy: distil π_O into π0_O (trained defaults), or only measure the KL
+    /// (frozen defaults, the old-policy copy).
+    fn default_step(&mut self, batch: &Batch, sh: &Shapes, t: &Targets) -> Result<Distilled, LearnError> {
+        let mut out = Distilled { new_default: None, loss: 0.0, mean_kl: f32::NAN, default_entropy: f32::NAN };
+        let Some(d) = &self.default else { return Ok(out) };
+        let (scheme, count, mask_plain) = (self.config.regularization, sh.count, &t.mask_plain);
+        if self.train_default {
+            let dev = self.device.clone();
+            let (m0, s0) = d.forward(tensor(batch.default_obs.clone(), sh.n, batch.default_dim, &dev));
+            let policy =
+                (tensor(t.policy_mean.clone(), sh.n, sh.a, &dev), tensor(t.policy_std.clone(), sh.n, sh.a, &dev));
+            let mask = tensor(batch.mask.clone(), sh.n, 1, &dev);
+            let loss = distillation_loss(policy, (m0, s0.clone()), scheme.flipped(), mask, count);
+            out.loss = scalar(loss.clone().inner());
+            out.default_entropy = scalar((entropy(s0.inner()) * mask_plain.clone()).sum()) / count;
+            if !out.loss.is_finite() {
+                return Err(LearnError::NonFinite { loss: "default policy", value: out.loss, step: self.step });
             }
-            mean_kl = default_value;
+            let gp = GradientsParams::from_grads(loss.backward(), d);
+            out.new_default = Some(self.opt_default.step(self.config.lr_default, d.clone(), gp));
+        } else {
+            // Not trained (frozen, old-policy copy): diagnostics only, on the plain device.
+            // An untrained default equals its target (both are copied together and never
+            // stepped), so the target pass already holds π0 at t < K.
+            let Some((m0, s0)) = t.prior_now.clone() else {
+                return Err(LearnError::Config("a default policy without a target".into()));
+            };
+            let plain = self.plain.clone();
+            let policy =
+                (tensor(t.policy_mean.clone(), sh.n, sh.a, &plain), tensor(t.policy_std.clone(), sh.n, sh.a, &plain));
+            out.loss = scalar(distillation_loss(policy, (m0, s0.clone()), scheme.flipped(), mask_plain.clone(), count));
+            out.default_entropy = scalar((entropy(s0) * mask_plain.clone()).sum()) / count;
         }
-        // All losses were computed from the pre-update networks; now swap in the updates.
-        self.critic = new_critic;
-        self.policy = new_policy;
-        if let Some(d) = new_default {
-            self.default = Some(d);
-        }
+        out.mean_kl = out.loss;
+        Ok(out)
+    }
 
-        // 5. Targets.
-        self.step += 1;
+    /// 5. Hard target copies every P_a (actor, critic) and P_d (default) learner steps; the
+    /// old-policy scheme's "default" is a copy of the policy every `old_policy_period`.
+    fn copy_targets(&mut self) {
+        let cfg = &self.config;
         if self.step.is_multiple_of(cfg.target_period) {
             self.policy_target = self.policy.clone();
             self.critic_target = self.critic.clone();
         }
-        if scheme == Regularization::KlOldPolicy {
+        if cfg.regularization == Regularization::KlOldPolicy {
             if self.step.is_multiple_of(cfg.old_policy_period) {
                 self.default = Some(self.policy.clone());
                 self.default_target = Some(self.policy.clone());
@@ -411,15 +491,6 @@ impl Learner {
         } else if self.step.is_multiple_of(cfg.default_target_period) {
             self.default_target.clone_from(&self.default);
         }
-        Ok(StepStats {
-            critic_loss: critic_value,
-            policy_loss: policy_value,
-            default_loss: if self.train_default { default_value } else { 0.0 },
-            mean_kl,
-            default_entropy,
-            policy_entropy,
-            q_target,
-        })
     }
 
     /// Serialises every network (online and target) to safetensors bytes, in a fixed order.
