@@ -391,7 +391,7 @@ impl Learner {
         Targets { targets, q_target, policy_mean, policy_std, policy_entropy, prior_now, mask_plain }
     }
 
-    /// 2. Critic: ½(Q^ret − Q_O(x_t, a_t))², masked mean. Returns the stepped critic and the loss.
+    /// Step 2, the critic: ½(Q^ret − Q_O(x_t, a_t))², masked mean. Returns the stepped critic and the loss.
     fn critic_step(&mut self, batch: &Batch, sh: &Shapes, t: &Targets) -> Result<(Critic, f32), LearnError> {
         let dev = self.device.clone();
         let xa = tensor(batch.policy_obs.clone(), sh.n, batch.policy_dim, &dev);
@@ -410,7 +410,7 @@ impl Learner {
         Ok((self.opt_critic.step(self.config.lr_critic, self.critic.clone(), gp), value))
     }
 
-    /// 3. Actor (SVG(0)): −Q_T(x, μ_O + σ_O·ε) + weight·penalty(π_O, π0_T), through the target
+    /// Step 3, the actor (SVG(0)): −Q_T(x, μ_O + σ_O·ε) + weight·penalty(π_O, π0_T), through the target
     /// critic, which takes no gradient itself.
     fn actor_step(
         &mut self,
@@ -438,7 +438,7 @@ impl Learner {
         Ok((self.opt_policy.step(cfg.lr_actor, self.policy.clone(), gp), value))
     }
 
-    /// 4. Default policy: distil π_O into π0_O (trained defaults), or only measure the KL
+    /// Step 4, the default policy: distil π_O into π0_O (trained defaults), or only measure the KL
     /// (frozen defaults, the old-policy copy).
     fn default_step(&mut self, batch: &Batch, sh: &Shapes, t: &Targets) -> Result<Distilled, LearnError> {
         let mut out = Distilled { new_default: None, loss: 0.0, mean_kl: f32::NAN, default_entropy: f32::NAN };
@@ -475,7 +475,7 @@ impl Learner {
         Ok(out)
     }
 
-    /// 5. Hard target copies every P_a (actor, critic) and P_d (default) learner steps; the
+    /// Step 5: hard target copies every P_a (actor, critic) and P_d (default) learner steps; the
     /// old-policy scheme's "default" is a copy of the policy every `old_policy_period`.
     fn copy_targets(&mut self) {
         let cfg = &self.config;
