@@ -187,6 +187,108 @@ struct Distilled {
     default_entropy: f32,
 }
 
+/// What the three loss steps share.
+struct StepInputs<'a> {
+    batch: &'a Batch,
+    sh: &'a Shapes,
+    t: &'a Targets,
+    config: &'a AgentConfig,
+    device: &'a Device,
+    plain: &'a Device,
+    /// The learner step (for error messages).
+    step: u64,
+}
+
+/// Step 2, the critic: ½(Q^ret − Q_O(x_t, a_t))², masked mean. Returns the stepped critic and
+/// the loss.
+fn critic_step(inp: &StepInputs<'_>, critic: &Critic, opt: &mut ModuleOptimizer) -> Result<(Critic, f32), LearnError> {
+    let (batch, sh, dev) = (inp.batch, inp.sh, inp.device);
+    let xa = tensor(batch.policy_obs.clone(), sh.n, batch.policy_dim, dev);
+    let acts = tensor(batch.actions.clone(), sh.n, sh.a, dev);
+    let mask = tensor(batch.mask.clone(), sh.n, 1, dev);
+    let q = critic.forward(xa, acts);
+    let loss = critic_loss(q, tensor(inp.t.targets.clone(), sh.n, 1, dev), mask, sh.count);
+    let value = scalar(loss.clone().inner());
+    if !value.is_finite() {
+        return Err(LearnError::NonFinite { loss: "critic", value, step: inp.step });
+    }
+    // Each loss is differentiated and applied before anything else uses its graph: burn frees
+    // autodiff graph nodes on `backward`, and a second loss whose graph was built before the
+    // first backward silently lost its gradients (a learned default then froze the actor).
+    let gp = GradientsParams::from_grads(loss.backward(), critic);
+    Ok((opt.step(inp.config.lr_critic, critic.clone(), gp), value))
+}
+
+/// Step 3, the actor (SVG(0)): −Q_T(x, μ_O + σ_O·ε) + weight·penalty(π_O, π0_T), through the
+/// target critic, which takes no gradient itself.
+fn actor_step(
+    inp: &StepInputs<'_>,
+    policy: &GaussianPolicy,
+    opt: &mut ModuleOptimizer,
+    critic_target: &Critic,
+    noise: Vec<f32>,
+    alpha: f32,
+) -> Result<(GaussianPolicy, f32), LearnError> {
+    let (batch, sh, dev, cfg) = (inp.batch, inp.sh, inp.device, inp.config);
+    let scheme = cfg.regularization;
+    let xa = tensor(batch.policy_obs.clone(), sh.n, batch.policy_dim, dev);
+    let mask = tensor(batch.mask.clone(), sh.n, 1, dev);
+    let (m, s) = policy.forward(xa.clone());
+    let sample = m.clone() + s.clone() * tensor(noise, sh.n, sh.a, dev);
+    let q_pi = critic_target.clone().no_grad().forward(xa, sample);
+    let prior = inp.t.prior_now.as_ref().map(|(m0, s0)| (on_device(m0.clone(), dev), on_device(s0.clone(), dev)));
+    let weight = if scheme == Regularization::EntropyBonus { cfg.entropy_bonus } else { alpha };
+    let loss = actor_loss(q_pi, regularizer(scheme, m, s, prior), weight, mask, sh.count);
+    let value = scalar(loss.clone().inner());
+    if !value.is_finite() {
+        return Err(LearnError::NonFinite { loss: "policy", value, step: inp.step });
+    }
+    let gp = GradientsParams::from_grads(loss.backward(), policy);
+    Ok((opt.step(cfg.lr_actor, policy.clone(), gp), value))
+}
+
+/// Step 4, the default policy: distil π_O into π0_O (trained defaults), or only measure the KL
+/// (frozen defaults, the old-policy copy).
+fn default_step(
+    inp: &StepInputs<'_>,
+    default: Option<&GaussianPolicy>,
+    train: bool,
+    opt: &mut ModuleOptimizer,
+) -> Result<Distilled, LearnError> {
+    let mut out = Distilled { new_default: None, loss: 0.0, mean_kl: f32::NAN, default_entropy: f32::NAN };
+    let Some(d) = default else { return Ok(out) };
+    let (batch, sh, t) = (inp.batch, inp.sh, inp.t);
+    let (scheme, count, mask_plain) = (inp.config.regularization, sh.count, &t.mask_plain);
+    if train {
+        let dev = inp.device;
+        let (m0, s0) = d.forward(tensor(batch.default_obs.clone(), sh.n, batch.default_dim, dev));
+        let policy = (tensor(t.policy_mean.clone(), sh.n, sh.a, dev), tensor(t.policy_std.clone(), sh.n, sh.a, dev));
+        let mask = tensor(batch.mask.clone(), sh.n, 1, dev);
+        let loss = distillation_loss(policy, (m0, s0.clone()), scheme.flipped(), mask, count);
+        out.loss = scalar(loss.clone().inner());
+        out.default_entropy = scalar((entropy(s0.inner()) * mask_plain.clone()).sum()) / count;
+        if !out.loss.is_finite() {
+            return Err(LearnError::NonFinite { loss: "default policy", value: out.loss, step: inp.step });
+        }
+        let gp = GradientsParams::from_grads(loss.backward(), d);
+        out.new_default = Some(opt.step(inp.config.lr_default, d.clone(), gp));
+    } else {
+        // Not trained (frozen, old-policy copy): diagnostics only, on the plain device.
+        // An untrained default equals its target (both are copied together and never
+        // stepped), so the target pass already holds π0 at t < K.
+        let Some((m0, s0)) = t.prior_now.clone() else {
+            return Err(LearnError::Config("a default policy without a target".into()));
+        };
+        let plain = inp.plain;
+        let policy =
+            (tensor(t.policy_mean.clone(), sh.n, sh.a, plain), tensor(t.policy_std.clone(), sh.n, sh.a, plain));
+        out.loss = scalar(distillation_loss(policy, (m0, s0.clone()), scheme.flipped(), mask_plain.clone(), count));
+        out.default_entropy = scalar((entropy(s0) * mask_plain.clone()).sum()) / count;
+    }
+    out.mean_kl = out.loss;
+    Ok(out)
+}
+
 impl Learner {
     /// Builds networks and optimisers for an environment. Loaded defaults are checked against
     /// the environment's layout first: a mismatch is an error listing the differences.
@@ -304,10 +406,30 @@ impl Learner {
         // 1. Targets, no gradients.
         let t = self.targets(batch, &shapes, alpha);
         let actor_noise = self.noise(shapes.n * shapes.a);
-        // 2–4. Three losses, all from the pre-update networks.
-        let (new_critic, critic_loss) = self.critic_step(batch, &shapes, &t)?;
-        let (new_policy, policy_loss) = self.actor_step(batch, &shapes, &t, actor_noise, alpha)?;
-        let distilled = self.default_step(batch, &shapes, &t)?;
+        // 2–4. Three losses, all from the pre-update networks, so independent of each other:
+        // each builds and differentiates its own autodiff graph on its own thread. Each result is
+        // deterministic whatever the scheduling, so runs stay bit-identical under any load.
+        let inputs = StepInputs {
+            batch,
+            sh: &shapes,
+            t: &t,
+            config: &self.config,
+            device: &self.device,
+            plain: &self.plain,
+            step: self.step,
+        };
+        let (critic, actor, distilled) = std::thread::scope(|scope| {
+            let critic = scope.spawn(|| critic_step(&inputs, &self.critic, &mut self.opt_critic));
+            let actor = scope.spawn(|| {
+                actor_step(&inputs, &self.policy, &mut self.opt_policy, &self.critic_target, actor_noise, alpha)
+            });
+            let distilled = default_step(&inputs, self.default.as_ref(), self.train_default, &mut self.opt_default);
+            (critic.join(), actor.join(), distilled)
+        });
+        let join = |what: &str| LearnError::Config(format!("the {what} step panicked"));
+        let (new_critic, critic_loss) = critic.map_err(|_| join("critic"))??;
+        let (new_policy, policy_loss) = actor.map_err(|_| join("actor"))??;
+        let distilled = distilled?;
         self.critic = new_critic;
         self.policy = new_policy;
         if let Some(d) = distilled.new_default {
@@ -389,90 +511,6 @@ impl Learner {
         let policy_entropy =
             scalar((entropy(tensor(policy_std.clone(), n, a, &plain)) * mask_plain.clone()).sum()) / sh.count;
         Targets { targets, q_target, policy_mean, policy_std, policy_entropy, prior_now, mask_plain }
-    }
-
-    /// Step 2, the critic: ½(Q^ret − Q_O(x_t, a_t))², masked mean. Returns the stepped critic and the loss.
-    fn critic_step(&mut self, batch: &Batch, sh: &Shapes, t: &Targets) -> Result<(Critic, f32), LearnError> {
-        let dev = self.device.clone();
-        let xa = tensor(batch.policy_obs.clone(), sh.n, batch.policy_dim, &dev);
-        let acts = tensor(batch.actions.clone(), sh.n, sh.a, &dev);
-        let mask = tensor(batch.mask.clone(), sh.n, 1, &dev);
-        let q = self.critic.forward(xa, acts);
-        let loss = critic_loss(q, tensor(t.targets.clone(), sh.n, 1, &dev), mask, sh.count);
-        let value = scalar(loss.clone().inner());
-        if !value.is_finite() {
-            return Err(LearnError::NonFinite { loss: "critic", value, step: self.step });
-        }
-        // Each loss is differentiated and applied before the next graph is built: burn frees
-        // autodiff graph nodes on `backward`, and a second loss whose graph was built before the
-        // first backward silently lost its gradients (a learned default then froze the actor).
-        let gp = GradientsParams::from_grads(loss.backward(), &self.critic);
-        Ok((self.opt_critic.step(self.config.lr_critic, self.critic.clone(), gp), value))
-    }
-
-    /// Step 3, the actor (SVG(0)): −Q_T(x, μ_O + σ_O·ε) + weight·penalty(π_O, π0_T), through the target
-    /// critic, which takes no gradient itself.
-    fn actor_step(
-        &mut self,
-        batch: &Batch,
-        sh: &Shapes,
-        t: &Targets,
-        noise: Vec<f32>,
-        alpha: f32,
-    ) -> Result<(GaussianPolicy, f32), LearnError> {
-        let (cfg, dev) = (&self.config, self.device.clone());
-        let scheme = cfg.regularization;
-        let xa = tensor(batch.policy_obs.clone(), sh.n, batch.policy_dim, &dev);
-        let mask = tensor(batch.mask.clone(), sh.n, 1, &dev);
-        let (m, s) = self.policy.forward(xa.clone());
-        let sample = m.clone() + s.clone() * tensor(noise, sh.n, sh.a, &dev);
-        let q_pi = self.critic_target.clone().no_grad().forward(xa, sample);
-        let prior = t.prior_now.as_ref().map(|(m0, s0)| (on_device(m0.clone(), &dev), on_device(s0.clone(), &dev)));
-        let weight = if scheme == Regularization::EntropyBonus { cfg.entropy_bonus } else { alpha };
-        let loss = actor_loss(q_pi, regularizer(scheme, m, s, prior), weight, mask, sh.count);
-        let value = scalar(loss.clone().inner());
-        if !value.is_finite() {
-            return Err(LearnError::NonFinite { loss: "policy", value, step: self.step });
-        }
-        let gp = GradientsParams::from_grads(loss.backward(), &self.policy);
-        Ok((self.opt_policy.step(cfg.lr_actor, self.policy.clone(), gp), value))
-    }
-
-    /// Step 4, the default policy: distil π_O into π0_O (trained defaults), or only measure the KL
-    /// (frozen defaults, the old-policy copy).
-    fn default_step(&mut self, batch: &Batch, sh: &Shapes, t: &Targets) -> Result<Distilled, LearnError> {
-        let mut out = Distilled { new_default: None, loss: 0.0, mean_kl: f32::NAN, default_entropy: f32::NAN };
-        let Some(d) = &self.default else { return Ok(out) };
-        let (scheme, count, mask_plain) = (self.config.regularization, sh.count, &t.mask_plain);
-        if self.train_default {
-            let dev = self.device.clone();
-            let (m0, s0) = d.forward(tensor(batch.default_obs.clone(), sh.n, batch.default_dim, &dev));
-            let policy =
-                (tensor(t.policy_mean.clone(), sh.n, sh.a, &dev), tensor(t.policy_std.clone(), sh.n, sh.a, &dev));
-            let mask = tensor(batch.mask.clone(), sh.n, 1, &dev);
-            let loss = distillation_loss(policy, (m0, s0.clone()), scheme.flipped(), mask, count);
-            out.loss = scalar(loss.clone().inner());
-            out.default_entropy = scalar((entropy(s0.inner()) * mask_plain.clone()).sum()) / count;
-            if !out.loss.is_finite() {
-                return Err(LearnError::NonFinite { loss: "default policy", value: out.loss, step: self.step });
-            }
-            let gp = GradientsParams::from_grads(loss.backward(), d);
-            out.new_default = Some(self.opt_default.step(self.config.lr_default, d.clone(), gp));
-        } else {
-            // Not trained (frozen, old-policy copy): diagnostics only, on the plain device.
-            // An untrained default equals its target (both are copied together and never
-            // stepped), so the target pass already holds π0 at t < K.
-            let Some((m0, s0)) = t.prior_now.clone() else {
-                return Err(LearnError::Config("a default policy without a target".into()));
-            };
-            let plain = self.plain.clone();
-            let policy =
-                (tensor(t.policy_mean.clone(), sh.n, sh.a, &plain), tensor(t.policy_std.clone(), sh.n, sh.a, &plain));
-            out.loss = scalar(distillation_loss(policy, (m0, s0.clone()), scheme.flipped(), mask_plain.clone(), count));
-            out.default_entropy = scalar((entropy(s0) * mask_plain.clone()).sum()) / count;
-        }
-        out.mean_kl = out.loss;
-        Ok(out)
     }
 
     /// Step 5: hard target copies every P_a (actor, critic) and P_d (default) learner steps; the
