@@ -4,6 +4,7 @@ use crate::commands::eval::{evaluate, run_task_spec};
 use crate::experiment::ExperimentSpec;
 use crate::flags::{DefaultArgs, ZooCommand};
 use anyhow::{Context, bail};
+use infoasym::defaults::{Registry, check_walker_definition, load_default, walker_hash};
 use infoasym_envs::{PhysicsEnv, TaskSpec};
 use infoasym_learn::LoadedDefault;
 use infoasym_learn::acting::Actor;
@@ -11,87 +12,10 @@ use infoasym_spec::Env;
 use infoasym_zoo::manifest::{
     ArchitectureRecord, Evaluation, Manifest, Normalization, Provenance, SCHEMA_VERSION, WeightsRecord, json_to_toml,
 };
-use infoasym_zoo::remote::{RemoteZoo, default_cache};
 use infoasym_zoo::store::{LoadedRelease, PublishOutcome};
-use infoasym_zoo::{LocalZoo, Reference, ZooIndex, sha256_hex};
+use infoasym_zoo::{LocalZoo, Reference, sha256_hex};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::time::Duration;
-
-/// A local folder or an HTTP registry.
-pub enum Registry {
-    /// A zoo folder.
-    Local(LocalZoo),
-    /// A remote registry.
-    Remote(RemoteZoo),
-}
-
-impl Registry {
-    /// `http(s)://...` is remote, anything else a folder.
-    pub fn open(spec: &str, cache: &Option<PathBuf>) -> anyhow::Result<Self> {
-        if spec.starts_with("http://") || spec.starts_with("https://") {
-            let cache = cache.clone().unwrap_or_else(default_cache);
-            Ok(Registry::Remote(RemoteZoo::new(spec, cache, Duration::from_secs(10))?))
-        } else {
-            Ok(Registry::Local(LocalZoo::open(spec)))
-        }
-    }
-
-    fn index(&self) -> anyhow::Result<ZooIndex> {
-        Ok(match self {
-            Registry::Local(z) => z.index()?,
-            Registry::Remote(z) => z.index()?,
-        })
-    }
-
-    /// Resolves and verifies a release.
-    pub fn load(&self, r: &Reference) -> anyhow::Result<LoadedRelease> {
-        Ok(match self {
-            Registry::Local(z) => z.load(r)?,
-            Registry::Remote(z) => z.pull(r)?,
-        })
-    }
-}
-
-/// sha256 of a walker definition's canonical text.
-pub fn walker_hash(def: &infoasym_envs::walkers::WalkerDef) -> String {
-    sha256_hex(def.fingerprint().as_bytes())
-}
-
-/// Checks a release against the task it will regularise: walker, walker definition, layout.
-fn check_fits(rel: &LoadedRelease, task: &TaskSpec) -> anyhow::Result<()> {
-    let env = PhysicsEnv::new(task)?;
-    let m = &rel.manifest;
-    let who = format!("{}@{}", m.name, m.version);
-    if m.walker.name != task.walker.name() {
-        bail!("{who} was trained on walker `{}`; this task uses `{}`", m.walker.name, task.walker.name());
-    }
-    check_walker_definition(rel, env.walker_def())?;
-    m.architecture.policy.layout.check_against(env.observation_spec()).map_err(|e| anyhow::anyhow!("{who}: {e}"))?;
-    Ok(())
-}
-
-/// A release is only meaningful on the walker physics it was trained on: the manifest's walker
-/// hash must be this build's.
-fn check_walker_definition(rel: &LoadedRelease, def: &infoasym_envs::walkers::WalkerDef) -> anyhow::Result<()> {
-    let m = &rel.manifest;
-    let here = walker_hash(def);
-    if m.walker.definition_sha256 != here {
-        bail!(
-            "{}@{} was trained on {} spec version {} (definition {}); this build's {} is spec version {} ({}): physics or layout changed — use a release trained on spec version {} (see `infoasym zoo list`) or retrain",
-            m.name,
-            m.version,
-            m.walker.name,
-            m.walker.spec_version,
-            m.walker.definition_sha256,
-            m.walker.name,
-            def.spec_version,
-            here,
-            def.spec_version
-        );
-    }
-    Ok(())
-}
 
 /// Resolves `--default` (or the experiment's `default`) to verified weights and a lock line.
 pub fn resolve_default(
@@ -111,16 +35,13 @@ pub fn resolve_default(
     if !matches!(exp.agent.default_mode, infoasym_learn::DefaultMode::Frozen | infoasym_learn::DefaultMode::Finetune) {
         bail!("--default {text} needs --default-mode frozen|finetune (or default_mode in the experiment)");
     }
-    let r = Reference::parse(&text)?;
-    let rel = Registry::open(registry, cache)?.load(&r)?;
-    check_fits(&rel, task)?;
+    let (rel, loaded) = load_default(registry, cache, &text, task)?;
     let lock = format!(
         "# resolved by infoasym train; the weights loaded into this run\n[[default]]\nreference = \"{text}\"\nrelease = \"{}@{}\"\nsha256 = \"{}\"\nregistry = \"{registry}\"\n",
         rel.release.name, rel.release.version, rel.release.sha256
     );
     exp.default = Some(text);
-    let source = format!("{}@{}", rel.release.name, rel.release.version);
-    Ok(Some((LoadedDefault { arch: rel.manifest.architecture.policy.clone(), weights: rel.weights, source }, lock)))
+    Ok(Some((loaded, lock)))
 }
 
 /// Runs a `zoo` subcommand.
