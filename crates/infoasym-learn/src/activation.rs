@@ -28,7 +28,11 @@ pub fn elu(x: Tensor<2>) -> Tensor<2> {
     // Plain slices, no branches: this loop vectorises.
     for ((&v, g), c) in values.iter().zip(&mut g).zip(&mut c) {
         let m = v.min(0.0);
-        let e = exp_nonpositive(m);
+        // Below −30, e^m (< 1e−13) cannot change the value (−1 to f32 precision) and as a
+        // gradient factor it only makes denormals: an upstream gradient of 1e−3 times e^−87 is
+        // a subnormal, and gemm on subnormals ran 6× slower (a fine-tuning run fell from 150 to
+        // 22 updates/s with 80 % of its time in the gemm microkernel). Saturated units pass 0.
+        let e = if m < -30.0 { 0.0 } else { exp_nonpositive(m) };
         *g = e;
         *c = (e - 1.0) - m * e;
     }
@@ -121,6 +125,15 @@ mod tests {
             assert!((plain[i] - y[i]).abs() <= 2e-7 * want.abs().max(1.0), "plain elu({x}) = {}", plain[i]);
             assert!((dy[i] - dwant).abs() <= 2e-7, "elu'({x}) = {}, want {dwant}", dy[i]);
         }
+    }
+
+    #[test]
+    fn saturated_units_pass_an_exact_zero_gradient_and_no_subnormal() {
+        let (y, dy) = values_and_gradients(&Device::flex().autodiff(), &[-31.0, -90.0, -1e6]);
+        assert!(y.iter().all(|&v| v == -1.0), "{y:?}");
+        assert!(dy.iter().all(|&d| d == 0.0), "{dy:?}");
+        let (_, dy) = values_and_gradients(&Device::flex().autodiff(), &[-29.0]);
+        assert!(dy[0].is_normal() && (dy[0] - (-29.0f32).exp()).abs() <= 1e-18);
     }
 
     #[test]
