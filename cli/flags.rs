@@ -135,6 +135,15 @@ pub enum DefaultModeArg {
     Finetune,
 }
 
+impl From<DefaultModeArg> for infoasym_learn::DefaultMode {
+    fn from(mode: DefaultModeArg) -> Self {
+        match mode {
+            DefaultModeArg::Frozen => infoasym_learn::DefaultMode::Frozen,
+            DefaultModeArg::Finetune => infoasym_learn::DefaultMode::Finetune,
+        }
+    }
+}
+
 /// `infoasym eval`
 #[derive(Debug, Args)]
 pub struct EvalArgs {

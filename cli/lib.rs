@@ -1,9 +1,28 @@
 //! infoasym: learned default policies with information asymmetry (Galashov et al., ICLR 2019).
 //!
-//! This facade re-exports the workspace crates; the `infoasym` binary (`cli/main.rs`) wires them.
-//! [`defaults`] loads a published default for a task with every compatibility check.
+//! The facade crate: it re-exports the workspace crates and holds the pipeline a user runs —
+//! the same functions the `infoasym` binary (`cli/main.rs`) calls, so the CLI is flags plus
+//! calls:
+//!
+//! | use | entry point |
+//! |---|---|
+//! | describe an experiment (task, agent, run, seeds, default) | [`experiment::ExperimentSpec`] |
+//! | train one seed of it, with overrides and a pretrained default | [`pipeline::TrainJob`] |
+//! | load a published default for a task, with every compatibility check | [`defaults::load_default`] |
+//! | evaluate a policy or a default (the one episode loop) | [`evaluation::evaluate`] |
+//! | publish a run's default: manifest, provenance, evaluation protocol | [`publish::manifest_for_run`] |
+//! | compare variants × seeds (learned vs transferred defaults) | [`comparison::ComparisonSpec`] |
+//!
+//! `examples/` has the design card's three uses as short programs: `pretrain_and_publish`,
+//! `transfer_a_default`, `compare_defaults`.
 
+pub mod comparison;
 pub mod defaults;
+pub mod evaluation;
+pub mod experiment;
+pub mod pipeline;
+pub mod provenance;
+pub mod publish;
 
 pub use infoasym_envs as envs;
 pub use infoasym_learn as learn;

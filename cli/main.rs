@@ -1,10 +1,8 @@
 //! The `infoasym` binary: parse flags, run the command, map errors to exit codes.
 
 mod commands;
-mod experiment;
 mod flags;
 mod plot;
-mod provenance;
 
 use clap::Parser;
 use std::process::ExitCode;

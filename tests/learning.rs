@@ -8,51 +8,29 @@
 
 #![allow(clippy::unwrap_used)]
 
-mod common;
-
-use common::mean_return;
 use infoasym::envs::{PhysicsEnv, TaskSpec};
-use infoasym::learn::trainer::{TrainRequest, load_run, train};
-use infoasym::learn::{AgentConfig, RunConfig};
+use infoasym::evaluation::{evaluate, evaluate_random};
+use infoasym::learn::trainer::load_run;
+use infoasym::pipeline::TrainJob;
 use infoasym::spec::Env;
-use rand::{Rng, SeedableRng};
-use serde::Deserialize;
-
-#[derive(Deserialize)]
-struct Experiment {
-    agent: AgentConfig,
-    run: RunConfig,
-}
 
 #[test]
 fn kl_regularised_learner_beats_random_on_the_jumping_ball() {
     let root = env!("CARGO_MANIFEST_DIR");
-    let exp: Experiment =
-        toml::from_str(&std::fs::read_to_string(format!("{root}/tasks/experiments/ball_shaped_small.toml")).unwrap())
-            .unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    // Exactly what `infoasym train tasks/experiments/ball_shaped_small.toml --seed 0` runs.
+    let job = TrainJob {
+        out: Some(dir.path().to_path_buf()),
+        seed: Some(0),
+        registry: format!("{root}/zoo"),
+        ..TrainJob::new(format!("{root}/tasks/experiments/ball_shaped_small.toml"))
+    };
+    job.prepare().unwrap().train(None).unwrap();
     let spec =
         TaskSpec::load(std::path::Path::new(&format!("{root}/tasks/jumping_ball/go_to_target_small.toml"))).unwrap();
-    let mut run = exp.run.clone();
-    run.seed = 0;
-    let dir = tempfile::tempdir().unwrap();
-    let envs = (0..run.actors).map(|_| PhysicsEnv::new(&spec).unwrap()).collect();
-    train(TrainRequest {
-        agent: exp.agent,
-        run,
-        envs,
-        out: dir.path().to_path_buf(),
-        resume: false,
-        loaded_default: None,
-        provenance: serde_json::json!({}),
-        stop_after_rounds: None,
-        on_round: None,
-    })
-    .unwrap();
     let probe = PhysicsEnv::new(&spec).unwrap();
     let (_, policy, _) = load_run(dir.path(), probe.observation_spec()).unwrap();
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-    let trained = mean_return(&spec, 10, 1000, |o| policy.act(&[o], &mut rng, true).unwrap().remove(0).action);
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
-    let random = mean_return(&spec, 10, 1000, |_| (0..3).map(|_| rng.random_range(-1.0..1.0)).collect());
+    let trained = evaluate(&spec, &policy, None, 10, 1000, None).unwrap().mean_return;
+    let random = evaluate_random(&spec, probe.action_spec().dim(), 10, 1000).unwrap().mean_return;
     assert!(trained > 2.0 * random && trained > random + 15.0, "trained {trained} vs random {random}");
 }

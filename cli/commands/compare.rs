@@ -3,173 +3,33 @@
 //! threshold, final return mean ± sd, success rate), return-vs-transitions plots (PNG and SVG,
 //! mean ± sd bands over seeds) and a markdown summary.
 
-use crate::experiment::ExperimentSpec;
-use crate::flags::{CompareArgs, DefaultArgs, DefaultModeArg, TrainArgs};
+use crate::flags::CompareArgs;
 use crate::plot::{self, Series};
 use anyhow::{Context, bail};
-use infoasym_learn::metrics::{MetricsLog, MetricsRow};
-use serde::Deserialize;
+use infoasym::comparison::{ComparisonSpec, VariantSummary, mean_sd, summarise};
+use infoasym::pipeline::TrainJob;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-/// A comparison file.
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct Comparison {
-    /// Base experiment, relative to this file.
-    experiment: PathBuf,
-    /// Task file overriding the experiment's (relative to this file), e.g. the transfer target.
-    #[serde(default)]
-    task: Option<PathBuf>,
-    /// Seeds.
-    seeds: Vec<u64>,
-    /// Return threshold for "steps to threshold".
-    threshold: f32,
-    /// Rounds averaged for the final return.
-    #[serde(default = "default_final_rounds")]
-    final_rounds: usize,
-    /// Variants.
-    #[serde(rename = "variant")]
-    variants: Vec<Variant>,
-}
-
-fn default_final_rounds() -> usize {
-    5
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct Variant {
-    name: String,
-    #[serde(default)]
-    regularization: Option<infoasym_learn::Regularization>,
-    #[serde(default)]
-    default: Option<String>,
-    #[serde(default)]
-    default_mode: Option<String>,
-}
-
-struct Summary {
-    name: String,
-    final_mean: f32,
-    final_sd: f32,
-    success: f32,
-    steps_to_threshold: Vec<Option<u64>>,
-    curves: Vec<Vec<MetricsRow>>,
-}
-
-fn mean_sd(v: &[f32]) -> (f32, f32) {
-    let n = v.len().max(1) as f32;
-    let m = v.iter().sum::<f32>() / n;
-    let var = v.iter().map(|x| (x - m).powi(2)).sum::<f32>() / (n - 1.0).max(1.0);
-    (m, var.sqrt())
-}
-
 /// Runs `compare`.
 pub fn run(args: CompareArgs) -> anyhow::Result<ExitCode> {
-    let text = std::fs::read_to_string(&args.spec).with_context(|| format!("reading {}", args.spec.display()))?;
-    let cmp: Comparison =
-        toml::from_str(&text).with_context(|| format!("malformed comparison file {}", args.spec.display()))?;
-    if cmp.seeds.is_empty() || cmp.variants.is_empty() {
-        bail!("{}: `seeds` and `variant` must not be empty", args.spec.display());
-    }
-    let base = args.spec.parent().unwrap_or(Path::new("."));
-    let mut exp = ExperimentSpec::load(&base.join(&cmp.experiment))?.experiment;
-    if let Some(task) = &cmp.task {
-        exp.task = std::fs::canonicalize(base.join(task)).with_context(|| format!("task file {}", task.display()))?;
-    } else {
-        exp.task =
-            std::fs::canonicalize(base.join(&cmp.experiment).parent().unwrap_or(Path::new(".")).join(&exp.task))?;
-    }
+    let cmp = ComparisonSpec::load(&args.spec)?;
     let out = args.out.clone().unwrap_or_else(|| {
         PathBuf::from("runs").join(args.spec.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default())
     });
-    std::fs::create_dir_all(&out)?;
     // Pass 1: every unfinished run, trained in this process or in `--jobs` child processes.
-    let mut pending = Vec::new();
-    for v in &cmp.variants {
-        let mut e = exp.clone();
-        if let Some(r) = v.regularization {
-            e.agent.regularization = r;
-        }
-        e.default = v.default.clone();
-        let spec_path = out.join(format!("{}.toml", v.name));
-        std::fs::write(&spec_path, toml::to_string(&e)?)?;
-        let mode = match v.default_mode.as_deref() {
-            None => None,
-            Some("frozen") => Some(DefaultModeArg::Frozen),
-            Some("finetune") => Some(DefaultModeArg::Finetune),
-            Some(other) => bail!("variant {}: default_mode must be frozen or finetune, got {other}", v.name),
-        };
-        for &seed in &cmp.seeds {
-            let dir = out.join(format!("{}-seed{seed}", v.name));
-            let done = infoasym_learn::trainer::read_run_info(&dir).map(|i| i.finished).unwrap_or(false);
-            if !done {
-                pending.push(TrainArgs {
-                    experiment: spec_path.clone(),
-                    out: Some(dir.clone()),
-                    seed: Some(seed),
-                    steps: args.steps,
-                    actors: None,
-                    resume: dir.join("checkpoint.bin").exists(),
-                    default: DefaultArgs { reference: v.default.clone(), mode },
-                    registry: args.registry.clone(),
-                    cache: None,
-                });
-            }
-        }
-    }
+    let pending = cmp.plan(&out, args.steps, &args.registry)?;
     if args.jobs <= 1 {
-        for run in pending {
-            println!("== {}", run.out.as_deref().unwrap_or(Path::new("?")).display());
-            crate::commands::train::run(run)?;
+        for job in pending {
+            println!("== {}", job.out.as_deref().unwrap_or(Path::new("?")).display());
+            crate::commands::train::train_job(job)?;
         }
     } else {
         train_in_processes(pending, args.jobs)?;
     }
     // Pass 2: the report.
-    let mut summaries = Vec::new();
-    for v in &cmp.variants {
-        let mut curves = Vec::new();
-        for &seed in &cmp.seeds {
-            curves.push(MetricsLog::read(&out.join(format!("{}-seed{seed}", v.name)))?);
-        }
-        let finals: Vec<f32> = curves
-            .iter()
-            .map(|c| {
-                let tail = &c[c.len().saturating_sub(cmp.final_rounds)..];
-                tail.iter().map(|r| r.episode_return).sum::<f32>() / tail.len().max(1) as f32
-            })
-            .collect();
-        let success: Vec<f32> = curves
-            .iter()
-            .map(|c| {
-                let tail = &c[c.len().saturating_sub(cmp.final_rounds)..];
-                tail.iter().map(|r| r.success_rate).sum::<f32>() / tail.len().max(1) as f32
-            })
-            .collect();
-        let steps_to_threshold = curves
-            .iter()
-            .map(|c| {
-                // First round whose 3-round moving average reaches the threshold.
-                (2..c.len())
-                    .find(|&i| {
-                        (c[i].episode_return + c[i - 1].episode_return + c[i - 2].episode_return) / 3.0 >= cmp.threshold
-                    })
-                    .map(|i| c[i].transitions_processed)
-            })
-            .collect();
-        let (final_mean, final_sd) = mean_sd(&finals);
-        summaries.push(Summary {
-            name: v.name.clone(),
-            final_mean,
-            final_sd,
-            success: mean_sd(&success).0,
-            steps_to_threshold,
-            curves,
-        });
-    }
+    let summaries = summarise(&cmp, &out)?;
     report(&out, &cmp, &summaries)?;
     Ok(ExitCode::SUCCESS)
 }
@@ -177,7 +37,7 @@ pub fn run(args: CompareArgs) -> anyhow::Result<ExitCode> {
 /// Trains `runs` as `infoasym train` child processes, `jobs` at a time, each logging to
 /// `<run folder>.log`. A run that fails stops the comparison once the others have finished
 /// (their checkpoints make a rerun resume them).
-fn train_in_processes(runs: Vec<TrainArgs>, jobs: usize) -> anyhow::Result<()> {
+fn train_in_processes(runs: Vec<TrainJob>, jobs: usize) -> anyhow::Result<()> {
     let exe = std::env::current_exe().context("locating the infoasym binary")?;
     let mut queue = runs.into_iter();
     let mut running: Vec<(PathBuf, std::process::Child)> = Vec::new();
@@ -198,15 +58,6 @@ fn train_in_processes(runs: Vec<TrainArgs>, jobs: usize) -> anyhow::Result<()> {
             }
             if run.resume {
                 cmd.arg("--resume");
-            }
-            if let Some(reference) = &run.default.reference {
-                cmd.arg("--default").arg(reference);
-            }
-            if let Some(mode) = run.default.mode {
-                cmd.arg("--default-mode").arg(match mode {
-                    DefaultModeArg::Frozen => "frozen",
-                    DefaultModeArg::Finetune => "finetune",
-                });
             }
             println!("== {} (log {})", dir.display(), log_path.display());
             let child = cmd
@@ -236,7 +87,7 @@ fn train_in_processes(runs: Vec<TrainArgs>, jobs: usize) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn report(out: &Path, cmp: &Comparison, summaries: &[Summary]) -> anyhow::Result<()> {
+fn report(out: &Path, cmp: &ComparisonSpec, summaries: &[VariantSummary]) -> anyhow::Result<()> {
     let mut md = String::new();
     writeln!(
         md,

@@ -4,140 +4,14 @@
 use crate::flags::EvalArgs;
 use crate::plot::{self, Series};
 use anyhow::Context;
-use infoasym_envs::{PhysicsEnv, TaskSpec};
-use infoasym_learn::acting::Actor;
-use infoasym_learn::distributions::kl_slice;
+use infoasym::evaluation::{StepRecord, evaluate, run_task_spec};
+use infoasym_envs::PhysicsEnv;
 use infoasym_learn::metrics::MetricsLog;
 use infoasym_learn::trainer::load_run;
 use infoasym_spec::Env;
-use serde::Serialize;
 use std::io::Write;
 use std::path::Path;
 use std::process::ExitCode;
-
-/// Evaluation protocol and result.
-#[derive(Debug, Clone, Serialize, serde::Deserialize, PartialEq)]
-pub struct EvalReport {
-    /// Episodes.
-    pub episodes: usize,
-    /// Base seed of the evaluation episodes.
-    pub seed: u64,
-    /// Mean return.
-    pub mean_return: f32,
-    /// Success rate.
-    pub success_rate: f32,
-    /// Per-episode returns.
-    pub returns: Vec<f32>,
-    /// Mean horizontal path length of the walker's root per episode, metres (does it walk?).
-    #[serde(default)]
-    pub mean_distance: f32,
-    /// Mean horizontal displacement of the box from its spawn to the episode's end, metres, on
-    /// tasks with a box (does it move the box?).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub mean_box_displacement: Option<f32>,
-}
-
-/// Evaluates `policy` (mean actions) on `spec`, recording steps when asked. `default` gives the
-/// per-step KL[π‖π0].
-pub fn evaluate(
-    spec: &TaskSpec,
-    policy: &Actor,
-    default: Option<&Actor>,
-    episodes: usize,
-    seed: u64,
-    record: Option<&mut Vec<Rec>>,
-) -> anyhow::Result<EvalReport> {
-    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(seed);
-    let act = |obs: &[f32]| -> anyhow::Result<(Vec<f32>, f32)> {
-        let acted = policy.act(&[obs], &mut rng, true)?.remove(0);
-        let kl = match default {
-            Some(d) => {
-                let (m0, s0) = d.distribution(&[obs])?;
-                kl_slice(&acted.mean, &acted.std, &m0[0], &s0[0])
-            }
-            None => f32::NAN,
-        };
-        Ok((acted.action, kl))
-    };
-    run_episodes(spec, episodes, seed, act, record)
-}
-
-/// The same protocol with uniformly random actions in [-1, 1] (the baseline that "does the
-/// default do something?" is measured against).
-pub fn evaluate_random(spec: &TaskSpec, action_dim: usize, episodes: usize, seed: u64) -> anyhow::Result<EvalReport> {
-    use rand::Rng;
-    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(seed ^ 0xA11CE);
-    let act = |_: &[f32]| Ok(((0..action_dim).map(|_| rng.random_range(-1.0f32..=1.0)).collect(), f32::NAN));
-    run_episodes(spec, episodes, seed, act, None)
-}
-
-/// The one episode loop of `eval`, `zoo verify --eval`, `zoo behaviour` and publishing:
-/// `act(observation) -> (action, KL[π‖π0])`.
-fn run_episodes(
-    spec: &TaskSpec,
-    episodes: usize,
-    seed: u64,
-    mut act: impl FnMut(&[f32]) -> anyhow::Result<(Vec<f32>, f32)>,
-    mut record: Option<&mut Vec<Rec>>,
-) -> anyhow::Result<EvalReport> {
-    let mut env = PhysicsEnv::new(spec)?;
-    let (mut returns, mut successes) = (Vec::new(), 0usize);
-    let (mut distance, mut box_moved) = (0.0f32, None::<f32>);
-    let xy = |a: [f32; 3], b: [f32; 3]| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
-    for ep in 0..episodes {
-        let mut obs = env.reset(infoasym_envs::vec_env::episode_seed(seed, 0, ep as u64));
-        let (box_start, mut at) = (env.box_position(), env.position());
-        let (mut ret, mut success, mut t) = (0.0f32, false, 0usize);
-        loop {
-            let (action, kl) = act(&obs)?;
-            let r = env.step(&action)?;
-            ret += r.reward;
-            success |= r.success;
-            distance += xy(env.position(), at);
-            at = env.position();
-            if let Some(rec) = record.as_deref_mut() {
-                let targets = env.targets().iter().map(|p| [p.x, p.y, p.z]).collect();
-                rec.push(Rec {
-                    episode: ep,
-                    step: t,
-                    position: env.position(),
-                    reward: r.reward,
-                    kl,
-                    targets,
-                    box_position: env.box_position(),
-                });
-            }
-            t += 1;
-            obs = r.obs;
-            if r.end.is_end() {
-                break;
-            }
-        }
-        if let (Some(start), Some(end)) = (box_start, env.box_position()) {
-            *box_moved.get_or_insert(0.0) += xy(end, start);
-        }
-        returns.push(ret);
-        successes += usize::from(success);
-    }
-    let n = episodes.max(1) as f32;
-    Ok(EvalReport {
-        episodes,
-        seed,
-        mean_return: returns.iter().sum::<f32>() / n,
-        success_rate: successes as f32 / n,
-        returns,
-        mean_distance: distance / n,
-        mean_box_displacement: box_moved.map(|d| d / n),
-    })
-}
-
-/// The task spec embedded in a run's provenance.
-pub fn run_task_spec(info: &infoasym_learn::trainer::RunInfo) -> anyhow::Result<TaskSpec> {
-    let v = info.provenance.get("task_spec").context("run.json has no embedded task_spec")?;
-    let spec: TaskSpec = serde_json::from_value(v.clone()).context("decoding the embedded task spec")?;
-    spec.validate(None)?;
-    Ok(spec)
-}
 
 /// Runs `eval`.
 pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
@@ -164,27 +38,9 @@ pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// One recorded step.
-pub struct Rec {
-    /// Episode index.
-    pub episode: usize,
-    /// Control step within the episode.
-    pub step: usize,
-    /// Walker root position.
-    pub position: [f32; 3],
-    /// Reward of the step.
-    pub reward: f32,
-    /// KL[π‖π0] at the step's observation (NaN without a default).
-    pub kl: f32,
-    /// Target positions.
-    pub targets: Vec<[f32; 3]>,
-    /// Box position, on tasks with a box.
-    pub box_position: Option<[f32; 3]>,
-}
-
 /// Trajectory of the first episode (with its targets) and KL[π‖π0] over time (Figure 4).
-fn plot_record(path: &Path, rec: &[Rec]) -> anyhow::Result<()> {
-    let first: Vec<&Rec> = rec.iter().filter(|r| r.episode == 0).collect();
+fn plot_record(path: &Path, rec: &[StepRecord]) -> anyhow::Result<()> {
+    let first: Vec<&StepRecord> = rec.iter().filter(|r| r.episode == 0).collect();
     let mut lines = vec![Series {
         label: "walker (x, y)".into(),
         points: first.iter().map(|r| (r.position[0] as f64, r.position[1] as f64)).collect(),

@@ -1,44 +1,38 @@
 //! `infoasym train <experiment.toml>`: train one seed of an experiment, with a progress bar.
 
-use crate::experiment::ExperimentSpec;
 use crate::flags::TrainArgs;
-use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
-use infoasym_envs::PhysicsEnv;
+use infoasym::pipeline::TrainJob;
 use infoasym_learn::metrics::MetricsRow;
-use infoasym_learn::trainer::{TrainRequest, train};
 use std::process::ExitCode;
+
+impl From<TrainArgs> for TrainJob {
+    fn from(args: TrainArgs) -> Self {
+        TrainJob {
+            experiment: args.experiment,
+            out: args.out,
+            seed: args.seed,
+            steps: args.steps,
+            actors: args.actors,
+            resume: args.resume,
+            default: args.default.reference,
+            default_mode: args.default.mode.map(Into::into),
+            registry: args.registry,
+            cache: args.cache,
+        }
+    }
+}
 
 /// Runs `train`.
 pub fn run(args: TrainArgs) -> anyhow::Result<ExitCode> {
-    let mut resolved = ExperimentSpec::load(&args.experiment)?;
-    let exp = &mut resolved.experiment;
-    if let Some(s) = args.seed {
-        exp.run.seed = s;
-    } else {
-        exp.run.seed = exp.seeds[0];
-    }
-    if let Some(n) = args.steps {
-        exp.run.total_env_steps = n;
-    }
-    if let Some(n) = args.actors {
-        exp.run.actors = n;
-    }
-    exp.validate()
-        .map_err(|e| anyhow::anyhow!("experiment {} with the flags given: {e}", args.experiment.display()))?;
-    let loaded =
-        crate::commands::zoo::resolve_default(&args.default, exp, &args.registry, &args.cache, &resolved.task_spec)?;
-    let out = args.out.clone().unwrap_or_else(|| {
-        let stem = args.experiment.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-        std::path::PathBuf::from("runs").join(format!("{stem}-seed{}", exp.run.seed))
-    });
-    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
-    if let Some((_, lock)) = &loaded {
-        std::fs::write(out.join("default.lock"), lock).with_context(|| "writing default.lock")?;
-    }
-    let envs =
-        (0..exp.run.actors.max(1)).map(|_| PhysicsEnv::new(&resolved.task_spec)).collect::<Result<Vec<_>, _>>()?;
-    let total = exp.run.total_env_steps;
+    train_job(args.into())
+}
+
+/// Trains one job with a progress bar and writes the run's curve plot.
+pub fn train_job(job: TrainJob) -> anyhow::Result<ExitCode> {
+    let prepared = job.prepare()?;
+    let out = prepared.out.clone();
+    let total = prepared.resolved.experiment.run.total_env_steps;
     let bar = ProgressBar::new(total);
     bar.set_style(
         ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} env steps  {msg}")
@@ -51,20 +45,13 @@ pub fn run(args: TrainArgs) -> anyhow::Result<ExitCode> {
             row.episode_return, row.success_rate, row.mean_kl, row.learner_steps
         ));
     };
-    let (agent, run) = (exp.agent.clone(), exp.run.clone());
-    let provenance = crate::provenance::record(&resolved, loaded.as_ref().map(|(_, l)| l.as_str()));
-    println!("training {} (seed {}) into {}", resolved.source, run.seed, out.display());
-    let info = train(TrainRequest {
-        agent,
-        run,
-        envs,
-        out: out.clone(),
-        resume: args.resume,
-        loaded_default: loaded.map(|(d, _)| d),
-        provenance,
-        stop_after_rounds: None,
-        on_round: Some(&mut on_round),
-    })?;
+    println!(
+        "training {} (seed {}) into {}",
+        prepared.resolved.source,
+        prepared.resolved.experiment.run.seed,
+        out.display()
+    );
+    let info = prepared.train(Some(&mut on_round))?;
     bar.finish();
     crate::commands::eval::plot_curves(&out)?;
     if let Some(m) = &info.last_metrics {

@@ -1,48 +1,18 @@
 //! `infoasym zoo ...` and the `--default` resolution used by `train`.
 
-use crate::commands::eval::{evaluate, run_task_spec};
-use crate::experiment::ExperimentSpec;
-use crate::flags::{DefaultArgs, ZooCommand};
+use crate::flags::ZooCommand;
 use anyhow::{Context, bail};
-use infoasym::defaults::{Registry, check_walker_definition, load_default, walker_hash};
+use infoasym::defaults::{Registry, check_walker_definition};
+use infoasym::evaluation::{evaluate, evaluate_random};
+use infoasym::publish::{ReleaseRequest, manifest_for_run};
 use infoasym_envs::{PhysicsEnv, TaskSpec};
-use infoasym_learn::LoadedDefault;
 use infoasym_learn::acting::Actor;
 use infoasym_spec::Env;
-use infoasym_zoo::manifest::{
-    ArchitectureRecord, Evaluation, Manifest, Normalization, Provenance, SCHEMA_VERSION, WeightsRecord, json_to_toml,
-};
+use infoasym_zoo::manifest::Manifest;
 use infoasym_zoo::store::{LoadedRelease, PublishOutcome};
-use infoasym_zoo::{LocalZoo, Reference, sha256_hex};
-use std::path::{Path, PathBuf};
+use infoasym_zoo::{LocalZoo, Reference};
+use std::path::PathBuf;
 use std::process::ExitCode;
-
-/// Resolves `--default` (or the experiment's `default`) to verified weights and a lock line.
-pub fn resolve_default(
-    args: &DefaultArgs,
-    exp: &mut ExperimentSpec,
-    registry: &str,
-    cache: &Option<PathBuf>,
-    task: &TaskSpec,
-) -> anyhow::Result<Option<(LoadedDefault, String)>> {
-    if let Some(mode) = args.mode {
-        exp.agent.default_mode = match mode {
-            crate::flags::DefaultModeArg::Frozen => infoasym_learn::DefaultMode::Frozen,
-            crate::flags::DefaultModeArg::Finetune => infoasym_learn::DefaultMode::Finetune,
-        };
-    }
-    let Some(text) = args.reference.clone().or_else(|| exp.default.clone()) else { return Ok(None) };
-    if !matches!(exp.agent.default_mode, infoasym_learn::DefaultMode::Frozen | infoasym_learn::DefaultMode::Finetune) {
-        bail!("--default {text} needs --default-mode frozen|finetune (or default_mode in the experiment)");
-    }
-    let (rel, loaded) = load_default(registry, cache, &text, task)?;
-    let lock = format!(
-        "# resolved by infoasym train; the weights loaded into this run\n[[default]]\nreference = \"{text}\"\nrelease = \"{}@{}\"\nsha256 = \"{}\"\nregistry = \"{registry}\"\n",
-        rel.release.name, rel.release.version, rel.release.sha256
-    );
-    exp.default = Some(text);
-    Ok(Some((loaded, lock)))
-}
 
 /// Runs a `zoo` subcommand.
 pub fn run(cmd: ZooCommand) -> anyhow::Result<ExitCode> {
@@ -100,7 +70,7 @@ fn behaviour(
     let actor = default_actor(&rel, &task)?;
     let alone = evaluate(&task, &actor, None, episodes, seed, None)?;
     let action_dim = rel.manifest.architecture.policy.action_dim;
-    let random = crate::commands::eval::evaluate_random(&task, action_dim, episodes, seed)?;
+    let random = evaluate_random(&task, action_dim, episodes, seed)?;
     let name = format!("{}@{}", rel.release.name, rel.release.version);
     for (policy, rep) in [(name.as_str(), &alone), ("random", &random)] {
         println!(
@@ -207,79 +177,14 @@ fn verify(
     Ok(ExitCode::SUCCESS)
 }
 
-/// Builds the manifest for a finished run's default policy, running its evaluation protocol.
-pub fn manifest_for_run(
-    run_dir: &Path,
-    name: &str,
-    version: &str,
-    description: &str,
-    episodes: usize,
-) -> anyhow::Result<(Manifest, Vec<u8>)> {
-    let info = infoasym_learn::trainer::read_run_info(run_dir)?;
-    let arch =
-        info.default_arch.clone().context("this run has no default policy to publish (entropy schemes train none)")?;
-    let weights = std::fs::read(run_dir.join("default.safetensors"))
-        .with_context(|| format!("reading {}/default.safetensors", run_dir.display()))?;
-    let task = run_task_spec(&info)?;
-    let env = PhysicsEnv::new(&task)?;
-    let plain = burn_device();
-    let net = infoasym_learn::weights::load_policy(&arch, &weights, &plain)?;
-    let actor = Actor::new(net, arch.layout.check_against(env.observation_spec())?, plain);
-    let seed = 1000;
-    let rep = evaluate(&task, &actor, None, episodes, seed, None)?;
-    let prov = &info.provenance;
-    let get_str = |k: &str| prov.get(k).and_then(|v| v.as_str()).unwrap_or("unknown").to_string();
-    let table = |v: Option<&serde_json::Value>| match v.and_then(json_to_toml) {
-        Some(toml::Value::Table(t)) => t,
-        _ => toml::Table::new(),
-    };
-    let def = env.walker_def();
-    let manifest = Manifest {
-        schema_version: SCHEMA_VERSION,
-        name: name.into(),
-        version: infoasym_zoo::reference::parse_version(version)?,
-        description: description.into(),
-        walker: infoasym_zoo::manifest::WalkerRecord {
-            name: def.name.into(),
-            spec_version: def.spec_version,
-            definition_sha256: walker_hash(def),
-        },
-        architecture: ArchitectureRecord::new(arch),
-        normalization: Normalization { kind: "none".into(), shift: vec![], scale: vec![] },
-        source_task: table(prov.get("task_spec")),
-        provenance: Provenance {
-            experiment: table(prov.get("experiment")),
-            seed: info.run.seed,
-            learner_steps: info.learner_steps,
-            env_steps: info.env_steps,
-            git_commit: get_str("git_commit"),
-            git_dirty: prov.get("git_dirty").and_then(|v| v.as_bool()).unwrap_or(true),
-            crate_versions: [("infoasym", env!("CARGO_PKG_VERSION")), ("burn", "0.22.1"), ("rapier3d", "0.36.1")]
-                .iter()
-                .map(|(a, b)| (a.to_string(), b.to_string()))
-                .collect(),
-            date: get_str("commit_date"),
-        },
-        evaluation: Evaluation {
-            protocol: "default policy acting alone, mean actions, on the source task; episode seeds from `seed`".into(),
-            episodes,
-            seed,
-            mean_return: rep.mean_return,
-            success_rate: rep.success_rate,
-            tolerance: (0.05 * rep.mean_return.abs()).max(0.5),
-        },
-        weights: WeightsRecord {
-            file: "weights.safetensors".into(),
-            bytes: weights.len() as u64,
-            sha256: sha256_hex(&weights),
-        },
-    };
-    Ok((manifest, weights))
-}
-
 fn publish(args: crate::flags::PublishArgs) -> anyhow::Result<ExitCode> {
-    let (manifest, weights) =
-        manifest_for_run(&args.run_dir, &args.name, &args.version, &args.description, args.eval_episodes)?;
+    let request = ReleaseRequest {
+        name: &args.name,
+        version: &args.version,
+        description: &args.description,
+        evaluation_episodes: args.eval_episodes,
+    };
+    let (manifest, weights) = manifest_for_run(&args.run_dir, &request)?;
     let outcome = match Registry::open(&args.to, &args.cache)? {
         Registry::Local(z) => z.publish(&manifest, &weights)?,
         Registry::Remote(z) => z.publish(&manifest, &weights)?,
