@@ -3,7 +3,7 @@
 use crate::EnvError;
 use crate::arenas::Arena;
 use crate::task_spec::{ResolvedTiming, TaskSpec};
-use crate::tasks::{self, StepContext, Task};
+use crate::tasks::{self, ObsField, StepContext, Task, observation};
 use crate::walkers::{self, Walker, WalkerDef, articulated::proprio_fields};
 use crate::world::{PhysicsSettings, World};
 use infoasym_spec::{ActionSpec, Env, EpisodeEnd, ObsGroup, ObservationSpec, SpecError, StepResult};
@@ -39,11 +39,11 @@ impl PhysicsEnv {
         let arena = task.arena();
         let mut groups = vec![
             (ObsGroup::Proprio, proprio_fields(&def)),
-            (ObsGroup::Task, task.task_fields()),
-            (ObsGroup::Global, vec![("position".into(), 3), ("orientation".into(), 4)]),
+            (ObsGroup::Task, observation::layout(&task.task_group())),
+            (ObsGroup::Global, observation::layout(&global_group())),
         ];
-        if let Some(fields) = task.box_fields() {
-            groups.push((ObsGroup::Box, fields));
+        if let Some(fields) = task.box_group() {
+            groups.push((ObsGroup::Box, observation::layout(&fields)));
         }
         let obs_spec = ObservationSpec::from_groups(groups);
         let action_spec = ActionSpec { names: def.actuators.iter().map(|a| a.name.to_string()).collect() };
@@ -139,21 +139,31 @@ impl PhysicsEnv {
         self.last_obs.clone()
     }
 
+    /// The observation in the canonical group order (proprio, task, box, global). Every group's
+    /// width is checked against the layout in release builds as well: a mismatch is a bug in a
+    /// walker's or task's declaration, caught when the environment is built (it observes once).
     fn observe(&mut self) -> Vec<f32> {
         let mut out = Vec::with_capacity(self.obs_spec.dim());
         self.walker.proprio(&self.world, self.timing.control_dt, &mut out);
+        let proprio = self.obs_spec.group(ObsGroup::Proprio).map_or(0, |g| g.dim);
+        assert!(
+            out.len() == proprio,
+            "walker {}: proprio declares {proprio} values (proprio_fields) but wrote {}",
+            self.def.name,
+            out.len()
+        );
         let ctx = StepContext {
             world: &self.world,
             walker: &self.walker,
             time: self.steps as f32 * self.timing.control_dt,
             time_limit: self.timing.max_steps as f32 * self.timing.control_dt,
         };
-        self.task.task_obs(&ctx, &mut out);
-        self.task.box_obs(&ctx, &mut out);
-        let frame = self.walker.frame_pose(&self.world);
-        let (t, q) = (frame.translation, frame.rotation);
-        out.extend_from_slice(&[t.x, t.y, t.z, q.x, q.y, q.z, q.w]);
-        debug_assert_eq!(out.len(), self.obs_spec.dim());
+        observation::write_group("task", &self.task.task_group(), &ctx, &mut out);
+        if let Some(fields) = self.task.box_group() {
+            observation::write_group("box", &fields, &ctx, &mut out);
+        }
+        observation::write_group("global", &global_group(), &ctx, &mut out);
+        assert_eq!(out.len(), self.obs_spec.dim(), "observation width against its layout {}", self.obs_spec.describe());
         out
     }
 
@@ -229,4 +239,19 @@ impl Env for PhysicsEnv {
         let p = self.walker.position(&self.world);
         [p.x, p.y, p.z]
     }
+}
+
+/// The `global` group: the walker frame's world position and orientation quaternion (x, y, z, w).
+/// Never read by a network unless an information set names it; plots and tests use it.
+fn global_group() -> Vec<ObsField<'static>> {
+    vec![
+        ObsField::new("position", 3, |ctx, out| {
+            let t = ctx.frame().translation;
+            out.extend_from_slice(&[t.x, t.y, t.z]);
+        }),
+        ObsField::new("orientation", 4, |ctx, out| {
+            let q = ctx.frame().rotation;
+            out.extend_from_slice(&[q.x, q.y, q.z, q.w]);
+        }),
+    ]
 }

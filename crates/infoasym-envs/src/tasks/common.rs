@@ -1,5 +1,6 @@
 //! Helpers shared by the tasks: egocentric positions, one-hot commands, box observations.
 
+use super::ObsField;
 use crate::props::PushBox;
 use crate::walkers::Walker;
 use crate::world::World;
@@ -54,20 +55,25 @@ pub fn push_one_hot(index: usize, n: usize, out: &mut Vec<f32>) {
     out.extend((0..n).map(|i| if i == index { 1.0 } else { 0.0 }));
 }
 
-/// Appends the `box` group: egocentric position (3) and the box's x and y axes (6).
-pub fn push_box_obs(frame: &Pose, world: &World, b: &PushBox, out: &mut Vec<f32>) {
-    let pose = b.pose(world);
-    push_egocentric(frame, &[pose.translation], out);
-    let inv = frame.rotation.inverse();
-    for axis in [Vector::X, Vector::Y] {
-        let a = inv * (pose.rotation * axis);
-        out.extend_from_slice(&[a.x, a.y, a.z]);
-    }
-}
-
-/// Fields of the `box` group.
-pub fn box_fields() -> Vec<(String, usize)> {
-    vec![("box_pos".into(), 3), ("box_axes".into(), 6)]
+/// The `box` group: the box's egocentric position (3) and its x and y axes in the walker's
+/// frame (6).
+pub fn box_group(b: Option<&PushBox>) -> Vec<ObsField<'_>> {
+    vec![
+        ObsField::new("box_pos", 3, move |ctx, out| {
+            if let Some(b) = b {
+                push_egocentric(&ctx.frame(), &[b.pose(ctx.world).translation], out);
+            }
+        }),
+        ObsField::new("box_axes", 6, move |ctx, out| {
+            if let Some(b) = b {
+                let (inv, pose) = (ctx.frame().rotation.inverse(), b.pose(ctx.world));
+                for axis in [Vector::X, Vector::Y] {
+                    let a = inv * (pose.rotation * axis);
+                    out.extend_from_slice(&[a.x, a.y, a.z]);
+                }
+            }
+        }),
+    ]
 }
 
 /// xy distance from the walker's frame origin to `p`.

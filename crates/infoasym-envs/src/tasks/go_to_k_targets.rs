@@ -1,8 +1,8 @@
 //! `go_to_k_targets`: K targets on an 8 × 8 area; the command (one-hot) says which one to reach.
 //! r = 60 on reaching it (xy distance < reach radius) and the episode ends (a termination).
 
-use super::Task;
 use super::common::{Outcome, StepContext, push_egocentric, push_one_hot, random_yaw, walker_distance};
+use super::{ObsField, Task};
 use crate::arenas::{Arena, Floor};
 use crate::props::Targets;
 use crate::task_spec::GoToKTargets;
@@ -29,9 +29,14 @@ impl Task for GoToKTargetsTask {
         Box::new(Floor { area_size: self.config.area_size })
     }
 
-    fn task_fields(&self) -> Vec<(String, usize)> {
+    fn task_group(&self) -> Vec<ObsField<'_>> {
         let k = self.config.num_targets;
-        vec![("target_positions".into(), 3 * k), ("command".into(), k)]
+        vec![
+            ObsField::new("target_positions", 3 * k, |ctx, out| {
+                push_egocentric(&ctx.frame(), &self.targets.positions, out)
+            }),
+            ObsField::new("command", k, move |_, out| push_one_hot(self.command, k, out)),
+        ]
     }
 
     fn initialize_episode(&mut self, rng: &mut ChaCha8Rng) -> [f32; 3] {
@@ -49,11 +54,6 @@ impl Task for GoToKTargetsTask {
         } else {
             Outcome::default()
         }
-    }
-
-    fn task_obs(&self, ctx: &StepContext<'_>, out: &mut Vec<f32>) {
-        push_egocentric(&ctx.frame(), &self.targets.positions, out);
-        push_one_hot(self.command, self.config.num_targets, out);
     }
 
     fn targets(&self) -> Vec<Vector> {

@@ -1,8 +1,8 @@
 //! `go_to_target_shaped`: the dense variant of go-to-target, r = exp(−d / length_scale) every
 //! step, where d is the walker's xy distance to the target. No termination other than falling.
 
-use super::Task;
 use super::common::{Outcome, StepContext, push_egocentric, random_yaw, walker_distance};
+use super::{ObsField, Task};
 use crate::arenas::{Arena, Floor};
 use crate::props::Targets;
 use crate::task_spec::GoToTargetShaped;
@@ -28,8 +28,8 @@ impl Task for ShapedTask {
         Box::new(Floor { area_size: self.config.area_size })
     }
 
-    fn task_fields(&self) -> Vec<(String, usize)> {
-        vec![("target_position".into(), 3)]
+    fn task_group(&self) -> Vec<ObsField<'_>> {
+        vec![ObsField::new("target_position", 3, |ctx, out| push_egocentric(&ctx.frame(), &self.target.positions, out))]
     }
 
     fn initialize_episode(&mut self, rng: &mut ChaCha8Rng) -> [f32; 3] {
@@ -42,10 +42,6 @@ impl Task for ShapedTask {
     fn after_step(&mut self, ctx: &StepContext<'_>, _rng: &mut ChaCha8Rng) -> Outcome {
         let d = walker_distance(ctx, self.target.positions[0]);
         Outcome { reward: (-d / self.config.length_scale).exp(), terminal: false, success: d < 0.5 }
-    }
-
-    fn task_obs(&self, ctx: &StepContext<'_>, out: &mut Vec<f32>) {
-        push_egocentric(&ctx.frame(), &self.target.positions, out);
     }
 
     fn targets(&self) -> Vec<Vector> {

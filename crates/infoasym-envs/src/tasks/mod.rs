@@ -10,9 +10,11 @@ mod go_to_target_shaped;
 mod move_box;
 mod move_box_then_go;
 mod moving_target;
+pub mod observation;
 mod walking;
 
 pub use common::{Outcome, StepContext};
+pub use observation::ObsField;
 
 use crate::arenas::Arena;
 use crate::task_spec::TaskConfig;
@@ -24,10 +26,10 @@ use rapier3d::prelude::Vector;
 pub trait Task: Send {
     /// The arena this task runs in.
     fn arena(&self) -> Box<dyn Arena>;
-    /// Fields of the `task` group.
-    fn task_fields(&self) -> Vec<(String, usize)>;
-    /// Fields of the `box` group, for tasks with a box.
-    fn box_fields(&self) -> Option<Vec<(String, usize)>> {
+    /// The `task` group: each field's name, width and values, declared once.
+    fn task_group(&self) -> Vec<ObsField<'_>>;
+    /// The `box` group, for tasks with a box.
+    fn box_group(&self) -> Option<Vec<ObsField<'_>>> {
         None
     }
     /// Samples a new episode and returns the walker spawn `[x, y, yaw]`.
@@ -36,10 +38,6 @@ pub trait Task: Send {
     fn build_props(&mut self, _world: &mut World) {}
     /// Reward and termination after a control step.
     fn after_step(&mut self, ctx: &StepContext<'_>, rng: &mut ChaCha8Rng) -> Outcome;
-    /// Appends the `task` group.
-    fn task_obs(&self, ctx: &StepContext<'_>, out: &mut Vec<f32>);
-    /// Appends the `box` group (tasks with a box only).
-    fn box_obs(&self, _ctx: &StepContext<'_>, _out: &mut Vec<f32>) {}
     /// Target positions (world frame), for plots and tests.
     fn targets(&self) -> Vec<Vector>;
     /// Moves the box's spawn point (test and scripting helper; takes effect on the next rebuild).

@@ -2,8 +2,8 @@
 //! within `on_target_radius` of the commanded target, and the episode ends (30 s). With
 //! `shaped_length_scale` set, a dense laptop-scale pretraining variant instead (see the config).
 
-use super::Task;
-use super::common::{Outcome, StepContext, box_fields, push_box_obs, push_egocentric, push_one_hot, random_yaw};
+use super::common::{Outcome, StepContext, box_group, push_egocentric, push_one_hot, random_yaw};
+use super::{ObsField, Task};
 use crate::arenas::{Arena, WalledRoom};
 use crate::props::target::xy_distance;
 use crate::props::{PushBox, Targets};
@@ -52,13 +52,18 @@ impl Task for MoveBoxTask {
         Box::new(WalledRoom { size: self.config.room_size, margin: 0.5 })
     }
 
-    fn task_fields(&self) -> Vec<(String, usize)> {
+    fn task_group(&self) -> Vec<ObsField<'_>> {
         let k = self.config.num_targets;
-        vec![("target_positions".into(), 3 * k), ("command".into(), k)]
+        vec![
+            ObsField::new("target_positions", 3 * k, |ctx, out| {
+                push_egocentric(&ctx.frame(), &self.layout.targets.positions, out)
+            }),
+            ObsField::new("command", k, move |_, out| push_one_hot(self.command, k, out)),
+        ]
     }
 
-    fn box_fields(&self) -> Option<Vec<(String, usize)>> {
-        Some(box_fields())
+    fn box_group(&self) -> Option<Vec<ObsField<'_>>> {
+        Some(box_group(self.push_box.as_ref()))
     }
 
     fn initialize_episode(&mut self, rng: &mut ChaCha8Rng) -> [f32; 3] {
@@ -92,17 +97,6 @@ impl Task for MoveBoxTask {
 
     fn box_position(&self, world: &World) -> Option<Vector> {
         self.push_box.as_ref().map(|b| b.pose(world).translation)
-    }
-
-    fn task_obs(&self, ctx: &StepContext<'_>, out: &mut Vec<f32>) {
-        push_egocentric(&ctx.frame(), &self.layout.targets.positions, out);
-        push_one_hot(self.command, self.config.num_targets, out);
-    }
-
-    fn box_obs(&self, ctx: &StepContext<'_>, out: &mut Vec<f32>) {
-        if let Some(b) = &self.push_box {
-            push_box_obs(&ctx.frame(), ctx.world, b, out);
-        }
     }
 
     fn targets(&self) -> Vec<Vector> {

@@ -2,11 +2,9 @@
 //! second, different target. Each sub-task pays `reward_task` (10) the first time it holds; when
 //! both hold at once the episode ends with `reward_end` (50) on top — the paper's transfer task.
 
-use super::Task;
-use super::common::{
-    Outcome, StepContext, box_fields, push_box_obs, push_egocentric, push_one_hot, random_yaw, walker_distance,
-};
+use super::common::{Outcome, StepContext, box_group, push_egocentric, push_one_hot, random_yaw, walker_distance};
 use super::move_box::{RoomLayout, sample_room_layout};
+use super::{ObsField, Task};
 use crate::arenas::{Arena, WalledRoom};
 use crate::props::PushBox;
 use crate::props::target::xy_distance;
@@ -47,13 +45,19 @@ impl Task for MoveBoxThenGoTask {
         Box::new(WalledRoom { size: self.config.room_size, margin: 0.5 })
     }
 
-    fn task_fields(&self) -> Vec<(String, usize)> {
+    fn task_group(&self) -> Vec<ObsField<'_>> {
         let k = self.config.num_targets;
-        vec![("target_positions".into(), 3 * k), ("box_command".into(), k), ("walker_command".into(), k)]
+        vec![
+            ObsField::new("target_positions", 3 * k, |ctx, out| {
+                push_egocentric(&ctx.frame(), &self.layout.targets.positions, out)
+            }),
+            ObsField::new("box_command", k, move |_, out| push_one_hot(self.box_target, k, out)),
+            ObsField::new("walker_command", k, move |_, out| push_one_hot(self.walker_target, k, out)),
+        ]
     }
 
-    fn box_fields(&self) -> Option<Vec<(String, usize)>> {
-        Some(box_fields())
+    fn box_group(&self) -> Option<Vec<ObsField<'_>>> {
+        Some(box_group(self.push_box.as_ref()))
     }
 
     fn initialize_episode(&mut self, rng: &mut ChaCha8Rng) -> [f32; 3] {
@@ -92,19 +96,6 @@ impl Task for MoveBoxThenGoTask {
             out.success = true;
         }
         out
-    }
-
-    fn task_obs(&self, ctx: &StepContext<'_>, out: &mut Vec<f32>) {
-        let k = self.config.num_targets;
-        push_egocentric(&ctx.frame(), &self.layout.targets.positions, out);
-        push_one_hot(self.box_target, k, out);
-        push_one_hot(self.walker_target, k, out);
-    }
-
-    fn box_obs(&self, ctx: &StepContext<'_>, out: &mut Vec<f32>) {
-        if let Some(b) = &self.push_box {
-            push_box_obs(&ctx.frame(), ctx.world, b, out);
-        }
     }
 
     fn targets(&self) -> Vec<Vector> {

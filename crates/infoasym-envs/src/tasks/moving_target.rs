@@ -1,8 +1,8 @@
 //! `go_to_moving_target`: one target; r = 1 per step on it; after 10 rewarded steps it respawns
 //! elsewhere. No termination other than falling; 25 s.
 
-use super::Task;
 use super::common::{Outcome, StepContext, push_egocentric, random_yaw, walker_distance};
+use super::{ObsField, Task};
 use crate::arenas::{Arena, Floor};
 use crate::props::Targets;
 use crate::task_spec::GoToMovingTarget;
@@ -29,8 +29,8 @@ impl Task for MovingTargetTask {
         Box::new(Floor { area_size: self.config.area_size })
     }
 
-    fn task_fields(&self) -> Vec<(String, usize)> {
-        vec![("target_position".into(), 3)]
+    fn task_group(&self) -> Vec<ObsField<'_>> {
+        vec![ObsField::new("target_position", 3, |ctx, out| push_egocentric(&ctx.frame(), &self.target.positions, out))]
     }
 
     fn initialize_episode(&mut self, rng: &mut ChaCha8Rng) -> [f32; 3] {
@@ -54,10 +54,6 @@ impl Task for MovingTargetTask {
             self.rewarded_steps = 0;
         }
         Outcome { reward: self.config.reward, terminal: false, success: respawn }
-    }
-
-    fn task_obs(&self, ctx: &StepContext<'_>, out: &mut Vec<f32>) {
-        push_egocentric(&ctx.frame(), &self.target.positions, out);
     }
 
     fn targets(&self) -> Vec<Vector> {

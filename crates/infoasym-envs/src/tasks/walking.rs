@@ -3,8 +3,8 @@
 //! The `task` group holds the one-hot command and the direction in the egocentric frame (without
 //! the latter a policy that sees no global heading could not know where "+x" is).
 
-use super::Task;
 use super::common::{Outcome, StepContext, push_one_hot, random_yaw};
+use super::{ObsField, Task};
 use crate::arenas::{Arena, Floor};
 use crate::task_spec::Walking;
 use rand::Rng;
@@ -32,8 +32,14 @@ impl Task for WalkingTask {
         Box::new(Floor { area_size: 0.0 })
     }
 
-    fn task_fields(&self) -> Vec<(String, usize)> {
-        vec![("command".into(), 4), ("direction".into(), 3)]
+    fn task_group(&self) -> Vec<ObsField<'_>> {
+        vec![
+            ObsField::new("command", 4, |_, out| push_one_hot(self.command, 4, out)),
+            ObsField::new("direction", 3, |ctx, out| {
+                let d = ctx.frame().rotation.inverse() * DIRECTIONS[self.command];
+                out.extend_from_slice(&[d.x, d.y, d.z]);
+            }),
+        ]
     }
 
     fn initialize_episode(&mut self, rng: &mut ChaCha8Rng) -> [f32; 3] {
@@ -52,12 +58,6 @@ impl Task for WalkingTask {
             self.resampled = true;
         }
         Outcome { reward, terminal: false, success: false }
-    }
-
-    fn task_obs(&self, ctx: &StepContext<'_>, out: &mut Vec<f32>) {
-        push_one_hot(self.command, 4, out);
-        let d = ctx.frame().rotation.inverse() * DIRECTIONS[self.command];
-        out.extend_from_slice(&[d.x, d.y, d.z]);
     }
 
     fn targets(&self) -> Vec<Vector> {
