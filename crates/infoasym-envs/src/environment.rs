@@ -3,7 +3,7 @@
 use crate::EnvError;
 use crate::arenas::Arena;
 use crate::task_spec::{ResolvedTiming, TaskSpec};
-use crate::tasks::{self, ObsField, StepContext, Task, observation};
+use crate::tasks::{ObsField, StepContext, Task, observation};
 use crate::walkers::{self, Walker, WalkerDef, articulated::proprio_fields};
 use crate::world::{PhysicsSettings, World};
 use infoasym_spec::{ActionSpec, Env, EpisodeEnd, ObsGroup, ObservationSpec, SpecError, StepResult};
@@ -35,7 +35,7 @@ impl PhysicsEnv {
         spec.validate(None)?;
         let timing = spec.timing();
         let def = walkers::definition(spec.walker);
-        let task = tasks::build(&spec.task);
+        let task = spec.task.build();
         let arena = task.arena();
         let mut groups = vec![
             (ObsGroup::Proprio, proprio_fields(&def)),

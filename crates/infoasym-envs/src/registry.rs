@@ -7,14 +7,7 @@ use serde::Serialize;
 
 /// Every task kind with its default parameters.
 pub fn all_tasks() -> Vec<TaskConfig> {
-    vec![
-        TaskConfig::GoToKTargets(GoToKTargets::default()),
-        TaskConfig::GoToMovingTarget(GoToMovingTarget::default()),
-        TaskConfig::MoveBoxToKTargets(MoveBoxToKTargets::default()),
-        TaskConfig::MoveBoxAndGoToAnother(MoveBoxAndGoToAnother::default()),
-        TaskConfig::Walking(Walking::default()),
-        TaskConfig::GoToTargetShaped(GoToTargetShaped::default()),
-    ]
+    TaskConfig::all_defaults()
 }
 
 /// One walker × task combination, as `env list` reports it.

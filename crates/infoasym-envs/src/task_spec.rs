@@ -1,8 +1,10 @@
 //! Task files: `tasks/<walker>/<task>.toml`, parsed with serde.
 //!
-//! Every default lives here, next to the paper's appendix B numbers it comes from. A task file
-//! only needs `walker` and `[task] kind`; everything else falls back to these defaults. Unknown
-//! fields are errors (a typo must not silently fall back to a default).
+//! This file holds what every task file shares (walker, `[timing]`, `[physics]`, parsing, range
+//! checks); each task's own parameters, defaults (appendix B), validation, reward and
+//! observation layout live in its file under `tasks/`, registered once in `tasks/mod.rs`. A task
+//! file only needs `walker` and `[task] kind`; everything else falls back to the defaults.
+//! Unknown fields are errors (a typo must not silently fall back to a default).
 //!
 //! ```toml
 //! walker = "quadruped"
@@ -18,6 +20,13 @@
 //! ```
 
 use crate::EnvError;
+pub use crate::tasks::TaskConfig;
+pub use crate::tasks::go_to_k_targets::GoToKTargets;
+pub use crate::tasks::go_to_target_shaped::GoToTargetShaped;
+pub use crate::tasks::move_box::MoveBoxToKTargets;
+pub use crate::tasks::move_box_then_go::MoveBoxAndGoToAnother;
+pub use crate::tasks::moving_target::GoToMovingTarget;
+pub use crate::tasks::walking::Walking;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -88,36 +97,11 @@ impl TryFrom<RawTaskSpec> for TaskSpec {
     }
 }
 
-fn task_params<T: serde::de::DeserializeOwned>(table: toml::Table) -> Result<T, String> {
+pub(crate) fn task_params<T: serde::de::DeserializeOwned>(table: toml::Table) -> Result<T, String> {
     serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
         let path = e.path().to_string();
         if path == "." { format!("task: {}", e.inner()) } else { format!("task.{path}: {}", e.inner()) }
     })
-}
-
-impl TaskConfig {
-    /// Parses a `[task]` table: `kind` selects the variant, the other keys are its parameters.
-    pub fn from_table(mut table: toml::Table) -> Result<Self, String> {
-        let kind = match table.remove("kind") {
-            Some(toml::Value::String(k)) => k,
-            Some(other) => return Err(format!("task.kind: expected a string, got {other}")),
-            None => return Err("task.kind: missing (e.g. kind = \"go_to_k_targets\")".into()),
-        };
-        Ok(match kind.as_str() {
-            "go_to_k_targets" => TaskConfig::GoToKTargets(task_params(table)?),
-            "go_to_moving_target" => TaskConfig::GoToMovingTarget(task_params(table)?),
-            "move_box_to_k_targets" => TaskConfig::MoveBoxToKTargets(task_params(table)?),
-            "move_box_and_go_to_another" => TaskConfig::MoveBoxAndGoToAnother(task_params(table)?),
-            "walking" => TaskConfig::Walking(task_params(table)?),
-            "go_to_target_shaped" => TaskConfig::GoToTargetShaped(task_params(table)?),
-            other => {
-                return Err(format!(
-                    "task.kind: unknown task `{other}` (known: go_to_k_targets, go_to_moving_target, \
-                     move_box_to_k_targets, move_box_and_go_to_another, walking, go_to_target_shaped)"
-                ));
-            }
-        })
-    }
 }
 
 /// Timesteps and episode length; unset fields take per-walker/per-task defaults.
@@ -157,173 +141,6 @@ impl PhysicsConfig {
     }
 }
 
-/// The task, tagged by `kind` (parsed by [`TaskConfig::from_table`]).
-#[derive(Debug, Clone, PartialEq, Serialize)]
-#[serde(tag = "kind", rename_all = "snake_case")]
-pub enum TaskConfig {
-    /// Go to the commanded one of K targets: r = 60 on reaching it, episode ends (20 s).
-    GoToKTargets(GoToKTargets),
-    /// One target; r = 1 per step on it; respawns after 10 rewarded steps (25 s).
-    GoToMovingTarget(GoToMovingTarget),
-    /// Walled room, one box, K targets; r = 60 when the box is on the commanded target, ends (30 s).
-    MoveBoxToKTargets(MoveBoxToKTargets),
-    /// As above, then go to another target: 10 per sub-task, +50 when both hold (30 s).
-    MoveBoxAndGoToAnother(MoveBoxAndGoToAnother),
-    /// Dense: move in the commanded one of 4 directions at 3 m/s, resampled half-way (10 s).
-    Walking(Walking),
-    /// Dense go-to-target: r = exp(−d / length_scale) every step (20 s).
-    GoToTargetShaped(GoToTargetShaped),
-}
-
-/// Parameters of `go_to_k_targets`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct GoToKTargets {
-    /// K (paper: 1–3).
-    pub num_targets: usize,
-    /// Side of the square area holding walker and targets, metres (paper: 8).
-    pub area_size: f32,
-    /// xy distance counted as "on the target", metres (dm_control GoToTarget: 1.0).
-    pub reach_radius: f32,
-    /// Reward on reaching the commanded target (paper: 60).
-    pub reward: f32,
-}
-
-impl Default for GoToKTargets {
-    fn default() -> Self {
-        GoToKTargets { num_targets: 3, area_size: 8.0, reach_radius: 1.0, reward: 60.0 }
-    }
-}
-
-/// Parameters of `go_to_moving_target`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct GoToMovingTarget {
-    /// Side of the square area, metres (paper: 8).
-    pub area_size: f32,
-    /// xy distance counted as "on the target", metres.
-    pub reach_radius: f32,
-    /// Reward per step on the target (paper: 1).
-    pub reward: f32,
-    /// Rewarded steps before the target respawns (paper: 10).
-    pub steps_to_respawn: usize,
-}
-
-impl Default for GoToMovingTarget {
-    fn default() -> Self {
-        GoToMovingTarget { area_size: 8.0, reach_radius: 1.0, reward: 1.0, steps_to_respawn: 10 }
-    }
-}
-
-/// Parameters of `move_box_to_k_targets`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct MoveBoxToKTargets {
-    /// K (paper: 1–3).
-    pub num_targets: usize,
-    /// Interior side of the walled room, metres: the paper's 3 × 3 cells at box_arrangement's
-    /// 2 m per cell.
-    pub room_size: f32,
-    /// Half side of the box, metres.
-    pub box_half: f32,
-    /// Box mass, kg (box_arrangement: 1.5).
-    pub box_mass: f32,
-    /// xy distance of the box centre from the target counted as "on the target", metres
-    /// (box_arrangement's detector: a 1 m cube, i.e. 0.5).
-    pub on_target_radius: f32,
-    /// Reward when the box is on the commanded target (paper: 60).
-    pub reward: f32,
-    /// A dense, laptop-scale *pretraining* variant (not the paper's task): when set, every step
-    /// pays exp(−d(box, target) / ℓ) + 0.5·exp(−d(walker, box) / ℓ) with ℓ this length in
-    /// metres, and reaching the target counts as a success without ending the episode (the
-    /// sparse `reward` is not paid). Unset: the paper's sparse reward.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub shaped_length_scale: Option<f32>,
-}
-
-impl Default for MoveBoxToKTargets {
-    fn default() -> Self {
-        MoveBoxToKTargets {
-            num_targets: 3,
-            room_size: 6.0,
-            box_half: 0.25,
-            box_mass: 1.5,
-            on_target_radius: 0.5,
-            reward: 60.0,
-            shaped_length_scale: None,
-        }
-    }
-}
-
-/// Parameters of `move_box_and_go_to_another`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct MoveBoxAndGoToAnother {
-    /// K ≥ 2 (paper: 2).
-    pub num_targets: usize,
-    /// Interior side of the walled room, metres.
-    pub room_size: f32,
-    /// Half side of the box, metres.
-    pub box_half: f32,
-    /// Box mass, kg.
-    pub box_mass: f32,
-    /// Box-on-target radius, metres.
-    pub on_target_radius: f32,
-    /// Walker-on-target radius, metres.
-    pub reach_radius: f32,
-    /// Reward the first time each sub-task holds (paper: 10).
-    pub reward_task: f32,
-    /// Bonus when both hold at once; the episode then ends (paper: 50).
-    pub reward_end: f32,
-}
-
-impl Default for MoveBoxAndGoToAnother {
-    fn default() -> Self {
-        MoveBoxAndGoToAnother {
-            num_targets: 2,
-            room_size: 6.0,
-            box_half: 0.25,
-            box_mass: 1.5,
-            on_target_radius: 0.5,
-            reach_radius: 0.5,
-            reward_task: 10.0,
-            reward_end: 50.0,
-        }
-    }
-}
-
-/// Parameters of `walking`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct Walking {
-    /// Target speed v_t, m/s (paper: 3).
-    pub target_speed: f32,
-    /// Fraction of the episode after which the direction is resampled (paper: half-way).
-    pub resample_fraction: f32,
-}
-
-impl Default for Walking {
-    fn default() -> Self {
-        Walking { target_speed: 3.0, resample_fraction: 0.5 }
-    }
-}
-
-/// Parameters of `go_to_target_shaped`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct GoToTargetShaped {
-    /// Side of the square area, metres.
-    pub area_size: f32,
-    /// Distance scale of the dense reward exp(−d / length_scale), metres.
-    pub length_scale: f32,
-}
-
-impl Default for GoToTargetShaped {
-    fn default() -> Self {
-        GoToTargetShaped { area_size: 8.0, length_scale: 2.0 }
-    }
-}
-
 /// A task spec with every default filled in and validated.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ResolvedTiming {
@@ -335,30 +152,6 @@ pub struct ResolvedTiming {
     pub substeps: usize,
     /// Control steps per episode.
     pub max_steps: usize,
-}
-
-impl TaskConfig {
-    /// The task's name as written in files.
-    pub fn kind(&self) -> &'static str {
-        match self {
-            TaskConfig::GoToKTargets(_) => "go_to_k_targets",
-            TaskConfig::GoToMovingTarget(_) => "go_to_moving_target",
-            TaskConfig::MoveBoxToKTargets(_) => "move_box_to_k_targets",
-            TaskConfig::MoveBoxAndGoToAnother(_) => "move_box_and_go_to_another",
-            TaskConfig::Walking(_) => "walking",
-            TaskConfig::GoToTargetShaped(_) => "go_to_target_shaped",
-        }
-    }
-
-    /// Default episode length, s (appendix B).
-    pub fn default_time_limit(&self) -> f32 {
-        match self {
-            TaskConfig::GoToKTargets(_) | TaskConfig::GoToTargetShaped(_) => 20.0,
-            TaskConfig::GoToMovingTarget(_) => 25.0,
-            TaskConfig::MoveBoxToKTargets(_) | TaskConfig::MoveBoxAndGoToAnother(_) => 30.0,
-            TaskConfig::Walking(_) => 10.0,
-        }
-    }
 }
 
 impl TaskSpec {
@@ -383,18 +176,10 @@ impl TaskSpec {
         Ok(spec)
     }
 
-    /// Default control timestep for this walker and task (appendix B).
-    fn default_control_dt(&self) -> f32 {
-        match (self.walker, &self.task) {
-            (WalkerKind::Quadruped, TaskConfig::Walking(_)) => 0.025,
-            (WalkerKind::Quadruped, _) => 0.05,
-            _ => 0.025,
-        }
-    }
-
-    /// Timesteps with defaults filled in.
+    /// Timesteps with defaults filled in (the control timestep and episode length are the task's,
+    /// appendix B).
     pub fn timing(&self) -> ResolvedTiming {
-        let control_dt = self.timing.control_dt.unwrap_or_else(|| self.default_control_dt());
+        let control_dt = self.timing.control_dt.unwrap_or_else(|| self.task.default_control_dt(self.walker));
         let physics_dt = self.timing.physics_dt.unwrap_or(0.005);
         let time_limit = self.timing.time_limit.unwrap_or_else(|| self.task.default_time_limit());
         let substeps = ((control_dt / physics_dt).round() as usize).max(1);
@@ -402,94 +187,65 @@ impl TaskSpec {
         ResolvedTiming { control_dt, physics_dt, substeps, max_steps }
     }
 
-    /// Checks ranges; the error names the field.
+    /// Checks ranges (timing, physics, then the task's own parameters); the error names the field.
     pub fn validate(&self, path: Option<&Path>) -> Result<(), EnvError> {
-        let bad = |field: &str, message: String| EnvError::Invalid {
-            path: path.map(Path::to_path_buf),
-            field: field.to_string(),
-            message,
-        };
-        let positive = |field: &str, v: f32| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(bad(field, format!("must be a positive number, got {v}")))
-            }
-        };
+        let check = Checks { path };
         let t = self.timing;
-        if let Some(v) = t.control_dt {
-            positive("timing.control_dt", v)?;
-        }
-        if let Some(v) = t.physics_dt {
-            positive("timing.physics_dt", v)?;
-        }
-        if let Some(v) = t.time_limit {
-            positive("timing.time_limit", v)?;
+        for (field, v) in [
+            ("timing.control_dt", t.control_dt),
+            ("timing.physics_dt", t.physics_dt),
+            ("timing.time_limit", t.time_limit),
+        ] {
+            if let Some(v) = v {
+                check.positive(field, v)?;
+            }
         }
         let r = self.timing();
         let ratio = r.control_dt / r.physics_dt;
         if (ratio - ratio.round()).abs() > 1e-3 || ratio < 0.999 {
-            return Err(bad(
+            return Err(check.invalid(
                 "timing.control_dt",
                 format!("({}) must be a whole multiple of timing.physics_dt ({})", r.control_dt, r.physics_dt),
             ));
         }
         let (sub, pgs) = self.physics.resolve(self.walker);
         if pgs == 0 || pgs > 64 {
-            return Err(bad("physics.pgs_iterations", format!("must be in 1..=64, got {pgs}")));
+            return Err(check.invalid("physics.pgs_iterations", format!("must be in 1..=64, got {pgs}")));
         }
         if sub == 0 || sub > 64 {
-            return Err(bad("physics.solver_iterations", format!("must be in 1..=64, got {sub}")));
+            return Err(check.invalid("physics.solver_iterations", format!("must be in 1..=64, got {sub}")));
         }
-        let k_at_least = |field: &str, k: usize, min: usize| {
-            if (min..=16).contains(&k) { Ok(()) } else { Err(bad(field, format!("must be in {min}..=16, got {k}"))) }
-        };
-        match &self.task {
-            TaskConfig::GoToKTargets(c) => {
-                k_at_least("task.num_targets", c.num_targets, 1)?;
-                positive("task.area_size", c.area_size)?;
-                positive("task.reach_radius", c.reach_radius)?;
-            }
-            TaskConfig::GoToMovingTarget(c) => {
-                positive("task.area_size", c.area_size)?;
-                positive("task.reach_radius", c.reach_radius)?;
-                if c.steps_to_respawn == 0 {
-                    return Err(bad("task.steps_to_respawn", "must be at least 1".into()));
-                }
-            }
-            TaskConfig::MoveBoxToKTargets(c) => {
-                k_at_least("task.num_targets", c.num_targets, 1)?;
-                positive("task.room_size", c.room_size)?;
-                positive("task.box_half", c.box_half)?;
-                positive("task.box_mass", c.box_mass)?;
-                positive("task.on_target_radius", c.on_target_radius)?;
-                if let Some(l) = c.shaped_length_scale {
-                    positive("task.shaped_length_scale", l)?;
-                }
-            }
-            TaskConfig::MoveBoxAndGoToAnother(c) => {
-                k_at_least("task.num_targets", c.num_targets, 2)?;
-                positive("task.room_size", c.room_size)?;
-                positive("task.box_half", c.box_half)?;
-                positive("task.box_mass", c.box_mass)?;
-                positive("task.on_target_radius", c.on_target_radius)?;
-                positive("task.reach_radius", c.reach_radius)?;
-            }
-            TaskConfig::Walking(c) => {
-                positive("task.target_speed", c.target_speed)?;
-                if !(0.0..=1.0).contains(&c.resample_fraction) {
-                    return Err(bad(
-                        "task.resample_fraction",
-                        format!("must be in [0, 1], got {}", c.resample_fraction),
-                    ));
-                }
-            }
-            TaskConfig::GoToTargetShaped(c) => {
-                positive("task.area_size", c.area_size)?;
-                positive("task.length_scale", c.length_scale)?;
-            }
+        self.task.validate(&check)
+    }
+}
+
+/// Range checks for task files; every error names the file and the field (`task.num_targets`).
+pub struct Checks<'a> {
+    path: Option<&'a Path>,
+}
+
+impl Checks<'_> {
+    /// An error for `field`.
+    pub fn invalid(&self, field: &str, message: String) -> EnvError {
+        EnvError::Invalid { path: self.path.map(Path::to_path_buf), field: field.to_string(), message }
+    }
+
+    /// `v` is a finite positive number.
+    pub fn positive(&self, field: &str, v: f32) -> Result<(), EnvError> {
+        if v.is_finite() && v > 0.0 {
+            Ok(())
+        } else {
+            Err(self.invalid(field, format!("must be a positive number, got {v}")))
         }
-        Ok(())
+    }
+
+    /// A count of targets in `min..=16`.
+    pub fn count(&self, field: &str, k: usize, min: usize) -> Result<(), EnvError> {
+        if (min..=16).contains(&k) {
+            Ok(())
+        } else {
+            Err(self.invalid(field, format!("must be in {min}..=16, got {k}")))
+        }
     }
 }
 

@@ -2,13 +2,50 @@
 //! r = 60 on reaching it (xy distance < reach radius) and the episode ends (a termination).
 
 use super::common::{Outcome, StepContext, push_egocentric, push_one_hot, random_yaw, walker_distance};
-use super::{ObsField, Task};
+use super::{ObsField, Task, TaskParams};
+use crate::EnvError;
 use crate::arenas::{Arena, Floor};
 use crate::props::Targets;
-use crate::task_spec::GoToKTargets;
+use crate::task_spec::Checks;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rapier3d::prelude::Vector;
+use serde::{Deserialize, Serialize};
+
+/// Parameters of `go_to_k_targets`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GoToKTargets {
+    /// K (paper: 1–3).
+    pub num_targets: usize,
+    /// Side of the square area holding walker and targets, metres (paper: 8).
+    pub area_size: f32,
+    /// xy distance counted as "on the target", metres (dm_control GoToTarget: 1.0).
+    pub reach_radius: f32,
+    /// Reward on reaching the commanded target (paper: 60).
+    pub reward: f32,
+}
+
+impl Default for GoToKTargets {
+    fn default() -> Self {
+        GoToKTargets { num_targets: 3, area_size: 8.0, reach_radius: 1.0, reward: 60.0 }
+    }
+}
+
+impl TaskParams for GoToKTargets {
+    const KIND: &'static str = "go_to_k_targets";
+    const DEFAULT_TIME_LIMIT: f32 = 20.0;
+
+    fn validate(&self, check: &Checks<'_>) -> Result<(), EnvError> {
+        check.count("task.num_targets", self.num_targets, 1)?;
+        check.positive("task.area_size", self.area_size)?;
+        check.positive("task.reach_radius", self.reach_radius)
+    }
+
+    fn build(&self) -> Box<dyn Task> {
+        Box::new(GoToKTargetsTask::new(self.clone()))
+    }
+}
 
 /// The task state.
 pub struct GoToKTargetsTask {

@@ -2,13 +2,45 @@
 //! step, where d is the walker's xy distance to the target. No termination other than falling.
 
 use super::common::{Outcome, StepContext, push_egocentric, random_yaw, walker_distance};
-use super::{ObsField, Task};
+use super::{ObsField, Task, TaskParams};
+use crate::EnvError;
 use crate::arenas::{Arena, Floor};
 use crate::props::Targets;
-use crate::task_spec::GoToTargetShaped;
+use crate::task_spec::Checks;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rapier3d::prelude::Vector;
+use serde::{Deserialize, Serialize};
+
+/// Parameters of `go_to_target_shaped`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GoToTargetShaped {
+    /// Side of the square area, metres.
+    pub area_size: f32,
+    /// Distance scale of the dense reward exp(−d / length_scale), metres.
+    pub length_scale: f32,
+}
+
+impl Default for GoToTargetShaped {
+    fn default() -> Self {
+        GoToTargetShaped { area_size: 8.0, length_scale: 2.0 }
+    }
+}
+
+impl TaskParams for GoToTargetShaped {
+    const KIND: &'static str = "go_to_target_shaped";
+    const DEFAULT_TIME_LIMIT: f32 = 20.0;
+
+    fn validate(&self, check: &Checks<'_>) -> Result<(), EnvError> {
+        check.positive("task.area_size", self.area_size)?;
+        check.positive("task.length_scale", self.length_scale)
+    }
+
+    fn build(&self) -> Box<dyn Task> {
+        Box::new(ShapedTask::new(self.clone()))
+    }
+}
 
 /// The task state.
 pub struct ShapedTask {

@@ -1,26 +1,29 @@
-//! Tasks: what is rewarded and when an episode ends. One file per task, named after it.
-//!
-//! A task samples its episode (targets, command, box, walker spawn), adds its props to each new
-//! world, computes reward and termination after every control step, and writes the `task` and
-//! `box` observation groups in the walker's egocentric frame.
+//! Tasks: what is rewarded and when an episode ends. One file per task, named after it, holding
+//! everything about it: its parameters with their defaults and range checks ([`TaskParams`]), its
+//! episode sampling, reward and termination ([`Task`]), and its `task` / `box` observation groups
+//! (names, widths and values declared once, [`observation`]). A new task is that file plus one line
+//! in the registry below.
 
 mod common;
-mod go_to_k_targets;
-mod go_to_target_shaped;
-mod move_box;
-mod move_box_then_go;
-mod moving_target;
+pub(crate) mod go_to_k_targets;
+pub(crate) mod go_to_target_shaped;
+pub(crate) mod move_box;
+pub(crate) mod move_box_then_go;
+pub(crate) mod moving_target;
 pub mod observation;
-mod walking;
+pub(crate) mod walking;
 
 pub use common::{Outcome, StepContext};
 pub use observation::ObsField;
 
+use crate::EnvError;
 use crate::arenas::Arena;
-use crate::task_spec::TaskConfig;
+use crate::task_spec::{Checks, WalkerKind, task_params};
 use crate::world::World;
 use rand_chacha::ChaCha8Rng;
 use rapier3d::prelude::Vector;
+use serde::Serialize;
+use serde::de::DeserializeOwned;
 
 /// A task's hooks (dm_control composer's `initialize_episode` / `after_step` / observables).
 pub trait Task: Send {
@@ -48,14 +51,110 @@ pub trait Task: Send {
     }
 }
 
-/// Builds the task for a config.
-pub fn build(config: &TaskConfig) -> Box<dyn Task> {
-    match config {
-        TaskConfig::GoToKTargets(c) => Box::new(go_to_k_targets::GoToKTargetsTask::new(c.clone())),
-        TaskConfig::GoToMovingTarget(c) => Box::new(moving_target::MovingTargetTask::new(c.clone())),
-        TaskConfig::MoveBoxToKTargets(c) => Box::new(move_box::MoveBoxTask::new(c.clone())),
-        TaskConfig::MoveBoxAndGoToAnother(c) => Box::new(move_box_then_go::MoveBoxThenGoTask::new(c.clone())),
-        TaskConfig::Walking(c) => Box::new(walking::WalkingTask::new(c.clone())),
-        TaskConfig::GoToTargetShaped(c) => Box::new(go_to_target_shaped::ShapedTask::new(c.clone())),
+/// A task's parameters: the `[task]` table of a task file for one `kind`.
+pub trait TaskParams: Sized + Default + Clone + Serialize + DeserializeOwned {
+    /// `kind` as written in task files (the serde tag of its [`TaskConfig`] variant).
+    const KIND: &'static str;
+    /// Default episode length, s (appendix B).
+    const DEFAULT_TIME_LIMIT: f32;
+    /// Default control timestep on `walker`, s (appendix B: 0.05 for the quadruped's target and
+    /// box tasks, 0.025 otherwise).
+    fn default_control_dt(walker: WalkerKind) -> f32 {
+        if walker == WalkerKind::Quadruped { 0.05 } else { 0.025 }
+    }
+    /// Range checks; errors name the field (`task.num_targets`).
+    fn validate(&self, check: &Checks<'_>) -> Result<(), EnvError>;
+    /// The task with these parameters.
+    fn build(&self) -> Box<dyn Task>;
+}
+
+/// The registry: one line per task, `Variant(parameters)`, in the order `env list` shows them.
+/// Generates [`TaskConfig`] and its dispatch (parse, kind, defaults, checks, build).
+macro_rules! task_registry {
+    ($($(#[doc = $doc:literal])* $variant:ident($params:ty),)*) => {
+        /// The task, tagged by `kind` (parsed by [`TaskConfig::from_table`]).
+        #[derive(Debug, Clone, PartialEq, Serialize)]
+        #[serde(tag = "kind", rename_all = "snake_case")]
+        pub enum TaskConfig {
+            $($(#[doc = $doc])* $variant($params),)*
+        }
+
+        impl TaskConfig {
+            /// Every task kind, in registry order.
+            pub const KINDS: &'static [&'static str] = &[$(<$params as TaskParams>::KIND),*];
+
+            /// Every task with its default parameters.
+            pub fn all_defaults() -> Vec<TaskConfig> {
+                vec![$(TaskConfig::$variant(<$params>::default())),*]
+            }
+
+            /// Parses a `[task]` table: `kind` selects the task, the other keys are its parameters.
+            pub fn from_table(mut table: toml::Table) -> Result<Self, String> {
+                let kind = match table.remove("kind") {
+                    Some(toml::Value::String(k)) => k,
+                    Some(other) => return Err(format!("task.kind: expected a string, got {other}")),
+                    None => return Err("task.kind: missing (e.g. kind = \"go_to_k_targets\")".into()),
+                };
+                $(if kind == <$params as TaskParams>::KIND {
+                    return Ok(TaskConfig::$variant(task_params(table)?));
+                })*
+                Err(format!("task.kind: unknown task `{kind}` (known: {})", Self::KINDS.join(", ")))
+            }
+
+            /// The task's name as written in files.
+            pub fn kind(&self) -> &'static str {
+                match self { $(TaskConfig::$variant(_) => <$params as TaskParams>::KIND,)* }
+            }
+
+            /// Default episode length, s.
+            pub fn default_time_limit(&self) -> f32 {
+                match self { $(TaskConfig::$variant(_) => <$params as TaskParams>::DEFAULT_TIME_LIMIT,)* }
+            }
+
+            /// Default control timestep on `walker`, s.
+            pub fn default_control_dt(&self, walker: WalkerKind) -> f32 {
+                match self { $(TaskConfig::$variant(_) => <$params as TaskParams>::default_control_dt(walker),)* }
+            }
+
+            /// The task's own range checks.
+            pub fn validate(&self, check: &Checks<'_>) -> Result<(), EnvError> {
+                match self { $(TaskConfig::$variant(c) => c.validate(check),)* }
+            }
+
+            /// Builds the task.
+            pub fn build(&self) -> Box<dyn Task> {
+                match self { $(TaskConfig::$variant(c) => c.build(),)* }
+            }
+        }
+    };
+}
+
+task_registry! {
+    /// Go to the commanded one of K targets: r = 60 on reaching it, episode ends (20 s).
+    GoToKTargets(go_to_k_targets::GoToKTargets),
+    /// One target; r = 1 per step on it; respawns after 10 rewarded steps (25 s).
+    GoToMovingTarget(moving_target::GoToMovingTarget),
+    /// Walled room, one box, K targets; r = 60 when the box is on the commanded target, ends (30 s).
+    MoveBoxToKTargets(move_box::MoveBoxToKTargets),
+    /// As above, then go to another target: 10 per sub-task, +50 when both hold (30 s).
+    MoveBoxAndGoToAnother(move_box_then_go::MoveBoxAndGoToAnother),
+    /// Dense: move in the commanded one of 4 directions at 3 m/s, resampled half-way (10 s).
+    Walking(walking::Walking),
+    /// Dense go-to-target: r = exp(−d / length_scale) every step (20 s).
+    GoToTargetShaped(go_to_target_shaped::GoToTargetShaped),
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_registered_kind_is_its_serde_tag_and_parses_back() {
+        for config in TaskConfig::all_defaults() {
+            let json = serde_json::to_value(&config).unwrap_or_default();
+            assert_eq!(json["kind"], config.kind(), "the variant name and KIND disagree");
+            let table: toml::Table = toml::from_str(&toml::to_string(&config).unwrap_or_default()).unwrap_or_default();
+            assert_eq!(TaskConfig::from_table(table), Ok(config));
+        }
     }
 }

@@ -3,15 +3,78 @@
 //! `shaped_length_scale` set, a dense laptop-scale pretraining variant instead (see the config).
 
 use super::common::{Outcome, StepContext, box_group, push_egocentric, push_one_hot, random_yaw};
-use super::{ObsField, Task};
+use super::{ObsField, Task, TaskParams};
+use crate::EnvError;
 use crate::arenas::{Arena, WalledRoom};
 use crate::props::target::xy_distance;
 use crate::props::{PushBox, Targets};
-use crate::task_spec::MoveBoxToKTargets;
+use crate::task_spec::Checks;
 use crate::world::World;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rapier3d::prelude::Vector;
+use serde::{Deserialize, Serialize};
+
+/// Parameters of `move_box_to_k_targets`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MoveBoxToKTargets {
+    /// K (paper: 1–3).
+    pub num_targets: usize,
+    /// Interior side of the walled room, metres: the paper's 3 × 3 cells at box_arrangement's
+    /// 2 m per cell.
+    pub room_size: f32,
+    /// Half side of the box, metres.
+    pub box_half: f32,
+    /// Box mass, kg (box_arrangement: 1.5).
+    pub box_mass: f32,
+    /// xy distance of the box centre from the target counted as "on the target", metres
+    /// (box_arrangement's detector: a 1 m cube, i.e. 0.5).
+    pub on_target_radius: f32,
+    /// Reward when the box is on the commanded target (paper: 60).
+    pub reward: f32,
+    /// A dense, laptop-scale *pretraining* variant (not the paper's task): when set, every step
+    /// pays exp(−d(box, target) / ℓ) + 0.5·exp(−d(walker, box) / ℓ) with ℓ this length in
+    /// metres, and reaching the target counts as a success without ending the episode (the
+    /// sparse `reward` is not paid). Unset: the paper's sparse reward.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub shaped_length_scale: Option<f32>,
+}
+
+impl Default for MoveBoxToKTargets {
+    fn default() -> Self {
+        MoveBoxToKTargets {
+            num_targets: 3,
+            room_size: 6.0,
+            box_half: 0.25,
+            box_mass: 1.5,
+            on_target_radius: 0.5,
+            reward: 60.0,
+            shaped_length_scale: None,
+        }
+    }
+}
+
+impl TaskParams for MoveBoxToKTargets {
+    const KIND: &'static str = "move_box_to_k_targets";
+    const DEFAULT_TIME_LIMIT: f32 = 30.0;
+
+    fn validate(&self, check: &Checks<'_>) -> Result<(), EnvError> {
+        check.count("task.num_targets", self.num_targets, 1)?;
+        check.positive("task.room_size", self.room_size)?;
+        check.positive("task.box_half", self.box_half)?;
+        check.positive("task.box_mass", self.box_mass)?;
+        check.positive("task.on_target_radius", self.on_target_radius)?;
+        if let Some(l) = self.shaped_length_scale {
+            check.positive("task.shaped_length_scale", l)?;
+        }
+        Ok(())
+    }
+
+    fn build(&self) -> Box<dyn Task> {
+        Box::new(MoveBoxTask::new(self.clone()))
+    }
+}
 
 /// Where an episode of a box task starts.
 #[derive(Debug, Clone, Default)]

@@ -4,15 +4,72 @@
 
 use super::common::{Outcome, StepContext, box_group, push_egocentric, push_one_hot, random_yaw, walker_distance};
 use super::move_box::{RoomLayout, sample_room_layout};
-use super::{ObsField, Task};
+use super::{ObsField, Task, TaskParams};
+use crate::EnvError;
 use crate::arenas::{Arena, WalledRoom};
 use crate::props::PushBox;
 use crate::props::target::xy_distance;
-use crate::task_spec::MoveBoxAndGoToAnother;
+use crate::task_spec::Checks;
 use crate::world::World;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rapier3d::prelude::Vector;
+use serde::{Deserialize, Serialize};
+
+/// Parameters of `move_box_and_go_to_another`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MoveBoxAndGoToAnother {
+    /// K ≥ 2 (paper: 2).
+    pub num_targets: usize,
+    /// Interior side of the walled room, metres.
+    pub room_size: f32,
+    /// Half side of the box, metres.
+    pub box_half: f32,
+    /// Box mass, kg.
+    pub box_mass: f32,
+    /// Box-on-target radius, metres.
+    pub on_target_radius: f32,
+    /// Walker-on-target radius, metres.
+    pub reach_radius: f32,
+    /// Reward the first time each sub-task holds (paper: 10).
+    pub reward_task: f32,
+    /// Bonus when both hold at once; the episode then ends (paper: 50).
+    pub reward_end: f32,
+}
+
+impl Default for MoveBoxAndGoToAnother {
+    fn default() -> Self {
+        MoveBoxAndGoToAnother {
+            num_targets: 2,
+            room_size: 6.0,
+            box_half: 0.25,
+            box_mass: 1.5,
+            on_target_radius: 0.5,
+            reach_radius: 0.5,
+            reward_task: 10.0,
+            reward_end: 50.0,
+        }
+    }
+}
+
+impl TaskParams for MoveBoxAndGoToAnother {
+    const KIND: &'static str = "move_box_and_go_to_another";
+    const DEFAULT_TIME_LIMIT: f32 = 30.0;
+
+    fn validate(&self, check: &Checks<'_>) -> Result<(), EnvError> {
+        check.count("task.num_targets", self.num_targets, 2)?;
+        check.positive("task.room_size", self.room_size)?;
+        check.positive("task.box_half", self.box_half)?;
+        check.positive("task.box_mass", self.box_mass)?;
+        check.positive("task.on_target_radius", self.on_target_radius)?;
+        check.positive("task.reach_radius", self.reach_radius)
+    }
+
+    fn build(&self) -> Box<dyn Task> {
+        Box::new(MoveBoxThenGoTask::new(self.clone()))
+    }
+}
 
 /// The task state.
 pub struct MoveBoxThenGoTask {

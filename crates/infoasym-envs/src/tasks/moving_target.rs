@@ -2,13 +2,53 @@
 //! elsewhere. No termination other than falling; 25 s.
 
 use super::common::{Outcome, StepContext, push_egocentric, random_yaw, walker_distance};
-use super::{ObsField, Task};
+use super::{ObsField, Task, TaskParams};
+use crate::EnvError;
 use crate::arenas::{Arena, Floor};
 use crate::props::Targets;
-use crate::task_spec::GoToMovingTarget;
+use crate::task_spec::Checks;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rapier3d::prelude::Vector;
+use serde::{Deserialize, Serialize};
+
+/// Parameters of `go_to_moving_target`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GoToMovingTarget {
+    /// Side of the square area, metres (paper: 8).
+    pub area_size: f32,
+    /// xy distance counted as "on the target", metres.
+    pub reach_radius: f32,
+    /// Reward per step on the target (paper: 1).
+    pub reward: f32,
+    /// Rewarded steps before the target respawns (paper: 10).
+    pub steps_to_respawn: usize,
+}
+
+impl Default for GoToMovingTarget {
+    fn default() -> Self {
+        GoToMovingTarget { area_size: 8.0, reach_radius: 1.0, reward: 1.0, steps_to_respawn: 10 }
+    }
+}
+
+impl TaskParams for GoToMovingTarget {
+    const KIND: &'static str = "go_to_moving_target";
+    const DEFAULT_TIME_LIMIT: f32 = 25.0;
+
+    fn validate(&self, check: &Checks<'_>) -> Result<(), EnvError> {
+        check.positive("task.area_size", self.area_size)?;
+        check.positive("task.reach_radius", self.reach_radius)?;
+        if self.steps_to_respawn == 0 {
+            return Err(check.invalid("task.steps_to_respawn", "must be at least 1".into()));
+        }
+        Ok(())
+    }
+
+    fn build(&self) -> Box<dyn Task> {
+        Box::new(MovingTargetTask::new(self.clone()))
+    }
+}
 
 /// The task state.
 pub struct MovingTargetTask {

@@ -4,12 +4,54 @@
 //! the latter a policy that sees no global heading could not know where "+x" is).
 
 use super::common::{Outcome, StepContext, push_one_hot, random_yaw};
-use super::{ObsField, Task};
+use super::{ObsField, Task, TaskParams};
+use crate::EnvError;
 use crate::arenas::{Arena, Floor};
-use crate::task_spec::Walking;
+use crate::task_spec::{Checks, WalkerKind};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rapier3d::prelude::Vector;
+use serde::{Deserialize, Serialize};
+
+/// Parameters of `walking`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Walking {
+    /// Target speed v_t, m/s (paper: 3).
+    pub target_speed: f32,
+    /// Fraction of the episode after which the direction is resampled (paper: half-way).
+    pub resample_fraction: f32,
+}
+
+impl Default for Walking {
+    fn default() -> Self {
+        Walking { target_speed: 3.0, resample_fraction: 0.5 }
+    }
+}
+
+impl TaskParams for Walking {
+    const KIND: &'static str = "walking";
+    const DEFAULT_TIME_LIMIT: f32 = 10.0;
+
+    /// The walking task runs at 0.025 s on every walker (appendix B).
+    fn default_control_dt(_walker: WalkerKind) -> f32 {
+        0.025
+    }
+
+    fn validate(&self, check: &Checks<'_>) -> Result<(), EnvError> {
+        check.positive("task.target_speed", self.target_speed)?;
+        if !(0.0..=1.0).contains(&self.resample_fraction) {
+            return Err(
+                check.invalid("task.resample_fraction", format!("must be in [0, 1], got {}", self.resample_fraction))
+            );
+        }
+        Ok(())
+    }
+
+    fn build(&self) -> Box<dyn Task> {
+        Box::new(WalkingTask::new(self.clone()))
+    }
+}
 
 const DIRECTIONS: [Vector; 4] = [Vector::X, Vector::NEG_X, Vector::Y, Vector::NEG_Y];
 
