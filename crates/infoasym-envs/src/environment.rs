@@ -4,7 +4,7 @@ use crate::EnvError;
 use crate::arenas::Arena;
 use crate::task_spec::{ResolvedTiming, TaskSpec};
 use crate::tasks::{ObsField, StepContext, Task, observation};
-use crate::walkers::{self, Walker, WalkerDef, articulated::proprio_fields};
+use crate::walkers::{self, Walker, WalkerDef, articulated::proprio_group};
 use crate::world::{PhysicsSettings, World};
 use infoasym_spec::{ActionSpec, Env, EpisodeEnd, ObsGroup, ObservationSpec, SpecError, StepResult};
 use rand::SeedableRng;
@@ -38,7 +38,7 @@ impl PhysicsEnv {
         let task = spec.task.build();
         let arena = task.arena();
         let mut groups = vec![
-            (ObsGroup::Proprio, proprio_fields(&def)),
+            (ObsGroup::Proprio, observation::layout(&proprio_group(&def, timing.control_dt))),
             (ObsGroup::Task, observation::layout(&task.task_group())),
             (ObsGroup::Global, observation::layout(&global_group())),
         ];
@@ -144,26 +144,20 @@ impl PhysicsEnv {
     /// walker's or task's declaration, caught when the environment is built (it observes once).
     fn observe(&mut self) -> Vec<f32> {
         let mut out = Vec::with_capacity(self.obs_spec.dim());
-        self.walker.proprio(&self.world, self.timing.control_dt, &mut out);
-        let proprio = self.obs_spec.group(ObsGroup::Proprio).map_or(0, |g| g.dim);
-        assert!(
-            out.len() == proprio,
-            "walker {}: proprio declares {proprio} values (proprio_fields) but wrote {}",
-            self.def.name,
-            out.len()
-        );
         let ctx = StepContext {
             world: &self.world,
             walker: &self.walker,
             time: self.steps as f32 * self.timing.control_dt,
             time_limit: self.timing.max_steps as f32 * self.timing.control_dt,
         };
+        observation::write_group("proprio", &proprio_group(&self.def, self.timing.control_dt), &ctx, &mut out);
         observation::write_group("task", &self.task.task_group(), &ctx, &mut out);
         if let Some(fields) = self.task.box_group() {
             observation::write_group("box", &fields, &ctx, &mut out);
         }
         observation::write_group("global", &global_group(), &ctx, &mut out);
         assert_eq!(out.len(), self.obs_spec.dim(), "observation width against its layout {}", self.obs_spec.describe());
+        self.walker.remember_velocity(&self.world);
         out
     }
 

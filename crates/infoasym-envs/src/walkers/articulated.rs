@@ -2,21 +2,56 @@
 //! and reads proprioception.
 
 use super::body_tree::{FallRule, JointDef, LinkMass, ShapeDef, WalkerDef};
+use crate::tasks::{ObsField, StepContext};
 use crate::world::{World, walker_groups};
 use rapier3d::prelude::*;
 
-/// Proprioceptive field names and widths for a definition (the `proprio` group layout).
-pub fn proprio_fields(def: &WalkerDef) -> Vec<(String, usize)> {
+/// The `proprio` group of a walker with definition `def`: each field's name, width and values
+/// declared once (the layout networks are checked against comes from the same list). The values
+/// are read from the context's walker; `control_dt` differentiates the frame velocity for the
+/// accelerometer, which reads gravity only on the first observation after a reset. Call
+/// [`Walker::remember_velocity`] after writing the group.
+pub fn proprio_group(def: &WalkerDef, control_dt: f32) -> Vec<ObsField<'static>> {
     let n = def.actuators.len();
+    let joints = |velocity: bool| {
+        move |ctx: &StepContext<'_>, out: &mut Vec<f32>| {
+            let w = ctx.walker;
+            for act in &w.def.actuators {
+                let (q, qd) = w.joint_state(ctx.world, act.link);
+                out.push(if velocity { qd } else { q });
+            }
+        }
+    };
+    // The frame's inverse rotation, body-frame vectors of the frame link.
+    let inv = |ctx: &StepContext<'_>| ctx.frame().rotation.inverse();
+    let frame_body = |ctx: &StepContext<'_>| {
+        let w = ctx.walker;
+        let rb = &ctx.world.physics.bodies[w.bodies[w.def.frame_link]];
+        (rb.linvel(), rb.angvel())
+    };
+    let push = |out: &mut Vec<f32>, v: Vector| out.extend_from_slice(&[v.x, v.y, v.z]);
     vec![
-        ("joints_pos".into(), n),
-        ("joints_vel".into(), n),
-        ("body_height".into(), 1),
-        ("end_effectors_pos".into(), 3 * def.end_effectors.len()),
-        ("world_zaxis".into(), 3),
-        ("sensors_velocimeter".into(), 3),
-        ("sensors_gyro".into(), 3),
-        ("sensors_accelerometer".into(), 3),
+        ObsField::new("joints_pos", n, joints(false)),
+        ObsField::new("joints_vel", n, joints(true)),
+        ObsField::new("body_height", 1, |ctx, out| out.push(ctx.frame().translation.z)),
+        ObsField::new("end_effectors_pos", 3 * def.end_effectors.len(), move |ctx, out| {
+            let (w, frame) = (ctx.walker, ctx.frame());
+            for &(link, point) in &w.def.end_effectors {
+                let p = ctx.world.physics.bodies[w.bodies[link]].position().transform_point(point);
+                push(out, inv(ctx) * (p - frame.translation));
+            }
+        }),
+        ObsField::new("world_zaxis", 3, move |ctx, out| push(out, inv(ctx) * Vector::Z)),
+        ObsField::new("sensors_velocimeter", 3, move |ctx, out| push(out, inv(ctx) * frame_body(ctx).0)),
+        ObsField::new("sensors_gyro", 3, move |ctx, out| push(out, inv(ctx) * frame_body(ctx).1)),
+        ObsField::new("sensors_accelerometer", 3, move |ctx, out| {
+            let v = frame_body(ctx).0;
+            let accel = match ctx.walker.prev_velocity {
+                Some(prev) => (v - prev) / control_dt,
+                None => Vector::ZERO,
+            };
+            push(out, inv(ctx) * (accel - ctx.world.physics.gravity));
+        }),
     ]
 }
 
@@ -215,42 +250,9 @@ impl Walker {
         self.bodies.iter().map(|&h| world.physics.bodies[h].translation()).collect()
     }
 
-    /// Appends the `proprio` group (see [`proprio_fields`]) to `out`.
-    ///
-    /// `control_dt` differentiates the frame velocity for the accelerometer; the first call after
-    /// a reset reads gravity only.
-    pub fn proprio(&mut self, world: &World, control_dt: f32, out: &mut Vec<f32>) {
-        let n_act = self.def.actuators.len();
-        let start = out.len();
-        out.resize(start + 2 * n_act, 0.0);
-        for (k, act) in self.def.actuators.iter().enumerate() {
-            let (q, qd) = self.joint_state(world, act.link);
-            out[start + k] = q;
-            out[start + n_act + k] = qd;
-        }
-        let frame = self.frame_pose(world);
-        let inv = frame.rotation.inverse();
-        out.push(frame.translation.z);
-        for &(link, point) in &self.def.end_effectors {
-            let p = world.physics.bodies[self.bodies[link]].position().transform_point(point);
-            let local = inv * (p - frame.translation);
-            out.extend_from_slice(&[local.x, local.y, local.z]);
-        }
-        let z = inv * Vector::Z;
-        out.extend_from_slice(&[z.x, z.y, z.z]);
-        let rb = &world.physics.bodies[self.bodies[self.def.frame_link]];
-        let v = rb.linvel();
-        let lv = inv * v;
-        out.extend_from_slice(&[lv.x, lv.y, lv.z]);
-        let w = inv * rb.angvel();
-        out.extend_from_slice(&[w.x, w.y, w.z]);
-        let accel = match self.prev_velocity {
-            Some(prev) => (v - prev) / control_dt,
-            None => Vector::ZERO,
-        };
-        let a = inv * (accel - world.physics.gravity);
-        out.extend_from_slice(&[a.x, a.y, a.z]);
-        self.prev_velocity = Some(v);
+    /// Remembers the frame link's velocity for the next observation's accelerometer.
+    pub fn remember_velocity(&mut self, world: &World) {
+        self.prev_velocity = Some(self.velocity(world));
     }
 
     /// True when the fall rule fires (a termination).
