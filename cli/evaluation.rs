@@ -8,7 +8,7 @@ use anyhow::Context;
 use infoasym_envs::{PhysicsEnv, TaskSpec};
 use infoasym_learn::acting::Actor;
 use infoasym_learn::distributions::kl_slice;
-use infoasym_spec::Env;
+use infoasym_spec::{Env, EpisodeEnd};
 use serde::Serialize;
 
 /// Evaluation protocol and result.
@@ -31,6 +31,24 @@ pub struct EvalReport {
     /// tasks with a box (does it move the box?).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mean_box_displacement: Option<f32>,
+    /// Per-episode lengths in control steps.
+    #[serde(default)]
+    pub lengths: Vec<usize>,
+    /// How the episodes ended.
+    #[serde(default)]
+    pub ends: EndCounts,
+}
+
+/// How episodes ended: terminations (a fall or the task complete), truncations (the time limit)
+/// and failures (a physics blow-up; the environment hands on its last good observation).
+#[derive(Debug, Clone, Copy, Default, Serialize, serde::Deserialize, PartialEq, Eq)]
+pub struct EndCounts {
+    /// Episodes that ended in a termination.
+    pub terminated: usize,
+    /// Episodes cut by the time limit.
+    pub truncated: usize,
+    /// Episodes ended by a physics blow-up.
+    pub failed: usize,
 }
 
 /// Evaluates `policy` (mean actions) on `spec`, recording steps when asked. `default` gives the
@@ -67,8 +85,9 @@ pub fn evaluate_random(spec: &TaskSpec, action_dim: usize, episodes: usize, seed
     run_episodes(spec, episodes, seed, act, None)
 }
 
-/// The one episode loop of `eval`, `zoo verify --eval`, `zoo behaviour` and publishing:
-/// `act(observation) -> (action, KL[π‖π0])`.
+/// The one episode loop of `eval`, `env rollout`, `zoo verify --eval`, `zoo behaviour`,
+/// publishing and the tests: `act(observation) -> (action, KL[π‖π0])`; the KL only goes into
+/// `record` (NaN where there is no default).
 pub fn run_episodes(
     spec: &TaskSpec,
     episodes: usize,
@@ -77,7 +96,7 @@ pub fn run_episodes(
     mut record: Option<&mut Vec<StepRecord>>,
 ) -> anyhow::Result<EvalReport> {
     let mut env = PhysicsEnv::new(spec)?;
-    let (mut returns, mut successes) = (Vec::new(), 0usize);
+    let (mut returns, mut lengths, mut successes, mut ends) = (Vec::new(), Vec::new(), 0usize, EndCounts::default());
     let (mut distance, mut box_moved) = (0.0f32, None::<f32>);
     let xy = |a: [f32; 3], b: [f32; 3]| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
     for ep in 0..episodes {
@@ -105,14 +124,19 @@ pub fn run_episodes(
             }
             t += 1;
             obs = r.obs;
-            if r.end.is_end() {
-                break;
+            match r.end {
+                EpisodeEnd::Running => continue,
+                EpisodeEnd::Terminated => ends.terminated += 1,
+                EpisodeEnd::Truncated => ends.truncated += 1,
+                EpisodeEnd::Failed => ends.failed += 1,
             }
+            break;
         }
         if let (Some(start), Some(end)) = (box_start, env.box_position()) {
             *box_moved.get_or_insert(0.0) += xy(end, start);
         }
         returns.push(ret);
+        lengths.push(t);
         successes += usize::from(success);
     }
     let n = episodes.max(1) as f32;
@@ -124,6 +148,8 @@ pub fn run_episodes(
         returns,
         mean_distance: distance / n,
         mean_box_displacement: box_moved.map(|d| d / n),
+        lengths,
+        ends,
     })
 }
 

@@ -2,8 +2,9 @@
 
 use crate::flags::{EnvCommand, RolloutArgs, RolloutPolicy};
 use anyhow::Context;
+use infoasym::evaluation::run_episodes;
 use infoasym_envs::{PhysicsEnv, TaskSpec, registry};
-use infoasym_spec::{Env, EpisodeEnd};
+use infoasym_spec::Env;
 use rand::{Rng, SeedableRng};
 use serde::Serialize;
 use std::process::ExitCode;
@@ -54,47 +55,30 @@ pub struct RolloutReport {
 
 fn rollout(args: &RolloutArgs) -> anyhow::Result<ExitCode> {
     let spec = TaskSpec::load(&args.task)?;
-    let mut env = PhysicsEnv::new(&spec)?;
+    let n = PhysicsEnv::new(&spec)?.action_spec().dim();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(args.seed);
-    let n = env.action_spec().dim();
-    let mut report = RolloutReport {
-        task: args.task.display().to_string(),
-        returns: vec![],
-        lengths: vec![],
-        successes: 0,
-        terminations: 0,
-        truncations: 0,
-        failures: 0,
-        env_steps_per_second: 0.0,
-    };
-    let start = Instant::now();
-    let mut steps = 0usize;
-    for ep in 0..args.episodes {
-        env.reset(infoasym_envs::vec_env::episode_seed(args.seed, 0, ep as u64));
-        let (mut ret, mut len, mut success) = (0.0f32, 0usize, false);
-        loop {
-            let action: Vec<f32> = match args.policy {
+    let act = |_: &[f32]| {
+        Ok((
+            match args.policy {
                 RolloutPolicy::Random => (0..n).map(|_| rng.random_range(-1.0..1.0)).collect(),
                 RolloutPolicy::Zero => vec![0.0; n],
-            };
-            let r = env.step(&action)?;
-            ret += r.reward;
-            len += 1;
-            success |= r.success;
-            match r.end {
-                EpisodeEnd::Running => continue,
-                EpisodeEnd::Terminated => report.terminations += 1,
-                EpisodeEnd::Truncated => report.truncations += 1,
-                EpisodeEnd::Failed => report.failures += 1,
-            }
-            break;
-        }
-        steps += len;
-        report.returns.push(ret);
-        report.lengths.push(len);
-        report.successes += usize::from(success);
-    }
-    report.env_steps_per_second = steps as f64 / start.elapsed().as_secs_f64();
+            },
+            f32::NAN,
+        ))
+    };
+    let start = Instant::now();
+    let eval = run_episodes(&spec, args.episodes, args.seed, act, None)?;
+    let steps: usize = eval.lengths.iter().sum();
+    let report = RolloutReport {
+        task: args.task.display().to_string(),
+        successes: (eval.success_rate * eval.episodes as f32).round() as usize,
+        terminations: eval.ends.terminated,
+        truncations: eval.ends.truncated,
+        failures: eval.ends.failed,
+        returns: eval.returns,
+        lengths: eval.lengths,
+        env_steps_per_second: steps as f64 / start.elapsed().as_secs_f64(),
+    };
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
