@@ -10,7 +10,7 @@
 //!   y = r + m ⊙ g + c,  r = relu(x), m = x − r = min(x, 0), g = e^m, c = e^m − 1 − m ⊙ e^m
 //!
 //! with g and c constants. Its value is r + e^m − 1 = ELU(x) (to one rounding of the sum) and its
-//! gradient is 1[x > 0] + 1[x ≤ 0]·e^x, the ELU's. Inputs above 88 cannot overflow (m = 0 there),
+//! gradient is 1\[x > 0\] + 1\[x ≤ 0\]·e^x, the ELU's. Inputs above 88 cannot overflow (m = 0 there),
 //! so no NaN gradient appears (burn's own `elu` evaluates exp(x) on both branches), and a NaN
 //! input stays NaN (relu propagates it) so the learner's finite-loss check still fires.
 

@@ -30,7 +30,7 @@ pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<(), LearnError> {
     infoasym_spec::atomic::atomic_write(path, bytes).map_err(|e| LearnError::io(path, e))
 }
 
-/// Reads a checkpoint written by [`write`], verifying its seal.
+/// Reads a checkpoint written by [`write()`], verifying its seal.
 pub fn read(path: &Path) -> Result<BTreeMap<String, Vec<u8>>, LearnError> {
     let bytes = std::fs::read(path).map_err(|e| LearnError::io(path, e))?;
     let corrupt = |m: &str| LearnError::Corrupt { what: "checkpoint", path: path.into(), message: m.into() };

@@ -8,9 +8,9 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Regularization {
-    /// Baseline: entropy bonus λ·H[π] in the actor loss only; no default policy.
+    /// Baseline: entropy bonus λ·H\[π\] in the actor loss only; no default policy.
     EntropyBonus,
-    /// Objective 2: α·H[π] in the values (bootstrap) and in the actor loss.
+    /// Objective 2: α·H\[π\] in the values (bootstrap) and in the actor loss.
     EntropyRegularized,
     /// KL[π‖π0] as an auxiliary actor loss only.
     KlBonus,
@@ -132,7 +132,7 @@ pub struct AgentConfig {
     pub default_target_period: u64,
     /// Refresh period of the old-policy copy for `kl_old_policy` (paper 100).
     pub old_policy_period: u64,
-    /// Action samples for E_π[Q_T] in the values (acme 10).
+    /// Action samples for E_π\[Q_T\] in the values (acme 10).
     pub value_samples: usize,
     /// A LayerNorm after every hidden layer of the critic (SimBa / BRO / DroQ; off in the paper).
     /// Omitted from serialisations when off, so older run configs keep their fingerprint.

@@ -6,7 +6,7 @@
 //! - [`strict`]: a hostile-input safetensors loader (every check the format leaves to loaders);
 //! - [`store`]: the on-disk layout `zoo/<name>/<version>/{manifest.toml, weights.safetensors}` with
 //!   an index written last, atomic publishes and append-only aliases;
-//! - [`reference`]: `name`, `name@1.2.0`, `name@^1`, `name@latest`;
+//! - [`reference`](mod@reference): `name`, `name@1.2.0`, `name@^1`, `name@latest`;
 //! - [`remote`]: the same layout over HTTP (pull with retries and a verified cache; publish by PUT);
 //! - [`infer`]: the forward pass from manifest + weights alone (no burn), for cross-checks.
 

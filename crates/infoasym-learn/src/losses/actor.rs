@@ -2,7 +2,7 @@
 //!
 //! The action is reparameterised, so the gradient reaches the actor through the (target) critic's
 //! input; the critic itself takes no gradient (the caller passes a `no_grad` critic). The penalty
-//! is the scheme's regulariser (`kl::regularizer`): KL[π ‖ π0] for the method, −H[π] for the
+//! is the scheme's regulariser (`kl::regularizer`): KL[π ‖ π0] for the method, −H\[π\] for the
 //! entropy schemes.
 
 use burn::tensor::Tensor;

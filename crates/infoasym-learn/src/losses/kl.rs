@@ -1,7 +1,7 @@
 //! The regulariser terms of each scheme, on burn tensors (`[N, A]` Gaussian parameters → `[N, 1]`).
 //!
 //! - KL[π‖π0] (the method) and its flipped direction KL[π0‖π];
-//! - the entropy H[π] for the entropy schemes (analytic: acme's sample-based entropy evaluates
+//! - the entropy H\[π\] for the entropy schemes (analytic: acme's sample-based entropy evaluates
 //!   log π at stop-gradient samples, whose expected gradient is zero — see the notes).
 //!
 //! [`regularizer`] returns the per-state penalty that is *subtracted* from values and added to
@@ -12,7 +12,7 @@ use crate::distributions::{entropy, kl};
 use burn::tensor::Tensor;
 
 /// Per-state penalty of `scheme` given π = N(m, s) and π0 = N(m0, s0) (π0 unused by the entropy
-/// schemes, which penalise −H[π]).
+/// schemes, which penalise −H\[π\]).
 pub fn regularizer(
     scheme: Regularization,
     m: Tensor<2>,

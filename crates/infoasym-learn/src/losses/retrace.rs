@@ -7,7 +7,7 @@
 //!
 //! where γ_t is the discount times the bootstrap flag of transition t (0 after a termination, 1
 //! after a truncation: time limits are not part of the MDP), V includes the regulariser
-//! (V = E_π[Q_T] − α·KL for the KL-regularised objective), and the trace is cut (c = 0) at the
+//! (V = E_π\[Q_T\] − α·KL for the KL-regularised objective), and the trace is cut (c = 0) at the
 //! end of the sequence and wherever the next transition is padding (the episode ended inside the
 //! sequence). With c ≡ 0 this is one-step TD; with π = μ (c ≡ λ = 1) it is the K-step TD target
 //! Q_T(x_t, a_t) + Σ_k γ^k δ_{t+k}.
