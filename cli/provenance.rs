@@ -1,5 +1,6 @@
-//! What a run records about how it was made: the resolved experiment (task embedded), git commit
-//! and dirty flag, crate versions, date.
+//! What a run records about how it was made: the resolved experiment (task embedded), the commit
+//! the binary was built from and whether its tracked files differed from that commit, crate
+//! versions, date.
 
 use crate::experiment::ResolvedExperiment;
 use std::process::Command;
@@ -10,25 +11,40 @@ use std::process::Command;
 pub const CRATE_VERSIONS: [(&str, &str); 3] =
     [("infoasym", env!("CARGO_PKG_VERSION")), ("burn", "0.22.1"), ("rapier3d", "0.36.1")];
 
+/// The commit this binary was built from (`build.rs`), `unknown` outside a git checkout.
+pub const BUILD_COMMIT: &str = env!("INFOASYM_BUILD_COMMIT");
+
+/// Whether tracked files differed from [`BUILD_COMMIT`] when the binary was built
+/// (`true`, `false` or `unknown`).
+pub const BUILD_DIRTY: &str = env!("INFOASYM_BUILD_DIRTY");
+
+/// The committer date of [`BUILD_COMMIT`].
+pub const BUILD_COMMIT_DATE: &str = env!("INFOASYM_BUILD_COMMIT_DATE");
+
 fn git(args: &[&str]) -> Option<String> {
     let out = Command::new("git").args(args).output().ok()?;
     out.status.success().then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())
 }
 
-/// The provenance JSON stored in `run.json` (and later in zoo manifests). The commit is read
-/// when the run starts, from the working directory: a binary built from another commit records
-/// the checkout's commit, not its own (run long jobs from a worktree at the binary's commit).
+/// The provenance JSON stored in `run.json` (and later in zoo manifests). `git_commit` and
+/// `git_dirty` describe the code that runs — the binary's build — and `checkout_commit` the
+/// working directory's commit at the start of the run, which differs when a binary built from
+/// one commit is run in a checkout of another (a note on stderr says so).
 pub fn record(resolved: &ResolvedExperiment, default_lock: Option<&str>) -> serde_json::Value {
-    let commit = git(&["rev-parse", "HEAD"]).unwrap_or_else(|| "unknown".into());
-    let dirty = git(&["status", "--porcelain", "--untracked-files=no"]).map(|s| !s.is_empty());
-    let date = git(&["log", "-1", "--format=%cI"]).unwrap_or_default();
+    let checkout = git(&["rev-parse", "HEAD"]);
+    if let Some(c) = checkout.as_deref().filter(|c| *c != BUILD_COMMIT) {
+        eprintln!(
+            "note: this binary was built from commit {BUILD_COMMIT} but runs in a checkout at {c}; the run records the build's commit"
+        );
+    }
     serde_json::json!({
         "experiment": resolved.experiment,
         "experiment_source": resolved.source,
         "task_spec": resolved.task_spec,
-        "git_commit": commit,
-        "git_dirty": dirty,
-        "commit_date": date,
+        "git_commit": BUILD_COMMIT,
+        "git_dirty": match BUILD_DIRTY { "true" => Some(true), "false" => Some(false), _ => None },
+        "commit_date": BUILD_COMMIT_DATE,
+        "checkout_commit": checkout,
         "infoasym_version": CRATE_VERSIONS[0].1,
         "crates": { CRATE_VERSIONS[1].0: CRATE_VERSIONS[1].1, CRATE_VERSIONS[2].0: CRATE_VERSIONS[2].1 },
         "default_lock": default_lock,

@@ -66,3 +66,24 @@ fn a_train_job_refuses_a_default_that_does_not_fit_before_writing_anything() {
     assert!(format!("{err:#}").contains("quadruped"), "{err:#}");
     assert!(!run_dir.exists());
 }
+
+#[test]
+fn a_run_records_the_commit_its_code_was_built_from() {
+    let out = tempfile::tempdir().unwrap();
+    let job = TrainJob {
+        out: Some(out.path().to_path_buf()),
+        steps: Some(200),
+        registry: format!("{ROOT}/zoo"),
+        ..TrainJob::new(format!("{ROOT}/tasks/experiments/ball_shaped_small.toml"))
+    };
+    job.prepare().unwrap().train(None).unwrap();
+    let info = infoasym::learn::trainer::read_run_info(out.path()).unwrap();
+    let build = infoasym::provenance::BUILD_COMMIT;
+    assert_eq!(info.provenance["git_commit"], build);
+    let head = std::process::Command::new("git").args(["rev-parse", "HEAD"]).current_dir(ROOT).output().unwrap();
+    if head.status.success() {
+        // This test binary was built from this checkout, so both name the same commit.
+        assert_eq!(String::from_utf8_lossy(&head.stdout).trim(), build);
+        assert_eq!(info.provenance["checkout_commit"], build);
+    }
+}
