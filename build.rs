@@ -18,15 +18,17 @@ fn main() {
     println!("cargo:rustc-env=INFOASYM_BUILD_COMMIT={commit}");
     println!("cargo:rustc-env=INFOASYM_BUILD_DIRTY={dirty}");
     println!("cargo:rustc-env=INFOASYM_BUILD_COMMIT_DATE={date}");
-    // Re-run when HEAD moves (checkout, commit) or a source changes (the dirty flag).
+    // Re-run when HEAD moves (checkout, commit) or a source changes (the dirty flag). Only
+    // paths that exist are named: cargo re-runs a build script on every build for a missing one.
+    let mut watch: Vec<String> = ["cli", "crates", "tasks", "Cargo.toml", "Cargo.lock"].map(String::from).to_vec();
     if let (Some(git_dir), Some(common)) = (git(&["rev-parse", "--git-dir"]), git(&["rev-parse", "--git-common-dir"])) {
-        println!("cargo:rerun-if-changed={git_dir}/HEAD");
-        println!("cargo:rerun-if-changed={common}/packed-refs");
+        watch.push(format!("{git_dir}/HEAD"));
+        watch.push(format!("{common}/packed-refs"));
         if let Some(head_ref) = git(&["symbolic-ref", "-q", "HEAD"]) {
-            println!("cargo:rerun-if-changed={common}/{head_ref}");
+            watch.push(format!("{common}/{head_ref}"));
         }
     }
-    for path in ["cli", "crates", "tasks", "Cargo.toml", "Cargo.lock"] {
+    for path in watch.iter().filter(|p| std::path::Path::new(p).exists()) {
         println!("cargo:rerun-if-changed={path}");
     }
 }
