@@ -27,6 +27,9 @@ pub struct PhysicsEnv {
     steps: usize,
     last_obs: Vec<f32>,
     over: bool,
+    /// The walker's and the world's observation groups, built once (they borrow nothing).
+    proprio: Vec<ObsField<'static>>,
+    global: Vec<ObsField<'static>>,
 }
 
 impl PhysicsEnv {
@@ -37,10 +40,11 @@ impl PhysicsEnv {
         let def = walkers::definition(spec.walker);
         let task = spec.task.build();
         let arena = task.arena();
+        let (proprio, global) = (proprio_group(&def, timing.control_dt), global_group());
         let mut groups = vec![
-            (ObsGroup::Proprio, observation::layout(&proprio_group(&def, timing.control_dt))),
+            (ObsGroup::Proprio, observation::layout(&proprio)),
             (ObsGroup::Task, observation::layout(&task.task_group())),
-            (ObsGroup::Global, observation::layout(&global_group())),
+            (ObsGroup::Global, observation::layout(&global)),
         ];
         if let Some(fields) = task.box_group() {
             groups.push((ObsGroup::Box, observation::layout(&fields)));
@@ -66,6 +70,8 @@ impl PhysicsEnv {
             steps: 0,
             last_obs: Vec::new(),
             over: true,
+            proprio,
+            global,
         };
         env.reset(0);
         Ok(env)
@@ -150,12 +156,12 @@ impl PhysicsEnv {
             time: self.steps as f32 * self.timing.control_dt,
             time_limit: self.timing.max_steps as f32 * self.timing.control_dt,
         };
-        observation::write_group("proprio", &proprio_group(&self.def, self.timing.control_dt), &ctx, &mut out);
+        observation::write_group("proprio", &self.proprio, &ctx, &mut out);
         observation::write_group("task", &self.task.task_group(), &ctx, &mut out);
         if let Some(fields) = self.task.box_group() {
             observation::write_group("box", &fields, &ctx, &mut out);
         }
-        observation::write_group("global", &global_group(), &ctx, &mut out);
+        observation::write_group("global", &self.global, &ctx, &mut out);
         assert_eq!(out.len(), self.obs_spec.dim(), "observation width against its layout {}", self.obs_spec.describe());
         self.walker.remember_velocity(&self.world);
         out

@@ -55,6 +55,17 @@ pub fn push_one_hot(index: usize, n: usize, out: &mut Vec<f32>) {
     out.extend((0..n).map(|i| if i == index { 1.0 } else { 0.0 }));
 }
 
+/// A field of `k` target positions in the walker's egocentric frame (`3·k` values). The width
+/// comes from the task's parameters, not from `positions`, which is empty before the first episode.
+pub fn targets_field<'a>(name: &'static str, k: usize, positions: &'a [Vector]) -> ObsField<'a> {
+    ObsField::new(name, 3 * k, move |ctx, out| push_egocentric(&ctx.frame(), positions, out))
+}
+
+/// A one-hot field: `index` out of `n`.
+pub fn one_hot_field(name: &'static str, index: usize, n: usize) -> ObsField<'static> {
+    ObsField::new(name, n, move |_, out| push_one_hot(index, n, out))
+}
+
 /// The `box` group: the box's egocentric position (3) and its x and y axes in the walker's
 /// frame (6).
 pub fn box_group(b: Option<&PushBox>) -> Vec<ObsField<'_>> {

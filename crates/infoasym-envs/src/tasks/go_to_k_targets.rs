@@ -1,7 +1,7 @@
 //! `go_to_k_targets`: K targets on an 8 × 8 area; the command (one-hot) says which one to reach.
 //! r = 60 on reaching it (xy distance < reach radius) and the episode ends (a termination).
 
-use super::common::{Outcome, StepContext, push_egocentric, push_one_hot, random_yaw, walker_distance};
+use super::common::{Outcome, StepContext, one_hot_field, random_yaw, targets_field, walker_distance};
 use super::{ObsField, Task, TaskParams};
 use crate::EnvError;
 use crate::arenas::{Arena, Floor};
@@ -68,12 +68,7 @@ impl Task for GoToKTargetsTask {
 
     fn task_group(&self) -> Vec<ObsField<'_>> {
         let k = self.config.num_targets;
-        vec![
-            ObsField::new("target_positions", 3 * k, |ctx, out| {
-                push_egocentric(&ctx.frame(), &self.targets.positions, out)
-            }),
-            ObsField::new("command", k, move |_, out| push_one_hot(self.command, k, out)),
-        ]
+        vec![targets_field("target_positions", k, &self.targets.positions), one_hot_field("command", self.command, k)]
     }
 
     fn initialize_episode(&mut self, rng: &mut ChaCha8Rng) -> [f32; 3] {

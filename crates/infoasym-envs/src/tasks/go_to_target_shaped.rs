@@ -1,7 +1,7 @@
 //! `go_to_target_shaped`: the dense variant of go-to-target, r = exp(−d / length_scale) every
 //! step, where d is the walker's xy distance to the target. No termination other than falling.
 
-use super::common::{Outcome, StepContext, push_egocentric, random_yaw, walker_distance};
+use super::common::{Outcome, StepContext, random_yaw, targets_field, walker_distance};
 use super::{ObsField, Task, TaskParams};
 use crate::EnvError;
 use crate::arenas::{Arena, Floor};
@@ -61,7 +61,7 @@ impl Task for ShapedTask {
     }
 
     fn task_group(&self) -> Vec<ObsField<'_>> {
-        vec![ObsField::new("target_position", 3, |ctx, out| push_egocentric(&ctx.frame(), &self.target.positions, out))]
+        vec![targets_field("target_position", 1, &self.target.positions)]
     }
 
     fn initialize_episode(&mut self, rng: &mut ChaCha8Rng) -> [f32; 3] {

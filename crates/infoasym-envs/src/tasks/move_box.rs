@@ -2,7 +2,7 @@
 //! within `on_target_radius` of the commanded target, and the episode ends (30 s). With
 //! `shaped_length_scale` set, a dense laptop-scale pretraining variant instead (see the config).
 
-use super::common::{Outcome, StepContext, box_group, push_egocentric, push_one_hot, random_yaw};
+use super::common::{Outcome, StepContext, box_group, one_hot_field, random_yaw, targets_field};
 use super::{ObsField, Task, TaskParams};
 use crate::EnvError;
 use crate::arenas::{Arena, WalledRoom};
@@ -118,10 +118,8 @@ impl Task for MoveBoxTask {
     fn task_group(&self) -> Vec<ObsField<'_>> {
         let k = self.config.num_targets;
         vec![
-            ObsField::new("target_positions", 3 * k, |ctx, out| {
-                push_egocentric(&ctx.frame(), &self.layout.targets.positions, out)
-            }),
-            ObsField::new("command", k, move |_, out| push_one_hot(self.command, k, out)),
+            targets_field("target_positions", k, &self.layout.targets.positions),
+            one_hot_field("command", self.command, k),
         ]
     }
 

@@ -2,7 +2,7 @@
 //! second, different target. Each sub-task pays `reward_task` (10) the first time it holds; when
 //! both hold at once the episode ends with `reward_end` (50) on top — the paper's transfer task.
 
-use super::common::{Outcome, StepContext, box_group, push_egocentric, push_one_hot, random_yaw, walker_distance};
+use super::common::{Outcome, StepContext, box_group, one_hot_field, random_yaw, targets_field, walker_distance};
 use super::move_box::{RoomLayout, sample_room_layout};
 use super::{ObsField, Task, TaskParams};
 use crate::EnvError;
@@ -105,11 +105,9 @@ impl Task for MoveBoxThenGoTask {
     fn task_group(&self) -> Vec<ObsField<'_>> {
         let k = self.config.num_targets;
         vec![
-            ObsField::new("target_positions", 3 * k, |ctx, out| {
-                push_egocentric(&ctx.frame(), &self.layout.targets.positions, out)
-            }),
-            ObsField::new("box_command", k, move |_, out| push_one_hot(self.box_target, k, out)),
-            ObsField::new("walker_command", k, move |_, out| push_one_hot(self.walker_target, k, out)),
+            targets_field("target_positions", k, &self.layout.targets.positions),
+            one_hot_field("box_command", self.box_target, k),
+            one_hot_field("walker_command", self.walker_target, k),
         ]
     }
 

@@ -1,7 +1,7 @@
 //! `go_to_moving_target`: one target; r = 1 per step on it; after 10 rewarded steps it respawns
 //! elsewhere. No termination other than falling; 25 s.
 
-use super::common::{Outcome, StepContext, push_egocentric, random_yaw, walker_distance};
+use super::common::{Outcome, StepContext, random_yaw, targets_field, walker_distance};
 use super::{ObsField, Task, TaskParams};
 use crate::EnvError;
 use crate::arenas::{Arena, Floor};
@@ -70,7 +70,7 @@ impl Task for MovingTargetTask {
     }
 
     fn task_group(&self) -> Vec<ObsField<'_>> {
-        vec![ObsField::new("target_position", 3, |ctx, out| push_egocentric(&ctx.frame(), &self.target.positions, out))]
+        vec![targets_field("target_position", 1, &self.target.positions)]
     }
 
     fn initialize_episode(&mut self, rng: &mut ChaCha8Rng) -> [f32; 3] {

@@ -6,7 +6,7 @@
 use super::StepContext;
 
 /// The writer of one field's values.
-type WriteFn<'a> = Box<dyn Fn(&StepContext<'_>, &mut Vec<f32>) + 'a>;
+type WriteFn<'a> = Box<dyn Fn(&StepContext<'_>, &mut Vec<f32>) + Send + Sync + 'a>;
 
 /// One named field of an observation group.
 pub struct ObsField<'a> {
@@ -19,7 +19,11 @@ pub struct ObsField<'a> {
 
 impl<'a> ObsField<'a> {
     /// A field of `dim` values written by `write`.
-    pub fn new(name: &'static str, dim: usize, write: impl Fn(&StepContext<'_>, &mut Vec<f32>) + 'a) -> Self {
+    pub fn new(
+        name: &'static str,
+        dim: usize,
+        write: impl Fn(&StepContext<'_>, &mut Vec<f32>) + Send + Sync + 'a,
+    ) -> Self {
         ObsField { name, dim, write: Box::new(write) }
     }
 }

@@ -3,7 +3,7 @@
 //! The `task` group holds the one-hot command and the direction in the egocentric frame (without
 //! the latter a policy that sees no global heading could not know where "+x" is).
 
-use super::common::{Outcome, StepContext, push_one_hot, random_yaw};
+use super::common::{Outcome, StepContext, one_hot_field, random_yaw};
 use super::{ObsField, Task, TaskParams};
 use crate::EnvError;
 use crate::arenas::{Arena, Floor};
@@ -76,7 +76,7 @@ impl Task for WalkingTask {
 
     fn task_group(&self) -> Vec<ObsField<'_>> {
         vec![
-            ObsField::new("command", 4, |_, out| push_one_hot(self.command, 4, out)),
+            one_hot_field("command", self.command, 4),
             ObsField::new("direction", 3, |ctx, out| {
                 let d = ctx.frame().rotation.inverse() * DIRECTIONS[self.command];
                 out.extend_from_slice(&[d.x, d.y, d.z]);
