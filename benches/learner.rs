@@ -141,8 +141,8 @@ fn bench(c: &mut Criterion) {
         for (config, samples) in [("anchor", 1usize), ("ours", 2)] {
             let setup = LearnerSetup { obs_spec: &spec(size), action_dim: ACT, loaded_default: None, seed: 0 };
             let mut learner = Learner::new(agent(size, samples), setup).expect("learner");
-            let batch = Batch::build(&refs, obs, ACT, 0.99, learner.policy_selector(), learner.default_selector())
-                .expect("batch");
+            let (pi, d) = (learner.policy_input().expect("input"), learner.default_input().expect("input"));
+            let batch = Batch::build(&refs, obs, ACT, 0.99, &pi, &d).expect("batch");
             for _ in 0..3 {
                 learner.update(&batch).expect("warm-up update");
             }
@@ -176,7 +176,7 @@ fn bench(c: &mut Criterion) {
         LearnerSetup { obs_spec: &spec(paper), action_dim: ACT, loaded_default: None, seed: 0 },
     )
     .expect("learner");
-    let actor = learner.actor();
+    let actor = learner.actor().expect("actor");
     let obs = vec![0.1f32; paper.proprio + TASK];
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
     let n = 2000;

@@ -34,8 +34,12 @@ pub fn load_default(
     let rel = Registry::open(registry, cache)?.load(&Reference::parse(reference)?)?;
     check_fits(&rel, task)?;
     let source = format!("{}@{}", rel.release.name, rel.release.version);
-    let default =
-        LoadedDefault { arch: rel.manifest.architecture.policy.clone(), weights: rel.weights.clone(), source };
+    let default = LoadedDefault {
+        arch: rel.manifest.architecture.policy.clone(),
+        weights: rel.weights.clone(),
+        normalization: rel.manifest.normalization.affine(),
+        source,
+    };
     Ok((rel, default))
 }
 

@@ -53,7 +53,8 @@ pub fn manifest_for_run(run_dir: &Path, request: &ReleaseRequest<'_>) -> anyhow:
     let env = PhysicsEnv::new(&task)?;
     let plain = infoasym_learn::networks::plain_device();
     let net = infoasym_learn::weights::load_policy(&arch, &weights, &plain)?;
-    let actor = Actor::new(net, arch.layout.check_against(env.observation_spec())?, plain);
+    let actor = Actor::new(net, arch.layout.check_against(env.observation_spec())?, plain)
+        .with_normalization(info.default_normalization.clone());
     let episodes = request.evaluation_episodes;
     let rep = evaluate(&task, &actor, None, episodes, EVALUATION_SEED, None)?;
     let prov = &info.provenance;
@@ -74,7 +75,7 @@ pub fn manifest_for_run(run_dir: &Path, request: &ReleaseRequest<'_>) -> anyhow:
             definition_sha256: walker_hash(def),
         },
         architecture: ArchitectureRecord::new(arch),
-        normalization: Normalization { kind: "none".into(), shift: vec![], scale: vec![] },
+        normalization: Normalization::of(info.default_normalization.as_ref()),
         source_task: table(prov.get("task_spec")),
         provenance: Provenance {
             experiment: table(prov.get("experiment")),

@@ -171,6 +171,88 @@ fn train_publish_verify_infer_and_load_frozen() {
 }
 
 #[test]
+fn a_normalised_default_carries_its_statistics_through_publish_verify_infer_and_transfer() {
+    let tmp = tempfile::tempdir().unwrap();
+    let zoo = tmp.path().join("zoo");
+    let zoo_s = zoo.to_str().unwrap();
+    let run = tmp.path().join("pre");
+    let exp = experiment(tmp.path(), "pre.toml", "jumping_ball/go_to_target_small.toml", "[\"proprio\"]", "");
+    let text = std::fs::read_to_string(&exp).unwrap().replace("[agent]\n", "[agent]\nnormalize_observations = true\n");
+    std::fs::write(&exp, text).unwrap();
+    let (c, _, e) = infoasym(&["train", &exp, "--out", run.to_str().unwrap()]);
+    assert_eq!(c, 0, "{e}");
+    let (c, _, e) = infoasym(&[
+        "zoo",
+        "publish",
+        run.to_str().unwrap(),
+        "--name",
+        "ball-norm",
+        "--version",
+        "1.0.0",
+        "--to",
+        zoo_s,
+        "--eval-episodes",
+        "2",
+    ]);
+    assert_eq!(c, 0, "{e}");
+    let manifest = std::fs::read_to_string(zoo.join("ball-norm/1.0.0/manifest.toml")).unwrap();
+    assert!(manifest.contains("kind = \"affine\"") && manifest.contains("clip = 10.0"), "{manifest}");
+    let (c, out, e) = infoasym(&["zoo", "verify", "ball-norm", "--eval", "--registry", zoo_s]);
+    assert_eq!(c, 0, "the evaluation re-run applies the manifest's statistics: {out}{e}");
+
+    // A third party's forward pass (zoo infer: manifest + weights, no burn) equals the learner's
+    // default, which reads through the run's frozen statistics.
+    let task = infoasym::envs::TaskSpec::load(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tasks/jumping_ball/go_to_target_small.toml").as_path(),
+    )
+    .unwrap();
+    let env = infoasym::envs::PhysicsEnv::new(&task).unwrap();
+    let spec = infoasym::spec::Env::observation_spec(&env).clone();
+    let (info, _, default) = infoasym::learn::trainer::load_run(&run, &spec).unwrap();
+    let default = default.unwrap();
+    let norm = info.default_normalization.clone().unwrap();
+    assert!(manifest.contains(&format!("{}", norm.scale[0])), "manifest records the run's scale");
+    let full: Vec<f32> = (0..spec.dim()).map(|i| ((i as f32) * 0.37).sin() * 2.0).collect();
+    let selected = default.input().selector.select(&full).unwrap();
+    let (c, out, e) = infoasym(&[
+        "zoo",
+        "infer",
+        "ball-norm",
+        "--obs",
+        &serde_json::to_string(&selected).unwrap(),
+        "--registry",
+        zoo_s,
+    ]);
+    assert_eq!(c, 0, "{e}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let mean: Vec<f32> = serde_json::from_value(v["mean"].clone()).unwrap();
+    let (m2, _) = default.distribution(&[&full]).unwrap();
+    for (a, b) in mean.iter().zip(&m2[0]) {
+        assert!((a - b).abs() < 1e-5, "zoo infer {a} vs learner {b}");
+    }
+
+    // Loaded frozen into a run that does not normalise, it keeps its own statistics.
+    let exp2 = experiment(tmp.path(), "transfer.toml", "jumping_ball/move_box_to_k_targets.toml", "[\"proprio\"]", "");
+    let out2 = tmp.path().join("transfer");
+    let (c, _, e) = infoasym(&[
+        "train",
+        &exp2,
+        "--out",
+        out2.to_str().unwrap(),
+        "--default",
+        "ball-norm",
+        "--default-mode",
+        "frozen",
+        "--registry",
+        zoo_s,
+    ]);
+    assert_eq!(c, 0, "{e}");
+    let info2 = infoasym::learn::trainer::read_run_info(&out2).unwrap();
+    assert_eq!(info2.default_normalization, Some(norm), "the frozen default read through its manifest's statistics");
+    assert!(info2.policy_normalization.is_none(), "the new run's policy reads raw observations");
+}
+
+#[test]
 fn a_default_needing_the_box_is_refused_on_a_task_without_one() {
     let tmp = tempfile::tempdir().unwrap();
     let zoo = tmp.path().join("zoo");

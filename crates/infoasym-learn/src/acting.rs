@@ -3,8 +3,9 @@
 
 use crate::distributions::log_prob_slice;
 use crate::networks::GaussianPolicy;
+use crate::normalization::NetworkInput;
 use burn::tensor::{Device, Tensor, TensorData};
-use infoasym_spec::{Selector, SpecError};
+use infoasym_spec::{Affine, Selector, SpecError};
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
 
@@ -12,7 +13,7 @@ use rand_distr::{Distribution, StandardNormal};
 #[derive(Debug, Clone)]
 pub struct Actor {
     policy: GaussianPolicy,
-    selector: Selector,
+    input: NetworkInput,
     device: Device,
 }
 
@@ -33,28 +34,36 @@ pub struct Acted {
 pub type GaussianBatch = (Vec<Vec<f32>>, Vec<Vec<f32>>);
 
 /// Builds a `[rows, cols]` input tensor; an empty information set reads a constant 1.
-pub fn input_tensor(selector: &Selector, obs: &[&[f32]], device: &Device) -> Result<Tensor<2>, SpecError> {
-    let cols = selector.dim();
-    let mut data = Vec::with_capacity(obs.len() * cols.max(1));
+pub fn input_tensor(input: &NetworkInput, obs: &[&[f32]], device: &Device) -> Result<Tensor<2>, SpecError> {
+    let cols = input.dim();
+    let mut data = Vec::with_capacity(obs.len() * cols);
     for o in obs {
-        if cols == 0 {
-            data.push(1.0);
-        } else {
-            selector.select_into(o, &mut data)?;
-        }
+        input.write(o, &mut data)?;
     }
-    Ok(Tensor::from_data(TensorData::new(data, [obs.len(), cols.max(1)]), device))
+    Ok(Tensor::from_data(TensorData::new(data, [obs.len(), cols]), device))
 }
 
 impl Actor {
-    /// A snapshot of `policy` (moved to the plain device) reading `selector`'s groups.
+    /// A snapshot of `policy` (moved to the plain device) reading `selector`'s groups raw.
     pub fn new(policy: GaussianPolicy, selector: Selector, device: Device) -> Self {
-        Actor { policy, selector, device }
+        Actor { policy, input: NetworkInput::raw(selector), device }
+    }
+
+    /// The same snapshot, normalising its input with `normalization` (a run's or a manifest's
+    /// frozen statistics, over the selected groups).
+    pub fn with_normalization(mut self, normalization: Option<Affine>) -> Self {
+        self.input.normalization = normalization;
+        self
+    }
+
+    /// What the snapshot reads.
+    pub fn input(&self) -> &NetworkInput {
+        &self.input
     }
 
     /// Means and standard deviations for a batch of full observations.
     pub fn distribution(&self, obs: &[&[f32]]) -> Result<GaussianBatch, SpecError> {
-        let x = input_tensor(&self.selector, obs, &self.device)?;
+        let x = input_tensor(&self.input, obs, &self.device)?;
         let (mean, std) = self.policy.forward(x);
         let a = mean.dims()[1];
         let split = |t: Tensor<2>| -> Vec<Vec<f32>> {

@@ -1,7 +1,8 @@
 //! A training batch: B sampled sequences flattened into the arrays the losses read.
 
 use crate::adder::Sequence;
-use infoasym_spec::{Selector, SpecError};
+use crate::normalization::NetworkInput;
+use infoasym_spec::SpecError;
 
 /// Row-major CPU arrays for one learner step.
 #[derive(Debug, Clone)]
@@ -36,28 +37,20 @@ pub struct Batch {
     pub action_dim: usize,
 }
 
-fn select(sel: &Selector, obs: &[f32], out: &mut Vec<f32>) -> Result<(), SpecError> {
-    if sel.dim() == 0 {
-        out.push(1.0);
-        Ok(())
-    } else {
-        sel.select_into(obs, out)
-    }
-}
-
 impl Batch {
-    /// Flattens `seqs` (full observations of width `obs_dim`) through the two selectors.
+    /// Flattens `seqs` (raw full observations of width `obs_dim`) into what the policy/critic
+    /// and the default policy read (their groups, normalised as each network is).
     pub fn build(
         seqs: &[&Sequence],
         obs_dim: usize,
         action_dim: usize,
         discount: f32,
-        policy: &Selector,
-        default: &Selector,
+        policy: &NetworkInput,
+        default: &NetworkInput,
     ) -> Result<Self, SpecError> {
         let b = seqs.len();
         let k = seqs.first().map_or(0, |s| s.mask.len());
-        let (dp, dd) = (policy.dim().max(1), default.dim().max(1));
+        let (dp, dd) = (policy.dim(), default.dim());
         let mut out = Batch {
             batch: b,
             len: k,
@@ -77,11 +70,11 @@ impl Batch {
         for s in seqs {
             for t in 0..=k {
                 let o = &s.obs[t * obs_dim..(t + 1) * obs_dim];
-                select(policy, o, &mut out.policy_obs_all)?;
-                select(default, o, &mut out.default_obs_all)?;
+                policy.write(o, &mut out.policy_obs_all)?;
+                default.write(o, &mut out.default_obs_all)?;
                 if t < k {
-                    select(policy, o, &mut out.policy_obs)?;
-                    select(default, o, &mut out.default_obs)?;
+                    policy.write(o, &mut out.policy_obs)?;
+                    default.write(o, &mut out.default_obs)?;
                 }
             }
             out.actions.extend_from_slice(&s.actions);

@@ -138,6 +138,10 @@ pub struct AgentConfig {
     /// Omitted from serialisations when off, so older run configs keep their fingerprint.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub critic_layer_norm: bool,
+    /// Running observation normalisation of every network's input (SimBa / BRO / MR.Q; off in
+    /// the paper): see [`crate::normalization`]. Omitted from serialisations when off.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub normalize_observations: bool,
 }
 
 impl Default for AgentConfig {
@@ -168,6 +172,7 @@ impl Default for AgentConfig {
             old_policy_period: 100,
             value_samples: 4,
             critic_layer_norm: false,
+            normalize_observations: false,
         }
     }
 }

@@ -24,6 +24,7 @@ use crate::losses::distillation::distillation_loss;
 use crate::losses::kl::regularizer;
 use crate::losses::retrace::{RetraceInputs, retrace_targets, trace_coefficients};
 use crate::networks::{Critic, GaussianPolicy, with_stable_ids};
+use crate::normalization::{NetworkInput, RunningMeanStd};
 
 /// Parameter-id ranges of the three networks (see [`with_stable_ids`]).
 const POLICY_IDS: u64 = 1_000_000;
@@ -34,7 +35,7 @@ use crate::weights::{LoadedDefault, load_policy, module_bytes};
 use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use burn::tensor::{Device, Tensor, TensorData};
-use infoasym_spec::{InfoSet, ObsGroup, ObservationSpec, PolicyArchitecture, Selector};
+use infoasym_spec::{Affine, InfoSet, ObsGroup, ObservationSpec, PolicyArchitecture, Selector};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -93,10 +94,23 @@ pub struct Learner {
     opt_critic: ModuleOptimizer,
     opt_default: ModuleOptimizer,
     train_default: bool,
+    /// Where the default's input normalisation comes from.
+    default_norm: DefaultNormalization,
+    /// Running statistics of every observation seen (`normalize_observations`), else `None`.
+    pub obs_stats: Option<RunningMeanStd>,
     /// Learner steps taken.
     pub step: u64,
     /// The learner's RNG (batch sampling and noise).
     pub rng: ChaCha8Rng,
+}
+
+/// How the default policy's input is normalised.
+#[derive(Debug, Clone)]
+enum DefaultNormalization {
+    /// As the policy's: the run's running statistics (a default learned in this run).
+    Run,
+    /// Frozen statistics that came with a loaded default (or none: it was trained raw).
+    Loaded(Option<Affine>),
 }
 
 /// The policy's information set: what the config says, or every group but `global`.
@@ -313,6 +327,7 @@ impl Learner {
             CRITIC_IDS,
         );
         let needs_loaded = matches!(config.default_mode, DefaultMode::Frozen | DefaultMode::Finetune);
+        let mut default_norm = DefaultNormalization::Run;
         let (default, default_arch, default_sel, train_default) =
             if config.regularization == Regularization::KlOldPolicy {
                 (Some(policy.clone()), Some(policy_arch.clone()), policy_sel.clone(), false)
@@ -332,6 +347,11 @@ impl Learner {
                         loaded.source, loaded.arch.action_dim, setup.action_dim
                     )));
                 }
+                if let Some(norm) = &loaded.normalization {
+                    norm.validate(loaded.arch.layout.dim())
+                        .map_err(|e| LearnError::Weights(format!("{}: normalization: {e}", loaded.source)))?;
+                }
+                default_norm = DefaultNormalization::Loaded(loaded.normalization.clone());
                 let net = with_stable_ids(load_policy(&loaded.arch, &loaded.weights, &device)?, DEFAULT_IDS);
                 (Some(net), Some(loaded.arch.clone()), sel, config.default_mode == DefaultMode::Finetune)
             } else {
@@ -362,6 +382,8 @@ impl Learner {
             opt_critic: adam(),
             opt_default: adam(),
             train_default,
+            default_norm,
+            obs_stats: config.normalize_observations.then(|| RunningMeanStd::new(setup.obs_spec.dim())),
             policy_arch,
             default_arch,
             policy_sel,
@@ -374,24 +396,48 @@ impl Learner {
         })
     }
 
-    /// The policy's selector (for actors and evaluation).
-    pub fn policy_selector(&self) -> &Selector {
-        &self.policy_sel
+    /// Records an observation an actor received (updates the running statistics when
+    /// `normalize_observations` is on; nothing otherwise).
+    pub fn observe(&mut self, obs: &[f32]) {
+        if let Some(stats) = self.obs_stats.as_mut() {
+            stats.observe(obs);
+        }
     }
 
-    /// The default policy's selector.
-    pub fn default_selector(&self) -> &Selector {
-        &self.default_sel
+    /// The run's current normalisation cut down to `sel`'s groups (`None` when off).
+    fn run_normalization(&self, sel: &Selector) -> Result<Option<Affine>, LearnError> {
+        match &self.obs_stats {
+            Some(stats) if sel.dim() > 0 => Ok(Some(stats.affine().select(sel)?)),
+            _ => Ok(None),
+        }
+    }
+
+    /// What the policy and critic read now: their groups, normalised with the current statistics.
+    pub fn policy_input(&self) -> Result<NetworkInput, LearnError> {
+        Ok(NetworkInput { selector: self.policy_sel.clone(), normalization: self.run_normalization(&self.policy_sel)? })
+    }
+
+    /// What the default policy reads now (a loaded default keeps the statistics it came with).
+    pub fn default_input(&self) -> Result<NetworkInput, LearnError> {
+        let normalization = match &self.default_norm {
+            DefaultNormalization::Run => self.run_normalization(&self.default_sel)?,
+            DefaultNormalization::Loaded(norm) => norm.clone(),
+        };
+        Ok(NetworkInput { selector: self.default_sel.clone(), normalization })
     }
 
     /// A snapshot of the online policy for actors.
-    pub fn actor(&self) -> Actor {
-        Actor::new(self.policy.valid(), self.policy_sel.clone(), self.plain.clone())
+    pub fn actor(&self) -> Result<Actor, LearnError> {
+        let input = self.policy_input()?;
+        Ok(Actor::new(self.policy.valid(), input.selector, self.plain.clone()).with_normalization(input.normalization))
     }
 
     /// A snapshot of the online default policy, when there is one.
-    pub fn default_actor(&self) -> Option<Actor> {
-        self.default.as_ref().map(|d| Actor::new(d.valid(), self.default_sel.clone(), self.plain.clone()))
+    pub fn default_actor(&self) -> Result<Option<Actor>, LearnError> {
+        let input = self.default_input()?;
+        Ok(self.default.as_ref().map(|d| {
+            Actor::new(d.valid(), input.selector.clone(), self.plain.clone()).with_normalization(input.normalization)
+        }))
     }
 
     fn noise(&mut self, n: usize) -> Vec<f32> {

@@ -18,6 +18,7 @@ pub mod learning;
 pub mod losses;
 pub mod metrics;
 pub mod networks;
+pub mod normalization;
 pub mod replay;
 pub mod testing;
 pub mod trainer;

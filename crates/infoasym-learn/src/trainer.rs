@@ -19,9 +19,10 @@ use crate::checkpoint;
 use crate::config::{AgentConfig, RunConfig};
 use crate::learning::{Learner, LearnerSetup, StepStats};
 use crate::metrics::{MetricsLog, MetricsRow};
+use crate::normalization::RunningMeanStd;
 use crate::replay::Replay;
 use crate::weights::LoadedDefault;
-use infoasym_spec::{Env, PolicyArchitecture};
+use infoasym_spec::{Affine, Env, PolicyArchitecture};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -43,6 +44,13 @@ pub struct RunInfo {
     pub policy_arch: PolicyArchitecture,
     /// Default-policy architecture.
     pub default_arch: Option<PolicyArchitecture>,
+    /// The policy's input normalisation at the end of the run (`normalize_observations`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub policy_normalization: Option<Affine>,
+    /// The default policy's input normalisation at the end of the run (what a release of it
+    /// records in its manifest).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub default_normalization: Option<Affine>,
     /// Environment steps.
     pub env_steps: u64,
     /// Learner updates.
@@ -108,6 +116,9 @@ struct LoopState {
     learner_step: u64,
     learner_rng: RngState,
     actor_rng: RngState,
+    /// Running observation statistics (`normalize_observations`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    obs_stats: Option<RunningMeanStd>,
 }
 
 fn config_fingerprint(agent: &AgentConfig, run: &RunConfig) -> String {
@@ -150,6 +161,10 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
         learner.step = state.learner_step;
         learner.rng = state.learner_rng.restore();
         actor_rng = state.actor_rng.restore();
+        learner.obs_stats = state.obs_stats;
+        if agent.normalize_observations != learner.obs_stats.is_some() {
+            return Err(corrupt("observation statistics do not match normalize_observations".into()));
+        }
         let blob = parts.get("replay").ok_or_else(|| corrupt("no replay".into()))?;
         replay = Replay::read_from(&mut blob.as_slice()).map_err(|e| corrupt(format!("replay: {e}")))?;
         (rounds, env_steps, episodes, metric_rows, pending) =
@@ -167,7 +182,7 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
             return Err(LearnError::Config(format!("stopped after {rounds} rounds (stop_after_rounds)")));
         }
         let started = Instant::now();
-        let actor = learner.actor();
+        let actor = learner.actor()?;
         let n = req.envs.len();
         let mut obs: Vec<Vec<f32>> = req
             .envs
@@ -175,6 +190,9 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
             .enumerate()
             .map(|(i, e)| e.reset(infoasym_spec::atomic::episode_seed(run.seed, i, rounds)))
             .collect();
+        for o in &obs {
+            learner.observe(o);
+        }
         let mut adders: Vec<SequenceAdder> =
             (0..n).map(|_| SequenceAdder::new(agent.unroll, obs_dim, action_dim)).collect();
         let mut active = vec![true; n];
@@ -201,6 +219,7 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
                 if let Some(seq) = adders[i].add(&obs[i], &a.action, a.log_mu, r.reward, &r.obs, r.end) {
                     replay.insert(seq);
                 }
+                learner.observe(&r.obs);
                 if r.end.is_end() {
                     active[i] = false;
                     episodes += 1;
@@ -214,15 +233,9 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
                 pending -= run.env_steps_per_update;
                 let t0 = Instant::now();
                 let batch = {
+                    let (policy_input, default_input) = (learner.policy_input()?, learner.default_input()?);
                     let seqs = replay.sample(agent.batch_size, &mut learner.rng);
-                    Batch::build(
-                        &seqs,
-                        obs_dim,
-                        action_dim,
-                        agent.discount,
-                        learner.policy_selector(),
-                        learner.default_selector(),
-                    )?
+                    Batch::build(&seqs, obs_dim, action_dim, agent.discount, &policy_input, &default_input)?
                 };
                 let s = learner.update(&batch)?;
                 update_time += t0.elapsed().as_secs_f64();
@@ -273,6 +286,7 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
                 learner_step: learner.step,
                 learner_rng: RngState::of(&learner.rng),
                 actor_rng: RngState::of(&actor_rng),
+                obs_stats: learner.obs_stats.clone(),
             };
             save_checkpoint(&ckpt_path, &learner, &replay, &state)?;
         }
@@ -284,6 +298,12 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
         provenance: req.provenance.clone(),
         policy_arch: learner.policy_arch.clone(),
         default_arch: learner.default_arch.clone(),
+        policy_normalization: learner.policy_input()?.normalization,
+        default_normalization: if learner.default_arch.is_some() {
+            learner.default_input()?.normalization
+        } else {
+            None
+        },
         env_steps,
         learner_steps: learner.step,
         episodes,
@@ -357,11 +377,15 @@ pub fn load_run(
     let plain = burn::tensor::Device::flex();
     let read = |name: &str| std::fs::read(dir.join(name)).map_err(|e| LearnError::io(dir.join(name), e));
     let policy = crate::weights::load_policy(&info.policy_arch, &read("policy.safetensors")?, &plain)?;
-    let actor = Actor::new(policy, info.policy_arch.layout.check_against(obs_spec)?, plain.clone());
+    let actor = Actor::new(policy, info.policy_arch.layout.check_against(obs_spec)?, plain.clone())
+        .with_normalization(info.policy_normalization.clone());
     let default = match &info.default_arch {
         Some(arch) if dir.join("default.safetensors").exists() => {
             let net = crate::weights::load_policy(arch, &read("default.safetensors")?, &plain)?;
-            Some(Actor::new(net, arch.layout.check_against(obs_spec)?, plain.clone()))
+            Some(
+                Actor::new(net, arch.layout.check_against(obs_spec)?, plain.clone())
+                    .with_normalization(info.default_normalization.clone()),
+            )
         }
         _ => None,
     };

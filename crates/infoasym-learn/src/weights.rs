@@ -19,6 +19,8 @@ pub struct LoadedDefault {
     pub arch: PolicyArchitecture,
     /// safetensors bytes (already verified by the registry).
     pub weights: Vec<u8>,
+    /// The frozen input normalisation it was trained with (its manifest's), over its layout.
+    pub normalization: Option<infoasym_spec::Affine>,
     /// Where it came from (`name@version`), for logs.
     pub source: String,
 }

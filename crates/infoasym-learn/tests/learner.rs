@@ -148,6 +148,59 @@ fn with_a_layer_norm_critic_and_a_random_warm_up_it_still_learns_and_resumes_exa
     );
 }
 
+#[test]
+fn with_running_observation_normalization_it_learns_resumes_exactly_and_records_its_statistics() {
+    let agent = AgentConfig { normalize_observations: true, ..small_agent() };
+    let dir = tempfile::tempdir().unwrap();
+    let info = train(request(agent.clone(), small_run(6000), dir.path(), vec![PointGoal::default()])).unwrap();
+    let rows = MetricsLog::read(dir.path()).unwrap();
+    let early: f32 = rows[..20].iter().map(|r| r.episode_return).sum::<f32>() / 20.0;
+    let late: f32 = rows[rows.len() - 20..].iter().map(|r| r.episode_return).sum::<f32>() / 20.0;
+    assert!(late > early + 4.0, "return should improve clearly: early {early}, late {late}");
+    // The run records the statistics each network read, cut to its own layout.
+    let pn = info.policy_normalization.clone().expect("policy normalisation recorded");
+    let dn = info.default_normalization.clone().expect("default normalisation recorded");
+    assert_eq!(pn.dim(), info.policy_arch.layout.dim());
+    assert_eq!(dn.dim(), info.default_arch.as_ref().unwrap().layout.dim());
+    pn.validate(pn.dim()).unwrap();
+    assert!(pn.scale.iter().any(|&s| (s - 1.0).abs() > 0.05), "statistics moved off the identity: {pn:?}");
+    let reread = infoasym_learn::trainer::read_run_info(dir.path()).unwrap();
+    assert_eq!(reread.default_normalization, Some(dn));
+    // Evaluation loads the policy with them.
+    let spec = infoasym_spec::Env::observation_spec(&PointGoal::default()).clone();
+    let (_, actor, default) = infoasym_learn::trainer::load_run(dir.path(), &spec).unwrap();
+    assert_eq!(actor.input().normalization, Some(pn));
+    assert!(default.unwrap().input().normalization.is_some());
+
+    // Without the option nothing is recorded (old runs read the same).
+    let plain = tempfile::tempdir().unwrap();
+    let info = train(request(small_agent(), small_run(300), plain.path(), vec![PointGoal::default()])).unwrap();
+    assert!(info.policy_normalization.is_none() && info.default_normalization.is_none());
+
+    let short = small_run(600);
+    let whole = tempfile::tempdir().unwrap();
+    train(request(agent.clone(), short.clone(), whole.path(), vec![PointGoal::default()])).unwrap();
+    let split = tempfile::tempdir().unwrap();
+    let mut first = request(agent.clone(), short.clone(), split.path(), vec![PointGoal::default()]);
+    first.stop_after_rounds = Some(13);
+    assert!(train(first).is_err());
+    let mut second = request(agent, short, split.path(), vec![PointGoal::default()]);
+    second.resume = true;
+    train(second).unwrap();
+    assert_eq!(
+        deterministic(&MetricsLog::read(split.path()).unwrap()),
+        deterministic(&MetricsLog::read(whole.path()).unwrap())
+    );
+    assert_eq!(
+        std::fs::read(whole.path().join("default.safetensors")).unwrap(),
+        std::fs::read(split.path().join("default.safetensors")).unwrap(),
+    );
+    assert_eq!(
+        std::fs::read_to_string(whole.path().join("run.json")).ok().map(|t| t.contains("\"shift\"")),
+        Some(true)
+    );
+}
+
 fn deterministic(rows: &[MetricsRow]) -> Vec<MetricsRow> {
     rows.iter().map(|r| MetricsRow { env_steps_per_second: 0.0, updates_per_second: 0.0, ..r.clone() }).collect()
 }
@@ -206,6 +259,7 @@ fn frozen_default_is_loaded_checked_and_never_updated() {
     let loaded = LoadedDefault {
         arch: info.default_arch.clone().unwrap(),
         weights: weights.clone(),
+        normalization: None,
         source: "test@0.1.0".into(),
     };
 
@@ -311,7 +365,8 @@ fn with_alpha_zero_the_default_policy_path_leaves_the_actor_untouched() {
         let mut sample_rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
         for _ in 0..30 {
             let seqs = replay.sample(16, &mut sample_rng);
-            let b = Batch::build(&seqs, 4, 1, 0.9, l.policy_selector(), l.default_selector()).unwrap();
+            let (pi, d) = (l.policy_input().unwrap(), l.default_input().unwrap());
+            let b = Batch::build(&seqs, 4, 1, 0.9, &pi, &d).unwrap();
             l.update(&b).unwrap();
         }
         let nets = l.network_bytes().unwrap();

@@ -11,6 +11,7 @@ pub mod atomic;
 pub mod env;
 pub mod error;
 pub mod info_set;
+pub mod normalization;
 pub mod obs;
 pub mod timestep;
 
@@ -19,6 +20,7 @@ pub use arch::PolicyArchitecture;
 pub use env::Env;
 pub use error::SpecError;
 pub use info_set::{GroupSlice, InfoLayout, InfoSet, Selector};
+pub use normalization::Affine;
 pub use obs::{GroupLayout, ObsGroup, ObservationSpec};
 pub use timestep::{EpisodeEnd, StepResult};
 

@@ -6,7 +6,8 @@ use crate::manifest::Manifest;
 use crate::strict::Tensor;
 use std::collections::BTreeMap;
 
-/// Mean and standard deviation for a *selected* observation (the manifest's input layout).
+/// Mean and standard deviation for a *selected* raw observation (the manifest's input layout;
+/// the manifest's normalisation is applied here).
 pub fn infer(
     manifest: &Manifest,
     tensors: &BTreeMap<String, Tensor>,
@@ -35,5 +36,12 @@ pub fn infer(
     }
     let empty: &[f32] = &[];
     let lookup = |name: &str| tensors.get(name).map_or(empty, |t| t.data.as_slice());
-    Ok(arch.forward(&lookup, obs))
+    match manifest.normalization.affine() {
+        Some(norm) => {
+            let mut x = obs.to_vec();
+            norm.apply(&mut x);
+            Ok(arch.forward(&lookup, &x))
+        }
+        None => Ok(arch.forward(&lookup, obs)),
+    }
 }

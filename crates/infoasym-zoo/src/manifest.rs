@@ -11,6 +11,7 @@ pub const SCHEMA_VERSION: u32 = 1;
 
 /// The forward pass, in words, for implementers in other languages.
 pub const FORWARD_DOC: &str = "x = selected observation (layout order; [1.0] if the layout is empty). \
+If normalization.kind = affine: x[i] = clamp((x[i] - shift[i]) * scale[i], -clip, clip) for every input i, in f32 (kind none: x unchanged). \
 If task_encoder > 0 and the layout has a task group, replace that slice by elu(task . encoder.task.weight + encoder.task.bias). \
 For each hidden layer i: h = elu(h . mlp.layers.i.weight + mlp.layers.i.bias). o = h . head.weight + head.bias (2A values). \
 mean = tanh(o[0..A]); std = sigma_min + (sigma_max - sigma_min) * sigmoid(o[A..2A]). \
@@ -82,18 +83,66 @@ impl ArchitectureRecord {
     }
 }
 
-/// Observation normalisation (none is used by this project's learner).
+/// Observation normalisation in front of the network: `none` (raw inputs), or `affine` — the
+/// frozen running statistics of the run that trained it (`agent.normalize_observations`):
+/// x' = clamp((x − shift) · scale, −clip, clip) per input of the layout.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Normalization {
-    /// `none`, or `affine` with per-input `shift` and `scale` (x' = (x − shift) · scale).
+    /// `none` or `affine`.
     pub kind: String,
-    /// Per-input shift.
+    /// Per-input shift (the running mean).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub shift: Vec<f32>,
-    /// Per-input scale.
+    /// Per-input scale (1 / running standard deviation).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub scale: Vec<f32>,
+    /// Symmetric clip of the normalised input (`affine` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub clip: Option<f32>,
+}
+
+impl Normalization {
+    /// The record of a network that reads `affine` (or raw inputs for `None`).
+    pub fn of(affine: Option<&infoasym_spec::Affine>) -> Self {
+        match affine {
+            None => Normalization { kind: "none".into(), shift: vec![], scale: vec![], clip: None },
+            Some(a) => Normalization {
+                kind: "affine".into(),
+                shift: a.shift.clone(),
+                scale: a.scale.clone(),
+                clip: Some(a.clip),
+            },
+        }
+    }
+
+    /// The affine map this record describes (`None` for kind `none`). Call on validated
+    /// manifests: an `affine` record without a clip reads as no clip at all.
+    pub fn affine(&self) -> Option<infoasym_spec::Affine> {
+        (self.kind == "affine").then(|| infoasym_spec::Affine {
+            shift: self.shift.clone(),
+            scale: self.scale.clone(),
+            clip: self.clip.unwrap_or(f32::MAX),
+        })
+    }
+
+    /// Checks the record against the input layout's width.
+    fn validate(&self, dim: usize) -> Result<(), String> {
+        match self.kind.as_str() {
+            "none" if self.shift.is_empty() && self.scale.is_empty() && self.clip.is_none() => Ok(()),
+            "none" => Err("normalization: kind `none` carries no shift, scale or clip".into()),
+            "affine" => {
+                if self.clip.is_none() {
+                    return Err("normalization.clip: kind `affine` needs a clip".into());
+                }
+                self.affine().map_or(Ok(()), |a| a.validate(dim)).map_err(|e| format!("normalization: {e}"))
+            }
+            other => Err(format!(
+                "normalization.kind: `{}` is not supported (only `none` and `affine`)",
+                other.escape_default()
+            )),
+        }
+    }
 }
 
 /// How the release was produced.
@@ -198,14 +247,7 @@ impl Manifest {
             ));
         }
         a.policy.validate().map_err(|e| format!("architecture.policy.{e}"))?;
-        let n = &self.normalization;
-        match n.kind.as_str() {
-            "none" if n.shift.is_empty() && n.scale.is_empty() => {}
-            "none" => return Err("normalization: kind `none` carries no shift or scale".into()),
-            other => {
-                return Err(format!("normalization.kind: `{}` is not supported (only `none`)", other.escape_default()));
-            }
-        }
+        self.normalization.validate(a.policy.layout.dim())?;
         let e = &self.evaluation;
         if e.episodes == 0 {
             return Err("evaluation.episodes: must be at least 1".into());

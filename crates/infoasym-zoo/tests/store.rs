@@ -176,6 +176,30 @@ fn infer_matches_a_hand_computed_forward_pass() {
     assert!(infoasym_zoo::infer::infer(&m, &t, &obs[..4]).unwrap_err().to_string().contains("needs 5"));
 }
 
+#[test]
+fn infer_applies_the_manifests_normalization_before_the_network() {
+    let w = weights(0.3);
+    let mut m = manifest("inf", "1.0.0", &w);
+    let t = infoasym_zoo::strict::load(&w, &m.architecture.policy.tensor_shapes(), "w").unwrap();
+    let raw = [1.1f32, -0.2, 0.3, 1.0, 40.0];
+    let shift = [1.0f32, 0.0, -0.3, 0.5, 0.0];
+    let scale = [2.0f32, 1.0, 0.5, 4.0, 1.0];
+    m.normalization = infoasym_zoo::manifest::Normalization {
+        kind: "affine".into(),
+        shift: shift.to_vec(),
+        scale: scale.to_vec(),
+        clip: Some(5.0),
+    };
+    m.validate().unwrap();
+    let by_hand: Vec<f32> =
+        raw.iter().zip(shift.iter().zip(&scale)).map(|(x, (s, k))| ((x - s) * k).clamp(-5.0, 5.0)).collect();
+    assert_eq!(by_hand[4], 5.0, "the last input is clipped");
+    let normalised = infoasym_zoo::infer::infer(&m, &t, &raw).unwrap();
+    m.normalization = infoasym_zoo::manifest::Normalization::of(None);
+    assert_eq!(normalised, infoasym_zoo::infer::infer(&m, &t, &by_hand).unwrap());
+    assert_ne!(normalised, infoasym_zoo::infer::infer(&m, &t, &raw).unwrap());
+}
+
 /// Writes `m` as the manifest of the (valid) release `mb-box@1.0.0` in place, re-indexing its
 /// sha so that only the semantic checks can catch it; returns the load error.
 fn load_with_manifest(edit: impl Fn(&mut infoasym_zoo::Manifest)) -> String {
@@ -217,6 +241,30 @@ fn manifests_that_parse_but_cannot_be_right_are_refused_naming_the_field() {
         ("evaluation.success_rate", Box::new(|m| m.evaluation.success_rate = 1.5)),
         ("evaluation.tolerance", Box::new(|m| m.evaluation.tolerance = -1.0)),
         ("normalization.kind", Box::new(|m| m.normalization.kind = "magic".into())),
+        ("normalization.clip", Box::new(|m| m.normalization.kind = "affine".into())),
+        (
+            "normalization: shift has 1 and scale 1 values",
+            Box::new(|m| {
+                m.normalization = infoasym_zoo::manifest::Normalization {
+                    kind: "affine".into(),
+                    shift: vec![0.0],
+                    scale: vec![1.0],
+                    clip: Some(10.0),
+                }
+            }),
+        ),
+        (
+            "normalization: scale[",
+            Box::new(|m| {
+                let d = m.architecture.policy.layout.dim();
+                m.normalization = infoasym_zoo::manifest::Normalization {
+                    kind: "affine".into(),
+                    shift: vec![0.0; d],
+                    scale: vec![-1.0; d],
+                    clip: Some(10.0),
+                }
+            }),
+        ),
         ("name: the manifest says `other`", Box::new(|m| m.name = "other".into())),
         ("version: the manifest says `9.9.9`", Box::new(|m| m.version = semver::Version::new(9, 9, 9))),
     ];

@@ -50,7 +50,7 @@ pub fn manifest(name: &str, version: &str, w: &[u8]) -> Manifest {
         description: "test release".into(),
         walker: WalkerRecord { name: "quadruped".into(), spec_version: 1, definition_sha256: "ab".repeat(32) },
         architecture: ArchitectureRecord::new(arch()),
-        normalization: Normalization { kind: "none".into(), shift: vec![], scale: vec![] },
+        normalization: Normalization::of(None),
         source_task: toml::from_str("walker = \"quadruped\"\n[task]\nkind = \"walking\"\n").unwrap(),
         provenance: Provenance {
             experiment: toml::from_str("task = \"x.toml\"\n").unwrap(),
