@@ -29,6 +29,29 @@ pub enum Command {
     /// The default-policy registry.
     #[command(subcommand)]
     Zoo(ZooCommand),
+    /// An actor process for a remote run (`train … --redis URL`): pull parameters, act, push
+    /// sequences through Redis.
+    Actor(ActorArgs),
+}
+
+/// `infoasym actor`
+#[derive(Debug, Args)]
+pub struct ActorArgs {
+    /// Redis URL, e.g. redis://127.0.0.1:6379/.
+    #[arg(long)]
+    pub redis: String,
+    /// The run to act for (the learner's --run).
+    #[arg(long)]
+    pub run: String,
+    /// This actor's id, unique among the run's actors (reuse it when restarting this actor).
+    #[arg(long)]
+    pub id: String,
+    /// Stop after this many episodes (default: when the learner finishes).
+    #[arg(long)]
+    pub max_episodes: Option<u64>,
+    /// Seconds to wait for the learner to publish the run.
+    #[arg(long, default_value_t = 120)]
+    pub wait: u64,
 }
 
 /// `infoasym env ...`
@@ -113,6 +136,28 @@ pub struct TrainArgs {
     /// Cache folder for remote registries.
     #[arg(long)]
     pub cache: Option<PathBuf>,
+    #[command(flatten)]
+    pub remote: RemoteArgs,
+}
+
+/// Remote actors: learn from `infoasym actor` processes through Redis instead of local actors.
+#[derive(Debug, Args, Clone)]
+pub struct RemoteArgs {
+    /// Redis URL (e.g. redis://127.0.0.1:6379/): learn from remote actors through it.
+    #[arg(long)]
+    pub redis: Option<String>,
+    /// Run name for the actors' --run (default: the run folder's name).
+    #[arg(long, requires = "redis")]
+    pub run: Option<String>,
+    /// Publish parameters every this many updates.
+    #[arg(long, default_value_t = 50, requires = "redis")]
+    pub publish_every: u64,
+    /// Actors refresh parameters every this many env steps.
+    #[arg(long, default_value_t = 100, requires = "redis")]
+    pub refresh_env_steps: u64,
+    /// Stream length (sequences) at which actors wait instead of adding.
+    #[arg(long, default_value_t = 100, requires = "redis")]
+    pub max_backlog: usize,
 }
 
 /// Loading a pretrained default policy.

@@ -27,5 +27,6 @@ pub mod publish;
 pub use infoasym_envs as envs;
 pub use infoasym_learn as learn;
 pub use infoasym_oracle as oracle;
+pub use infoasym_remote as remote;
 pub use infoasym_spec as spec;
 pub use infoasym_zoo as zoo;

@@ -137,6 +137,60 @@ impl PreparedRun {
     }
 }
 
+/// How a remote run (actors in other processes, through Redis) is wired.
+#[derive(Debug, Clone)]
+pub struct RemoteOptions {
+    /// `redis://host:port/`.
+    pub redis_url: String,
+    /// Run name (actors join with `infoasym actor --run NAME`).
+    pub run_name: String,
+    /// Publish parameters every this many updates.
+    pub publish_every: u64,
+    /// Actors refresh their parameters every this many env steps.
+    pub refresh_env_steps: u64,
+    /// Stream length (sequences) at which actors wait.
+    pub max_backlog: usize,
+}
+
+impl PreparedRun {
+    /// Trains from remote actors (see `infoasym_remote::learner`) into [`PreparedRun::out`];
+    /// `on_row` is called after every metrics row. Returns the run info and the stream counts.
+    pub fn train_remote(
+        self,
+        remote: &RemoteOptions,
+        on_row: Option<&mut dyn FnMut(&MetricsRow)>,
+    ) -> anyhow::Result<(RunInfo, infoasym_remote::learner::StreamCounts)> {
+        let out = &self.out;
+        std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+        if let Some((_, lock)) = &self.default {
+            std::fs::write(out.join("default.lock"), lock).context("writing default.lock")?;
+        }
+        let exp = &self.resolved.experiment;
+        let env = PhysicsEnv::new(&self.resolved.task_spec)?;
+        let provenance = crate::provenance::record(&self.resolved, self.default.as_ref().map(|(_, l)| l.as_str()));
+        use infoasym_spec::Env;
+        Ok(infoasym_remote::learner::train_remote(infoasym_remote::learner::RemoteTrainRequest {
+            redis_url: remote.redis_url.clone(),
+            run_name: remote.run_name.clone(),
+            agent: exp.agent.clone(),
+            run: exp.run.clone(),
+            obs_spec: env.observation_spec().clone(),
+            action_dim: env.action_spec().dim(),
+            task_spec: serde_json::to_value(&self.resolved.task_spec)?,
+            walker_sha256: crate::defaults::walker_hash(env.walker_def()),
+            out: out.clone(),
+            resume: self.resume,
+            loaded_default: self.default.map(|(d, _)| d),
+            provenance,
+            publish_every: remote.publish_every,
+            refresh_env_steps: remote.refresh_env_steps,
+            max_backlog: remote.max_backlog,
+            row_env_steps: 500,
+            on_row,
+        })?)
+    }
+}
+
 /// Resolves the default a run regularises towards: `reference` (else the experiment's
 /// `default`) in `registry`, with every compatibility check against `task`; `mode` (else the
 /// experiment's `agent.default_mode`) must then be `frozen` or `finetune`. Writes both into `exp`

@@ -59,7 +59,8 @@ fn shipped_default(reference: &str) -> (TaskSpec, Actor, infoasym::spec::PolicyA
     let arch = rel.manifest.architecture.policy.clone();
     let sel = arch.layout.check_against(env.observation_spec()).unwrap();
     let dev = plain_device();
-    let actor = Actor::new(infoasym::learn::weights::load_policy(&arch, &rel.weights, &dev).unwrap(), sel, dev);
+    let actor = Actor::new(infoasym::learn::weights::load_policy(&arch, &rel.weights, &dev).unwrap(), sel, dev)
+        .with_normalization(rel.manifest.normalization.affine());
     (spec, actor, arch)
 }
 
@@ -92,16 +93,30 @@ fn the_shipped_ball_default_alone_rolls_and_earns_more_than_a_fresh_one() {
     assert!(t > f * 1.2, "shipped default {t} vs fresh default {f}");
 }
 
-#[test]
-fn the_shipped_quadruped_default_alone_walks_further_than_a_random_policy() {
-    let (spec, trained, _) = shipped_default("quadruped-gtt-proprio@^1");
+/// Distance covered per episode by the shipped default `reference` alone (mean actions) and by
+/// uniformly random actions, on the default's source task.
+fn walked_versus_random(reference: &str) -> (f32, f32) {
+    let (spec, trained, _) = shipped_default(reference);
     let walked = actor_distance(&spec, &trained);
     let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(3);
     let random = common::mean_distance_covered(&spec, 8, 77, |_| {
         (0..8).map(|_| rand::Rng::random_range(&mut rng, -1.0f32..1.0)).collect()
     });
-    eprintln!("quadruped default alone covers {walked:.2} m per episode, a random policy {random:.2} m");
+    eprintln!("{reference} alone covers {walked:.2} m per episode, a random policy {random:.2} m");
+    (walked, random)
+}
+
+#[test]
+fn the_shipped_quadruped_default_alone_walks_further_than_a_random_policy() {
+    let (walked, random) = walked_versus_random("quadruped-gtt-proprio@^1");
     assert!(walked > 1.5 * random && walked > random + 1.0, "default {walked} m vs random {random} m");
+}
+
+#[test]
+fn the_go_to_moving_target_default_alone_walks_much_further_than_a_random_policy() {
+    // Measured when 2.0.0 shipped (`zoo behaviour`, 30 episodes of 15 s): 19.4 m against 6.1 m.
+    let (walked, random) = walked_versus_random("quadruped-gtt-proprio@^2");
+    assert!(walked > 2.0 * random && walked > random + 4.0, "default {walked} m vs random {random} m");
 }
 
 #[test]

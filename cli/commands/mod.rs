@@ -1,5 +1,6 @@
 //! One file per subcommand.
 
+mod actor;
 mod compare;
 mod env;
 pub mod eval;
@@ -19,5 +20,6 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Eval(args) => eval::run(args),
         Command::Zoo(cmd) => zoo::run(cmd),
         Command::Compare(args) => compare::run(args),
+        Command::Actor(args) => actor::run(args),
     }
 }

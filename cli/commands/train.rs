@@ -2,7 +2,7 @@
 
 use crate::flags::TrainArgs;
 use indicatif::{ProgressBar, ProgressStyle};
-use infoasym::pipeline::TrainJob;
+use infoasym::pipeline::{RemoteOptions, TrainJob};
 use infoasym_learn::metrics::MetricsRow;
 use std::process::ExitCode;
 
@@ -23,9 +23,62 @@ impl From<TrainArgs> for TrainJob {
     }
 }
 
-/// Runs `train`.
+/// Runs `train` (locally, or from remote actors with `--redis`).
 pub fn run(args: TrainArgs) -> anyhow::Result<ExitCode> {
-    train_job(args.into())
+    match args.remote.redis.clone() {
+        None => train_job(args.into()),
+        Some(url) => train_remote(args, url),
+    }
+}
+
+/// `train … --redis URL`: the learner of a remote run.
+fn train_remote(args: TrainArgs, redis_url: String) -> anyhow::Result<ExitCode> {
+    let remote = args.remote.clone();
+    let prepared = TrainJob::from(args).prepare()?;
+    let out = prepared.out.clone();
+    let run_name = match remote.run {
+        Some(r) => r,
+        None => out.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "run".into()),
+    };
+    let options = RemoteOptions {
+        redis_url,
+        run_name: run_name.clone(),
+        publish_every: remote.publish_every,
+        refresh_env_steps: remote.refresh_env_steps,
+        max_backlog: remote.max_backlog,
+    };
+    let total = prepared.resolved.experiment.run.total_env_steps;
+    let bar = ProgressBar::new(total);
+    bar.set_style(
+        ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} env steps  {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let mut on_row = |row: &MetricsRow| {
+        bar.set_position(row.env_steps.min(total));
+        bar.set_message(format!(
+            "return {:.2}  upd {}  {:.0} steps/s",
+            row.episode_return, row.learner_steps, row.env_steps_per_second
+        ));
+    };
+    println!(
+        "learning {} (seed {}) into {} from actors of run `{run_name}` at {}",
+        prepared.resolved.source,
+        prepared.resolved.experiment.run.seed,
+        out.display(),
+        options.redis_url
+    );
+    let (info, counts) = prepared.train_remote(&options, Some(&mut on_row))?;
+    bar.finish();
+    crate::commands::eval::plot_curves(&out)?;
+    println!(
+        "done: {} env steps, {} learner steps, {} episodes; sequences accepted {}, duplicates {}, refused {}",
+        info.env_steps, info.learner_steps, info.episodes, counts.accepted, counts.duplicates, counts.refused
+    );
+    println!(
+        "wrote {}/{{run.json,remote.json,metrics.csv,metrics.jsonl,curves.png,policy.safetensors}}",
+        out.display()
+    );
+    Ok(ExitCode::SUCCESS)
 }
 
 /// Trains one job with a progress bar and writes the run's curve plot.

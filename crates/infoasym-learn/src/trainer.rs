@@ -85,19 +85,22 @@ pub struct TrainRequest<'a, E: Env> {
     pub on_round: Option<&'a mut dyn FnMut(&MetricsRow)>,
 }
 
+/// A ChaCha8 generator's exact position, for checkpoints.
 #[derive(Debug, Clone, Serialize, Deserialize)]
-struct RngState {
+pub struct RngState {
     seed: [u8; 32],
     stream: u64,
     word_pos: u128,
 }
 
 impl RngState {
-    fn of(rng: &ChaCha8Rng) -> Self {
+    /// The state of `rng`.
+    pub fn of(rng: &ChaCha8Rng) -> Self {
         RngState { seed: rng.get_seed(), stream: rng.get_stream(), word_pos: rng.get_word_pos() }
     }
 
-    fn restore(&self) -> ChaCha8Rng {
+    /// A generator at exactly this state.
+    pub fn restore(&self) -> ChaCha8Rng {
         let mut rng = ChaCha8Rng::from_seed(self.seed);
         rng.set_stream(self.stream);
         rng.set_word_pos(self.word_pos);
@@ -338,17 +341,45 @@ fn accumulate(sum: &mut StepStats, s: &StepStats) {
 }
 
 fn save_checkpoint(path: &Path, learner: &Learner, replay: &Replay, state: &LoopState) -> Result<(), LearnError> {
+    save_learner_checkpoint(
+        path,
+        learner,
+        replay,
+        serde_json::to_vec(state).map_err(|e| LearnError::Config(e.to_string()))?,
+    )
+}
+
+/// Writes a checkpoint (atomically): networks, optimiser states, the replay and the caller's
+/// loop state (`state`, opaque bytes). [`read_learner_checkpoint`] reads it back.
+pub fn save_learner_checkpoint(
+    path: &Path,
+    learner: &Learner,
+    replay: &Replay,
+    state: Vec<u8>,
+) -> Result<(), LearnError> {
     let mut parts: BTreeMap<String, Vec<u8>> = learner.network_bytes()?.into_iter().collect();
     parts.extend(learner.optimizer_bytes()?);
     let mut blob = Vec::new();
     replay.write_to(&mut blob).map_err(|e| LearnError::io(path, e))?;
     parts.insert("replay".into(), blob);
-    parts.insert("state".into(), serde_json::to_vec(state).map_err(|e| LearnError::Config(e.to_string()))?);
+    parts.insert("state".into(), state);
     checkpoint::write(path, &parts)
 }
 
+/// Restores `learner` from a checkpoint written by [`save_learner_checkpoint`]; returns the
+/// replay and the loop-state bytes.
+pub fn read_learner_checkpoint(path: &Path, learner: &mut Learner) -> Result<(Replay, Vec<u8>), LearnError> {
+    let mut parts = checkpoint::read(path)?;
+    let corrupt = |m: &str| LearnError::Corrupt { what: "checkpoint", path: path.to_path_buf(), message: m.into() };
+    learner.restore(&parts)?;
+    let blob = parts.remove("replay").ok_or_else(|| corrupt("no replay"))?;
+    let replay = Replay::read_from(&mut blob.as_slice()).map_err(|e| corrupt(&format!("replay: {e}")))?;
+    let state = parts.remove("state").ok_or_else(|| corrupt("no state"))?;
+    Ok((replay, state))
+}
+
 /// Writes `policy.safetensors` and (when present) `default.safetensors`.
-fn write_artifacts(out: &Path, learner: &Learner) -> Result<(), LearnError> {
+pub fn write_artifacts(out: &Path, learner: &Learner) -> Result<(), LearnError> {
     checkpoint::atomic_write(&out.join("policy.safetensors"), &learner.policy_bytes()?)?;
     if let Some(bytes) = learner.default_bytes()? {
         checkpoint::atomic_write(&out.join("default.safetensors"), &bytes)?;

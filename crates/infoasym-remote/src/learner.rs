@@ -1,0 +1,382 @@
+//! The learner side of a remote run (`infoasym train … --redis URL`): publish the run's
+//! description and parameters, consume the sequence stream into the replay, update, publish
+//! parameters every `publish_every` updates, checkpoint, and trim the stream behind checkpoints.
+//!
+//! Guarantees (what the tests check against a real server):
+//! - *Idempotent redelivery*: a sequence is accepted once per id (actor, episode, index); each
+//!   actor's ids increase, so the learner keeps one high-water mark per actor and counts anything
+//!   at or below it as a duplicate.
+//! - *Refusal*: an entry of another wire version, run (fingerprint: run name, agent config, task
+//!   spec, walker definition), shape or with non-finite values is counted as refused and skipped.
+//! - *Nothing lost across a learner kill*: the checkpoint holds the id of the last stream entry
+//!   it reflects, and the stream is trimmed only up to that id after the checkpoint is on disk, so
+//!   `--resume` re-reads every entry the killed learner had consumed after its last checkpoint.
+//!   Hence, for the entries up to the learner's final position,
+//!   `sent = accepted + duplicates + refused` exactly.
+//!
+//! Unlike the single-process mode, a remote run is not reproducible bit for bit: which sequences
+//! arrive between two updates depends on the actors' timing.
+
+use crate::keys::RunKeys;
+use crate::wire::{RunDescription, SequenceMessage, WIRE_VERSION};
+use crate::{RemoteError, connect};
+use infoasym_learn::batch::Batch;
+use infoasym_learn::metrics::{MetricsLog, MetricsRow};
+use infoasym_learn::replay::Replay;
+use infoasym_learn::trainer::{RngState, RunInfo, read_learner_checkpoint, save_learner_checkpoint, write_artifacts};
+use infoasym_learn::{AgentConfig, Learner, LearnerSetup, LoadedDefault, RunConfig, StepStats};
+use infoasym_spec::ObservationSpec;
+use redis::streams::{StreamReadOptions, StreamReadReply};
+use redis::{Commands, Connection};
+use serde::{Deserialize, Serialize};
+use std::collections::{BTreeMap, HashMap};
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// A remote training request.
+pub struct RemoteTrainRequest<'a> {
+    /// `redis://host:port/`.
+    pub redis_url: String,
+    /// Run name (Redis key prefix; actors join with `--run NAME`).
+    pub run_name: String,
+    /// Agent config.
+    pub agent: AgentConfig,
+    /// Run config (`actors` is ignored: actors are processes that join).
+    pub run: RunConfig,
+    /// The environment's observation layout and action width.
+    pub obs_spec: ObservationSpec,
+    /// Action width.
+    pub action_dim: usize,
+    /// The task spec as JSON (actors build their environment from it).
+    pub task_spec: serde_json::Value,
+    /// sha256 of the walker definition (part of the run's fingerprint).
+    pub walker_sha256: String,
+    /// Run folder.
+    pub out: PathBuf,
+    /// Continue from `out/checkpoint.bin`.
+    pub resume: bool,
+    /// A pretrained default for `frozen` / `finetune`.
+    pub loaded_default: Option<LoadedDefault>,
+    /// Recorded into `run.json`.
+    pub provenance: serde_json::Value,
+    /// Publish parameters every this many updates.
+    pub publish_every: u64,
+    /// Actors refresh parameters every this many env steps.
+    pub refresh_env_steps: u64,
+    /// Stream length at which actors wait.
+    pub max_backlog: usize,
+    /// A metrics row every this many received env steps.
+    pub row_env_steps: u64,
+    /// Called after every metrics row.
+    pub on_row: Option<&'a mut dyn FnMut(&MetricsRow)>,
+}
+
+/// Counters of the stream, kept in checkpoints and `remote.json`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct StreamCounts {
+    /// Sequences accepted into the replay.
+    pub accepted: u64,
+    /// Re-sent sequences dropped by id.
+    pub duplicates: u64,
+    /// Entries refused (other run or version, malformed, non-finite).
+    pub refused: u64,
+    /// The last stream entry consumed.
+    pub last_id: String,
+    /// Parameter versions published.
+    pub publishes: u64,
+    /// Sum over accepted sequences of (learner step at receipt − the sequence's parameter version).
+    pub staleness_sum: u64,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct RemoteState {
+    config: String,
+    rows: u64,
+    env_steps: u64,
+    episodes: u64,
+    pending: usize,
+    learner_step: u64,
+    learner_rng: RngState,
+    obs_stats: Option<infoasym_learn::normalization::RunningMeanStd>,
+    high_water: BTreeMap<String, (u64, u32)>,
+    counts: StreamCounts,
+}
+
+/// Trains from remote actors until `run.total_env_steps` env steps have been received.
+pub fn train_remote(mut req: RemoteTrainRequest<'_>) -> Result<(RunInfo, StreamCounts), RemoteError> {
+    crate::keys::check_name("run", &req.run_name).map_err(RemoteError::Config)?;
+    let (agent, run) = (req.agent.clone(), req.run.clone());
+    std::fs::create_dir_all(&req.out).map_err(|e| RemoteError::Io(req.out.display().to_string(), e))?;
+    let obs_dim = req.obs_spec.dim();
+    let mut learner = Learner::new(
+        agent.clone(),
+        LearnerSetup {
+            obs_spec: &req.obs_spec,
+            action_dim: req.action_dim,
+            loaded_default: req.loaded_default.as_ref(),
+            seed: run.seed,
+        },
+    )?;
+    let agent_json = serde_json::to_string(&agent).map_err(|e| RemoteError::Config(e.to_string()))?;
+    let desc = RunDescription {
+        wire_version: WIRE_VERSION,
+        run: req.run_name.clone(),
+        fingerprint: RunDescription::fingerprint_of(
+            &req.run_name,
+            &agent_json,
+            &req.task_spec.to_string(),
+            &req.walker_sha256,
+        ),
+        task_spec: req.task_spec.clone(),
+        policy_arch: learner.policy_arch.clone(),
+        unroll: agent.unroll,
+        obs_dim,
+        action_dim: req.action_dim,
+        seed: run.seed,
+        refresh_env_steps: req.refresh_env_steps,
+        max_backlog: req.max_backlog.max(1),
+    };
+    let keys = RunKeys::new(&req.run_name);
+    let ckpt = req.out.join("checkpoint.bin");
+    let fingerprint = {
+        let mut r = run.clone();
+        r.total_env_steps = 0;
+        format!("{}|{}", desc.fingerprint, serde_json::to_string(&r).unwrap_or_default())
+    };
+    let mut replay = Replay::new(run.replay_capacity);
+    let mut st = RemoteState {
+        config: fingerprint.clone(),
+        rows: 0,
+        env_steps: 0,
+        episodes: 0,
+        pending: 0,
+        learner_step: 0,
+        learner_rng: RngState::of(&learner.rng),
+        obs_stats: learner.obs_stats.clone(),
+        high_water: BTreeMap::new(),
+        counts: StreamCounts { last_id: "0-0".into(), ..StreamCounts::default() },
+    };
+    if req.resume {
+        let (r, bytes) = read_learner_checkpoint(&ckpt, &mut learner)?;
+        let restored: RemoteState = serde_json::from_slice(&bytes)
+            .map_err(|e| RemoteError::Config(format!("{}: not a remote-run checkpoint ({e})", ckpt.display())))?;
+        if restored.config != fingerprint {
+            return Err(RemoteError::Config(format!(
+                "{} was written for another run or config; resume with the same experiment and --run",
+                ckpt.display()
+            )));
+        }
+        replay = r;
+        learner.step = restored.learner_step;
+        learner.rng = restored.learner_rng.restore();
+        learner.obs_stats = restored.obs_stats.clone();
+        st = restored;
+    }
+    let mut con = connect(&req.redis_url)?;
+    let desc_json = serde_json::to_string(&desc).map_err(|e| RemoteError::Config(e.to_string()))?;
+    con.set::<_, _, ()>(&keys.config, desc_json)?;
+    con.del::<_, ()>(&keys.done)?;
+    publish(&mut con, &keys, &learner, st.env_steps < run.warmup_env_steps)?;
+    st.counts.publishes += 1;
+    let log = MetricsLog::open(&req.out, st.rows as usize)?;
+
+    let mut window = Window::default();
+    let mut row_started = Instant::now();
+    let mut next_row = (st.env_steps / req.row_env_steps.max(1) + 1) * req.row_env_steps.max(1);
+    let mut since_publish = 0u64;
+    let mut last_row = None;
+    while st.env_steps < run.total_env_steps {
+        let opts = StreamReadOptions::default().count(64).block(200);
+        let reply: StreamReadReply = con.xread_options(&[&keys.sequences], &[&st.counts.last_id], &opts)?;
+        for entry in reply.keys.into_iter().flat_map(|k| k.ids) {
+            st.counts.last_id = entry.id.clone();
+            let fields: HashMap<String, Vec<u8>> = entry
+                .map
+                .into_iter()
+                .filter_map(|(k, v)| redis::from_redis_value::<Vec<u8>>(v).ok().map(|b| (k, b)))
+                .collect();
+            let message = match SequenceMessage::decode(&fields, &desc) {
+                Ok(m) => m,
+                Err(e) => {
+                    if st.counts.refused < 10 {
+                        eprintln!("refused stream entry {}: {e}", entry.id);
+                    }
+                    st.counts.refused += 1;
+                    continue;
+                }
+            };
+            let key = (message.episode, message.index);
+            if st.high_water.get(&message.actor).is_some_and(|&hw| key <= hw) {
+                st.counts.duplicates += 1;
+                continue;
+            }
+            st.high_water.insert(message.actor.clone(), key);
+            st.counts.accepted += 1;
+            st.counts.staleness_sum += learner.step.saturating_sub(message.params_version);
+            let n = message.sequence.len();
+            for t in 0..=n {
+                learner.observe(&message.sequence.obs[t * obs_dim..(t + 1) * obs_dim]);
+            }
+            replay.insert(message.sequence);
+            st.env_steps += n as u64;
+            st.pending += n;
+            window.steps += n as u64;
+            if let Some(end) = message.end {
+                st.episodes += 1;
+                window.returns.push(end.episode_return);
+                window.successes += u32::from(end.success);
+            }
+        }
+        let consumed = st.counts.accepted + st.counts.duplicates + st.counts.refused;
+        con.hset::<_, _, _, ()>(&keys.stats, "consumed", consumed)?;
+        while st.pending >= run.env_steps_per_update && replay.transitions() >= run.min_replay.max(1) {
+            st.pending -= run.env_steps_per_update;
+            let t0 = Instant::now();
+            let (pi, d) = (learner.policy_input()?, learner.default_input()?);
+            let batch = {
+                let seqs = replay.sample(agent.batch_size, &mut learner.rng);
+                Batch::build(&seqs, obs_dim, req.action_dim, agent.discount, &pi, &d)?
+            };
+            let s = learner.update(&batch)?;
+            window.update_time += t0.elapsed().as_secs_f64();
+            window.add(&s);
+            since_publish += 1;
+            if since_publish >= req.publish_every.max(1) {
+                publish(&mut con, &keys, &learner, st.env_steps < run.warmup_env_steps)?;
+                st.counts.publishes += 1;
+                since_publish = 0;
+            }
+        }
+        if replay.transitions() < run.min_replay {
+            st.pending = st.pending.min(run.env_steps_per_update);
+        }
+        let finished = st.env_steps >= run.total_env_steps;
+        if st.env_steps >= next_row || finished {
+            next_row = (st.env_steps / req.row_env_steps.max(1) + 1) * req.row_env_steps.max(1);
+            st.rows += 1;
+            let row = window.row(st.rows, &st, &learner, &agent, row_started.elapsed().as_secs_f64());
+            log.append(&row)?;
+            if let Some(cb) = req.on_row.as_mut() {
+                cb(&row);
+            }
+            last_row = Some(row);
+            window = Window::default();
+            row_started = Instant::now();
+            if finished || st.rows.is_multiple_of(run.checkpoint_every.max(1)) {
+                checkpoint(&ckpt, &learner, &replay, &mut st)?;
+                // Only entries the checkpoint already reflects may go.
+                redis::cmd("XTRIM").arg(&keys.sequences).arg("MINID").arg(&st.counts.last_id).query::<()>(&mut con)?;
+            }
+        }
+    }
+    write_artifacts(&req.out, &learner)?;
+    con.set::<_, _, ()>(&keys.done, 1)?;
+    let info = RunInfo {
+        agent,
+        run,
+        provenance: req.provenance.clone(),
+        policy_arch: learner.policy_arch.clone(),
+        default_arch: learner.default_arch.clone(),
+        policy_normalization: learner.policy_input()?.normalization,
+        default_normalization: if learner.default_arch.is_some() {
+            learner.default_input()?.normalization
+        } else {
+            None
+        },
+        env_steps: st.env_steps,
+        learner_steps: learner.step,
+        episodes: st.episodes,
+        finished: true,
+        last_metrics: last_row,
+    };
+    let json = serde_json::to_vec_pretty(&info).map_err(|e| RemoteError::Config(e.to_string()))?;
+    infoasym_learn::checkpoint::atomic_write(&req.out.join("run.json"), &json)?;
+    let counts = serde_json::to_vec_pretty(&st.counts).map_err(|e| RemoteError::Config(e.to_string()))?;
+    infoasym_learn::checkpoint::atomic_write(&req.out.join("remote.json"), &counts)?;
+    Ok((info, st.counts))
+}
+
+fn checkpoint(
+    path: &std::path::Path,
+    learner: &Learner,
+    replay: &Replay,
+    st: &mut RemoteState,
+) -> Result<(), RemoteError> {
+    st.learner_step = learner.step;
+    st.learner_rng = RngState::of(&learner.rng);
+    st.obs_stats = learner.obs_stats.clone();
+    let bytes = serde_json::to_vec(st).map_err(|e| RemoteError::Config(e.to_string()))?;
+    save_learner_checkpoint(path, learner, replay, bytes)?;
+    Ok(())
+}
+
+/// Publishes the current policy: version, weights, normalisation and the warm-up flag, in one
+/// `HSET` (actors never see a version without its weights).
+fn publish(con: &mut Connection, keys: &RunKeys, learner: &Learner, warmup: bool) -> Result<(), RemoteError> {
+    let policy = learner.policy_bytes()?;
+    let normalization = serde_json::to_string(&learner.policy_input()?.normalization)
+        .map_err(|e| RemoteError::Config(e.to_string()))?;
+    redis::cmd("HSET")
+        .arg(&keys.params)
+        .arg("version")
+        .arg(learner.step)
+        .arg("policy")
+        .arg(policy)
+        .arg("normalization")
+        .arg(normalization)
+        .arg("warmup")
+        .arg(u8::from(warmup))
+        .query::<()>(con)?;
+    Ok(())
+}
+
+/// What one metrics row averages.
+#[derive(Default)]
+struct Window {
+    steps: u64,
+    returns: Vec<f32>,
+    successes: u32,
+    sum: StepStats,
+    updates: u32,
+    update_time: f64,
+}
+
+impl Window {
+    fn add(&mut self, s: &StepStats) {
+        self.sum.critic_loss += s.critic_loss;
+        self.sum.policy_loss += s.policy_loss;
+        self.sum.default_loss += s.default_loss;
+        self.sum.mean_kl += s.mean_kl;
+        self.sum.default_entropy += s.default_entropy;
+        self.sum.policy_entropy += s.policy_entropy;
+        self.sum.q_target += s.q_target;
+        self.updates += 1;
+    }
+
+    fn row(&self, round: u64, st: &RemoteState, learner: &Learner, agent: &AgentConfig, secs: f64) -> MetricsRow {
+        let u = self.updates.max(1) as f32;
+        let episodes = self.returns.len().max(1) as f32;
+        MetricsRow {
+            round,
+            env_steps: st.env_steps,
+            learner_steps: learner.step,
+            transitions_processed: learner.step * (agent.batch_size * agent.unroll) as u64,
+            episodes: st.episodes,
+            episode_return: self.returns.iter().sum::<f32>() / episodes,
+            success_rate: self.successes as f32 / episodes,
+            mean_kl: self.sum.mean_kl / u,
+            default_entropy: self.sum.default_entropy / u,
+            policy_entropy: self.sum.policy_entropy / u,
+            critic_loss: self.sum.critic_loss / u,
+            policy_loss: self.sum.policy_loss / u,
+            default_loss: self.sum.default_loss / u,
+            q_target: self.sum.q_target / u,
+            env_steps_per_second: (self.steps as f64 / secs.max(1e-9)) as f32,
+            updates_per_second: if self.update_time > 0.0 {
+                (self.updates as f64 / self.update_time) as f32
+            } else {
+                0.0
+            },
+        }
+    }
+}
