@@ -37,10 +37,16 @@ pub enum RemoteError {
     Io(String, std::io::Error),
 }
 
-/// Connects with a 5 s connect and 30 s read timeout (a blocked `XREAD` waits at most 200 ms).
+/// Connects with TCP_NODELAY (requests are small and latency-bound; redis-cli does the same),
+/// a 5 s connect and 30 s read timeout (a blocked `XREAD` waits at most 200 ms).
 pub fn connect(url: &str) -> Result<redis::Connection, RemoteError> {
-    let client = redis::Client::open(url)
-        .map_err(|e| RemoteError::Config(format!("`{}` is not a Redis URL: {e}", url.escape_default())))?;
+    use redis::IntoConnectionInfo;
+    let bad = |e: redis::RedisError| RemoteError::Config(format!("`{}` is not a Redis URL: {e}", url.escape_default()));
+    let info = url
+        .into_connection_info()
+        .map_err(bad)?
+        .set_tcp_settings(redis::io::tcp::TcpSettings::default().set_nodelay(true));
+    let client = redis::Client::open(info).map_err(bad)?;
     let con = client.get_connection_with_timeout(Duration::from_secs(5)).map_err(|e| {
         RemoteError::Config(format!("cannot reach Redis at {url}: {e} (is redis-server running there?)"))
     })?;
