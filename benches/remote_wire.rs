@@ -25,6 +25,7 @@ fn run() -> RunDescription {
         run: "bench".into(),
         fingerprint: RunDescription::fingerprint_of("bench", "{}", "{}", "walker"),
         task_spec: serde_json::json!({}),
+        walker_sha256: "walker".into(),
         policy_arch: PolicyArchitecture {
             layout: InfoLayout { groups: vec![] },
             action_dim: ACT,

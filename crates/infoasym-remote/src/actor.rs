@@ -104,6 +104,18 @@ pub fn run_actor(opts: &ActorOptions) -> Result<ActorReport, RemoteError> {
     let task: TaskSpec = serde_json::from_value(desc.task_spec.clone())
         .map_err(|e| RemoteError::Config(format!("the run's task spec does not parse on this build: {e}")))?;
     let mut env = PhysicsEnv::new(&task).map_err(|e| RemoteError::Config(e.to_string()))?;
+    let walker: String = {
+        use sha2::Digest;
+        sha2::Sha256::digest(env.walker_def().fingerprint().as_bytes()).iter().map(|b| format!("{b:02x}")).collect()
+    };
+    if walker != desc.walker_sha256 {
+        return Err(RemoteError::Config(format!(
+            "this build's {} definition (sha256 {}…) is not the learner's ({}…): build the actor from the learner's version",
+            task.walker.name(),
+            &walker[..12],
+            desc.walker_sha256.chars().take(12).collect::<String>()
+        )));
+    }
     let (obs_dim, action_dim) = (env.observation_spec().dim(), env.action_spec().dim());
     if (obs_dim, action_dim) != (desc.obs_dim, desc.action_dim) {
         return Err(RemoteError::Config(format!(

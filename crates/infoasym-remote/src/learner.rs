@@ -128,6 +128,7 @@ pub fn train_remote(mut req: RemoteTrainRequest<'_>) -> Result<(RunInfo, StreamC
             &req.walker_sha256,
         ),
         task_spec: req.task_spec.clone(),
+        walker_sha256: req.walker_sha256.clone(),
         policy_arch: learner.policy_arch.clone(),
         unroll: agent.unroll,
         obs_dim,

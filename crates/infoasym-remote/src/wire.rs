@@ -28,6 +28,9 @@ pub struct RunDescription {
     pub fingerprint: String,
     /// The task spec, as the envs crate serialises it.
     pub task_spec: serde_json::Value,
+    /// sha256 of the learner's walker definition (an actor whose build simulates a different
+    /// walker refuses to start).
+    pub walker_sha256: String,
     /// The acting policy's architecture and input layout.
     pub policy_arch: PolicyArchitecture,
     /// Sequence length K.
@@ -232,6 +235,7 @@ mod tests {
             run: "r".into(),
             fingerprint: RunDescription::fingerprint_of("r", "{}", "{}", "abc"),
             task_spec: serde_json::json!({}),
+            walker_sha256: "abc".into(),
             policy_arch: PolicyArchitecture {
                 layout: InfoLayout { groups: vec![] },
                 action_dim: 1,
