@@ -174,6 +174,13 @@ pub fn train_remote(mut req: RemoteTrainRequest<'_>) -> Result<(RunInfo, StreamC
         st = restored;
     }
     let mut con = connect(&req.redis_url)?;
+    if !req.resume {
+        // A fresh run under a name used before starts from an empty stream and zero counters
+        // (the per-actor episode counters stay: they only need to keep increasing).
+        redis::cmd("DEL")
+            .arg(&[&keys.config, &keys.params, &keys.sequences, &keys.stats, &keys.done])
+            .query::<()>(&mut con)?;
+    }
     let desc_json = serde_json::to_string(&desc).map_err(|e| RemoteError::Config(e.to_string()))?;
     con.set::<_, _, ()>(&keys.config, desc_json)?;
     con.del::<_, ()>(&keys.done)?;
