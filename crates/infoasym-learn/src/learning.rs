@@ -60,6 +60,19 @@ pub struct StepStats {
     pub q_target: f32,
 }
 
+impl StepStats {
+    /// Adds `s` field by field (metrics rows average the sum over their updates).
+    pub fn accumulate(&mut self, s: &StepStats) {
+        self.critic_loss += s.critic_loss;
+        self.policy_loss += s.policy_loss;
+        self.default_loss += s.default_loss;
+        self.mean_kl += s.mean_kl;
+        self.default_entropy += s.default_entropy;
+        self.policy_entropy += s.policy_entropy;
+        self.q_target += s.q_target;
+    }
+}
+
 /// Everything the learner needs to know about the environment and the default.
 pub struct LearnerSetup<'a> {
     /// The environment's observation layout.

@@ -242,7 +242,7 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
                 };
                 let s = learner.update(&batch)?;
                 update_time += t0.elapsed().as_secs_f64();
-                accumulate(&mut stats_sum, &s);
+                stats_sum.accumulate(&s);
                 updates += 1;
             }
             if replay.transitions() < run.min_replay {
@@ -328,16 +328,6 @@ fn uniform_actions(n: usize, action_dim: usize, rng: &mut ChaCha8Rng) -> Vec<cra
             crate::acting::Acted { mean: vec![0.0; action_dim], std: vec![1.0; action_dim], action, log_mu }
         })
         .collect()
-}
-
-fn accumulate(sum: &mut StepStats, s: &StepStats) {
-    sum.critic_loss += s.critic_loss;
-    sum.policy_loss += s.policy_loss;
-    sum.default_loss += s.default_loss;
-    sum.mean_kl += s.mean_kl;
-    sum.default_entropy += s.default_entropy;
-    sum.policy_entropy += s.policy_entropy;
-    sum.q_target += s.q_target;
 }
 
 fn save_checkpoint(path: &Path, learner: &Learner, replay: &Replay, state: &LoopState) -> Result<(), LearnError> {

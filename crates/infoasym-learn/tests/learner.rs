@@ -129,23 +129,37 @@ fn with_a_layer_norm_critic_and_a_random_warm_up_it_still_learns_and_resumes_exa
     assert!(late > early + 4.0, "return should improve clearly: early {early}, late {late}");
 
     let short = RunConfig { total_env_steps: 600, warmup_env_steps: 200, ..run };
+    killed_and_resumed_equals_uninterrupted(&agent, &short);
+}
+
+/// Trains `agent` / `run` once uninterrupted and once "killed" after 13 rounds and resumed;
+/// asserts equal metrics (timings aside) and equal policy and default weights. Returns both run
+/// folders (uninterrupted, resumed).
+fn killed_and_resumed_equals_uninterrupted(
+    agent: &AgentConfig,
+    run: &RunConfig,
+) -> (tempfile::TempDir, tempfile::TempDir) {
     let whole = tempfile::tempdir().unwrap();
-    train(request(agent.clone(), short.clone(), whole.path(), vec![PointGoal::default()])).unwrap();
+    train(request(agent.clone(), run.clone(), whole.path(), vec![PointGoal::default()])).unwrap();
     let split = tempfile::tempdir().unwrap();
-    let mut first = request(agent.clone(), short.clone(), split.path(), vec![PointGoal::default()]);
+    let mut first = request(agent.clone(), run.clone(), split.path(), vec![PointGoal::default()]);
     first.stop_after_rounds = Some(13);
     assert!(train(first).is_err());
-    let mut second = request(agent, short, split.path(), vec![PointGoal::default()]);
+    let mut second = request(agent.clone(), run.clone(), split.path(), vec![PointGoal::default()]);
     second.resume = true;
     train(second).unwrap();
     assert_eq!(
         deterministic(&MetricsLog::read(split.path()).unwrap()),
         deterministic(&MetricsLog::read(whole.path()).unwrap())
     );
-    assert_eq!(
-        std::fs::read(whole.path().join("policy.safetensors")).unwrap(),
-        std::fs::read(split.path().join("policy.safetensors")).unwrap(),
-    );
+    for file in ["policy.safetensors", "default.safetensors"] {
+        assert_eq!(
+            std::fs::read(whole.path().join(file)).unwrap(),
+            std::fs::read(split.path().join(file)).unwrap(),
+            "{file}"
+        );
+    }
+    (whole, split)
 }
 
 #[test]
@@ -177,27 +191,11 @@ fn with_running_observation_normalization_it_learns_resumes_exactly_and_records_
     let info = train(request(small_agent(), small_run(300), plain.path(), vec![PointGoal::default()])).unwrap();
     assert!(info.policy_normalization.is_none() && info.default_normalization.is_none());
 
-    let short = small_run(600);
-    let whole = tempfile::tempdir().unwrap();
-    train(request(agent.clone(), short.clone(), whole.path(), vec![PointGoal::default()])).unwrap();
-    let split = tempfile::tempdir().unwrap();
-    let mut first = request(agent.clone(), short.clone(), split.path(), vec![PointGoal::default()]);
-    first.stop_after_rounds = Some(13);
-    assert!(train(first).is_err());
-    let mut second = request(agent, short, split.path(), vec![PointGoal::default()]);
-    second.resume = true;
-    train(second).unwrap();
+    let (whole, split) = killed_and_resumed_equals_uninterrupted(&agent, &small_run(600));
     assert_eq!(
-        deterministic(&MetricsLog::read(split.path()).unwrap()),
-        deterministic(&MetricsLog::read(whole.path()).unwrap())
-    );
-    assert_eq!(
-        std::fs::read(whole.path().join("default.safetensors")).unwrap(),
-        std::fs::read(split.path().join("default.safetensors")).unwrap(),
-    );
-    assert_eq!(
-        std::fs::read_to_string(whole.path().join("run.json")).ok().map(|t| t.contains("\"shift\"")),
-        Some(true)
+        infoasym_learn::trainer::read_run_info(whole.path()).unwrap().policy_normalization,
+        infoasym_learn::trainer::read_run_info(split.path()).unwrap().policy_normalization,
+        "the resumed run ends with the same statistics"
     );
 }
 

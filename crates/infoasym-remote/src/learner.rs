@@ -351,13 +351,7 @@ struct Window {
 
 impl Window {
     fn add(&mut self, s: &StepStats) {
-        self.sum.critic_loss += s.critic_loss;
-        self.sum.policy_loss += s.policy_loss;
-        self.sum.default_loss += s.default_loss;
-        self.sum.mean_kl += s.mean_kl;
-        self.sum.default_entropy += s.default_entropy;
-        self.sum.policy_entropy += s.policy_entropy;
-        self.sum.q_target += s.q_target;
+        self.sum.accumulate(s);
         self.updates += 1;
     }
 
