@@ -48,11 +48,7 @@ fn train_remote(args: TrainArgs, redis_url: String) -> anyhow::Result<ExitCode> 
         max_backlog: remote.max_backlog,
     };
     let total = prepared.resolved.experiment.run.total_env_steps;
-    let bar = ProgressBar::new(total);
-    bar.set_style(
-        ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} env steps  {msg}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
+    let bar = env_step_bar(total);
     let mut on_row = |row: &MetricsRow| {
         bar.set_position(row.env_steps.min(total));
         bar.set_message(format!(
@@ -86,11 +82,7 @@ pub fn train_job(job: TrainJob) -> anyhow::Result<ExitCode> {
     let prepared = job.prepare()?;
     let out = prepared.out.clone();
     let total = prepared.resolved.experiment.run.total_env_steps;
-    let bar = ProgressBar::new(total);
-    bar.set_style(
-        ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} env steps  {msg}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
+    let bar = env_step_bar(total);
     let mut on_round = |row: &MetricsRow| {
         bar.set_position(row.env_steps.min(total));
         bar.set_message(format!(
@@ -115,4 +107,14 @@ pub fn train_job(job: TrainJob) -> anyhow::Result<ExitCode> {
     }
     println!("wrote {}/{{run.json,metrics.csv,metrics.jsonl,curves.png,policy.safetensors}}", out.display());
     Ok(ExitCode::SUCCESS)
+}
+
+/// A progress bar over a run's env-step budget.
+fn env_step_bar(total: u64) -> ProgressBar {
+    let bar = ProgressBar::new(total);
+    bar.set_style(
+        ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} env steps  {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar
 }

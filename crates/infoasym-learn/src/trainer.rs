@@ -294,11 +294,37 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
             save_checkpoint(&ckpt_path, &learner, &replay, &state)?;
         }
     }
-    write_artifacts(&req.out, &learner)?;
+    finish_run(
+        &req.out,
+        &learner,
+        RunTotals { agent, run, provenance: req.provenance.clone(), env_steps, episodes, last_metrics: last_row },
+    )
+}
+
+/// What a finished run reports besides the learner's own state.
+pub struct RunTotals {
+    /// Agent config.
+    pub agent: AgentConfig,
+    /// Run config.
+    pub run: RunConfig,
+    /// Caller-provided provenance.
+    pub provenance: serde_json::Value,
+    /// Environment steps.
+    pub env_steps: u64,
+    /// Episodes.
+    pub episodes: u64,
+    /// The last metrics row of this process (else the log's last row is read).
+    pub last_metrics: Option<MetricsRow>,
+}
+
+/// Ends a run: writes the policy and default weights and `run.json` (atomically), with each
+/// network's input normalisation; returns the run info. Shared by the local and remote loops.
+pub fn finish_run(out: &Path, learner: &Learner, totals: RunTotals) -> Result<RunInfo, LearnError> {
+    write_artifacts(out, learner)?;
     let info = RunInfo {
-        agent,
-        run,
-        provenance: req.provenance.clone(),
+        agent: totals.agent,
+        run: totals.run,
+        provenance: totals.provenance,
         policy_arch: learner.policy_arch.clone(),
         default_arch: learner.default_arch.clone(),
         policy_normalization: learner.policy_input()?.normalization,
@@ -307,14 +333,14 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
         } else {
             None
         },
-        env_steps,
+        env_steps: totals.env_steps,
         learner_steps: learner.step,
-        episodes,
+        episodes: totals.episodes,
         finished: true,
-        last_metrics: last_row.or_else(|| MetricsLog::read(&req.out).ok().and_then(|r| r.last().cloned())),
+        last_metrics: totals.last_metrics.or_else(|| MetricsLog::read(out).ok().and_then(|r| r.last().cloned())),
     };
     let json = serde_json::to_vec_pretty(&info).map_err(|e| LearnError::Config(e.to_string()))?;
-    checkpoint::atomic_write(&req.out.join("run.json"), &json)?;
+    checkpoint::atomic_write(&out.join("run.json"), &json)?;
     Ok(info)
 }
 

@@ -23,7 +23,9 @@ use crate::{RemoteError, connect};
 use infoasym_learn::batch::Batch;
 use infoasym_learn::metrics::{MetricsLog, MetricsRow};
 use infoasym_learn::replay::Replay;
-use infoasym_learn::trainer::{RngState, RunInfo, read_learner_checkpoint, save_learner_checkpoint, write_artifacts};
+use infoasym_learn::trainer::{
+    RngState, RunInfo, RunTotals, finish_run, read_learner_checkpoint, save_learner_checkpoint,
+};
 use infoasym_learn::{AgentConfig, Learner, LearnerSetup, LoadedDefault, RunConfig, StepStats};
 use infoasym_spec::ObservationSpec;
 use redis::streams::{StreamReadOptions, StreamReadReply};
@@ -277,28 +279,19 @@ pub fn train_remote(mut req: RemoteTrainRequest<'_>) -> Result<(RunInfo, StreamC
             }
         }
     }
-    write_artifacts(&req.out, &learner)?;
-    con.set::<_, _, ()>(&keys.done, 1)?;
-    let info = RunInfo {
-        agent,
-        run,
-        provenance: req.provenance.clone(),
-        policy_arch: learner.policy_arch.clone(),
-        default_arch: learner.default_arch.clone(),
-        policy_normalization: learner.policy_input()?.normalization,
-        default_normalization: if learner.default_arch.is_some() {
-            learner.default_input()?.normalization
-        } else {
-            None
+    let info = finish_run(
+        &req.out,
+        &learner,
+        RunTotals {
+            agent,
+            run,
+            provenance: req.provenance.clone(),
+            env_steps: st.env_steps,
+            episodes: st.episodes,
+            last_metrics: last_row,
         },
-        env_steps: st.env_steps,
-        learner_steps: learner.step,
-        episodes: st.episodes,
-        finished: true,
-        last_metrics: last_row,
-    };
-    let json = serde_json::to_vec_pretty(&info).map_err(|e| RemoteError::Config(e.to_string()))?;
-    infoasym_learn::checkpoint::atomic_write(&req.out.join("run.json"), &json)?;
+    )?;
+    con.set::<_, _, ()>(&keys.done, 1)?;
     let counts = serde_json::to_vec_pretty(&st.counts).map_err(|e| RemoteError::Config(e.to_string()))?;
     infoasym_learn::checkpoint::atomic_write(&req.out.join("remote.json"), &counts)?;
     Ok((info, st.counts))
