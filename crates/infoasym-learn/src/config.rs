@@ -316,6 +316,16 @@ pub struct RunConfig {
     /// start. Omitted from serialisations when 0, so older run configs keep their fingerprint.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub warmup_env_steps: u64,
+    /// Act concurrently with learning: actors step on one thread while the learner updates on
+    /// another, and the acting snapshot is refreshed every this many env steps (counted over all
+    /// actors) instead of once per round. Each such *segment* the learner performs the updates
+    /// that the data up to the previous segment's end made due, on the replay as it was then, and
+    /// the actors act with the parameters as they were then; both sides meet at the segment's end.
+    /// So the policy acts one segment of updates behind, and a run is still the same whatever the
+    /// machine's load. 0 (the default) alternates acting and learning as described in the trainer.
+    /// Omitted from serialisations when 0, so older run configs keep their fingerprint.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub snapshot_every_env_steps: u64,
 }
 
 fn is_zero(v: &u64) -> bool {
@@ -333,6 +343,7 @@ impl Default for RunConfig {
             checkpoint_every: 5,
             seed: 0,
             warmup_env_steps: 0,
+            snapshot_every_env_steps: 0,
         }
     }
 }

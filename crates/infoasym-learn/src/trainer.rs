@@ -1,15 +1,26 @@
 //! The training loop: actors and learner, metrics, checkpoints, resume.
 //!
-//! Work is organised in *rounds*: every actor plays one episode with the policy snapshot taken at
-//! the start of the round (actors step their environments in parallel threads and share one
-//! batched forward pass); the learner takes one update per `env_steps_per_update` transitions as
-//! they arrive. Because snapshots change only between rounds and every random draw comes from
-//! seeded RNGs, a run is deterministic for any number of actors, and a checkpoint at a round
-//! boundary (networks, optimiser states, RNGs, counters, replay, metric offsets) resumes to
-//! exactly the curve of an uninterrupted run.
+//! Work is organised in *rounds*: every actor plays one episode (actors step their environments
+//! in parallel threads and share one batched forward pass), and the learner takes one update per
+//! `env_steps_per_update` transitions. How acting and learning share a round:
 //!
-//! Deviation from the paper's distributed setup: acting and learning alternate instead of running
-//! asynchronously, and snapshots are refreshed once per episode rather than every M steps.
+//! - *alternating* (`run.snapshot_every_env_steps = 0`, the default): one policy snapshot for the
+//!   whole round, taken at its start; updates run as soon as transitions make them due, between
+//!   the actors' steps;
+//! - *concurrent* (`snapshot_every_env_steps = N`): the round is cut into segments of N env steps.
+//!   During a segment the learner performs, on its own thread, the updates that were due when the
+//!   segment began, sampling the replay as it was then, while the actors act with a snapshot taken
+//!   then; the segment's sequences enter replay when both sides are done. The policy acts one
+//!   segment of updates behind.
+//!
+//! In both, what each side sees is fixed by counts (never by which thread got further), and every
+//! random draw comes from seeded RNGs, so a run is deterministic for any number of actors and any
+//! load, and a checkpoint at a round boundary (networks, optimiser states, RNGs, counters, env
+//! steps not yet turned into updates, replay, metric offsets) resumes to exactly the curve of an
+//! uninterrupted run.
+//!
+//! Deviation from the paper's distributed setup: actors and learner meet at fixed points instead of
+//! running freely asynchronously (the remote mode, `infoasym-remote`, does the latter).
 
 use crate::LearnError;
 use crate::acting::Actor;
@@ -185,70 +196,60 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
             return Err(LearnError::Config(format!("stopped after {rounds} rounds (stop_after_rounds)")));
         }
         let started = Instant::now();
-        let actor = learner.actor()?;
         let n = req.envs.len();
-        let mut obs: Vec<Vec<f32>> = req
-            .envs
-            .iter_mut()
-            .enumerate()
-            .map(|(i, e)| e.reset(infoasym_spec::atomic::episode_seed(run.seed, i, rounds)))
-            .collect();
-        for o in &obs {
+        let ctx = ActingContext {
+            warmup_env_steps: run.warmup_env_steps,
+            action_dim,
+            keep_observations: learner.obs_stats.is_some(),
+            pool: &pool,
+        };
+        let mut actors = RoundActors::reset(&mut req.envs, run.seed, rounds, agent.unroll, obs_dim);
+        for o in &actors.obs {
             learner.observe(o);
         }
-        let mut adders: Vec<SequenceAdder> =
-            (0..n).map(|_| SequenceAdder::new(agent.unroll, obs_dim, action_dim)).collect();
-        let mut active = vec![true; n];
-        let (mut returns, mut successes) = (vec![0.0f32; n], vec![false; n]);
-        let (mut stats_sum, mut updates) = (StepStats::default(), 0u32);
-        let mut round_steps = 0u64;
-        let mut update_time = 0.0f64;
-        while active.iter().any(|&a| a) {
-            let idx: Vec<usize> = (0..n).filter(|&i| active[i]).collect();
-            let views: Vec<&[f32]> = idx.iter().map(|&i| obs[i].as_slice()).collect();
-            let acted = if env_steps < run.warmup_env_steps {
-                uniform_actions(views.len(), action_dim, &mut actor_rng)
-            } else {
-                actor.act(&views, &mut actor_rng, false)?
-            };
-            let mut jobs: Vec<(usize, &mut E)> = req.envs.iter_mut().enumerate().filter(|(i, _)| active[*i]).collect();
-            let results: Vec<_> = pool.install(|| {
-                jobs.par_iter_mut().zip(acted.par_iter()).map(|((_, env), a)| env.step(&a.action)).collect::<Vec<_>>()
-            });
-            for ((&i, a), r) in idx.iter().zip(&acted).zip(results) {
-                let r = r?;
-                returns[i] += r.reward;
-                successes[i] |= r.success;
-                if let Some(seq) = adders[i].add(&obs[i], &a.action, a.log_mu, r.reward, &r.obs, r.end) {
-                    replay.insert(seq);
-                }
-                learner.observe(&r.obs);
-                if r.end.is_end() {
-                    active[i] = false;
-                    episodes += 1;
-                }
-                obs[i] = r.obs;
-                env_steps += 1;
-                round_steps += 1;
-                pending += 1;
+        let shape = BatchShape { batch_size: agent.batch_size, obs_dim, action_dim, discount: agent.discount };
+        let mut tally = UpdateTally::default();
+        let mut act_secs = None;
+        let mut counters = Counters { env_steps: &mut env_steps, episodes: &mut episodes, pending: &mut pending };
+        if run.snapshot_every_env_steps == 0 {
+            // Alternating: one snapshot for the round; updates as soon as transitions make them due.
+            let actor = learner.actor()?;
+            while actors.running() {
+                let mut produced = Produced::default();
+                actors.step(&actor, &mut actor_rng, *counters.env_steps, &ctx, &mut produced)?;
+                produced.flush(&mut replay, &mut learner, &mut counters);
+                let due = due_updates(counters.pending, replay.transitions(), &run);
+                tally.run(&mut learner, &replay, due, &shape)?;
             }
-            while pending >= run.env_steps_per_update && replay.transitions() >= run.min_replay.max(1) {
-                pending -= run.env_steps_per_update;
-                let t0 = Instant::now();
-                let batch = {
-                    let (policy_input, default_input) = (learner.policy_input()?, learner.default_input()?);
-                    let seqs = replay.sample(agent.batch_size, &mut learner.rng);
-                    Batch::build(&seqs, obs_dim, action_dim, agent.discount, &policy_input, &default_input)?
-                };
-                let s = learner.update(&batch)?;
-                update_time += t0.elapsed().as_secs_f64();
-                stats_sum.accumulate(&s);
-                updates += 1;
+        } else {
+            // Concurrent: per segment, the learner performs the updates already due (on the replay
+            // as it is now) on its own thread while the actors act with the parameters as they are
+            // now; the segment's data enters replay when both are done.
+            let mut secs = 0.0f64;
+            while actors.running() {
+                let due = due_updates(counters.pending, replay.transitions(), &run);
+                let actor = learner.actor()?;
+                let first_step = *counters.env_steps;
+                let mut produced = Produced::default();
+                let (learned, acted) = std::thread::scope(|scope| {
+                    let learning = scope.spawn(|| tally.run(&mut learner, &replay, due, &shape));
+                    let t0 = Instant::now();
+                    let mut acted = Ok(());
+                    while acted.is_ok() && actors.running() && produced.steps < run.snapshot_every_env_steps {
+                        acted = actors.step(&actor, &mut actor_rng, first_step + produced.steps, &ctx, &mut produced);
+                    }
+                    secs += t0.elapsed().as_secs_f64();
+                    (learning.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic)), acted)
+                });
+                learned?;
+                acted?;
+                produced.flush(&mut replay, &mut learner, &mut counters);
             }
-            if replay.transitions() < run.min_replay {
-                pending = pending.min(run.env_steps_per_update);
-            }
+            act_secs = Some(secs);
         }
+        let round_steps = actors.steps;
+        let (returns, successes) = (actors.returns, actors.successes);
+        let (stats_sum, updates, update_time) = (tally.sum, tally.updates, tally.secs);
         rounds += 1;
         let secs = started.elapsed().as_secs_f64().max(1e-9);
         let u = updates.max(1) as f32;
@@ -267,7 +268,7 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
             policy_loss: stats_sum.policy_loss / u,
             default_loss: stats_sum.default_loss / u,
             q_target: stats_sum.q_target / u,
-            env_steps_per_second: (round_steps as f64 / (secs - update_time).max(1e-9)) as f32,
+            env_steps_per_second: (round_steps as f64 / act_secs.unwrap_or(secs - update_time).max(1e-9)) as f32,
             updates_per_second: if update_time > 0.0 { (updates as f64 / update_time) as f32 } else { 0.0 },
         };
         log.append(&row)?;
@@ -342,6 +343,183 @@ pub fn finish_run(out: &Path, learner: &Learner, totals: RunTotals) -> Result<Ru
     let json = serde_json::to_vec_pretty(&info).map_err(|e| LearnError::Config(e.to_string()))?;
     checkpoint::atomic_write(&out.join("run.json"), &json)?;
     Ok(info)
+}
+
+/// What acting needs besides the actors themselves.
+struct ActingContext<'p> {
+    warmup_env_steps: u64,
+    action_dim: usize,
+    /// Whether observations are kept for the running statistics (`normalize_observations`).
+    keep_observations: bool,
+    pool: &'p rayon::ThreadPool,
+}
+
+/// The actors of one round: each plays one episode from a seeded reset.
+struct RoundActors<'e, E: Env> {
+    envs: &'e mut [E],
+    obs: Vec<Vec<f32>>,
+    adders: Vec<SequenceAdder>,
+    active: Vec<bool>,
+    returns: Vec<f32>,
+    successes: Vec<bool>,
+    /// Env steps taken this round.
+    steps: u64,
+}
+
+impl<'e, E: Env> RoundActors<'e, E> {
+    fn reset(envs: &'e mut [E], seed: u64, round: u64, unroll: usize, obs_dim: usize) -> Self {
+        let n = envs.len();
+        let obs = envs
+            .iter_mut()
+            .enumerate()
+            .map(|(i, e)| e.reset(infoasym_spec::atomic::episode_seed(seed, i, round)))
+            .collect();
+        let action_dim = envs.first().map_or(0, |e| e.action_spec().dim());
+        RoundActors {
+            envs,
+            obs,
+            adders: (0..n).map(|_| SequenceAdder::new(unroll, obs_dim, action_dim)).collect(),
+            active: vec![true; n],
+            returns: vec![0.0; n],
+            successes: vec![false; n],
+            steps: 0,
+        }
+    }
+
+    fn running(&self) -> bool {
+        self.active.iter().any(|&a| a)
+    }
+
+    /// One step of every actor still in its episode (environments on the pool's threads, one
+    /// batched forward pass); what it produced is appended to `out` in actor order.
+    fn step(
+        &mut self,
+        actor: &Actor,
+        rng: &mut ChaCha8Rng,
+        env_steps: u64,
+        ctx: &ActingContext<'_>,
+        out: &mut Produced,
+    ) -> Result<(), LearnError> {
+        let idx: Vec<usize> = (0..self.envs.len()).filter(|&i| self.active[i]).collect();
+        let views: Vec<&[f32]> = idx.iter().map(|&i| self.obs[i].as_slice()).collect();
+        let acted = if env_steps < ctx.warmup_env_steps {
+            uniform_actions(views.len(), ctx.action_dim, rng)
+        } else {
+            actor.act(&views, rng, false)?
+        };
+        let active = &self.active;
+        let mut jobs: Vec<&mut E> =
+            self.envs.iter_mut().enumerate().filter(|(i, _)| active[*i]).map(|(_, e)| e).collect();
+        let results: Vec<_> = ctx.pool.install(|| {
+            jobs.par_iter_mut().zip(acted.par_iter()).map(|(env, a)| env.step(&a.action)).collect::<Vec<_>>()
+        });
+        for ((&i, a), r) in idx.iter().zip(&acted).zip(results) {
+            let r = r?;
+            self.returns[i] += r.reward;
+            self.successes[i] |= r.success;
+            if let Some(seq) = self.adders[i].add(&self.obs[i], &a.action, a.log_mu, r.reward, &r.obs, r.end) {
+                out.sequences.push(seq);
+            }
+            if ctx.keep_observations {
+                out.observations.push(r.obs.clone());
+            }
+            if r.end.is_end() {
+                self.active[i] = false;
+                out.episodes += 1;
+            }
+            self.obs[i] = r.obs;
+            self.steps += 1;
+            out.steps += 1;
+        }
+        Ok(())
+    }
+}
+
+/// What actors produced since it was last flushed, in the order they produced it.
+#[derive(Default)]
+struct Produced {
+    sequences: Vec<crate::adder::Sequence>,
+    observations: Vec<Vec<f32>>,
+    episodes: u64,
+    steps: u64,
+}
+
+/// The loop's counters that acting advances.
+struct Counters<'c> {
+    env_steps: &'c mut u64,
+    episodes: &'c mut u64,
+    /// Env steps not yet turned into updates.
+    pending: &'c mut usize,
+}
+
+impl Produced {
+    /// Sequences into replay, observations into the running statistics, counters forward.
+    fn flush(self, replay: &mut Replay, learner: &mut Learner, counters: &mut Counters<'_>) {
+        for seq in self.sequences {
+            replay.insert(seq);
+        }
+        for o in &self.observations {
+            learner.observe(o);
+        }
+        *counters.env_steps += self.steps;
+        *counters.episodes += self.episodes;
+        *counters.pending += self.steps as usize;
+    }
+}
+
+/// Turns pending env steps into updates: one per `env_steps_per_update` once replay holds
+/// `min_replay` transitions; before that, at most one update's worth of steps is kept pending.
+fn due_updates(pending: &mut usize, transitions: usize, run: &RunConfig) -> usize {
+    let mut due = 0;
+    while *pending >= run.env_steps_per_update && transitions >= run.min_replay.max(1) {
+        *pending -= run.env_steps_per_update;
+        due += 1;
+    }
+    if transitions < run.min_replay {
+        *pending = (*pending).min(run.env_steps_per_update);
+    }
+    due
+}
+
+/// The shapes a batch is built with.
+struct BatchShape {
+    batch_size: usize,
+    obs_dim: usize,
+    action_dim: usize,
+    discount: f32,
+}
+
+/// Updates performed in a round: summed statistics, count and time spent.
+#[derive(Default)]
+struct UpdateTally {
+    sum: StepStats,
+    updates: u32,
+    secs: f64,
+}
+
+impl UpdateTally {
+    /// `due` updates, each on a batch sampled from `replay` with the learner's RNG.
+    fn run(
+        &mut self,
+        learner: &mut Learner,
+        replay: &Replay,
+        due: usize,
+        shape: &BatchShape,
+    ) -> Result<(), LearnError> {
+        for _ in 0..due {
+            let t0 = Instant::now();
+            let batch = {
+                let (policy_input, default_input) = (learner.policy_input()?, learner.default_input()?);
+                let seqs = replay.sample(shape.batch_size, &mut learner.rng);
+                Batch::build(&seqs, shape.obs_dim, shape.action_dim, shape.discount, &policy_input, &default_input)?
+            };
+            let s = learner.update(&batch)?;
+            self.secs += t0.elapsed().as_secs_f64();
+            self.sum.accumulate(&s);
+            self.updates += 1;
+        }
+        Ok(())
+    }
 }
 
 /// Warm-up actions: uniform on [-1, 1]^A, whose density is 2^−A (log μ = −A·ln 2).

@@ -46,6 +46,7 @@ fn small_run(total: u64) -> RunConfig {
         checkpoint_every: 5,
         seed: 3,
         warmup_env_steps: 0,
+        snapshot_every_env_steps: 0,
     }
 }
 
@@ -373,4 +374,55 @@ fn with_alpha_zero_the_default_policy_path_leaves_the_actor_untouched() {
     let baseline = run(Regularization::EntropyBonus);
     assert_eq!(run(Regularization::KlRegularized), baseline, "kl_regularized with α = 0 must equal the baseline");
     assert_eq!(run(Regularization::KlBonus), baseline, "kl_bonus with α = 0 must equal the baseline");
+}
+
+#[test]
+fn acting_concurrently_with_learning_learns_ignores_the_load_and_resumes_exactly() {
+    // Snapshots refreshed every 50 env steps while the learner updates on its own thread; running
+    // statistics on, so the observations deferred to each segment's end are covered too.
+    let agent = AgentConfig { normalize_observations: true, ..small_agent() };
+    let run = RunConfig { snapshot_every_env_steps: 50, ..small_run(6000) };
+    let dir = tempfile::tempdir().unwrap();
+    let info = train(request(agent.clone(), run.clone(), dir.path(), vec![PointGoal::default()])).unwrap();
+    let rows = MetricsLog::read(dir.path()).unwrap();
+    let early: f32 = rows[..20].iter().map(|r| r.episode_return).sum::<f32>() / 20.0;
+    let late: f32 = rows[rows.len() - 20..].iter().map(|r| r.episode_return).sum::<f32>() / 20.0;
+    assert!(late > early + 4.0, "return should improve clearly: early {early}, late {late}");
+    assert!(info.learner_steps > 2000);
+
+    // Two actors, once on a quiet machine and once with every core kept busy by spinning threads:
+    // the same curve and the same weights, because each side waits for the other at a segment's
+    // end rather than taking whatever the other has done by then.
+    let two = RunConfig { actors: 2, total_env_steps: 1500, ..run.clone() };
+    let train_two = |dir: &std::path::Path| {
+        train(request(agent.clone(), two.clone(), dir, vec![PointGoal::default(), PointGoal::default()])).unwrap();
+        (deterministic(&MetricsLog::read(dir).unwrap()), std::fs::read(dir.join("policy.safetensors")).unwrap())
+    };
+    let quiet = tempfile::tempdir().unwrap();
+    let quiet_run = train_two(quiet.path());
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let spinners: Vec<_> = (0..std::thread::available_parallelism().map_or(2, |n| n.get()))
+        .map(|_| {
+            let stop = stop.clone();
+            std::thread::spawn(move || {
+                let mut x = 0u64;
+                while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                    x = std::hint::black_box(x.wrapping_mul(6364136223846793005).wrapping_add(1));
+                }
+            })
+        })
+        .collect();
+    let busy = tempfile::tempdir().unwrap();
+    let busy_run = train_two(busy.path());
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    spinners.into_iter().for_each(|s| s.join().unwrap());
+    assert_eq!(busy_run, quiet_run, "a concurrent run must not depend on the machine's load");
+
+    // It really acts with older parameters: the alternating mode's curve differs.
+    let alternating = tempfile::tempdir().unwrap();
+    let alt = RunConfig { snapshot_every_env_steps: 0, ..two };
+    train(request(agent.clone(), alt, alternating.path(), vec![PointGoal::default(), PointGoal::default()])).unwrap();
+    assert_ne!(deterministic(&MetricsLog::read(alternating.path()).unwrap()), quiet_run.0);
+
+    killed_and_resumed_equals_uninterrupted(&agent, &RunConfig { total_env_steps: 600, ..run });
 }
