@@ -87,3 +87,35 @@ fn a_run_records_the_commit_its_code_was_built_from() {
         assert_eq!(info.provenance["checkout_commit"], build);
     }
 }
+
+#[test]
+fn every_committed_experiment_and_comparison_prepares() {
+    // What a user runs from `tasks/experiments/` must load, validate and resolve its defaults
+    // against the shipped zoo (a renamed release or a stale field would otherwise surface only
+    // after minutes of someone else's training).
+    let mut experiments = 0;
+    let mut comparisons = 0;
+    for entry in std::fs::read_dir(format!("{ROOT}/tasks/experiments")).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_none_or(|e| e != "toml") {
+            continue;
+        }
+        let text = std::fs::read_to_string(&path).unwrap();
+        let table: toml::Table = toml::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        if table.contains_key("experiment") {
+            let spec = ComparisonSpec::load(&path).unwrap_or_else(|e| panic!("{}: {e:#}", path.display()));
+            let out = tempfile::tempdir().unwrap();
+            let jobs = spec.plan(out.path(), Some(100), &format!("{ROOT}/zoo")).unwrap();
+            assert_eq!(jobs.len(), spec.variants.len() * spec.seeds.len(), "{}", path.display());
+            for job in jobs.iter().step_by(spec.seeds.len()) {
+                job.prepare().unwrap_or_else(|e| panic!("{}: {:?}: {e:#}", path.display(), job.out));
+            }
+            comparisons += 1;
+        } else {
+            let job = TrainJob { registry: format!("{ROOT}/zoo"), ..TrainJob::new(path.clone()) };
+            job.prepare().unwrap_or_else(|e| panic!("{}: {e:#}", path.display()));
+            experiments += 1;
+        }
+    }
+    assert!(experiments >= 10 && comparisons >= 4, "{experiments} experiments, {comparisons} comparisons");
+}
