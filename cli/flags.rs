@@ -158,6 +158,10 @@ pub struct RemoteArgs {
     /// Stream length (sequences) at which actors wait instead of adding.
     #[arg(long, default_value_t = 100, requires = "redis")]
     pub max_backlog: usize,
+    /// Give up after this many seconds without a sequence from any actor (the learner's state is
+    /// checkpointed first; --resume continues). Default: wait, saying so every 30 s.
+    #[arg(long, value_name = "SECONDS", requires = "redis")]
+    pub idle_timeout: Option<f64>,
 }
 
 /// Loading a pretrained default policy.

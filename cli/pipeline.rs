@@ -150,6 +150,8 @@ pub struct RemoteOptions {
     pub refresh_env_steps: u64,
     /// Stream length (sequences) at which actors wait.
     pub max_backlog: usize,
+    /// Stop (checkpointed, with an error) after this long without any sequence; `None` waits.
+    pub idle_timeout: Option<std::time::Duration>,
 }
 
 impl PreparedRun {
@@ -185,6 +187,7 @@ impl PreparedRun {
             publish_every: remote.publish_every,
             refresh_env_steps: remote.refresh_env_steps,
             max_backlog: remote.max_backlog,
+            idle_timeout: remote.idle_timeout,
             row_env_steps: 500,
             on_row,
         })?)

@@ -65,19 +65,25 @@ fn wait_until(what: &str, timeout: Duration, mut cond: impl FnMut() -> bool) {
     }
 }
 
-#[test]
-fn actors_and_a_learner_survive_kills_without_losing_or_duplicating_a_sequence() {
-    let server = redis_server();
-    let tmp = tempfile::tempdir().unwrap();
-    let exp = tmp.path().join("exp.toml");
+/// A small jumping-ball experiment of `total` env steps, written into `dir`.
+fn ball_experiment(dir: &Path, total: u64) -> std::path::PathBuf {
+    let exp = dir.join("exp.toml");
     let root = env!("CARGO_MANIFEST_DIR");
     std::fs::write(
         &exp,
         format!(
-            "task = \"{root}/tasks/jumping_ball/go_to_target_small.toml\"\nseeds = [0]\n[agent]\ndefault_info = [\"proprio\"]\nactor_sizes = [16]\ncritic_sizes = [32]\ndefault_sizes = [16]\ntask_encoder = 4\nbatch_size = 8\nunroll = 5\n[run]\ntotal_env_steps = 6000\nenv_steps_per_update = 4\nmin_replay = 200\ncheckpoint_every = 2\n"
+            "task = \"{root}/tasks/jumping_ball/go_to_target_small.toml\"\nseeds = [0]\n[agent]\ndefault_info = [\"proprio\"]\nactor_sizes = [16]\ncritic_sizes = [32]\ndefault_sizes = [16]\ntask_encoder = 4\nbatch_size = 8\nunroll = 5\n[run]\ntotal_env_steps = {total}\nenv_steps_per_update = 4\nmin_replay = 200\ncheckpoint_every = 2\n"
         ),
     )
     .unwrap();
+    exp
+}
+
+#[test]
+fn actors_and_a_learner_survive_kills_without_losing_or_duplicating_a_sequence() {
+    let server = redis_server();
+    let tmp = tempfile::tempdir().unwrap();
+    let exp = ball_experiment(tmp.path(), 6000);
     let out = tmp.path().join("run");
     let (exp_s, out_s, url) = (exp.to_str().unwrap(), out.to_str().unwrap(), server.url.as_str());
     let learner_args =
@@ -160,4 +166,38 @@ fn actors_and_a_learner_survive_kills_without_losing_or_duplicating_a_sequence()
         unread.ids.len()
     );
     assert!(stats.contains_key("sent:a0") && stats.contains_key("sent:a2"), "{stats:?}");
+}
+
+#[test]
+fn a_learner_without_actors_gives_up_after_its_idle_timeout_and_resumes_when_they_come() {
+    let server = redis_server();
+    let tmp = tempfile::tempdir().unwrap();
+    let exp = ball_experiment(tmp.path(), 1000);
+    let out = tmp.path().join("run");
+    let (exp_s, out_s, url) = (exp.to_str().unwrap(), out.to_str().unwrap(), server.url.as_str());
+    let args = ["train", exp_s, "--out", out_s, "--redis", url, "--run", "idle"];
+    let mut waiting = args.to_vec();
+    waiting.extend(["--idle-timeout", "2"]);
+    let started = Instant::now();
+    let status = spawn(&waiting, &tmp.path().join("learner.log")).wait().unwrap();
+    assert!(!status.success(), "no actors: the learner must give up");
+    assert!(started.elapsed() < Duration::from_secs(60));
+    let err = std::fs::read_to_string(tmp.path().join("learner.err")).unwrap();
+    assert!(err.contains("no sequence from any actor of run `idle`") && err.contains("--resume"), "{err}");
+    assert!(out.join("checkpoint.bin").exists(), "its state is checkpointed before it gives up");
+
+    let bad = spawn(&[&args[..], &["--idle-timeout", "0"]].concat(), &tmp.path().join("bad.log")).wait().unwrap();
+    assert!(!bad.success());
+    assert!(std::fs::read_to_string(tmp.path().join("bad.err")).unwrap().contains("--idle-timeout must be a positive"));
+
+    let mut actor =
+        spawn(&["actor", "--redis", url, "--run", "idle", "--id", "a0", "--wait", "60"], &tmp.path().join("a0.log"));
+    let mut resumed = args.to_vec();
+    resumed.extend(["--resume", "--idle-timeout", "60"]);
+    let status = spawn(&resumed, &tmp.path().join("learner2.log")).wait().unwrap();
+    let err = std::fs::read_to_string(tmp.path().join("learner2.err")).unwrap_or_default();
+    assert!(status.success(), "resumed learner failed: {err}");
+    assert!(infoasym::learn::trainer::read_run_info(&out).unwrap().finished);
+    let _ = actor.kill();
+    let _ = actor.wait();
 }

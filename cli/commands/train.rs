@@ -46,6 +46,12 @@ fn train_remote(args: TrainArgs, redis_url: String) -> anyhow::Result<ExitCode> 
         publish_every: remote.publish_every,
         refresh_env_steps: remote.refresh_env_steps,
         max_backlog: remote.max_backlog,
+        idle_timeout: match remote.idle_timeout {
+            Some(s) if !(s.is_finite() && s > 0.0) => {
+                anyhow::bail!("--idle-timeout must be a positive number of seconds, not {s}")
+            }
+            s => s.map(std::time::Duration::from_secs_f64),
+        },
     };
     let total = prepared.resolved.experiment.run.total_env_steps;
     let bar = env_step_bar(total);

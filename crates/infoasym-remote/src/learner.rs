@@ -33,7 +33,10 @@ use redis::{Commands, Connection};
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, HashMap};
 use std::path::PathBuf;
-use std::time::Instant;
+use std::time::{Duration, Instant};
+
+/// How often a learner with no incoming sequences says it is waiting.
+const IDLE_NOTICE: Duration = Duration::from_secs(30);
 
 /// A remote training request.
 pub struct RemoteTrainRequest<'a> {
@@ -69,6 +72,9 @@ pub struct RemoteTrainRequest<'a> {
     pub max_backlog: usize,
     /// A metrics row every this many received env steps.
     pub row_env_steps: u64,
+    /// Give up (after a checkpoint, with [`RemoteError::Idle`]) when no stream entry has arrived
+    /// for this long; `None` waits for actors indefinitely, saying so on stderr every 30 s.
+    pub idle_timeout: Option<Duration>,
     /// Called after every metrics row.
     pub on_row: Option<&'a mut dyn FnMut(&MetricsRow)>,
 }
@@ -195,10 +201,33 @@ pub fn train_remote(mut req: RemoteTrainRequest<'_>) -> Result<(RunInfo, StreamC
     let mut next_row = (st.env_steps / req.row_env_steps.max(1) + 1) * req.row_env_steps.max(1);
     let mut since_publish = 0u64;
     let mut last_row = None;
+    let mut last_entry = Instant::now();
+    let mut last_notice = Instant::now();
     while st.env_steps < run.total_env_steps {
         let opts = StreamReadOptions::default().count(64).block(200);
         let reply: StreamReadReply = con.xread_options(&[&keys.sequences], &[&st.counts.last_id], &opts)?;
-        for entry in reply.keys.into_iter().flat_map(|k| k.ids) {
+        let entries: Vec<_> = reply.keys.into_iter().flat_map(|k| k.ids).collect();
+        if entries.is_empty() {
+            let idle = last_entry.elapsed();
+            if req.idle_timeout.is_some_and(|limit| idle >= limit) {
+                checkpoint(&ckpt, &learner, &replay, &mut st)?;
+                return Err(RemoteError::Idle { run: req.run_name.clone(), secs: idle.as_secs_f64() });
+            }
+            if last_notice.elapsed() >= IDLE_NOTICE {
+                eprintln!(
+                    "waiting for actors of run `{}`: nothing received for {:.0} s ({} of {} env steps so far); start one with `infoasym actor --redis URL --run {} --id ID`",
+                    req.run_name,
+                    idle.as_secs_f64(),
+                    st.env_steps,
+                    run.total_env_steps,
+                    req.run_name
+                );
+                last_notice = Instant::now();
+            }
+        } else {
+            last_entry = Instant::now();
+        }
+        for entry in entries {
             st.counts.last_id = entry.id.clone();
             let fields: HashMap<String, Vec<u8>> = entry
                 .map

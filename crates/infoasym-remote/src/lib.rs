@@ -32,6 +32,17 @@ pub enum RemoteError {
     /// An observation layout does not fit.
     #[error(transparent)]
     Spec(#[from] infoasym_spec::SpecError),
+    /// No actor sent anything for the learner's idle timeout (its state is checkpointed; `--resume`
+    /// continues once actors run).
+    #[error(
+        "no sequence from any actor of run `{run}` for {secs:.0} s (--idle-timeout); the learner's state is checkpointed, start actors with `infoasym actor --run {run}` and rerun with --resume"
+    )]
+    Idle {
+        /// Run name.
+        run: String,
+        /// Seconds waited.
+        secs: f64,
+    },
     /// A file could not be written.
     #[error("{0}: {1}")]
     Io(String, std::io::Error),
