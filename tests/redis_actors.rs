@@ -150,6 +150,7 @@ fn actors_and_a_learner_survive_kills_without_losing_or_duplicating_a_sequence()
 
     let info = infoasym::learn::trainer::read_run_info(&out).unwrap();
     assert!(info.finished && info.env_steps >= 6000, "{info:?}");
+    assert!(info.env_steps < 6000 + 5, "the budget is met to one sequence (K = 5): {}", info.env_steps);
     let counts: infoasym::remote::learner::StreamCounts =
         serde_json::from_slice(&std::fs::read(out.join("remote.json")).unwrap()).unwrap();
     assert_eq!(counts.refused, 1, "the foreign sequence is refused, and nothing else: {counts:?}");

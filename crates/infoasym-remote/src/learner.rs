@@ -228,6 +228,9 @@ pub fn train_remote(mut req: RemoteTrainRequest<'_>) -> Result<(RunInfo, StreamC
             last_entry = Instant::now();
         }
         for entry in entries {
+            if st.env_steps >= run.total_env_steps {
+                break; // the rest stays unread: the budget is met exactly, to one sequence
+            }
             st.counts.last_id = entry.id.clone();
             let fields: HashMap<String, Vec<u8>> = entry
                 .map
