@@ -513,47 +513,61 @@ impl Learner {
     /// at t ≥ 1 are views of that one pass (`at_now`, `at_next`). Values are only computed where
     /// Retrace reads them, at the next states t = 1..=K:
     /// V(x) = E_{a∼π_T}[Q_T(x, a)] − α·penalty(π_O(x), π0_T(x)).
+    ///
+    /// The passes form two independent chains, run on two threads: the target policy and target
+    /// critic (values, Q at the taken actions, log π_T of the taken actions) and the target
+    /// default and online policy (priors and the penalty). The value samples' noise is drawn
+    /// first, in the order the samples use it, so the result is the same on any thread count.
     fn targets(&mut self, batch: &Batch, sh: &Shapes, alpha: f32) -> Targets {
         let (cfg, scheme, plain) = (self.config.clone(), self.config.regularization, self.plain.clone());
         let (b, k, a, n, n_all) = (sh.b, sh.k, sh.a, sh.n, sh.n_all);
+        let value_noise: Vec<Vec<f32>> = (0..cfg.value_samples).map(|_| self.noise(n * a)).collect();
         let pt = self.policy_target.valid();
         let ct = self.critic_target.valid();
         let po = self.policy.valid();
+        let dt = self.default_target.as_ref().map(|d| d.valid());
         let x_all = tensor(batch.policy_obs_all.clone(), n_all, batch.policy_dim, &plain);
         let x = at_now(x_all.clone(), b, k);
-        let x_next = at_next(x_all.clone(), b, k);
         let acts = tensor(batch.actions.clone(), n, a, &plain);
-        let (mt_all, st_all) = pt.forward(x_all.clone());
-        let (mt_next, st_next) = (at_next(mt_all.clone(), b, k), at_next(st_all.clone(), b, k));
-        let mut v_next = Tensor::<2>::zeros([n, 1], &plain);
-        for _ in 0..cfg.value_samples {
-            let eps = tensor(self.noise(n * a), n, a, &plain);
-            let sample = mt_next.clone() + st_next.clone() * eps;
-            v_next = v_next + ct.forward(x_next.clone(), sample);
+        let (values, priors) = std::thread::scope(|scope| {
+            let values = scope.spawn(|| {
+                let x_next = at_next(x_all.clone(), b, k);
+                let (mt_all, st_all) = pt.forward(x_all.clone());
+                let (mt_next, st_next) = (at_next(mt_all.clone(), b, k), at_next(st_all.clone(), b, k));
+                let mut v_next = Tensor::<2>::zeros([n, 1], &plain);
+                for eps in &value_noise {
+                    let eps = tensor(eps.clone(), n, a, &plain);
+                    let sample = mt_next.clone() + st_next.clone() * eps;
+                    v_next = v_next + ct.forward(x_next.clone(), sample);
+                }
+                let v_next = v_next / cfg.value_samples as f32;
+                let q_taken = ct.forward(x.clone(), acts.clone());
+                let log_pi = log_prob(at_now(mt_all, b, k), at_now(st_all, b, k), acts.clone());
+                (v_next, to_vec(q_taken), to_vec(log_pi))
+            });
+            // π0_T on every state: its t ≥ 1 rows regularise the values, its t < K rows are the
+            // actor's (constant) prior.
+            let prior_all =
+                dt.map(|d| d.forward(tensor(batch.default_obs_all.clone(), n_all, batch.default_dim, &plain)));
+            let prior_now = prior_all.as_ref().map(|(m0, s0)| (at_now(m0.clone(), b, k), at_now(s0.clone(), b, k)));
+            // Online policy at t < K as constants (the default policy is fit to these).
+            let (mo, so, penalty) = if scheme.in_values() {
+                let (mo_all, so_all) = po.forward(x_all.clone());
+                let prior_next =
+                    prior_all.as_ref().map(|(m0, s0)| (at_next(m0.clone(), b, k), at_next(s0.clone(), b, k)));
+                let pen = regularizer(scheme, at_next(mo_all.clone(), b, k), at_next(so_all.clone(), b, k), prior_next);
+                (at_now(mo_all, b, k), at_now(so_all, b, k), pen)
+            } else {
+                let (mo, so) = po.forward(x.clone());
+                (mo, so, None)
+            };
+            (values.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic)), (prior_now, mo, so, penalty))
+        });
+        let ((mut v_next, q_taken, log_pi), (prior_now, mo, so, penalty)) = (values, priors);
+        if let Some(pen) = penalty {
+            v_next = v_next - pen * alpha;
         }
-        let mut v_next = v_next / cfg.value_samples as f32;
-        // π0_T on every state: its t ≥ 1 rows regularise the values, its t < K rows are the
-        // actor's (constant) prior.
-        let prior_all = self
-            .default_target
-            .as_ref()
-            .map(|d| d.valid().forward(tensor(batch.default_obs_all.clone(), n_all, batch.default_dim, &plain)));
-        let prior_now = prior_all.as_ref().map(|(m0, s0)| (at_now(m0.clone(), b, k), at_now(s0.clone(), b, k)));
-        // Online policy at t < K as constants (the default policy is fit to these).
-        let (mo, so) = if scheme.in_values() {
-            let (mo_all, so_all) = po.forward(x_all);
-            let prior_next = prior_all.as_ref().map(|(m0, s0)| (at_next(m0.clone(), b, k), at_next(s0.clone(), b, k)));
-            let pen = regularizer(scheme, at_next(mo_all.clone(), b, k), at_next(so_all.clone(), b, k), prior_next);
-            if let Some(pen) = pen {
-                v_next = v_next - pen * alpha;
-            }
-            (at_now(mo_all, b, k), at_now(so_all, b, k))
-        } else {
-            po.forward(x.clone())
-        };
-        let q_taken = ct.forward(x, acts.clone());
-        let log_pi = log_prob(at_now(mt_all, b, k), at_now(st_all, b, k), acts);
-        let traces = trace_coefficients(&to_vec(log_pi), &batch.log_mu, &batch.mask, cfg.retrace_lambda);
+        let traces = trace_coefficients(&log_pi, &batch.log_mu, &batch.mask, cfg.retrace_lambda);
         let targets = retrace_targets(&RetraceInputs {
             batch: b,
             len: k,
@@ -561,7 +575,7 @@ impl Learner {
             discounts: &batch.discounts,
             mask: &batch.mask,
             traces: &traces,
-            q_taken: &to_vec(q_taken),
+            q_taken: &q_taken,
             next_values: &to_vec(v_next),
         });
         let q_target = targets.iter().zip(&batch.mask).map(|(t, m)| t * m).sum::<f32>() / sh.count;
