@@ -28,6 +28,10 @@ pub struct ComparisonSpec {
     /// Rounds averaged for the final return.
     #[serde(default = "default_final_rounds")]
     pub final_rounds: usize,
+    /// Rounds in the trailing moving average the figures draw (1: raw rounds). Sparse tasks
+    /// give a return of 0 or a reward per round, which unsmoothed is noise over noise.
+    #[serde(default = "default_smooth_rounds")]
+    pub smooth_rounds: usize,
     /// Variants.
     #[serde(rename = "variant")]
     pub variants: Vec<Variant>,
@@ -38,6 +42,28 @@ pub struct ComparisonSpec {
 
 fn default_final_rounds() -> usize {
     5
+}
+
+fn default_smooth_rounds() -> usize {
+    10
+}
+
+/// Trailing moving average over up to `window` values (fewer at the start), so the curve keeps
+/// its length and its first point.
+pub fn trailing_mean(values: &[f32], window: usize) -> Vec<f32> {
+    let w = window.max(1);
+    let mut sum = 0.0f64;
+    values
+        .iter()
+        .enumerate()
+        .map(|(i, &v)| {
+            sum += f64::from(v);
+            if i >= w {
+                sum -= f64::from(values[i - w]);
+            }
+            (sum / (i + 1).min(w) as f64) as f32
+        })
+        .collect()
 }
 
 /// One variant: the base experiment with a different regulariser and/or default policy.
@@ -199,4 +225,17 @@ pub fn summarise(spec: &ComparisonSpec, out: &Path) -> anyhow::Result<Vec<Varian
         });
     }
     Ok(summaries)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::trailing_mean;
+
+    #[test]
+    fn trailing_mean_averages_the_last_window_values() {
+        assert_eq!(trailing_mean(&[0.0, 2.0, 4.0, 6.0, 8.0], 2), vec![0.0, 1.0, 3.0, 5.0, 7.0]);
+        assert_eq!(trailing_mean(&[0.0, 3.0, 6.0], 10), vec![0.0, 1.5, 3.0]);
+        assert_eq!(trailing_mean(&[1.0, 5.0], 1), vec![1.0, 5.0]);
+        assert!(trailing_mean(&[], 3).is_empty());
+    }
 }

@@ -143,6 +143,9 @@ fn compare_in_child_processes_reports_exactly_what_the_sequential_run_does_and_r
     assert_eq!(sequential, parallel, "the report does not depend on --jobs");
     assert!(parallel.contains("\nbaseline,") && parallel.contains("\nlearned,"), "{parallel}");
     assert!(out.join("baseline-seed0.log").exists() && out.join("learned-seed0.log").exists());
+    for figure in ["returns.png", "success.png"] {
+        assert_eq!(&std::fs::read(out.join(figure)).unwrap()[1..4], b"PNG", "{figure}");
+    }
     // Finished runs are not retrained: a second call only rewrites the report.
     let stamp = std::fs::metadata(out.join("learned-seed0/metrics.csv")).unwrap().modified().unwrap();
     let (again, _) = run("par", "2");

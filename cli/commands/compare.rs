@@ -1,12 +1,14 @@
 //! `infoasym compare <comparison.toml>`: variants × seeds of one experiment (resumable), then a
 //! report folder: per-run curves (CSV, in each run folder), a summary table (steps to a return
-//! threshold, final return mean ± sd, success rate), return-vs-transitions plots (PNG and SVG,
+//! threshold, final return mean ± sd, success rate), return- and success-vs-transitions plots
+//! (PNG and SVG; each seed's curve a trailing moving average over `smooth_rounds` rounds, then
 //! mean ± sd bands over seeds) and a markdown summary.
 
 use crate::flags::CompareArgs;
 use crate::plot::{self, Series};
 use anyhow::{Context, bail};
-use infoasym::comparison::{ComparisonSpec, VariantSummary, mean_sd, summarise};
+use infoasym::comparison::{ComparisonSpec, VariantSummary, mean_sd, summarise, trailing_mean};
+use infoasym::learn::metrics::MetricsRow;
 use infoasym::pipeline::TrainJob;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -123,31 +125,39 @@ fn report(out: &Path, cmp: &ComparisonSpec, summaries: &[VariantSummary]) -> any
     }
     std::fs::write(out.join("summary.md"), &md)?;
     std::fs::write(out.join("summary.csv"), &csv)?;
-    let series: Vec<Series> = summaries
-        .iter()
-        .map(|s| {
-            let n = s.curves.iter().map(Vec::len).min().unwrap_or(0);
-            let mut points = Vec::with_capacity(n);
-            let mut band = Vec::with_capacity(n);
-            for i in 0..n {
-                let vals: Vec<f32> = s.curves.iter().map(|c| c[i].episode_return).collect();
-                let (m, sd) = mean_sd(&vals);
-                let x = s.curves[0][i].transitions_processed as f64;
-                points.push((x, m as f64));
-                band.push(((m - sd) as f64, (m + sd) as f64));
-            }
-            Series { label: s.name.clone(), points, band: Some(band) }
-        })
-        .collect();
-    for ext in ["png", "svg"] {
-        plot::line_chart(
-            &out.join(format!("returns.{ext}")),
-            "episode return (mean ± sd over seeds)",
-            "transitions processed by the learner",
-            "return",
-            &series,
-        )?;
+    let w = cmp.smooth_rounds.max(1);
+    let smoothing = if w > 1 { format!(", moving average over {w} rounds") } else { String::new() };
+    let figures: [(&str, &str, fn(&MetricsRow) -> f32); 2] =
+        [("returns", "episode return", |r| r.episode_return), ("success", "success rate", |r| r.success_rate)];
+    for (file, what, metric) in figures {
+        let series: Vec<Series> = summaries
+            .iter()
+            .map(|s| {
+                let n = s.curves.iter().map(Vec::len).min().unwrap_or(0);
+                let smoothed: Vec<Vec<f32>> =
+                    s.curves.iter().map(|c| trailing_mean(&c[..n].iter().map(metric).collect::<Vec<_>>(), w)).collect();
+                let mut points = Vec::with_capacity(n);
+                let mut band = Vec::with_capacity(n);
+                for i in 0..n {
+                    let vals: Vec<f32> = smoothed.iter().map(|c| c[i]).collect();
+                    let (m, sd) = mean_sd(&vals);
+                    let x = s.curves[0][i].transitions_processed as f64;
+                    points.push((x, m as f64));
+                    band.push(((m - sd) as f64, (m + sd) as f64));
+                }
+                Series { label: s.name.clone(), points, band: Some(band) }
+            })
+            .collect();
+        for ext in ["png", "svg"] {
+            plot::line_chart(
+                &out.join(format!("{file}.{ext}")),
+                &format!("{what}{smoothing} (mean ± sd over seeds)"),
+                "transitions processed by the learner",
+                what,
+                &series,
+            )?;
+        }
     }
-    println!("wrote {}/{{summary.md,summary.csv,returns.png,returns.svg}}", out.display());
+    println!("wrote {}/{{summary.md,summary.csv,returns.png,returns.svg,success.png,success.svg}}", out.display());
     Ok(())
 }
