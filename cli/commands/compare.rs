@@ -14,6 +14,9 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+/// One column of a metrics row, as a figure draws it.
+type Metric = fn(&MetricsRow) -> f32;
+
 /// Runs `compare`.
 pub fn run(args: CompareArgs) -> anyhow::Result<ExitCode> {
     let cmp = ComparisonSpec::load(&args.spec)?;
@@ -127,7 +130,7 @@ fn report(out: &Path, cmp: &ComparisonSpec, summaries: &[VariantSummary]) -> any
     std::fs::write(out.join("summary.csv"), &csv)?;
     let w = cmp.smooth_rounds.max(1);
     let smoothing = if w > 1 { format!(", moving average over {w} rounds") } else { String::new() };
-    let figures: [(&str, &str, fn(&MetricsRow) -> f32); 2] =
+    let figures: [(&str, &str, Metric); 2] =
         [("returns", "episode return", |r| r.episode_return), ("success", "success rate", |r| r.success_rate)];
     for (file, what, metric) in figures {
         let series: Vec<Series> = summaries
