@@ -103,6 +103,9 @@ pub struct Learner {
     critic_target: Critic,
     default: Option<GaussianPolicy>,
     default_target: Option<GaussianPolicy>,
+    /// Whether this process may use more than one core: the targets' two chains then run on two
+    /// threads (the result is the same either way).
+    parallel: bool,
     opt_policy: ModuleOptimizer,
     opt_critic: ModuleOptimizer,
     opt_default: ModuleOptimizer,
@@ -388,6 +391,7 @@ impl Learner {
             policy_target: policy.clone(),
             critic_target: critic.clone(),
             default_target: default.clone(),
+            parallel: std::thread::available_parallelism().is_ok_and(|n| n.get() > 1),
             policy,
             critic,
             default,
@@ -529,22 +533,22 @@ impl Learner {
         let x_all = tensor(batch.policy_obs_all.clone(), n_all, batch.policy_dim, &plain);
         let x = at_now(x_all.clone(), b, k);
         let acts = tensor(batch.actions.clone(), n, a, &plain);
-        let (values, priors) = std::thread::scope(|scope| {
-            let values = scope.spawn(|| {
-                let x_next = at_next(x_all.clone(), b, k);
-                let (mt_all, st_all) = pt.forward(x_all.clone());
-                let (mt_next, st_next) = (at_next(mt_all.clone(), b, k), at_next(st_all.clone(), b, k));
-                let mut v_next = Tensor::<2>::zeros([n, 1], &plain);
-                for eps in &value_noise {
-                    let eps = tensor(eps.clone(), n, a, &plain);
-                    let sample = mt_next.clone() + st_next.clone() * eps;
-                    v_next = v_next + ct.forward(x_next.clone(), sample);
-                }
-                let v_next = v_next / cfg.value_samples as f32;
-                let q_taken = ct.forward(x.clone(), acts.clone());
-                let log_pi = log_prob(at_now(mt_all, b, k), at_now(st_all, b, k), acts.clone());
-                (v_next, to_vec(q_taken), to_vec(log_pi))
-            });
+        let values_chain = || {
+            let x_next = at_next(x_all.clone(), b, k);
+            let (mt_all, st_all) = pt.forward(x_all.clone());
+            let (mt_next, st_next) = (at_next(mt_all.clone(), b, k), at_next(st_all.clone(), b, k));
+            let mut v_next = Tensor::<2>::zeros([n, 1], &plain);
+            for eps in &value_noise {
+                let eps = tensor(eps.clone(), n, a, &plain);
+                let sample = mt_next.clone() + st_next.clone() * eps;
+                v_next = v_next + ct.forward(x_next.clone(), sample);
+            }
+            let v_next = v_next / cfg.value_samples as f32;
+            let q_taken = ct.forward(x.clone(), acts.clone());
+            let log_pi = log_prob(at_now(mt_all, b, k), at_now(st_all, b, k), acts.clone());
+            (v_next, to_vec(q_taken), to_vec(log_pi))
+        };
+        let priors_chain = || {
             // π0_T on every state: its t ≥ 1 rows regularise the values, its t < K rows are the
             // actor's (constant) prior.
             let prior_all =
@@ -561,8 +565,18 @@ impl Learner {
                 let (mo, so) = po.forward(x.clone());
                 (mo, so, None)
             };
-            (values.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic)), (prior_now, mo, so, penalty))
-        });
+            (prior_now, mo, so, penalty)
+        };
+        // On one core a second thread only adds switches: run the chains one after the other.
+        let (values, priors) = if self.parallel {
+            std::thread::scope(|scope| {
+                let values = scope.spawn(values_chain);
+                let priors = priors_chain();
+                (values.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic)), priors)
+            })
+        } else {
+            (values_chain(), priors_chain())
+        };
         let ((mut v_next, q_taken, log_pi), (prior_now, mo, so, penalty)) = (values, priors);
         if let Some(pen) = penalty {
             v_next = v_next - pen * alpha;
