@@ -203,7 +203,7 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
             keep_observations: learner.obs_stats.is_some(),
             pool: &pool,
         };
-        let mut actors = RoundActors::reset(&mut req.envs, run.seed, rounds, agent.unroll, obs_dim);
+        let mut actors = RoundActors::reset(&mut req.envs, run.seed, rounds, agent.unroll, obs_dim, action_dim);
         for o in &actors.obs {
             learner.observe(o);
         }
@@ -367,14 +367,13 @@ struct RoundActors<'e, E: Env> {
 }
 
 impl<'e, E: Env> RoundActors<'e, E> {
-    fn reset(envs: &'e mut [E], seed: u64, round: u64, unroll: usize, obs_dim: usize) -> Self {
+    fn reset(envs: &'e mut [E], seed: u64, round: u64, unroll: usize, obs_dim: usize, action_dim: usize) -> Self {
         let n = envs.len();
         let obs = envs
             .iter_mut()
             .enumerate()
             .map(|(i, e)| e.reset(infoasym_spec::atomic::episode_seed(seed, i, round)))
             .collect();
-        let action_dim = envs.first().map_or(0, |e| e.action_spec().dim());
         RoundActors {
             envs,
             obs,
@@ -469,7 +468,8 @@ impl Produced {
 
 /// Turns pending env steps into updates: one per `env_steps_per_update` once replay holds
 /// `min_replay` transitions; before that, at most one update's worth of steps is kept pending.
-fn due_updates(pending: &mut usize, transitions: usize, run: &RunConfig) -> usize {
+/// Shared by the local and the remote loop.
+pub fn due_updates(pending: &mut usize, transitions: usize, run: &RunConfig) -> usize {
     let mut due = 0;
     while *pending >= run.env_steps_per_update && transitions >= run.min_replay.max(1) {
         *pending -= run.env_steps_per_update;

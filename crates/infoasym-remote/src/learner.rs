@@ -24,7 +24,7 @@ use infoasym_learn::batch::Batch;
 use infoasym_learn::metrics::{MetricsLog, MetricsRow};
 use infoasym_learn::replay::Replay;
 use infoasym_learn::trainer::{
-    RngState, RunInfo, RunTotals, finish_run, read_learner_checkpoint, save_learner_checkpoint,
+    RngState, RunInfo, RunTotals, due_updates, finish_run, read_learner_checkpoint, save_learner_checkpoint,
 };
 use infoasym_learn::{AgentConfig, Learner, LearnerSetup, LoadedDefault, RunConfig, StepStats};
 use infoasym_spec::ObservationSpec;
@@ -271,8 +271,7 @@ pub fn train_remote(mut req: RemoteTrainRequest<'_>) -> Result<(RunInfo, StreamC
         }
         let consumed = st.counts.accepted + st.counts.duplicates + st.counts.refused;
         con.hset::<_, _, _, ()>(&keys.stats, "consumed", consumed)?;
-        while st.pending >= run.env_steps_per_update && replay.transitions() >= run.min_replay.max(1) {
-            st.pending -= run.env_steps_per_update;
+        for _ in 0..due_updates(&mut st.pending, replay.transitions(), &run) {
             let t0 = Instant::now();
             let (pi, d) = (learner.policy_input()?, learner.default_input()?);
             let batch = {
@@ -288,9 +287,6 @@ pub fn train_remote(mut req: RemoteTrainRequest<'_>) -> Result<(RunInfo, StreamC
                 st.counts.publishes += 1;
                 since_publish = 0;
             }
-        }
-        if replay.transitions() < run.min_replay {
-            st.pending = st.pending.min(run.env_steps_per_update);
         }
         let finished = st.env_steps >= run.total_env_steps;
         if st.env_steps >= next_row || finished {
