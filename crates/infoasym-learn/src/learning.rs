@@ -23,8 +23,12 @@ use crate::losses::critic::critic_loss;
 use crate::losses::distillation::distillation_loss;
 use crate::losses::kl::regularizer;
 use crate::losses::retrace::{RetraceInputs, retrace_targets, trace_coefficients};
-use crate::networks::{Critic, GaussianPolicy, with_stable_ids};
+use crate::networks::{Critic, GaussianPolicy, PlainExp, with_stable_ids};
 use crate::normalization::{NetworkInput, RunningMeanStd};
+
+/// The exponential of the target passes' ELUs: they only feed the losses, so they take the
+/// training graph's vectorised polynomial rather than libm's scalar `expf` (acting's).
+const FAST: PlainExp = PlainExp::Polynomial;
 
 /// Parameter-id ranges of the three networks (see [`with_stable_ids`]).
 const POLICY_IDS: u64 = 1_000_000;
@@ -535,34 +539,34 @@ impl Learner {
         let acts = tensor(batch.actions.clone(), n, a, &plain);
         let values_chain = || {
             let x_next = at_next(x_all.clone(), b, k);
-            let (mt_all, st_all) = pt.forward(x_all.clone());
+            let (mt_all, st_all) = pt.forward_with(x_all.clone(), FAST);
             let (mt_next, st_next) = (at_next(mt_all.clone(), b, k), at_next(st_all.clone(), b, k));
             let mut v_next = Tensor::<2>::zeros([n, 1], &plain);
             for eps in &value_noise {
                 let eps = tensor(eps.clone(), n, a, &plain);
                 let sample = mt_next.clone() + st_next.clone() * eps;
-                v_next = v_next + ct.forward(x_next.clone(), sample);
+                v_next = v_next + ct.forward_with(x_next.clone(), sample, FAST);
             }
             let v_next = v_next / cfg.value_samples as f32;
-            let q_taken = ct.forward(x.clone(), acts.clone());
+            let q_taken = ct.forward_with(x.clone(), acts.clone(), FAST);
             let log_pi = log_prob(at_now(mt_all, b, k), at_now(st_all, b, k), acts.clone());
             (v_next, to_vec(q_taken), to_vec(log_pi))
         };
         let priors_chain = || {
             // π0_T on every state: its t ≥ 1 rows regularise the values, its t < K rows are the
             // actor's (constant) prior.
-            let prior_all =
-                dt.map(|d| d.forward(tensor(batch.default_obs_all.clone(), n_all, batch.default_dim, &plain)));
+            let prior_all = dt
+                .map(|d| d.forward_with(tensor(batch.default_obs_all.clone(), n_all, batch.default_dim, &plain), FAST));
             let prior_now = prior_all.as_ref().map(|(m0, s0)| (at_now(m0.clone(), b, k), at_now(s0.clone(), b, k)));
             // Online policy at t < K as constants (the default policy is fit to these).
             let (mo, so, penalty) = if scheme.in_values() {
-                let (mo_all, so_all) = po.forward(x_all.clone());
+                let (mo_all, so_all) = po.forward_with(x_all.clone(), FAST);
                 let prior_next =
                     prior_all.as_ref().map(|(m0, s0)| (at_next(m0.clone(), b, k), at_next(s0.clone(), b, k)));
                 let pen = regularizer(scheme, at_next(mo_all.clone(), b, k), at_next(so_all.clone(), b, k), prior_next);
                 (at_now(mo_all, b, k), at_now(so_all, b, k), pen)
             } else {
-                let (mo, so) = po.forward(x.clone());
+                let (mo, so) = po.forward_with(x.clone(), FAST);
                 (mo, so, None)
             };
             (prior_now, mo, so, penalty)

@@ -40,13 +40,18 @@ impl Encoder {
 
     /// `[N, input_dim]` → `[N, encoded_dim]`.
     pub fn forward(&self, x: Tensor<2>) -> Tensor<2> {
+        self.forward_with(x, PlainExp::Libm)
+    }
+
+    /// [`Encoder::forward`], naming the exponential a no-gradient ELU uses.
+    pub fn forward_with(&self, x: Tensor<2>, exp: PlainExp) -> Tensor<2> {
         match (&self.task, self.slice) {
             (Some(enc), Some((off, d))) => {
                 let mut parts = Vec::with_capacity(3);
                 if off > 0 {
                     parts.push(x.clone().narrow(1, 0, off));
                 }
-                parts.push(elu(enc.forward(x.clone().narrow(1, off, d))));
+                parts.push(elu_with(enc.forward(x.clone().narrow(1, off, d)), exp));
                 let rest = self.input_dim - off - d;
                 if rest > 0 {
                     parts.push(x.narrow(1, off + d, rest));
@@ -58,7 +63,8 @@ impl Encoder {
     }
 }
 
-pub use crate::activation::elu;
+pub use crate::activation::{PlainExp, elu, elu_with};
+use crate::activation::{linearised, pointwise, sigmoid_polynomial, tanh_polynomial};
 
 /// A stack of ELU-activated linear layers, optionally with a LayerNorm between each linear
 /// layer and its ELU (the critic's `critic_layer_norm` option).
@@ -88,13 +94,18 @@ impl Mlp {
     }
 
     /// ELU after every layer (acme's `activate_final=True`), LayerNorm before it when enabled.
-    pub fn forward(&self, mut x: Tensor<2>) -> Tensor<2> {
+    pub fn forward(&self, x: Tensor<2>) -> Tensor<2> {
+        self.forward_with(x, PlainExp::Libm)
+    }
+
+    /// [`Mlp::forward`], naming the exponential a no-gradient ELU uses.
+    pub fn forward_with(&self, mut x: Tensor<2>, exp: PlainExp) -> Tensor<2> {
         for (i, l) in self.layers.iter().enumerate() {
             x = l.forward(x);
             if let Some(norm) = self.norms.get(i) {
                 x = norm.forward(x);
             }
-            x = elu(x);
+            x = elu_with(x, exp);
         }
         x
     }
@@ -141,11 +152,35 @@ impl GaussianPolicy {
 
     /// `[N, input_dim]` → (mean `[N, A]`, σ `[N, A]`).
     pub fn forward(&self, x: Tensor<2>) -> (Tensor<2>, Tensor<2>) {
-        let o = self.head.forward(self.mlp.forward(self.encoder.forward(x)));
+        self.forward_with(x, PlainExp::Libm)
+    }
+
+    /// [`GaussianPolicy::forward`], naming the exponential a no-gradient ELU uses.
+    pub fn forward_with(&self, x: Tensor<2>, exp: PlainExp) -> (Tensor<2>, Tensor<2>) {
+        let o = self.head.forward(self.mlp.forward_with(self.encoder.forward_with(x, exp), exp));
         let a = self.action_dim;
-        let mean = tanh(o.clone().narrow(1, 0, a));
-        let std = sigmoid(o.narrow(1, a, a)) * (self.sigma_max - self.sigma_min) + self.sigma_min;
-        (mean, std)
+        if !o.is_autodiff() && exp == PlainExp::Libm {
+            // Acting and evaluation: burn's (libm's) tanh and sigmoid, as recorded evaluations were.
+            let mean = tanh(o.clone().narrow(1, 0, a));
+            let std = sigmoid(o.narrow(1, a, a)) * (self.sigma_max - self.sigma_min) + self.sigma_min;
+            return (mean, std);
+        }
+        let o = self.head_activation(o);
+        (o.clone().narrow(1, 0, a), o.narrow(1, a, a))
+    }
+
+    /// Both halves of the head's `[N, 2A]` output in one element-wise pass: tanh on the means,
+    /// σ_min + (σ_max − σ_min)·sigmoid on the σs, with the vectorised polynomials; on the autodiff
+    /// device as one [`linearised`] multiply-add (value and exact derivative) instead of six ops.
+    fn head_activation(&self, o: Tensor<2>) -> Tensor<2> {
+        let (a, lo, span) = (self.action_dim, self.sigma_min, self.sigma_max - self.sigma_min);
+        if !o.is_autodiff() {
+            return pointwise(o, |j, v| if j < a { tanh_polynomial(v) } else { lo + span * sigmoid_polynomial(v) });
+        }
+        linearised(o, |j, v| {
+            let (t, s) = (tanh_polynomial(v), sigmoid_polynomial(v));
+            if j < a { (t, 1.0 - t * t) } else { (lo + span * s, span * s * (1.0 - s)) }
+        })
     }
 }
 
@@ -172,8 +207,13 @@ impl Critic {
 
     /// `[N, input_dim]`, `[N, A]` → `[N, 1]`. Actions are clipped to [-1, 1] as the env does.
     pub fn forward(&self, x: Tensor<2>, action: Tensor<2>) -> Tensor<2> {
-        let h = Tensor::cat(vec![self.encoder.forward(x), action.clamp(-1.0, 1.0)], 1);
-        self.head.forward(self.mlp.forward(h))
+        self.forward_with(x, action, PlainExp::Libm)
+    }
+
+    /// [`Critic::forward`], naming the exponential a no-gradient ELU uses.
+    pub fn forward_with(&self, x: Tensor<2>, action: Tensor<2>, exp: PlainExp) -> Tensor<2> {
+        let h = Tensor::cat(vec![self.encoder.forward_with(x, exp), action.clamp(-1.0, 1.0)], 1);
+        self.head.forward(self.mlp.forward_with(h, exp))
     }
 }
 
