@@ -1,4 +1,7 @@
-//! N environments stepped across threads, with auto-reset.
+//! N environments stepped across threads: with auto-reset ([`VecEnv::step`]), or only those given
+//! an action and without it ([`VecEnv::step_some`], the trainer's rounds, where an actor that
+//! finished its episode waits for the others). Both go through one stepping routine, so the env
+//! bench measures the path training runs.
 //!
 //! Each environment's episode seeds are derived from `(seed, env index, episode number)` alone,
 //! so trajectories do not depend on the number of threads or on scheduling.
@@ -59,10 +62,47 @@ impl<E: Env> VecEnv<E> {
         self.envs.iter_mut().enumerate().map(|(i, env)| env.reset(episode_seed(seed, i, 0))).collect()
     }
 
+    /// Resets every environment to episode `episode` of its seed sequence: loops that start all
+    /// their environments together (the trainer's round r is episode r of every actor).
+    pub fn reset_to_episode(&mut self, episode: u64) -> Vec<Vec<f32>> {
+        let seed = self.seed;
+        self.episodes.iter_mut().for_each(|e| *e = episode);
+        self.envs.iter_mut().enumerate().map(|(i, env)| env.reset(episode_seed(seed, i, episode))).collect()
+    }
+
     /// Steps every environment with its action; ended episodes are reset automatically.
     ///
     /// All actions are validated before any environment moves, so a bad action loses nothing.
     pub fn step(&mut self, actions: &[Vec<f32>]) -> Result<VecStep, SpecError> {
+        let some: Vec<Option<&[f32]>> = actions.iter().map(|a| Some(a.as_slice())).collect();
+        let outputs = self.step_jobs(&some, true)?;
+        let mut results = Vec::with_capacity(outputs.len());
+        let mut next_obs = Vec::with_capacity(outputs.len());
+        for (r, n) in outputs.into_iter().flatten() {
+            results.push(r);
+            next_obs.push(n);
+        }
+        Ok(VecStep { results, next_obs })
+    }
+
+    /// Steps only the environments given an action (`None` leaves one as it is), without
+    /// auto-reset: an episode that ended stays ended until the next reset. Results come back in
+    /// environment order, `None` where no action was given.
+    ///
+    /// All actions are validated before any environment moves, so a bad action loses nothing.
+    pub fn step_some(&mut self, actions: &[Option<&[f32]>]) -> Result<Vec<Option<StepResult>>, SpecError> {
+        Ok(self.step_jobs(actions, false)?.into_iter().map(|o| o.map(|(r, _)| r)).collect())
+    }
+
+    /// The one stepping routine: validates every given action, then steps those environments on
+    /// the pool; with `auto_reset`, an ended episode is followed by the next one's first
+    /// observation (else the step's own observation is repeated).
+    #[allow(clippy::type_complexity)]
+    fn step_jobs(
+        &mut self,
+        actions: &[Option<&[f32]>],
+        auto_reset: bool,
+    ) -> Result<Vec<Option<(StepResult, Vec<f32>)>>, SpecError> {
         if actions.len() != self.envs.len() {
             return Err(SpecError::ActionLength {
                 got: actions.len(),
@@ -71,32 +111,30 @@ impl<E: Env> VecEnv<E> {
             });
         }
         for (env, a) in self.envs.iter().zip(actions) {
-            env.action_spec().validate(a)?;
+            if let Some(a) = a {
+                env.action_spec().validate(a)?;
+            }
         }
         let seed = self.seed;
-        let step_one = |(index, ((env, ep), a)): (usize, ((&mut E, &mut u64), &Vec<f32>))| {
-            env.step(a).map(|r| {
-                let next = if r.end.is_end() {
-                    *ep += 1;
-                    env.reset(episode_seed(seed, index, *ep))
-                } else {
-                    r.obs.clone()
-                };
-                (r, next)
+        let step_one = |(index, ((env, ep), a)): (usize, ((&mut E, &mut u64), &Option<&[f32]>))| {
+            a.map(|a| {
+                env.step(a).map(|r| {
+                    let next = if auto_reset && r.end.is_end() {
+                        *ep += 1;
+                        env.reset(episode_seed(seed, index, *ep))
+                    } else {
+                        r.obs.clone()
+                    };
+                    (r, next)
+                })
             })
+            .transpose()
         };
         let jobs = self.envs.iter_mut().zip(self.episodes.iter_mut()).zip(actions.iter());
-        let outputs: Vec<Result<(StepResult, Vec<f32>), SpecError>> = match &self.pool {
+        let outputs: Vec<Result<Option<(StepResult, Vec<f32>)>, SpecError>> = match &self.pool {
             Some(pool) => pool.install(|| jobs.enumerate().collect::<Vec<_>>().into_par_iter().map(step_one).collect()),
             None => jobs.enumerate().map(step_one).collect(),
         };
-        let mut results = Vec::with_capacity(outputs.len());
-        let mut next_obs = Vec::with_capacity(outputs.len());
-        for o in outputs {
-            let (r, n) = o?;
-            results.push(r);
-            next_obs.push(n);
-        }
-        Ok(VecStep { results, next_obs })
+        outputs.into_iter().collect()
     }
 }

@@ -522,9 +522,10 @@ impl Learner {
     /// Retrace reads them, at the next states t = 1..=K:
     /// V(x) = E_{a∼π_T}[Q_T(x, a)] − α·penalty(π_O(x), π0_T(x)).
     ///
-    /// The passes form two independent chains, run on two threads: the target policy and target
-    /// critic (values, Q at the taken actions, log π_T of the taken actions) and the target
-    /// default and online policy (priors and the penalty). The value samples' noise is drawn
+    /// The passes form two independent chains, run on two threads: the target policy and the
+    /// target critic's value samples (values, log π_T of the taken actions), and the target
+    /// critic at the taken actions, the target default and the online policy (Q_T(x_t, a_t),
+    /// priors and the penalty) — about equal work at every bench size. The value samples' noise is drawn
     /// first, in the order the samples use it, so the result is the same on any thread count.
     fn targets(&mut self, batch: &Batch, sh: &Shapes, alpha: f32) -> Targets {
         let (cfg, scheme, plain) = (self.config.clone(), self.config.regularization, self.plain.clone());
@@ -548,11 +549,12 @@ impl Learner {
                 v_next = v_next + ct.forward_with(x_next.clone(), sample, FAST);
             }
             let v_next = v_next / cfg.value_samples as f32;
-            let q_taken = ct.forward_with(x.clone(), acts.clone(), FAST);
             let log_pi = log_prob(at_now(mt_all, b, k), at_now(st_all, b, k), acts.clone());
-            (v_next, to_vec(q_taken), to_vec(log_pi))
+            (v_next, to_vec(log_pi))
         };
         let priors_chain = || {
+            // Q_T at the taken actions reads no policy: it balances the two chains here.
+            let q_taken = ct.forward_with(x.clone(), acts.clone(), FAST);
             // π0_T on every state: its t ≥ 1 rows regularise the values, its t < K rows are the
             // actor's (constant) prior.
             let prior_all = dt
@@ -569,7 +571,7 @@ impl Learner {
                 let (mo, so) = po.forward_with(x.clone(), FAST);
                 (mo, so, None)
             };
-            (prior_now, mo, so, penalty)
+            (to_vec(q_taken), prior_now, mo, so, penalty)
         };
         // On one core a second thread only adds switches: run the chains one after the other.
         let (values, priors) = if self.parallel {
@@ -581,7 +583,7 @@ impl Learner {
         } else {
             (values_chain(), priors_chain())
         };
-        let ((mut v_next, q_taken, log_pi), (prior_now, mo, so, penalty)) = (values, priors);
+        let ((mut v_next, log_pi), (q_taken, prior_now, mo, so, penalty)) = (values, priors);
         if let Some(pen) = penalty {
             v_next = v_next - pen * alpha;
         }

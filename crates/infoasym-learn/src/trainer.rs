@@ -33,10 +33,10 @@ use crate::metrics::{MetricsLog, MetricsRow};
 use crate::normalization::RunningMeanStd;
 use crate::replay::Replay;
 use crate::weights::LoadedDefault;
+use infoasym_envs::VecEnv;
 use infoasym_spec::{Affine, Env, PolicyArchitecture};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -185,10 +185,9 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
             (state.rounds, state.env_steps, state.episodes, state.metric_rows, state.pending_steps);
     }
     let log = MetricsLog::open(&req.out, metric_rows)?;
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(req.envs.len().min(std::thread::available_parallelism().map_or(1, |n| n.get())))
-        .build()
-        .map_err(|e| LearnError::Config(e.to_string()))?;
+    let n = req.envs.len();
+    let threads = n.min(std::thread::available_parallelism().map_or(1, |c| c.get()));
+    let mut envs = VecEnv::new(std::mem::take(&mut req.envs), run.seed, threads);
     let mut last_row = None;
 
     while env_steps < run.total_env_steps {
@@ -196,14 +195,12 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
             return Err(LearnError::Config(format!("stopped after {rounds} rounds (stop_after_rounds)")));
         }
         let started = Instant::now();
-        let n = req.envs.len();
         let ctx = ActingContext {
             warmup_env_steps: run.warmup_env_steps,
             action_dim,
             keep_observations: learner.obs_stats.is_some(),
-            pool: &pool,
         };
-        let mut actors = RoundActors::reset(&mut req.envs, run.seed, rounds, agent.unroll, obs_dim, action_dim);
+        let mut actors = RoundActors::reset(&mut envs, rounds, agent.unroll, obs_dim, action_dim);
         for o in &actors.obs {
             learner.observe(o);
         }
@@ -346,17 +343,17 @@ pub fn finish_run(out: &Path, learner: &Learner, totals: RunTotals) -> Result<Ru
 }
 
 /// What acting needs besides the actors themselves.
-struct ActingContext<'p> {
+struct ActingContext {
     warmup_env_steps: u64,
     action_dim: usize,
     /// Whether observations are kept for the running statistics (`normalize_observations`).
     keep_observations: bool,
-    pool: &'p rayon::ThreadPool,
 }
 
-/// The actors of one round: each plays one episode from a seeded reset.
+/// The actors of one round: each plays one episode from a seeded reset (episode r of its seed
+/// sequence in round r), and one that finished waits for the others.
 struct RoundActors<'e, E: Env> {
-    envs: &'e mut [E],
+    envs: &'e mut VecEnv<E>,
     obs: Vec<Vec<f32>>,
     adders: Vec<SequenceAdder>,
     active: Vec<bool>,
@@ -367,13 +364,9 @@ struct RoundActors<'e, E: Env> {
 }
 
 impl<'e, E: Env> RoundActors<'e, E> {
-    fn reset(envs: &'e mut [E], seed: u64, round: u64, unroll: usize, obs_dim: usize, action_dim: usize) -> Self {
+    fn reset(envs: &'e mut VecEnv<E>, round: u64, unroll: usize, obs_dim: usize, action_dim: usize) -> Self {
         let n = envs.len();
-        let obs = envs
-            .iter_mut()
-            .enumerate()
-            .map(|(i, e)| e.reset(infoasym_spec::atomic::episode_seed(seed, i, round)))
-            .collect();
+        let obs = envs.reset_to_episode(round);
         RoundActors {
             envs,
             obs,
@@ -396,7 +389,7 @@ impl<'e, E: Env> RoundActors<'e, E> {
         actor: &Actor,
         rng: &mut ChaCha8Rng,
         env_steps: u64,
-        ctx: &ActingContext<'_>,
+        ctx: &ActingContext,
         out: &mut Produced,
     ) -> Result<(), LearnError> {
         let idx: Vec<usize> = (0..self.envs.len()).filter(|&i| self.active[i]).collect();
@@ -406,14 +399,13 @@ impl<'e, E: Env> RoundActors<'e, E> {
         } else {
             actor.act(&views, rng, false)?
         };
-        let active = &self.active;
-        let mut jobs: Vec<&mut E> =
-            self.envs.iter_mut().enumerate().filter(|(i, _)| active[*i]).map(|(_, e)| e).collect();
-        let results: Vec<_> = ctx.pool.install(|| {
-            jobs.par_iter_mut().zip(acted.par_iter()).map(|(env, a)| env.step(&a.action)).collect::<Vec<_>>()
-        });
-        for ((&i, a), r) in idx.iter().zip(&acted).zip(results) {
-            let r = r?;
+        let mut actions: Vec<Option<&[f32]>> = vec![None; self.envs.len()];
+        for (&i, a) in idx.iter().zip(&acted) {
+            actions[i] = Some(a.action.as_slice());
+        }
+        let mut results = self.envs.step_some(&actions)?;
+        for (&i, a) in idx.iter().zip(&acted) {
+            let r = results[i].take().ok_or_else(|| LearnError::Config(format!("actor {i} was not stepped")))?;
             self.returns[i] += r.reward;
             self.successes[i] |= r.success;
             if let Some(seq) = self.adders[i].add(&self.obs[i], &a.action, a.log_mu, r.reward, &r.obs, r.end) {
