@@ -107,9 +107,6 @@ pub struct Learner {
     critic_target: Critic,
     default: Option<GaussianPolicy>,
     default_target: Option<GaussianPolicy>,
-    /// Whether this process may use more than one core: the targets' two chains then run on two
-    /// threads (the result is the same either way).
-    parallel: bool,
     opt_policy: ModuleOptimizer,
     opt_critic: ModuleOptimizer,
     opt_default: ModuleOptimizer,
@@ -395,7 +392,6 @@ impl Learner {
             policy_target: policy.clone(),
             critic_target: critic.clone(),
             default_target: default.clone(),
-            parallel: std::thread::available_parallelism().is_ok_and(|n| n.get() > 1),
             policy,
             critic,
             default,
@@ -474,7 +470,7 @@ impl Learner {
         let t = self.targets(batch, &shapes, alpha);
         let actor_noise = self.noise(shapes.n * shapes.a);
         // 2–4. Three losses, all from the pre-update networks, so independent of each other:
-        // each builds and differentiates its own autodiff graph on its own thread. Each result is
+        // each builds and differentiates its own autodiff graph, on rayon's threads. Each result is
         // deterministic whatever the scheduling, so runs stay bit-identical under any load.
         let inputs = StepInputs {
             batch,
@@ -485,17 +481,20 @@ impl Learner {
             plain: &self.plain,
             step: self.step,
         };
-        let (critic, actor, distilled) = std::thread::scope(|scope| {
-            let critic = scope.spawn(|| critic_step(&inputs, &self.critic, &mut self.opt_critic));
-            let actor = scope.spawn(|| {
-                actor_step(&inputs, &self.policy, &mut self.opt_policy, &self.critic_target, actor_noise, alpha)
-            });
-            let distilled = default_step(&inputs, self.default.as_ref(), self.train_default, &mut self.opt_default);
-            (critic.join(), actor.join(), distilled)
-        });
-        let join = |what: &str| LearnError::Config(format!("the {what} step panicked"));
-        let (new_critic, critic_loss) = critic.map_err(|_| join("critic"))??;
-        let (new_policy, policy_loss) = actor.map_err(|_| join("actor"))??;
+        let (critic, opt_critic) = (&self.critic, &mut self.opt_critic);
+        let (policy, opt_policy, critic_target) = (&self.policy, &mut self.opt_policy, &self.critic_target);
+        let (default, train_default, opt_default) = (self.default.as_ref(), self.train_default, &mut self.opt_default);
+        let (critic, (actor, distilled)) = rayon::join(
+            || critic_step(&inputs, critic, opt_critic),
+            || {
+                rayon::join(
+                    || actor_step(&inputs, policy, opt_policy, critic_target, actor_noise, alpha),
+                    || default_step(&inputs, default, train_default, opt_default),
+                )
+            },
+        );
+        let (new_critic, critic_loss) = critic?;
+        let (new_policy, policy_loss) = actor?;
         let distilled = distilled?;
         self.critic = new_critic;
         self.policy = new_policy;
@@ -573,16 +572,10 @@ impl Learner {
             };
             (to_vec(q_taken), prior_now, mo, so, penalty)
         };
-        // On one core a second thread only adds switches: run the chains one after the other.
-        let (values, priors) = if self.parallel {
-            std::thread::scope(|scope| {
-                let values = scope.spawn(values_chain);
-                let priors = priors_chain();
-                (values.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic)), priors)
-            })
-        } else {
-            (values_chain(), priors_chain())
-        };
+        // On rayon's persistent threads (one after the other with one thread): a thread spawned
+        // per update made the two chains slower than running them in turn (fresh stacks and
+        // allocator arenas every time; 2.0 against 1.5 ms on the small update).
+        let (values, priors) = rayon::join(values_chain, priors_chain);
         let ((mut v_next, log_pi), (q_taken, prior_now, mo, so, penalty)) = (values, priors);
         if let Some(pen) = penalty {
             v_next = v_next - pen * alpha;
