@@ -11,6 +11,10 @@
 //! values, like the JAX update: the like-for-like figure) and `ours` (the 2 value samples the
 //! experiments use, Retrace, default-policy distillation — identical maths, more samples).
 //!
+//! Per size also the matmuls alone: every matmul of one update (the shapes behind the FLOP count)
+//! through burn's gemm on the plain device, one after the other — the floor of this update in
+//! burn; `benches/gemm_floor.py` times the same shapes with OpenBLAS.
+//!
 //! Threads follow rayon: `RAYON_NUM_THREADS=1 taskset -c 0 cargo bench --bench learner` and
 //! `RAYON_NUM_THREADS=2`. `LEARNER_SIZES=small,medium` restricts the sizes.
 
@@ -110,6 +114,69 @@ fn agent(size: &Size, value_samples: usize) -> AgentConfig {
     }
 }
 
+/// Every matmul of one update as the learner runs it, `(rows, inner, cols)`: forward passes, and
+/// for trained networks the input gradients `[n, o]·[o, i]` and weight gradients `[i, n]·[n, o]`
+/// (the actor step differentiates through the target critic's inputs only).
+fn matmul_shapes(size: &Size, value_samples: usize) -> Vec<(usize, usize, usize)> {
+    let (p, te, a) = (size.proprio, size.task_encoder, ACT);
+    let layers = |n: usize, dims: &[usize], encoder: bool| -> Vec<(usize, usize, usize)> {
+        let mut out: Vec<_> = dims.windows(2).map(|w| (n, w[0], w[1])).collect();
+        if encoder {
+            out.push((n, TASK, te));
+        }
+        out
+    };
+    let actor = |n| layers(n, &[p + te, size.actor[0], size.actor[1], 2 * a], true);
+    let critic = |n| layers(n, &[p + te + a, size.critic[0], size.critic[1], 1], true);
+    let prior = |n| layers(n, &[p, size.default[0], size.default[1], 2 * a], false);
+    let backward = |fwd: &[(usize, usize, usize)], weights: bool| -> Vec<(usize, usize, usize)> {
+        let mut out: Vec<_> = fwd.iter().map(|&(n, i, o)| (n, o, i)).collect();
+        if weights {
+            out.extend(fwd.iter().map(|&(n, i, o)| (i, n, o)));
+        }
+        out
+    };
+    let (nk, na) = (size.batch * K, size.batch * (K + 1));
+    let mut all = Vec::new();
+    for _ in 0..2 {
+        all.extend(actor(na));
+    }
+    all.extend(prior(na));
+    for _ in 0..=value_samples {
+        all.extend(critic(nk));
+    }
+    for (fwd, weights) in [(critic(nk), true), (actor(nk), true), (critic(nk), false), (prior(nk), true)] {
+        all.extend(backward(&fwd, weights));
+        all.extend(fwd);
+    }
+    all
+}
+
+/// Seconds per update of [`matmul_shapes`] through burn's gemm (plain device, best of 3).
+fn matmuls_alone(size: &Size, value_samples: usize) -> f64 {
+    use burn::tensor::{Device, Tensor, TensorData};
+    let device = Device::flex();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    let mut random = |r: usize, c: usize| {
+        let v: Vec<f32> = (0..r * c).map(|_| rng.random_range(-1.0..1.0)).collect();
+        Tensor::<2>::from_data(TensorData::new(v, [r, c]), &device)
+    };
+    let operands: Vec<_> =
+        matmul_shapes(size, value_samples).into_iter().map(|(n, i, o)| (random(n, i), random(i, o))).collect();
+    let reps = if size.name == "paper" { 3 } else { 50 };
+    (0..3)
+        .map(|_| {
+            let t0 = Instant::now();
+            for _ in 0..reps {
+                for (x, w) in &operands {
+                    black_box(x.clone().matmul(w.clone()).into_data());
+                }
+            }
+            t0.elapsed().as_secs_f64() / reps as f64
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
 /// Matmul FLOPs of one update as the learner runs it (forward 2·n·i·o per layer, backward twice
 /// that): values on B·K next states, Q_T of the taken actions, the three trained losses.
 fn gflop(size: &Size, value_samples: usize) -> f64 {
@@ -163,6 +230,16 @@ fn bench(c: &mut Criterion) {
                 1.0 / per,
                 (size.batch * K) as f64 / per,
                 g / per,
+            );
+            let alone = matmuls_alone(size, samples);
+            let flop: usize = matmul_shapes(size, samples).iter().map(|&(n, i, o)| 2 * n * i * o).sum();
+            println!(
+                "learner[{}, {config}, matmuls alone]: {:.2} ms/update ({:.3} GFLOP) in burn's gemm, at most {:.0} updates/s; the rest of the update {:.2} ms",
+                size.name,
+                alone * 1e3,
+                flop as f64 / 1e9,
+                1.0 / alone,
+                (per - alone) * 1e3,
             );
             group.bench_function(format!("update_{}_{config}", size.name), |b| {
                 b.iter(|| black_box(learner.update(&batch).expect("update")))
