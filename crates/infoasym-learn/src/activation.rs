@@ -1,4 +1,7 @@
-//! ELU (α = 1), the paper's activation, without libm's scalar `expf` and without `mask_fill`.
+//! The networks' element-wise functions — ELU (α = 1), the paper's activation, and the Gaussian
+//! head's tanh and sigmoid — without libm's scalar calls and without `mask_fill`, and the one
+//! way they enter the autodiff graph ([`linearised`]: value and exact slope as constants, one
+//! multiply-add).
 //!
 //! Profiled on the bench's small size, ELU through burn ops was the largest cost of an update:
 //! first `clamp` (on the autodiff backend a comparison plus `mask_fill` forward and backward,
@@ -18,6 +21,10 @@
 //! Without gradients the ELU is one pass over the data, with the exponential the caller names
 //! ([`PlainExp`]): libm's for acting and evaluation (bit for bit what recorded evaluations were
 //! produced with), the polynomial for the learner's target passes.
+//!
+//! The head's tanh and sigmoid are Cephes-style polynomials on the same exponential
+//! ([`tanh_polynomial`], [`sigmoid_polynomial`], within 4 ulp of libm), linearised the same way
+//! (`networks.rs`); acting keeps burn's (libm's) tanh and sigmoid.
 
 use burn::tensor::{Tensor, TensorData};
 
