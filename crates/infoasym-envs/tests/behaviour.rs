@@ -312,3 +312,33 @@ fn vec_env_rejects_a_bad_action_before_stepping_any() {
     assert_eq!(fresh.reset(), first);
     assert_eq!(positions, fresh.envs().iter().map(|e| e.position()).collect::<Vec<_>>());
 }
+
+/// The trainer's rounds: only the environments given an action move, an ended episode is not
+/// reset, and a round starts every environment at episode r of its seed sequence.
+#[test]
+fn step_some_moves_only_the_given_environments_and_never_auto_resets() {
+    let make = || -> Vec<PhysicsEnv> {
+        (0..2).map(|_| env(WalkerKind::JumpingBall, TaskConfig::Walking(Walking::default()))).collect()
+    };
+    let mut v = VecEnv::new(make(), 7, 2);
+    let start = v.reset_to_episode(3);
+    let mut plain = make();
+    let seed = infoasym_spec::atomic::episode_seed(7, 1, 3);
+    assert_eq!(start[1], plain[1].reset(seed), "round 3 is episode 3 of each env");
+    let still = v.envs()[1].position();
+    let results = v.step_some(&[Some(&[1.0, 0.0, 0.0]), None]).unwrap();
+    assert!(results[0].is_some() && results[1].is_none());
+    assert_eq!(v.envs()[1].position(), still, "an environment given no action stays where it was");
+    assert!(v.step_some(&[None, Some(&[f32::NAN, 0.0, 0.0])]).is_err(), "bad actions are still refused");
+    // Run env 0 to its episode's end: the next step is refused, not silently a new episode.
+    let mut ended = false;
+    for _ in 0..10_000 {
+        let r = v.step_some(&[Some(&[0.0, 0.0, 0.0]), None]).unwrap().remove(0).unwrap();
+        if r.end.is_end() {
+            ended = true;
+            break;
+        }
+    }
+    assert!(ended, "the episode has a time limit");
+    assert_eq!(v.step_some(&[Some(&[0.0, 0.0, 0.0]), None]).unwrap_err(), SpecError::EpisodeOver);
+}
