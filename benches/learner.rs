@@ -177,23 +177,10 @@ fn matmuls_alone(size: &Size, value_samples: usize) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
-/// Matmul FLOPs of one update as the learner runs it (forward 2·n·i·o per layer, backward twice
-/// that): values on B·K next states, Q_T of the taken actions, the three trained losses.
+/// Matmul FLOPs of one update as the learner runs it (forward 2·n·i·o per matmul of
+/// [`matmul_shapes`]).
 fn gflop(size: &Size, value_samples: usize) -> f64 {
-    let mlp = |n: f64, dims: &[f64]| -> f64 { dims.windows(2).map(|w| 2.0 * n * w[0] * w[1]).sum() };
-    let (p, te, a) = (size.proprio as f64, size.task_encoder as f64, ACT as f64);
-    let enc = |n: f64| 2.0 * n * TASK as f64 * te;
-    let actor = |n: f64| mlp(n, &[p + te, size.actor[0] as f64, size.actor[1] as f64, 2.0 * a]) + enc(n);
-    let critic = |n: f64| mlp(n, &[p + te + a, size.critic[0] as f64, size.critic[1] as f64, 1.0]) + enc(n);
-    let prior = |n: f64| mlp(n, &[p, size.default[0] as f64, size.default[1] as f64, 2.0 * a]);
-    let (nk, na) = ((size.batch * K) as f64, (size.batch * (K + 1)) as f64);
-    // Targets: π_T and π_O on every state (t ≤ K), π0_T on every state, Q_T per value sample on
-    // the next states and once on the taken actions.
-    let targets = 2.0 * actor(na) + prior(na) + value_samples as f64 * critic(nk) + critic(nk);
-    let critic_step = 3.0 * critic(nk);
-    let actor_step = 3.0 * actor(nk) + 2.0 * critic(nk);
-    let prior_step = 3.0 * prior(nk);
-    (targets + critic_step + actor_step + prior_step) / 1e9
+    matmul_shapes(size, value_samples).iter().map(|&(n, i, o)| 2.0 * (n * i * o) as f64).sum::<f64>() / 1e9
 }
 
 fn bench(c: &mut Criterion) {
@@ -232,12 +219,10 @@ fn bench(c: &mut Criterion) {
                 g / per,
             );
             let alone = matmuls_alone(size, samples);
-            let flop: usize = matmul_shapes(size, samples).iter().map(|&(n, i, o)| 2 * n * i * o).sum();
             println!(
-                "learner[{}, {config}, matmuls alone]: {:.2} ms/update ({:.3} GFLOP) in burn's gemm, at most {:.0} updates/s; the rest of the update {:.2} ms",
+                "learner[{}, {config}, matmuls alone]: {:.2} ms/update ({g:.3} GFLOP) in burn's gemm, at most {:.0} updates/s; the rest of the update {:.2} ms",
                 size.name,
                 alone * 1e3,
-                flop as f64 / 1e9,
                 1.0 / alone,
                 (per - alone) * 1e3,
             );

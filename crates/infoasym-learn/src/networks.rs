@@ -178,8 +178,13 @@ impl GaussianPolicy {
             return pointwise(o, |j, v| if j < a { tanh_polynomial(v) } else { lo + span * sigmoid_polynomial(v) });
         }
         linearised(o, |j, v| {
-            let (t, s) = (tanh_polynomial(v), sigmoid_polynomial(v));
-            if j < a { (t, 1.0 - t * t) } else { (lo + span * s, span * s * (1.0 - s)) }
+            if j < a {
+                let t = tanh_polynomial(v);
+                (t, 1.0 - t * t)
+            } else {
+                let s = sigmoid_polynomial(v);
+                (lo + span * s, span * s * (1.0 - s))
+            }
         })
     }
 }
