@@ -220,7 +220,7 @@ fn bench(c: &mut Criterion) {
             );
             let alone = matmuls_alone(size, samples);
             println!(
-                "learner[{}, {config}, matmuls alone]: {:.2} ms/update ({g:.3} GFLOP) in burn's gemm, at most {:.0} updates/s; the rest of the update {:.2} ms",
+                "learner[{}, {config}, matmuls alone]: {:.2} ms/update ({g:.3} GFLOP) in burn's gemm, at most {:.2} updates/s; the rest of the update {:.2} ms",
                 size.name,
                 alone * 1e3,
                 1.0 / alone,
