@@ -20,6 +20,10 @@
 
 #![allow(clippy::unwrap_used)]
 
+/// The binary's allocator (see `cli/main.rs`), so that the bench times the path training runs.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 use criterion::{Criterion, criterion_group, criterion_main};
 use infoasym::learn::adder::Sequence;
 use infoasym::learn::batch::Batch;

@@ -7,6 +7,16 @@ mod plot;
 use clap::Parser;
 use std::process::ExitCode;
 
+/// mimalloc instead of glibc's malloc. burn allocates and frees every op's output (~60 tensors of
+/// up to a few hundred KiB per update); glibc hands the freed top of each thread's heap back to
+/// the kernel (`madvise`) and faults it in again on the next update. With the learner's two
+/// threads and the actors' that was 1.27 M page faults and 4 s of system time in a 6000-step
+/// two-core run (1-core: 90 k), and made two cores 1.39× one core instead of 1.7×; mimalloc keeps
+/// the pages (3 k faults) and is also ~8 % faster on one core. Arithmetic is unaffected: runs are
+/// bit for bit those of the system allocator.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 /// Exit status when stdout is closed under us (`infoasym env list | head -1`): 128 + SIGPIPE,
 /// what a C tool killed by SIGPIPE reports to the shell. Nothing is printed.
 const BROKEN_PIPE_EXIT: i32 = 141;

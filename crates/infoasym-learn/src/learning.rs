@@ -17,18 +17,14 @@
 use crate::acting::Actor;
 use crate::batch::Batch;
 use crate::config::{AgentConfig, DefaultMode, Regularization};
-use crate::distributions::{entropy, log_prob};
+use crate::distributions::entropy;
 use crate::losses::actor::actor_loss;
 use crate::losses::critic::critic_loss;
 use crate::losses::distillation::distillation_loss;
 use crate::losses::kl::regularizer;
-use crate::losses::retrace::{RetraceInputs, retrace_targets, trace_coefficients};
-use crate::networks::{Critic, GaussianPolicy, PlainExp, with_stable_ids};
+use crate::networks::{Critic, GaussianPolicy, with_stable_ids};
 use crate::normalization::{NetworkInput, RunningMeanStd};
-
-/// The exponential of the target passes' ELUs: they only feed the losses, so they take the
-/// training graph's vectorised polynomial rather than libm's scalar `expf` (acting's).
-const FAST: PlainExp = PlainExp::Polynomial;
+use crate::targets::{Priors, TargetNetworks, TargetPasses, retrace};
 
 /// Parameter-id ranges of the three networks (see [`with_stable_ids`]).
 const POLICY_IDS: u64 = 1_000_000;
@@ -143,25 +139,25 @@ fn adam() -> ModuleOptimizer {
     AdamConfig::new().with_epsilon(1e-8).init()
 }
 
-fn tensor(data: Vec<f32>, rows: usize, cols: usize, device: &Device) -> Tensor<2> {
+pub(crate) fn tensor(data: Vec<f32>, rows: usize, cols: usize, device: &Device) -> Tensor<2> {
     Tensor::from_data(TensorData::new(data, [rows, cols]), device)
 }
 
-fn to_vec(t: Tensor<2>) -> Vec<f32> {
+pub(crate) fn to_vec(t: Tensor<2>) -> Vec<f32> {
     t.into_data().try_to_vec().unwrap_or_default()
 }
 
-fn scalar(t: Tensor<1>) -> f32 {
+pub(crate) fn scalar(t: Tensor<1>) -> f32 {
     t.into_scalar()
 }
 
 /// The rows at t < K of a `[B(K+1), D]` tensor laid out sequence by sequence, `[BK, D]`.
-fn at_now(t: Tensor<2>, b: usize, k: usize) -> Tensor<2> {
+pub(crate) fn at_now(t: Tensor<2>, b: usize, k: usize) -> Tensor<2> {
     time_window(t, b, k, 0)
 }
 
 /// The rows at t ≥ 1 (the next states) of a `[B(K+1), D]` tensor, `[BK, D]`.
-fn at_next(t: Tensor<2>, b: usize, k: usize) -> Tensor<2> {
+pub(crate) fn at_next(t: Tensor<2>, b: usize, k: usize) -> Tensor<2> {
     time_window(t, b, k, 1)
 }
 
@@ -176,38 +172,21 @@ fn on_device(t: Tensor<2>, device: &Device) -> Tensor<2> {
 }
 
 /// Sizes of one batch: B sequences of K transitions, A actions, N = BK, N_all = B(K + 1).
-struct Shapes {
-    b: usize,
-    k: usize,
-    a: usize,
-    n: usize,
-    n_all: usize,
+pub(crate) struct Shapes {
+    pub b: usize,
+    pub k: usize,
+    pub a: usize,
+    pub n: usize,
+    pub n_all: usize,
     /// Real (unpadded) transitions.
-    count: f32,
+    pub count: f32,
 }
 
 impl Shapes {
-    fn of(batch: &Batch) -> Self {
+    pub(crate) fn of(batch: &Batch) -> Self {
         let (b, k) = (batch.batch, batch.len);
         Shapes { b, k, a: batch.action_dim, n: b * k, n_all: b * (k + 1), count: batch.count() }
     }
-}
-
-/// What step 1 hands to the three losses.
-struct Targets {
-    /// Q^ret, `[BK]`.
-    targets: Vec<f32>,
-    /// Mean Q^ret over real transitions.
-    q_target: f32,
-    /// π_O at t < K (constants for the distillation), `[BK, A]` each.
-    policy_mean: Vec<f32>,
-    policy_std: Vec<f32>,
-    /// Mean entropy of π_O.
-    policy_entropy: f32,
-    /// π0_T at t < K (the actor's constant prior), when there is a default.
-    prior_now: Option<(Tensor<2>, Tensor<2>)>,
-    /// The mask on the plain device, `[BK, 1]`.
-    mask_plain: Tensor<2>,
 }
 
 /// What step 4 returns.
@@ -222,7 +201,6 @@ struct Distilled {
 struct StepInputs<'a> {
     batch: &'a Batch,
     sh: &'a Shapes,
-    t: &'a Targets,
     config: &'a AgentConfig,
     device: &'a Device,
     plain: &'a Device,
@@ -232,13 +210,18 @@ struct StepInputs<'a> {
 
 /// Step 2, the critic: ½(Q^ret − Q_O(x_t, a_t))², masked mean. Returns the stepped critic and
 /// the loss.
-fn critic_step(inp: &StepInputs<'_>, critic: &Critic, opt: &mut ModuleOptimizer) -> Result<(Critic, f32), LearnError> {
+fn critic_step(
+    inp: &StepInputs<'_>,
+    targets: &[f32],
+    critic: &Critic,
+    opt: &mut ModuleOptimizer,
+) -> Result<(Critic, f32), LearnError> {
     let (batch, sh, dev) = (inp.batch, inp.sh, inp.device);
     let xa = tensor(batch.policy_obs.clone(), sh.n, batch.policy_dim, dev);
     let acts = tensor(batch.actions.clone(), sh.n, sh.a, dev);
     let mask = tensor(batch.mask.clone(), sh.n, 1, dev);
     let q = critic.forward(xa, acts);
-    let loss = critic_loss(q, tensor(inp.t.targets.clone(), sh.n, 1, dev), mask, sh.count);
+    let loss = critic_loss(q, tensor(targets.to_vec(), sh.n, 1, dev), mask, sh.count);
     let value = scalar(loss.clone().inner());
     if !value.is_finite() {
         return Err(LearnError::NonFinite { loss: "critic", value, step: inp.step });
@@ -254,6 +237,7 @@ fn critic_step(inp: &StepInputs<'_>, critic: &Critic, opt: &mut ModuleOptimizer)
 /// target critic, which takes no gradient itself.
 fn actor_step(
     inp: &StepInputs<'_>,
+    prior_now: Option<&(Tensor<2>, Tensor<2>)>,
     policy: &GaussianPolicy,
     opt: &mut ModuleOptimizer,
     critic_target: &Critic,
@@ -267,7 +251,7 @@ fn actor_step(
     let (m, s) = policy.forward(xa.clone());
     let sample = m.clone() + s.clone() * tensor(noise, sh.n, sh.a, dev);
     let q_pi = critic_target.clone().no_grad().forward(xa, sample);
-    let prior = inp.t.prior_now.as_ref().map(|(m0, s0)| (on_device(m0.clone(), dev), on_device(s0.clone(), dev)));
+    let prior = prior_now.map(|(m0, s0)| (on_device(m0.clone(), dev), on_device(s0.clone(), dev)));
     let weight = if scheme == Regularization::EntropyBonus { cfg.entropy_bonus } else { alpha };
     let loss = actor_loss(q_pi, regularizer(scheme, m, s, prior), weight, mask, sh.count);
     let value = scalar(loss.clone().inner());
@@ -282,13 +266,14 @@ fn actor_step(
 /// (frozen defaults, the old-policy copy).
 fn default_step(
     inp: &StepInputs<'_>,
+    t: &Priors,
     default: Option<&GaussianPolicy>,
     train: bool,
     opt: &mut ModuleOptimizer,
 ) -> Result<Distilled, LearnError> {
     let mut out = Distilled { new_default: None, loss: 0.0, mean_kl: f32::NAN, default_entropy: f32::NAN };
     let Some(d) = default else { return Ok(out) };
-    let (batch, sh, t) = (inp.batch, inp.sh, inp.t);
+    let (batch, sh) = (inp.batch, inp.sh);
     let (scheme, count, mask_plain) = (inp.config.regularization, sh.count, &t.mask_plain);
     if train {
         let dev = inp.device;
@@ -463,19 +448,34 @@ impl Learner {
 
     /// One update on `batch` (Algorithm 2's learner step), in the order of the maths. A
     /// non-finite loss is an error and leaves the networks unchanged.
+    ///
+    /// Every piece reads only the pre-update networks: step 1's two passes are independent of
+    /// each other, and so are the three losses, which each build and differentiate their own
+    /// autodiff graph; both groups run on rayon's threads. Each result is fixed by its inputs,
+    /// so a run is bit for bit the same on any number of threads and under any load. The noise
+    /// is drawn first: the value samples', then the actor's.
+    ///
+    /// (Starting each loss as soon as the pass it reads was done, instead of after both passes,
+    /// was measured: +2 % on the small update with two threads, nothing measurable in the
+    /// training loop; not worth the scheduling code.)
     pub fn update(&mut self, batch: &Batch) -> Result<StepStats, LearnError> {
         let alpha = self.config.alpha_at(self.step);
         let shapes = Shapes::of(batch);
-        // 1. Targets, no gradients.
-        let t = self.targets(batch, &shapes, alpha);
+        let value_noise: Vec<Vec<f32>> =
+            (0..self.config.value_samples).map(|_| self.noise(shapes.n * shapes.a)).collect();
         let actor_noise = self.noise(shapes.n * shapes.a);
-        // 2–4. Three losses, all from the pre-update networks, so independent of each other:
-        // each builds and differentiates its own autodiff graph, on rayon's threads. Each result is
-        // deterministic whatever the scheduling, so runs stay bit-identical under any load.
+        // 1. Target passes, no gradients.
+        let nets = TargetNetworks {
+            policy_target: self.policy_target.valid(),
+            critic_target: self.critic_target.valid(),
+            policy: self.policy.valid(),
+            default_target: self.default_target.as_ref().map(|d| d.valid()),
+        };
+        let passes = TargetPasses::new(batch, &shapes, &self.config, &self.plain, nets);
+        // 2–4. The three losses.
         let inputs = StepInputs {
             batch,
             sh: &shapes,
-            t: &t,
             config: &self.config,
             device: &self.device,
             plain: &self.plain,
@@ -484,12 +484,27 @@ impl Learner {
         let (critic, opt_critic) = (&self.critic, &mut self.opt_critic);
         let (policy, opt_policy, critic_target) = (&self.policy, &mut self.opt_policy, &self.critic_target);
         let (default, train_default, opt_default) = (self.default.as_ref(), self.train_default, &mut self.opt_default);
+        // On rayon's persistent threads (one after the other with one thread): a thread spawned
+        // per update made the two passes slower than running them in turn (fresh stacks and
+        // allocator arenas every time; 2.0 against 1.5 ms on the small update).
+        let (values, priors) = rayon::join(|| passes.values(&value_noise), || passes.priors());
+        let (targets, q_target) = retrace(batch, &shapes, &self.config, alpha, &values, &priors);
         let (critic, (actor, distilled)) = rayon::join(
-            || critic_step(&inputs, critic, opt_critic),
+            || critic_step(&inputs, &targets, critic, opt_critic),
             || {
                 rayon::join(
-                    || actor_step(&inputs, policy, opt_policy, critic_target, actor_noise, alpha),
-                    || default_step(&inputs, default, train_default, opt_default),
+                    || {
+                        actor_step(
+                            &inputs,
+                            priors.prior_now.as_ref(),
+                            policy,
+                            opt_policy,
+                            critic_target,
+                            actor_noise,
+                            alpha,
+                        )
+                    },
+                    || default_step(&inputs, &priors, default, train_default, opt_default),
                 )
             },
         );
@@ -510,93 +525,9 @@ impl Learner {
             default_loss: if self.train_default { distilled.loss } else { 0.0 },
             mean_kl: distilled.mean_kl,
             default_entropy: distilled.default_entropy,
-            policy_entropy: t.policy_entropy,
-            q_target: t.q_target,
+            policy_entropy: priors.policy_entropy,
+            q_target,
         })
-    }
-
-    /// Retrace targets and the constants the three losses read. Every network that reads the
-    /// states is evaluated once, on all K + 1 time indices of the batch; the rows at t < K and
-    /// at t ≥ 1 are views of that one pass (`at_now`, `at_next`). Values are only computed where
-    /// Retrace reads them, at the next states t = 1..=K:
-    /// V(x) = E_{a∼π_T}[Q_T(x, a)] − α·penalty(π_O(x), π0_T(x)).
-    ///
-    /// The passes form two independent chains, run on two threads: the target policy and the
-    /// target critic's value samples (values, log π_T of the taken actions), and the target
-    /// critic at the taken actions, the target default and the online policy (Q_T(x_t, a_t),
-    /// priors and the penalty) — about equal work at every bench size. The value samples' noise is drawn
-    /// first, in the order the samples use it, so the result is the same on any thread count.
-    fn targets(&mut self, batch: &Batch, sh: &Shapes, alpha: f32) -> Targets {
-        let (cfg, scheme, plain) = (self.config.clone(), self.config.regularization, self.plain.clone());
-        let (b, k, a, n, n_all) = (sh.b, sh.k, sh.a, sh.n, sh.n_all);
-        let value_noise: Vec<Vec<f32>> = (0..cfg.value_samples).map(|_| self.noise(n * a)).collect();
-        let pt = self.policy_target.valid();
-        let ct = self.critic_target.valid();
-        let po = self.policy.valid();
-        let dt = self.default_target.as_ref().map(|d| d.valid());
-        let x_all = tensor(batch.policy_obs_all.clone(), n_all, batch.policy_dim, &plain);
-        let x = at_now(x_all.clone(), b, k);
-        let acts = tensor(batch.actions.clone(), n, a, &plain);
-        let values_chain = || {
-            let x_next = at_next(x_all.clone(), b, k);
-            let (mt_all, st_all) = pt.forward_with(x_all.clone(), FAST);
-            let (mt_next, st_next) = (at_next(mt_all.clone(), b, k), at_next(st_all.clone(), b, k));
-            let mut v_next = Tensor::<2>::zeros([n, 1], &plain);
-            for eps in &value_noise {
-                let eps = tensor(eps.clone(), n, a, &plain);
-                let sample = mt_next.clone() + st_next.clone() * eps;
-                v_next = v_next + ct.forward_with(x_next.clone(), sample, FAST);
-            }
-            let v_next = v_next / cfg.value_samples as f32;
-            let log_pi = log_prob(at_now(mt_all, b, k), at_now(st_all, b, k), acts.clone());
-            (v_next, to_vec(log_pi))
-        };
-        let priors_chain = || {
-            // Q_T at the taken actions reads no policy: it balances the two chains here.
-            let q_taken = ct.forward_with(x.clone(), acts.clone(), FAST);
-            // π0_T on every state: its t ≥ 1 rows regularise the values, its t < K rows are the
-            // actor's (constant) prior.
-            let prior_all = dt
-                .map(|d| d.forward_with(tensor(batch.default_obs_all.clone(), n_all, batch.default_dim, &plain), FAST));
-            let prior_now = prior_all.as_ref().map(|(m0, s0)| (at_now(m0.clone(), b, k), at_now(s0.clone(), b, k)));
-            // Online policy at t < K as constants (the default policy is fit to these).
-            let (mo, so, penalty) = if scheme.in_values() {
-                let (mo_all, so_all) = po.forward_with(x_all.clone(), FAST);
-                let prior_next =
-                    prior_all.as_ref().map(|(m0, s0)| (at_next(m0.clone(), b, k), at_next(s0.clone(), b, k)));
-                let pen = regularizer(scheme, at_next(mo_all.clone(), b, k), at_next(so_all.clone(), b, k), prior_next);
-                (at_now(mo_all, b, k), at_now(so_all, b, k), pen)
-            } else {
-                let (mo, so) = po.forward_with(x.clone(), FAST);
-                (mo, so, None)
-            };
-            (to_vec(q_taken), prior_now, mo, so, penalty)
-        };
-        // On rayon's persistent threads (one after the other with one thread): a thread spawned
-        // per update made the two chains slower than running them in turn (fresh stacks and
-        // allocator arenas every time; 2.0 against 1.5 ms on the small update).
-        let (values, priors) = rayon::join(values_chain, priors_chain);
-        let ((mut v_next, log_pi), (q_taken, prior_now, mo, so, penalty)) = (values, priors);
-        if let Some(pen) = penalty {
-            v_next = v_next - pen * alpha;
-        }
-        let traces = trace_coefficients(&log_pi, &batch.log_mu, &batch.mask, cfg.retrace_lambda);
-        let targets = retrace_targets(&RetraceInputs {
-            batch: b,
-            len: k,
-            rewards: &batch.rewards,
-            discounts: &batch.discounts,
-            mask: &batch.mask,
-            traces: &traces,
-            q_taken: &q_taken,
-            next_values: &to_vec(v_next),
-        });
-        let q_target = targets.iter().zip(&batch.mask).map(|(t, m)| t * m).sum::<f32>() / sh.count;
-        let (policy_mean, policy_std) = (to_vec(mo), to_vec(so));
-        let mask_plain = tensor(batch.mask.clone(), n, 1, &plain);
-        let policy_entropy =
-            scalar((entropy(tensor(policy_std.clone(), n, a, &plain)) * mask_plain.clone()).sum()) / sh.count;
-        Targets { targets, q_target, policy_mean, policy_std, policy_entropy, prior_now, mask_plain }
     }
 
     /// Step 5: hard target copies every P_a (actor, critic) and P_d (default) learner steps; the

@@ -20,6 +20,7 @@ pub mod metrics;
 pub mod networks;
 pub mod normalization;
 pub mod replay;
+mod targets;
 pub mod testing;
 pub mod trainer;
 pub mod weights;
