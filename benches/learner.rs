@@ -245,12 +245,30 @@ fn bench(c: &mut Criterion) {
     let actor = learner.actor().expect("actor");
     let obs = vec![0.1f32; paper.proprio + TASK];
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+    // Beside it, the same forward through burn's ops (what acting ran before `PolicyKernel`),
+    // alternated with it so that both see the same machine.
+    let plain = infoasym::learn::networks::plain_device();
+    let burn_policy = infoasym::learn::networks::GaussianPolicy::new(&learner.policy_arch, &plain);
+    let burn_forward = |x: &[f32]| {
+        let t = burn::tensor::Tensor::<2>::from_data(burn::tensor::TensorData::new(x.to_vec(), [1, x.len()]), &plain);
+        let (m, s) = burn_policy.forward(t);
+        (m.into_data(), s.into_data())
+    };
     let n = 2000;
-    let t0 = Instant::now();
-    for _ in 0..n {
-        black_box(actor.act(&[&obs], &mut rng, false).expect("act"));
+    let (mut ours, mut burns) = (f64::INFINITY, f64::INFINITY);
+    for _ in 0..5 {
+        let t0 = Instant::now();
+        for _ in 0..n {
+            black_box(actor.act(&[&obs], &mut rng, false).expect("act"));
+        }
+        ours = ours.min(t0.elapsed().as_secs_f64() * 1e6 / n as f64);
+        let t0 = Instant::now();
+        for _ in 0..n {
+            black_box(burn_forward(&obs));
+        }
+        burns = burns.min(t0.elapsed().as_secs_f64() * 1e6 / n as f64);
     }
-    println!("actor inference [paper, batch 1]: {:.1} µs/step", t0.elapsed().as_secs_f64() * 1e6 / n as f64);
+    println!("actor inference [paper, batch 1]: {ours:.1} µs/step (best of 5); burn's forward alone: {burns:.1} µs");
     group.bench_function("actor_inference_batch1", |b| {
         b.iter(|| black_box(actor.act(&[&obs], &mut rng, false).expect("act")))
     });

@@ -53,7 +53,7 @@ pub fn manifest_for_run(run_dir: &Path, request: &ReleaseRequest<'_>) -> anyhow:
     let env = PhysicsEnv::new(&task)?;
     let plain = infoasym_learn::networks::plain_device();
     let net = infoasym_learn::weights::load_policy(&arch, &weights, &plain)?;
-    let actor = Actor::new(net, arch.layout.check_against(env.observation_spec())?, plain)
+    let actor = Actor::new(&net, arch.layout.check_against(env.observation_spec())?)
         .with_normalization(info.default_normalization.clone());
     let episodes = request.evaluation_episodes;
     let rep = evaluate(&task, &actor, None, episodes, EVALUATION_SEED, None)?;

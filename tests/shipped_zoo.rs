@@ -59,7 +59,7 @@ fn shipped_default(reference: &str) -> (TaskSpec, Actor, infoasym::spec::PolicyA
     let arch = rel.manifest.architecture.policy.clone();
     let sel = arch.layout.check_against(env.observation_spec()).unwrap();
     let dev = plain_device();
-    let actor = Actor::new(infoasym::learn::weights::load_policy(&arch, &rel.weights, &dev).unwrap(), sel, dev)
+    let actor = Actor::new(&infoasym::learn::weights::load_policy(&arch, &rel.weights, &dev).unwrap(), sel)
         .with_normalization(rel.manifest.normalization.affine());
     (spec, actor, arch)
 }
@@ -81,7 +81,7 @@ fn the_shipped_ball_default_alone_rolls_and_earns_more_than_a_fresh_one() {
     let sel = arch.layout.check_against(env.observation_spec()).unwrap();
     let dev = plain_device();
     dev.seed(5);
-    let fresh = Actor::new(GaussianPolicy::new(&arch, &dev), sel, dev.clone());
+    let fresh = Actor::new(&GaussianPolicy::new(&arch, &dev), sel);
     let (t, f) = (actor_return(&spec, &trained), actor_return(&spec, &fresh));
     eprintln!("shipped default alone: {t:.2}, fresh default: {f:.2}");
     let (dt, df) = (actor_distance(&spec, &trained), actor_distance(&spec, &fresh));

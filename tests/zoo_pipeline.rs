@@ -112,7 +112,7 @@ fn train_publish_verify_infer_and_load_frozen() {
                 .collect(),
         })
         .unwrap();
-    let actor = infoasym::learn::acting::Actor::new(net, sel, infoasym::learn::networks::plain_device());
+    let actor = infoasym::learn::acting::Actor::new(&net, sel);
     let (m2, s2) = actor.distribution(&[&obs]).unwrap();
     for (a, b) in mean.iter().zip(&m2[0]).chain(std.iter().zip(&s2[0])) {
         assert!((a - b).abs() < 1e-5, "zoo infer {a} vs burn {b}");

@@ -99,7 +99,7 @@ fn default_actor(rel: &LoadedRelease, task: &TaskSpec) -> anyhow::Result<Actor> 
     let plain = burn_device();
     let arch = &rel.manifest.architecture.policy;
     let net = infoasym_learn::weights::load_policy(arch, &rel.weights, &plain)?;
-    Ok(Actor::new(net, arch.layout.check_against(env.observation_spec())?, plain)
+    Ok(Actor::new(&net, arch.layout.check_against(env.observation_spec())?)
         .with_normalization(rel.manifest.normalization.affine()))
 }
 

@@ -2,6 +2,7 @@
 //! which Retrace needs later (acme's `acting.py`).
 
 use crate::distributions::log_prob_slice;
+use crate::inference::PolicyKernel;
 use crate::networks::GaussianPolicy;
 use crate::normalization::NetworkInput;
 use burn::tensor::{Device, Tensor, TensorData};
@@ -9,12 +10,12 @@ use infoasym_spec::{Affine, Selector, SpecError};
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
 
-/// A policy snapshot for actors: plain device, no autodiff.
+/// A policy snapshot for actors: its weights as plain vectors ([`PolicyKernel`]: burn's forward
+/// arithmetic bit for bit, without burn's per-op cost at batch 1).
 #[derive(Debug, Clone)]
 pub struct Actor {
-    policy: GaussianPolicy,
+    kernel: PolicyKernel,
     input: NetworkInput,
-    device: Device,
 }
 
 /// One action with its behaviour log-probability.
@@ -44,9 +45,9 @@ pub fn input_tensor(input: &NetworkInput, obs: &[&[f32]], device: &Device) -> Re
 }
 
 impl Actor {
-    /// A snapshot of `policy` (moved to the plain device) reading `selector`'s groups raw.
-    pub fn new(policy: GaussianPolicy, selector: Selector, device: Device) -> Self {
-        Actor { policy, input: NetworkInput::raw(selector), device }
+    /// A snapshot of `policy` (on any device) reading `selector`'s groups raw.
+    pub fn new(policy: &GaussianPolicy, selector: Selector) -> Self {
+        Actor { kernel: PolicyKernel::of(policy), input: NetworkInput::raw(selector) }
     }
 
     /// The same snapshot, normalising its input with `normalization` (a run's or a manifest's
@@ -63,13 +64,13 @@ impl Actor {
 
     /// Means and standard deviations for a batch of full observations.
     pub fn distribution(&self, obs: &[&[f32]]) -> Result<GaussianBatch, SpecError> {
-        let x = input_tensor(&self.input, obs, &self.device)?;
-        let (mean, std) = self.policy.forward(x);
-        let a = mean.dims()[1];
-        let split = |t: Tensor<2>| -> Vec<Vec<f32>> {
-            let v: Vec<f32> = t.into_data().try_to_vec().unwrap_or_default();
-            v.chunks(a).map(<[f32]>::to_vec).collect()
-        };
+        let mut x = Vec::with_capacity(obs.len() * self.input.dim());
+        for o in obs {
+            self.input.write(o, &mut x)?;
+        }
+        let (mean, std) = self.kernel.forward(&x);
+        let a = (mean.len() / obs.len().max(1)).max(1);
+        let split = |v: Vec<f32>| -> Vec<Vec<f32>> { v.chunks(a).map(<[f32]>::to_vec).collect() };
         Ok((split(mean), split(std)))
     }
 

@@ -431,15 +431,16 @@ impl Learner {
     /// A snapshot of the online policy for actors.
     pub fn actor(&self) -> Result<Actor, LearnError> {
         let input = self.policy_input()?;
-        Ok(Actor::new(self.policy.valid(), input.selector, self.plain.clone()).with_normalization(input.normalization))
+        Ok(Actor::new(&self.policy.valid(), input.selector).with_normalization(input.normalization))
     }
 
     /// A snapshot of the online default policy, when there is one.
     pub fn default_actor(&self) -> Result<Option<Actor>, LearnError> {
         let input = self.default_input()?;
-        Ok(self.default.as_ref().map(|d| {
-            Actor::new(d.valid(), input.selector.clone(), self.plain.clone()).with_normalization(input.normalization)
-        }))
+        Ok(self
+            .default
+            .as_ref()
+            .map(|d| Actor::new(&d.valid(), input.selector.clone()).with_normalization(input.normalization)))
     }
 
     fn noise(&mut self, n: usize) -> Vec<f32> {

@@ -14,6 +14,7 @@ pub mod checkpoint;
 pub mod config;
 pub mod distributions;
 pub mod error;
+pub mod inference;
 pub mod learning;
 pub mod losses;
 pub mod metrics;

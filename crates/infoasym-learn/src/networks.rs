@@ -43,6 +43,16 @@ impl Encoder {
         self.forward_with(x, PlainExp::Libm)
     }
 
+    /// The `(offset, width)` of the input slice the task encoder replaces, when it has one.
+    pub fn slice(&self) -> Option<(usize, usize)> {
+        self.slice
+    }
+
+    /// The input width.
+    pub fn input_dim(&self) -> usize {
+        self.input_dim
+    }
+
     /// [`Encoder::forward`], naming the exponential a no-gradient ELU uses.
     pub fn forward_with(&self, x: Tensor<2>, exp: PlainExp) -> Tensor<2> {
         match (&self.task, self.slice) {
@@ -148,6 +158,11 @@ impl GaussianPolicy {
             sigma_min: arch.sigma_min,
             sigma_max: arch.sigma_max,
         }
+    }
+
+    /// `(action_dim, σ_min, σ_max)` of the Gaussian head.
+    pub fn head_parameters(&self) -> (usize, f32, f32) {
+        (self.action_dim, self.sigma_min, self.sigma_max)
     }
 
     /// `[N, input_dim]` → (mean `[N, A]`, σ `[N, A]`).

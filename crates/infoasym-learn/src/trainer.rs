@@ -594,13 +594,13 @@ pub fn load_run(
     let plain = burn::tensor::Device::flex();
     let read = |name: &str| std::fs::read(dir.join(name)).map_err(|e| LearnError::io(dir.join(name), e));
     let policy = crate::weights::load_policy(&info.policy_arch, &read("policy.safetensors")?, &plain)?;
-    let actor = Actor::new(policy, info.policy_arch.layout.check_against(obs_spec)?, plain.clone())
+    let actor = Actor::new(&policy, info.policy_arch.layout.check_against(obs_spec)?)
         .with_normalization(info.policy_normalization.clone());
     let default = match &info.default_arch {
         Some(arch) if dir.join("default.safetensors").exists() => {
             let net = crate::weights::load_policy(arch, &read("default.safetensors")?, &plain)?;
             Some(
-                Actor::new(net, arch.layout.check_against(obs_spec)?, plain.clone())
+                Actor::new(&net, arch.layout.check_against(obs_spec)?)
                     .with_normalization(info.default_normalization.clone()),
             )
         }

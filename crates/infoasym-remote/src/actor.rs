@@ -218,7 +218,7 @@ fn refresh(
         .map_err(|e| RemoteError::Config(format!("published normalisation does not parse: {e}")))?;
     let plain = plain_device();
     let net = infoasym_learn::weights::load_policy(&desc.policy_arch, &policy, &plain)?;
-    params.actor = Some(Actor::new(net, selector.clone(), plain).with_normalization(normalization));
+    params.actor = Some(Actor::new(&net, selector.clone()).with_normalization(normalization));
     params.version = v;
     params.warmup = warmup == 1;
     Ok(())
