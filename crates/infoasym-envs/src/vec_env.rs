@@ -24,8 +24,17 @@ pub struct VecEnv<E: Env> {
     envs: Vec<E>,
     episodes: Vec<u64>,
     seed: u64,
-    /// A persistent pool: spawning threads per step cost more than a jumping-ball step.
-    pool: Option<rayon::ThreadPool>,
+    threads: Threads,
+}
+
+/// Where the environments step.
+enum Threads {
+    /// One after the other on the caller's thread.
+    Caller,
+    /// A persistent pool of our own: spawning threads per step cost more than a jumping-ball step.
+    Own(rayon::ThreadPool),
+    /// Whatever rayon pool the caller runs in (see [`VecEnv::sharing_pool`]).
+    Shared,
 }
 
 pub use infoasym_spec::atomic::episode_seed;
@@ -37,7 +46,16 @@ impl<E: Env> VecEnv<E> {
         let pool = (threads > 1 && n > 1)
             .then(|| rayon::ThreadPoolBuilder::new().num_threads(threads.min(n)).build().ok())
             .flatten();
-        VecEnv { envs, episodes: vec![0; n], seed, pool }
+        VecEnv { envs, episodes: vec![0; n], seed, threads: pool.map_or(Threads::Caller, Threads::Own) }
+    }
+
+    /// Wraps `envs`, stepping them as tasks of the rayon pool the caller runs in (the global one
+    /// outside any pool). For a caller that runs other rayon work at the same time — the
+    /// trainer's learner while its actors act — this keeps one set of threads, one per core,
+    /// that picks up whichever work is waiting, instead of two sets that preempt each other.
+    pub fn sharing_pool(envs: Vec<E>, seed: u64) -> Self {
+        let n = envs.len();
+        VecEnv { envs, episodes: vec![0; n], seed, threads: Threads::Shared }
     }
 
     /// Number of environments.
@@ -131,9 +149,12 @@ impl<E: Env> VecEnv<E> {
             .transpose()
         };
         let jobs = self.envs.iter_mut().zip(self.episodes.iter_mut()).zip(actions.iter());
-        let outputs: Vec<Result<Option<(StepResult, Vec<f32>)>, SpecError>> = match &self.pool {
-            Some(pool) => pool.install(|| jobs.enumerate().collect::<Vec<_>>().into_par_iter().map(step_one).collect()),
-            None => jobs.enumerate().map(step_one).collect(),
+        let outputs: Vec<Result<Option<(StepResult, Vec<f32>)>, SpecError>> = match &self.threads {
+            Threads::Own(pool) => {
+                pool.install(|| jobs.enumerate().collect::<Vec<_>>().into_par_iter().map(step_one).collect())
+            }
+            Threads::Shared => jobs.enumerate().collect::<Vec<_>>().into_par_iter().map(step_one).collect(),
+            Threads::Caller => jobs.enumerate().map(step_one).collect(),
         };
         outputs.into_iter().collect()
     }

@@ -279,8 +279,9 @@ fn same_seed_same_bits_across_threads() {
             .map(|_| env(WalkerKind::Quadruped, TaskConfig::GoToKTargets(GoToKTargets::default())))
             .collect::<Vec<_>>()
     };
+    // 0 threads: on the caller's rayon pool (`VecEnv::sharing_pool`), here the global one.
     let run = |threads: usize| {
-        let mut v = VecEnv::new(make(), 42, threads);
+        let mut v = if threads == 0 { VecEnv::sharing_pool(make(), 42) } else { VecEnv::new(make(), 42, threads) };
         let mut obs = v.reset();
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let mut rewards = Vec::new();
@@ -295,6 +296,9 @@ fn same_seed_same_bits_across_threads() {
     let one = run(1);
     assert_eq!(one, run(1), "same seed, same thread count");
     assert_eq!(one, run(2), "thread count must not change trajectories");
+    assert_eq!(one, run(0), "neither must stepping on a shared pool");
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(3).build().unwrap();
+    assert_eq!(one, pool.install(|| run(0)), "nor the pool's size");
 }
 
 #[test]

@@ -8,7 +8,7 @@
 //!   whole round, taken at its start; updates run as soon as transitions make them due, between
 //!   the actors' steps;
 //! - *concurrent* (`snapshot_every_env_steps = N`): the round is cut into segments of N env steps.
-//!   During a segment the learner performs, on its own thread, the updates that were due when the
+//!   During a segment the learner performs, beside the actors on rayon's pool, the updates that were due when the
 //!   segment began, sampling the replay as it was then, while the actors act with a snapshot taken
 //!   then; the segment's sequences enter replay when both sides are done. The policy acts one
 //!   segment of updates behind.
@@ -187,7 +187,12 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
     let log = MetricsLog::open(&req.out, metric_rows)?;
     let n = req.envs.len();
     let threads = n.min(std::thread::available_parallelism().map_or(1, |c| c.get()));
-    let mut envs = VecEnv::new(std::mem::take(&mut req.envs), run.seed, threads);
+    let mut envs = if run.snapshot_every_env_steps > 0 {
+        // Concurrent: actors and learner share rayon's pool (see the loop below).
+        VecEnv::sharing_pool(std::mem::take(&mut req.envs), run.seed)
+    } else {
+        VecEnv::new(std::mem::take(&mut req.envs), run.seed, threads)
+    };
     let mut last_row = None;
 
     while env_steps < run.total_env_steps {
@@ -220,24 +225,32 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
             }
         } else {
             // Concurrent: per segment, the learner performs the updates already due (on the replay
-            // as it is now) on its own thread while the actors act with the parameters as they are
-            // now; the segment's data enters replay when both are done.
+            // as it is now) while the actors act with the parameters as they are now; the
+            // segment's data enters replay when both are done. Both sides are tasks of rayon's
+            // pool, the actors' environments too (`VecEnv::sharing_pool`): one thread per core
+            // takes whichever piece is waiting. A learner thread of its own beside the pool, and
+            // the environments on a pool of their own, kept 3–5 threads busy on 2 cores,
+            // preempting the learner's pieces mid-way (utilisation of the 2 cores 0.88–0.90
+            // against 0.92–0.93 this way; bit for bit the same run).
             let mut secs = 0.0f64;
             while actors.running() {
                 let due = due_updates(counters.pending, replay.transitions(), &run);
                 let actor = learner.actor()?;
                 let first_step = *counters.env_steps;
                 let mut produced = Produced::default();
-                let (learned, acted) = std::thread::scope(|scope| {
-                    let learning = scope.spawn(|| tally.run(&mut learner, &replay, due, &shape));
-                    let t0 = Instant::now();
-                    let mut acted = Ok(());
-                    while acted.is_ok() && actors.running() && produced.steps < run.snapshot_every_env_steps {
-                        acted = actors.step(&actor, &mut actor_rng, first_step + produced.steps, &ctx, &mut produced);
-                    }
-                    secs += t0.elapsed().as_secs_f64();
-                    (learning.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic)), acted)
-                });
+                let (learned, acted) = rayon::join(
+                    || tally.run(&mut learner, &replay, due, &shape),
+                    || {
+                        let t0 = Instant::now();
+                        let mut acted = Ok(());
+                        while acted.is_ok() && actors.running() && produced.steps < run.snapshot_every_env_steps {
+                            acted =
+                                actors.step(&actor, &mut actor_rng, first_step + produced.steps, &ctx, &mut produced);
+                        }
+                        secs += t0.elapsed().as_secs_f64();
+                        acted
+                    },
+                );
                 learned?;
                 acted?;
                 produced.flush(&mut replay, &mut learner, &mut counters);
