@@ -195,7 +195,7 @@ fn elu_polynomial(v: f32) -> f32 {
 /// evaluation and `zoo verify --eval` replay chaotic physics, where a one-ulp change in an
 /// action changes a recorded return beyond its tolerance; so only the training graph gets the
 /// fast exp.
-fn elu_exact(v: f32) -> f32 {
+pub(crate) fn elu_exact(v: f32) -> f32 {
     let r = if v.is_nan() || v > 0.0 { v } else { 0.0 };
     let m = if v.is_nan() || v < 0.0 { v } else { 0.0 };
     (r + m.exp()) - 1.0

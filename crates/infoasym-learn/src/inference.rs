@@ -15,6 +15,7 @@
 //! equality is tested against burn's forward on random networks and inputs of every shape the
 //! actors use (`tests` below).
 
+use crate::activation::elu_exact;
 use crate::networks::GaussianPolicy;
 use burn::module::Param;
 use burn::nn::Linear;
@@ -113,13 +114,6 @@ impl pulp::WithSimd for DenseRow<'_> {
     }
 }
 
-/// burn's ELU on the plain device (`activation::elu_exact`): (max(x,0) + e^{min(x,0)}) − 1.
-fn elu(v: f32) -> f32 {
-    let r = if v.is_nan() || v > 0.0 { v } else { 0.0 };
-    let m = if v.is_nan() || v < 0.0 { v } else { 0.0 };
-    (r + m.exp()) - 1.0
-}
-
 /// burn-flex's sigmoid.
 fn sigmoid(x: f32) -> f32 {
     if x >= 0.0 {
@@ -182,7 +176,7 @@ impl PolicyKernel {
                     h[..*off].copy_from_slice(&x[..*off]);
                     enc.forward(&x[*off..off + d], &mut h[*off..off + enc.outputs]);
                     for v in &mut h[*off..off + enc.outputs] {
-                        *v = elu(*v);
+                        *v = elu_exact(*v);
                     }
                     let rest = &x[off + d..];
                     h[off + enc.outputs..off + enc.outputs + rest.len()].copy_from_slice(rest);
@@ -196,7 +190,7 @@ impl PolicyKernel {
             for layer in &self.hidden {
                 layer.forward(&h[..width], &mut next[..layer.outputs]);
                 for v in &mut next[..layer.outputs] {
-                    *v = elu(*v);
+                    *v = elu_exact(*v);
                 }
                 std::mem::swap(&mut h, &mut next);
                 width = layer.outputs;
