@@ -5,7 +5,6 @@ use crate::distributions::log_prob_slice;
 use crate::inference::PolicyKernel;
 use crate::networks::GaussianPolicy;
 use crate::normalization::NetworkInput;
-use burn::tensor::{Device, Tensor, TensorData};
 use infoasym_spec::{Affine, Selector, SpecError};
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -33,16 +32,6 @@ pub struct Acted {
 
 /// Per-row means and standard deviations.
 pub type GaussianBatch = (Vec<Vec<f32>>, Vec<Vec<f32>>);
-
-/// Builds a `[rows, cols]` input tensor; an empty information set reads a constant 1.
-pub fn input_tensor(input: &NetworkInput, obs: &[&[f32]], device: &Device) -> Result<Tensor<2>, SpecError> {
-    let cols = input.dim();
-    let mut data = Vec::with_capacity(obs.len() * cols);
-    for o in obs {
-        input.write(o, &mut data)?;
-    }
-    Ok(Tensor::from_data(TensorData::new(data, [obs.len(), cols]), device))
-}
 
 impl Actor {
     /// A snapshot of `policy` (on any device) reading `selector`'s groups raw.

@@ -8,10 +8,10 @@
 //!   whole round, taken at its start; updates run as soon as transitions make them due, between
 //!   the actors' steps;
 //! - *concurrent* (`snapshot_every_env_steps = N`): the round is cut into segments of N env steps.
-//!   During a segment the learner performs, beside the actors on rayon's pool, the updates that were due when the
-//!   segment began, sampling the replay as it was then, while the actors act with a snapshot taken
-//!   then; the segment's sequences enter replay when both sides are done. The policy acts one
-//!   segment of updates behind.
+//!   During a segment the learner performs, beside the actors on rayon's pool, the updates that
+//!   were due when the segment began, sampling the replay as it was then, while the actors act
+//!   with a snapshot taken then; the segment's sequences enter replay when both sides are done.
+//!   The policy acts one segment of updates behind.
 //!
 //! In both, what each side sees is fixed by counts (never by which thread got further), and every
 //! random draw comes from seeded RNGs, so a run is deterministic for any number of actors and any
