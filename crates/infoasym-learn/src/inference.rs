@@ -156,11 +156,6 @@ impl PolicyKernel {
         }
     }
 
-    /// The input width the policy reads.
-    pub fn input_dim(&self) -> usize {
-        self.input_dim
-    }
-
     /// Mean and σ (`action_dim` each) for every `input_dim`-long row of `inputs`.
     pub fn forward(&self, inputs: &[f32]) -> (Vec<f32>, Vec<f32>) {
         let rows = inputs.len().checked_div(self.input_dim).unwrap_or(0);

@@ -56,10 +56,7 @@ pub(crate) struct TargetPasses<'a> {
     sh: &'a Shapes,
     config: &'a AgentConfig,
     plain: &'a Device,
-    policy_target: GaussianPolicy,
-    critic_target: Critic,
-    policy: GaussianPolicy,
-    default_target: Option<GaussianPolicy>,
+    nets: TargetNetworks,
     /// Policy input at every t, `[B(K+1), Dp]`, and its t < K rows.
     x_all: Tensor<2>,
     x: Tensor<2>,
@@ -89,32 +86,20 @@ impl<'a> TargetPasses<'a> {
         let x_all = tensor(batch.policy_obs_all.clone(), sh.n_all, batch.policy_dim, plain);
         let x = at_now(x_all.clone(), sh.b, sh.k);
         let actions = tensor(batch.actions.clone(), sh.n, sh.a, plain);
-        TargetPasses {
-            batch,
-            sh,
-            config,
-            plain,
-            policy_target: nets.policy_target,
-            critic_target: nets.critic_target,
-            policy: nets.policy,
-            default_target: nets.default_target,
-            x_all,
-            x,
-            actions,
-        }
+        TargetPasses { batch, sh, config, plain, nets, x_all, x, actions }
     }
 
     /// The value samples (one per `noise` entry, drawn in the order the samples use them).
     pub(crate) fn values(&self, noise: &[Vec<f32>]) -> Values {
         let (b, k, a, n) = (self.sh.b, self.sh.k, self.sh.a, self.sh.n);
         let x_next = at_next(self.x_all.clone(), b, k);
-        let (mt_all, st_all) = self.policy_target.forward_with(self.x_all.clone(), FAST);
+        let (mt_all, st_all) = self.nets.policy_target.forward_with(self.x_all.clone(), FAST);
         let (mt_next, st_next) = (at_next(mt_all.clone(), b, k), at_next(st_all.clone(), b, k));
         let mut v_next = Tensor::<2>::zeros([n, 1], self.plain);
         for eps in noise {
             let eps = tensor(eps.clone(), n, a, self.plain);
             let sample = mt_next.clone() + st_next.clone() * eps;
-            v_next = v_next + self.critic_target.forward_with(x_next.clone(), sample, FAST);
+            v_next = v_next + self.nets.critic_target.forward_with(x_next.clone(), sample, FAST);
         }
         let v_next = v_next / self.config.value_samples as f32;
         let log_pi = log_prob(at_now(mt_all, b, k), at_now(st_all, b, k), self.actions.clone());
@@ -127,22 +112,22 @@ impl<'a> TargetPasses<'a> {
         let (batch, sh, plain, scheme) = (self.batch, self.sh, self.plain, self.config.regularization);
         let (b, k, a, n) = (sh.b, sh.k, sh.a, sh.n);
         // Q_T at the taken actions reads no policy: it balances the two passes here.
-        let q_taken = self.critic_target.forward_with(self.x.clone(), self.actions.clone(), FAST);
+        let q_taken = self.nets.critic_target.forward_with(self.x.clone(), self.actions.clone(), FAST);
         // π0_T on every state: its t ≥ 1 rows regularise the values, its t < K rows are the
         // actor's (constant) prior.
-        let prior_all = self
-            .default_target
-            .as_ref()
-            .map(|d| d.forward_with(tensor(batch.default_obs_all.clone(), sh.n_all, batch.default_dim, plain), FAST));
+        let prior_all =
+            self.nets.default_target.as_ref().map(|d| {
+                d.forward_with(tensor(batch.default_obs_all.clone(), sh.n_all, batch.default_dim, plain), FAST)
+            });
         let prior_now = prior_all.as_ref().map(|(m0, s0)| (at_now(m0.clone(), b, k), at_now(s0.clone(), b, k)));
         // Online policy at t < K as constants (the default policy is fit to these).
         let (mo, so, penalty) = if scheme.in_values() {
-            let (mo_all, so_all) = self.policy.forward_with(self.x_all.clone(), FAST);
+            let (mo_all, so_all) = self.nets.policy.forward_with(self.x_all.clone(), FAST);
             let prior_next = prior_all.as_ref().map(|(m0, s0)| (at_next(m0.clone(), b, k), at_next(s0.clone(), b, k)));
             let pen = regularizer(scheme, at_next(mo_all.clone(), b, k), at_next(so_all.clone(), b, k), prior_next);
             (at_now(mo_all, b, k), at_now(so_all, b, k), pen)
         } else {
-            let (mo, so) = self.policy.forward_with(self.x.clone(), FAST);
+            let (mo, so) = self.nets.policy.forward_with(self.x.clone(), FAST);
             (mo, so, None)
         };
         let (policy_mean, policy_std) = (to_vec(mo), to_vec(so));
