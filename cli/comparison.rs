@@ -32,6 +32,12 @@ pub struct ComparisonSpec {
     /// give a return of 0 or a reward per round, which unsmoothed is noise over noise.
     #[serde(default = "default_smooth_rounds")]
     pub smooth_rounds: usize,
+    /// The variant the others are compared with (AUC difference, U test); the first when omitted.
+    #[serde(default)]
+    pub baseline: Option<String>,
+    /// The decision rule, stated before the runs (copied into `summary.md`).
+    #[serde(default)]
+    pub decision: Option<String>,
     /// Variants.
     #[serde(rename = "variant")]
     pub variants: Vec<Variant>,
@@ -81,6 +87,35 @@ pub struct Variant {
     /// How the default is used (`frozen`, `finetune`; `learned` / `expert` without a reference).
     #[serde(default)]
     pub default_mode: Option<DefaultMode>,
+    /// Agent settings overriding the base experiment's (`agent = { target_kl = 2.0 }`): any
+    /// field of the experiment's `[agent]` table, checked as the experiment is.
+    #[serde(default)]
+    pub agent: Option<toml::Table>,
+    /// Run settings overriding the base experiment's (`run = { env_steps_per_update = 2 }`).
+    #[serde(default)]
+    pub run: Option<toml::Table>,
+}
+
+/// The base experiment with a variant's `agent` / `run` tables laid over its own (field by
+/// field), then read back as an experiment, so an unknown or ill-typed field is an error naming
+/// the variant and the field.
+fn with_overrides(exp: &ExperimentSpec, v: &Variant) -> anyhow::Result<ExperimentSpec> {
+    if v.agent.is_none() && v.run.is_none() {
+        return Ok(exp.clone());
+    }
+    let mut table = toml::Table::try_from(exp).context("serialising the base experiment")?;
+    for (key, over) in [("agent", &v.agent), ("run", &v.run)] {
+        let Some(over) = over else { continue };
+        let section = table.entry(key).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        let toml::Value::Table(section) = section else { bail!("base experiment: `{key}` is not a table") };
+        for (k, val) in over {
+            section.insert(k.clone(), val.clone());
+        }
+    }
+    let e: ExperimentSpec = table
+        .try_into()
+        .map_err(|e: toml::de::Error| anyhow::anyhow!("variant {}: agent/run overrides: {}", v.name, e.message()))?;
+    Ok(e)
 }
 
 impl ComparisonSpec {
@@ -106,6 +141,11 @@ impl ComparisonSpec {
                 );
             }
         }
+        if let Some(b) = &spec.baseline
+            && !spec.variants.iter().any(|v| &v.name == b)
+        {
+            bail!("{}: baseline {b:?} is not one of the variants", path.display());
+        }
         spec.base = path.parent().unwrap_or(Path::new(".")).to_path_buf();
         Ok(spec)
     }
@@ -130,7 +170,7 @@ impl ComparisonSpec {
         std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
         let mut jobs = Vec::new();
         for v in &self.variants {
-            let mut e = exp.clone();
+            let mut e = with_overrides(&exp, v)?;
             if let Some(r) = v.regularization {
                 e.agent.regularization = r;
             }
@@ -138,6 +178,7 @@ impl ComparisonSpec {
                 e.agent.default_mode = mode;
             }
             e.default = v.default.clone();
+            e.validate().map_err(|err| anyhow::anyhow!("{}: variant {}: {err}", self.base.display(), v.name))?;
             let spec_path = out.join(format!("{}.toml", v.name));
             std::fs::write(&spec_path, toml::to_string(&e)?)
                 .with_context(|| format!("writing {}", spec_path.display()))?;
@@ -199,8 +240,13 @@ pub fn summarise(spec: &ComparisonSpec, out: &Path) -> anyhow::Result<Vec<Varian
     };
     let mut summaries = Vec::new();
     for v in &spec.variants {
-        let curves =
-            spec.seeds.iter().map(|&s| MetricsLog::read(&spec.run_dir(out, v, s))).collect::<Result<Vec<_>, _>>()?;
+        let curves = spec
+            .seeds
+            .iter()
+            .map(|&s| spec.run_dir(out, v, s))
+            .filter(|d| d.join("metrics.jsonl").exists())
+            .map(|d| MetricsLog::read(&d))
+            .collect::<Result<Vec<_>, _>>()?;
         let finals: Vec<f32> = curves.iter().map(|c| tail_mean(c, |r| r.episode_return)).collect();
         let success: Vec<f32> = curves.iter().map(|c| tail_mean(c, |r| r.success_rate)).collect();
         let steps_to_threshold = curves
@@ -225,6 +271,100 @@ pub fn summarise(spec: &ComparisonSpec, out: &Path) -> anyhow::Result<Vec<Varian
         });
     }
     Ok(summaries)
+}
+
+/// What one run of a comparison measured, from its `eval.csv` and `metrics.csv` (the per-seed
+/// table of `summary.md`). Evaluation fields are NaN / `None` for runs without evaluations.
+#[derive(Debug, Clone)]
+pub struct SeedStats {
+    /// The run's seed.
+    pub seed: u64,
+    /// Env steps the run has reached.
+    pub env_steps: u64,
+    /// Whether the run has finished its budget.
+    pub finished: bool,
+    /// Area under the evaluation success curve over [0, budget] (trapezoids; normalised by the
+    /// budget, so 1 is success from the first step; an unfinished run counts up to where it is,
+    /// normalised by the same budget).
+    pub auc: f64,
+    /// Env steps at the first evaluation with success ≥ 0.5 (`None`: not by the budget).
+    pub steps_to_half: Option<u64>,
+    /// Env steps at the first training episode with a success.
+    pub first_success: Option<u64>,
+    /// Training episodes with a success, in all.
+    pub successes: u64,
+    /// ... in the first 20k env steps.
+    pub successes_20k: u64,
+    /// Distance walked per evaluation episode at the first evaluation at or after 10k env steps.
+    pub distance_10k: f64,
+    /// KL[π‖π0] per step in the last evaluation.
+    pub final_kl: f64,
+    /// Mean evaluation return of the last three evaluations.
+    pub final_return: f64,
+    /// Mean evaluation success of the last three evaluations.
+    pub final_success: f64,
+    /// The evaluation rows.
+    pub evals: Vec<infoasym_learn::evaluation::EvalRow>,
+}
+
+/// Per-seed statistics of one run folder (`budget` in env steps, `actors` per round).
+pub fn seed_stats(dir: &Path, seed: u64, budget: u64, actors: usize) -> anyhow::Result<SeedStats> {
+    let rows = MetricsLog::read(dir)?;
+    let evals =
+        if dir.join("eval.csv").exists() { infoasym_learn::evaluation::EvalLog::read(dir)? } else { Vec::new() };
+    let finished = infoasym_learn::trainer::read_run_info(dir).map(|i| i.finished).unwrap_or(false);
+    let env_steps = rows.last().map_or(0, |r| r.env_steps);
+    let successes_in = |until: u64| -> u64 {
+        rows.iter().filter(|r| r.env_steps <= until).map(|r| (r.success_rate * actors as f32).round() as u64).sum()
+    };
+    let mut auc = 0.0;
+    for w in evals.windows(2) {
+        let (x0, x1) = (w[0].env_steps.min(budget) as f64, w[1].env_steps.min(budget) as f64);
+        auc += (x1 - x0) * f64::from(w[0].outcome.success_rate + w[1].outcome.success_rate) / 2.0;
+    }
+    let tail = &evals[evals.len().saturating_sub(3)..];
+    let tail_mean = |f: fn(&infoasym_learn::evaluation::EvalRow) -> f32| -> f64 {
+        if tail.is_empty() { f64::NAN } else { tail.iter().map(|r| f64::from(f(r))).sum::<f64>() / tail.len() as f64 }
+    };
+    Ok(SeedStats {
+        seed,
+        env_steps,
+        finished,
+        auc: if evals.len() >= 2 { auc / budget.max(1) as f64 } else { f64::NAN },
+        steps_to_half: evals.iter().find(|r| r.outcome.success_rate >= 0.5).map(|r| r.env_steps),
+        first_success: rows.iter().find(|r| r.success_rate > 0.0).map(|r| r.env_steps),
+        successes: successes_in(u64::MAX),
+        successes_20k: successes_in(20_000),
+        distance_10k: evals
+            .iter()
+            .find(|r| r.env_steps >= 10_000)
+            .map_or(f64::NAN, |r| f64::from(r.outcome.mean_distance)),
+        final_kl: evals.last().map_or(f64::NAN, |r| f64::from(r.outcome.mean_kl)),
+        final_return: tail_mean(|r| r.outcome.mean_return),
+        final_success: tail_mean(|r| r.outcome.success_rate),
+        evals,
+    })
+}
+
+/// Every started run of every variant: `(variant, per-seed statistics)`; seeds whose run has
+/// not started are left out (a comparison may be reported part way).
+pub fn seed_table(spec: &ComparisonSpec, out: &Path) -> anyhow::Result<Vec<(String, Vec<SeedStats>)>> {
+    let mut table = Vec::new();
+    for v in &spec.variants {
+        let vexp = ExperimentSpec::load(&out.join(format!("{}.toml", v.name)))?.experiment;
+        let mut seeds = Vec::new();
+        for &s in &spec.seeds {
+            let dir = spec.run_dir(out, v, s);
+            if dir.join("metrics.jsonl").exists() {
+                let budget = infoasym_learn::trainer::read_run_info(&dir)
+                    .map(|i| i.run.total_env_steps)
+                    .unwrap_or(vexp.run.total_env_steps);
+                seeds.push(seed_stats(&dir, s, budget, vexp.run.actors)?);
+            }
+        }
+        table.push((v.name.clone(), seeds));
+    }
+    Ok(table)
 }
 
 #[cfg(test)]

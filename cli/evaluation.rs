@@ -76,6 +76,71 @@ pub fn evaluate(
     run_episodes(spec, episodes, seed, act, record)
 }
 
+/// Periodic evaluation of a training run on its task (`run.eval_every_env_steps`): mean actions
+/// on the run's fixed episode list (`run.eval_seed`, the same for every run and arm), through
+/// the one episode loop, so `eval.csv` and `infoasym eval` measure the same way.
+pub struct TaskEvaluator {
+    /// The run's task.
+    pub spec: TaskSpec,
+    /// Episodes per evaluation.
+    pub episodes: usize,
+    /// Base seed of the episodes.
+    pub seed: u64,
+}
+
+impl infoasym_learn::evaluation::Evaluate for TaskEvaluator {
+    fn evaluate(
+        &mut self,
+        policy: &Actor,
+        default: Option<&Actor>,
+    ) -> Result<infoasym_learn::evaluation::EvalOutcome, String> {
+        use rayon::prelude::*;
+        // One episode a task on rayon's pool (each from its own fixed reset), summed in episode
+        // order: the same numbers on any number of threads.
+        let per_episode: Vec<(EvalReport, f64, usize)> = (0..self.episodes)
+            .into_par_iter()
+            .map(|ep| {
+                let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(self.seed);
+                let (mut kl_sum, mut kl_steps) = (0.0f64, 0usize);
+                let act = |obs: &[f32]| -> anyhow::Result<(Vec<f32>, f32)> {
+                    let acted = policy.act(&[obs], &mut rng, true)?.remove(0);
+                    if let Some(d) = default {
+                        let (m0, s0) = d.distribution(&[obs])?;
+                        kl_sum += f64::from(kl_slice(&acted.mean, &acted.std, &m0[0], &s0[0]));
+                        kl_steps += 1;
+                    }
+                    Ok((acted.action, f32::NAN))
+                };
+                let rep = run_episode_range(&self.spec, ep..ep + 1, self.seed, act, None)?;
+                Ok((rep, kl_sum, kl_steps))
+            })
+            .collect::<anyhow::Result<_>>()
+            .map_err(|e| format!("{e:#}"))?;
+        let n = self.episodes.max(1) as f32;
+        let sum = |f: fn(&EvalReport) -> f32| per_episode.iter().map(|(r, _, _)| f(r)).sum::<f32>() / n;
+        let (kl_sum, kl_steps) = per_episode.iter().fold((0.0, 0), |(s, c), (_, k, m)| (s + k, c + m));
+        let has_box = per_episode.iter().any(|(r, _, _)| r.mean_box_displacement.is_some());
+        Ok(infoasym_learn::evaluation::EvalOutcome {
+            episodes: self.episodes,
+            mean_return: sum(|r| r.mean_return),
+            success_rate: sum(|r| r.success_rate),
+            mean_distance: sum(|r| r.mean_distance),
+            mean_box_displacement: if has_box { sum(|r| r.mean_box_displacement.unwrap_or(0.0)) } else { f32::NAN },
+            mean_kl: if kl_steps > 0 { (kl_sum / kl_steps as f64) as f32 } else { f32::NAN },
+        })
+    }
+}
+
+/// The same protocol with actions sampled from `policy` (a default's full distribution: what
+/// the KL pulls a regularised policy towards), from a generator seeded by `seed`.
+pub fn evaluate_sampled(spec: &TaskSpec, policy: &Actor, episodes: usize, seed: u64) -> anyhow::Result<EvalReport> {
+    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(seed ^ 0x5A3B1ED);
+    let act = |obs: &[f32]| -> anyhow::Result<(Vec<f32>, f32)> {
+        Ok((policy.act(&[obs], &mut rng, false)?.remove(0).action, f32::NAN))
+    };
+    run_episodes(spec, episodes, seed, act, None)
+}
+
 /// The same protocol with uniformly random actions in [-1, 1] (the baseline that "does the
 /// default do something?" is measured against).
 pub fn evaluate_random(spec: &TaskSpec, action_dim: usize, episodes: usize, seed: u64) -> anyhow::Result<EvalReport> {
@@ -92,14 +157,27 @@ pub fn run_episodes(
     spec: &TaskSpec,
     episodes: usize,
     seed: u64,
+    act: impl FnMut(&[f32]) -> anyhow::Result<(Vec<f32>, f32)>,
+    record: Option<&mut Vec<StepRecord>>,
+) -> anyhow::Result<EvalReport> {
+    run_episode_range(spec, 0..episodes, seed, act, record)
+}
+
+/// [`run_episodes`] for episodes `range` of the seed's list only (episode `ep` always starts
+/// from the same reset), so a list can be played in pieces on several threads.
+pub fn run_episode_range(
+    spec: &TaskSpec,
+    range: std::ops::Range<usize>,
+    seed: u64,
     mut act: impl FnMut(&[f32]) -> anyhow::Result<(Vec<f32>, f32)>,
     mut record: Option<&mut Vec<StepRecord>>,
 ) -> anyhow::Result<EvalReport> {
+    let episodes = range.len();
     let mut env = PhysicsEnv::new(spec)?;
     let (mut returns, mut lengths, mut successes, mut ends) = (Vec::new(), Vec::new(), 0usize, EndCounts::default());
     let (mut distance, mut box_moved) = (0.0f32, None::<f32>);
     let xy = |a: [f32; 3], b: [f32; 3]| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
-    for ep in 0..episodes {
+    for ep in range {
         let mut obs = env.reset(infoasym_envs::vec_env::episode_seed(seed, 0, ep as u64));
         let (box_start, mut at) = (env.box_position(), env.position());
         let (mut ret, mut success, mut t) = (0.0f32, false, 0usize);

@@ -276,8 +276,9 @@ pub enum ZooCommand {
         #[arg(long)]
         cache: Option<PathBuf>,
     },
-    /// What a release's default does acting alone (mean actions) on its source task, beside a
-    /// uniformly random policy: return, distance walked, box displacement.
+    /// What a release's default does acting alone (mean or sampled actions) on its source task
+    /// or a given one, beside a uniformly random policy: return, success, distance walked, box
+    /// displacement.
     Behaviour {
         /// Reference.
         reference: String,
@@ -287,6 +288,14 @@ pub enum ZooCommand {
         /// Seed of the episodes.
         #[arg(long, default_value_t = 2000)]
         seed: u64,
+        /// Act with sampled actions (the default's full distribution, what the KL pulls the
+        /// policy towards) instead of its mean.
+        #[arg(long)]
+        sampled: bool,
+        /// A task file to act on instead of the release's source task (e.g. a transfer target:
+        /// the default acts blind to the new task's goal, and its success is chance).
+        #[arg(long)]
+        task: Option<PathBuf>,
         /// Zoo folder or URL.
         #[arg(long, default_value = "zoo")]
         registry: String,
@@ -351,4 +360,14 @@ pub struct CompareArgs {
     /// folder). Every run is deterministic given its seed, so the report does not depend on it.
     #[arg(long, default_value_t = 1)]
     pub jobs: usize,
+    /// Train nothing: report the runs as far as they have got (unfinished ones marked).
+    #[arg(long)]
+    pub report_only: bool,
+    /// Copy each run's eval.csv, metrics.csv and run.json, the variants' specs and the summary
+    /// here (e.g. results/<comparison>; small text files, never checkpoints).
+    #[arg(long)]
+    pub results: Option<PathBuf>,
+    /// Copy the figures here as <comparison>-<figure>.png/svg (e.g. docs/figures).
+    #[arg(long)]
+    pub figures: Option<PathBuf>,
 }

@@ -12,6 +12,7 @@
 //! | evaluate a policy or a default (the one episode loop) | [`evaluation::evaluate`] |
 //! | publish a run's default: manifest, provenance, evaluation protocol | [`publish::manifest_for_run`] |
 //! | compare variants × seeds (learned vs transferred defaults) | [`comparison::ComparisonSpec`] |
+//! | interquartile means, bootstrap intervals, the U test of a comparison | [`statistics`] |
 //!
 //! `examples/` has the design card's three uses as short programs: `pretrain_and_publish`,
 //! `transfer_a_default`, `compare_defaults`.
@@ -23,6 +24,7 @@ pub mod experiment;
 pub mod pipeline;
 pub mod provenance;
 pub mod publish;
+pub mod statistics;
 
 pub use infoasym_envs as envs;
 pub use infoasym_learn as learn;

@@ -123,6 +123,11 @@ impl PreparedRun {
             .map(|_| PhysicsEnv::new(&self.resolved.task_spec))
             .collect::<Result<Vec<_>, _>>()?;
         let provenance = crate::provenance::record(&self.resolved, self.default.as_ref().map(|(_, l)| l.as_str()));
+        let evaluator = crate::evaluation::TaskEvaluator {
+            spec: self.resolved.task_spec.clone(),
+            episodes: exp.run.eval_episodes(),
+            seed: exp.run.eval_seed(),
+        };
         Ok(train(TrainRequest {
             agent: exp.agent.clone(),
             run: exp.run.clone(),
@@ -133,6 +138,8 @@ impl PreparedRun {
             provenance,
             stop_after_rounds: None,
             on_round,
+            evaluator: (exp.run.eval_every_env_steps > 0)
+                .then(|| Box::new(evaluator) as Box<dyn infoasym_learn::evaluation::Evaluate>),
         })?)
     }
 }

@@ -225,3 +225,146 @@ pub fn scatter_and_line(path: &Path, title: &str, lines: &[Series], points: &[(f
     root.present().map_err(err)?;
     Ok(())
 }
+
+/// One arm's lines in a panel of [`panel_figure`]: a thin line per seed and a bold summary line.
+pub struct ArmLines {
+    /// Legend label.
+    pub label: String,
+    /// One thin line per seed.
+    pub seeds: Vec<Vec<(f64, f64)>>,
+    /// The bold line (the interquartile mean over seeds).
+    pub summary: Vec<(f64, f64)>,
+}
+
+/// One panel of [`panel_figure`]: its y label and every arm's lines, in the same arm order.
+pub struct Panel {
+    /// What the y axis shows.
+    pub y_label: String,
+    /// Arms.
+    pub arms: Vec<ArmLines>,
+}
+
+/// Distinct colours for up to five arms (Tableau 10's first five), then plotters' palette.
+fn arm_colour(i: usize) -> RGBColor {
+    const TABLEAU: [RGBColor; 5] = [
+        RGBColor(31, 119, 180),
+        RGBColor(255, 127, 14),
+        RGBColor(44, 160, 44),
+        RGBColor(214, 39, 40),
+        RGBColor(148, 103, 189),
+    ];
+    TABLEAU.get(i).copied().unwrap_or_else(|| {
+        let c = Palette99::pick(i).to_rgba();
+        RGBColor(c.0, c.1, c.2)
+    })
+}
+
+/// Env steps as a reader writes them: 0, 500, 50k, 1.5M.
+pub fn steps_label(x: f64) -> String {
+    let a = x.abs();
+    let trim = |v: f64| {
+        let s = format!("{v:.1}");
+        s.strip_suffix(".0").map(str::to_owned).unwrap_or(s)
+    };
+    if a >= 1e6 {
+        format!("{}M", trim(x / 1e6))
+    } else if a >= 1e3 {
+        format!("{}k", trim(x / 1e3))
+    } else {
+        format!("{x:.0}")
+    }
+}
+
+/// [`steps_label`] of a count.
+pub fn steps_label_u64(x: u64) -> String {
+    steps_label(x as f64)
+}
+
+/// Panels side by side over a shared x axis of env steps (ticks 0, 50k, 100k, …), each arm a
+/// colour: thin lines per seed, a bold line for the summary; the legend in a column of its own
+/// to the right of the panels, never over a curve. `.png` or `.svg` by the path's extension.
+pub fn panel_figure(path: &Path, title: &str, panels: &[Panel]) -> anyhow::Result<()> {
+    let text = fonts();
+    let width = 420 * panels.len().max(1) as u32 + 230;
+    let svg = path.extension().is_some_and(|e| e == "svg");
+    if svg {
+        draw_panels(SVGBackend::new(path, (width, 460)).into_drawing_area(), text, title, panels)
+    } else {
+        draw_panels(BitMapBackend::new(path, (width, 460)).into_drawing_area(), text, title, panels)
+    }
+    .with_context(|| format!("drawing {}", path.display()))
+}
+
+fn draw_panels<DB: DrawingBackend>(
+    root: DrawingArea<DB, plotters::coord::Shift>,
+    text: bool,
+    title: &str,
+    panels: &[Panel],
+) -> anyhow::Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("{e:?}");
+    root.fill(&WHITE).map_err(err)?;
+    let root = if text { root.titled(title, ("sans-serif", 22)).map_err(err)? } else { root };
+    let (w, _) = root.dim_in_pixel();
+    let (plots, legend) = root.split_horizontally(w.saturating_sub(230));
+    let areas = plots.split_evenly((1, panels.len().max(1)));
+    for (panel, area) in panels.iter().zip(&areas) {
+        let all = || panel.arms.iter().flat_map(|a| a.seeds.iter().flatten().chain(&a.summary));
+        let (mut x1, mut y0, mut y1) = (1.0f64, f64::INFINITY, f64::NEG_INFINITY);
+        for &(x, y) in all().filter(|p| p.1.is_finite()) {
+            x1 = x1.max(x);
+            y0 = y0.min(y);
+            y1 = y1.max(y);
+        }
+        if !y0.is_finite() {
+            (y0, y1) = (0.0, 1.0);
+        }
+        if y1 <= y0 {
+            y1 = y0 + 1.0;
+        }
+        let pad = (y1 - y0) * 0.05;
+        let mut chart = ChartBuilder::on(area)
+            .margin(12)
+            .x_label_area_size(if text { 40 } else { 5 })
+            .y_label_area_size(if text { 55 } else { 5 })
+            .build_cartesian_2d(0.0..x1, y0 - pad..y1 + pad)
+            .map_err(err)?;
+        let mut mesh = chart.configure_mesh();
+        if text {
+            mesh.x_desc("env steps")
+                .y_desc(panel.y_label.as_str())
+                .x_labels(6)
+                .x_label_formatter(&|x| steps_label(*x))
+                .label_style(("sans-serif", 14));
+        } else {
+            mesh.disable_x_axis().disable_y_axis();
+        }
+        mesh.draw().map_err(err)?;
+        for (i, arm) in panel.arms.iter().enumerate() {
+            let c = arm_colour(i);
+            for seed in &arm.seeds {
+                let pts = seed.iter().copied().filter(|p| p.1.is_finite());
+                chart.draw_series(LineSeries::new(pts, c.mix(0.35).stroke_width(1))).map_err(err)?;
+            }
+            let pts = arm.summary.iter().copied().filter(|p| p.1.is_finite());
+            chart.draw_series(LineSeries::new(pts, c.stroke_width(3))).map_err(err)?;
+        }
+    }
+    if text {
+        let labels: Vec<String> =
+            panels.first().map(|p| p.arms.iter().map(|a| a.label.clone()).collect()).unwrap_or_default();
+        let style = ("sans-serif", 15).into_text_style(&legend);
+        legend.draw_text("thin: seeds; bold: IQM", &style, (10, 40)).map_err(err)?;
+        for (i, label) in labels.iter().enumerate() {
+            let y = 75 + 26 * i as i32;
+            legend
+                .draw(&PathElement::new(vec![(10, y + 8), (40, y + 8)], arm_colour(i).stroke_width(3)))
+                .map_err(err)?;
+            legend.draw_text(label, &style, (48, y)).map_err(err)?;
+        }
+    }
+    root.present().map_err(err)?;
+    Ok(())
+}

@@ -45,6 +45,7 @@ fn main() -> anyhow::Result<()> {
         provenance: serde_json::json!({ "example": "transfer_a_default" }),
         stop_after_rounds: None,
         on_round: None,
+        evaluator: None,
     })?;
     let last = info.last_metrics.as_ref().map(|m| (m.episode_return, m.mean_kl));
     println!(

@@ -143,12 +143,86 @@ fn compare_in_child_processes_reports_exactly_what_the_sequential_run_does_and_r
     assert_eq!(sequential, parallel, "the report does not depend on --jobs");
     assert!(parallel.contains("\nbaseline,") && parallel.contains("\nlearned,"), "{parallel}");
     assert!(out.join("baseline-seed0.log").exists() && out.join("learned-seed0.log").exists());
-    for figure in ["returns.png", "success.png"] {
-        assert_eq!(&std::fs::read(out.join(figure)).unwrap()[1..4], b"PNG", "{figure}");
-    }
+    assert_eq!(&std::fs::read(out.join("training.png")).unwrap()[1..4], b"PNG");
+    assert!(!out.join("eval.png").exists(), "no evaluations, no evaluation figure");
     // Finished runs are not retrained: a second call only rewrites the report.
     let stamp = std::fs::metadata(out.join("learned-seed0/metrics.csv")).unwrap().modified().unwrap();
     let (again, _) = run("par", "2");
     assert_eq!(again, parallel);
     assert_eq!(std::fs::metadata(out.join("learned-seed0/metrics.csv")).unwrap().modified().unwrap(), stamp);
+}
+
+#[test]
+fn compare_applies_variant_overrides_evaluates_reports_statistics_and_keeps_its_results() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let dir = tempfile::tempdir().unwrap();
+    let spec = dir.path().join("cmp.toml");
+    let eval = "run = { eval_every_env_steps = 400, eval_episodes = 2 }";
+    std::fs::write(
+        &spec,
+        format!(
+            "experiment = \"{root}/tasks/experiments/ball_shaped_small.toml\"\nseeds = [0, 1]\nthreshold = 1.0\n\
+             baseline = \"scratch\"\ndecision = \"the held arm wins if its AUC interval excludes 0\"\n\
+             [[variant]]\nname = \"scratch\"\nregularization = \"entropy_bonus\"\nagent = {{ entropy_bonus = 1e-3 }}\n{eval}\n\
+             [[variant]]\nname = \"held\"\nagent = {{ target_kl = 0.5, alpha_lr = 1e-2 }}\n{eval}\n"
+        ),
+    )
+    .unwrap();
+    let (out, results, figures) = (dir.path().join("out"), dir.path().join("results"), dir.path().join("figures"));
+    let (code, stdout, err) = infoasym(&[
+        "compare",
+        spec.to_str().unwrap(),
+        "--steps",
+        "1200",
+        "--out",
+        out.to_str().unwrap(),
+        "--results",
+        results.to_str().unwrap(),
+        "--figures",
+        figures.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stdout}{err}");
+    // The overrides reached the runs' resolved specs.
+    let held = std::fs::read_to_string(out.join("held.toml")).unwrap();
+    assert!(held.contains("target_kl = 0.5") && held.contains("eval_every_env_steps = 400"), "{held}");
+    let scratch = std::fs::read_to_string(out.join("scratch.toml")).unwrap();
+    assert!(scratch.contains("entropy_bonus = 0.001"), "{scratch}");
+    // Each run evaluated before training, every 400 env steps and at the end.
+    for run in ["scratch-seed0", "held-seed1"] {
+        let table = std::fs::read_to_string(out.join(run).join("eval.csv")).unwrap();
+        assert!(table.lines().count() >= 5, "{run}: {table}");
+        assert!(table.lines().nth(1).unwrap().starts_with("0,0,2,"), "{run}: {table}");
+    }
+    let md = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    for needle in [
+        "the held arm wins if its AUC interval excludes 0",
+        "AUC of eval success (IQM)",
+        "## Against the baseline (scratch)",
+        "| held | ",
+        "| held | 1 | ",
+    ] {
+        assert!(md.contains(needle), "summary.md lacks {needle:?}:\n{md}");
+    }
+    assert_eq!(&std::fs::read(out.join("eval.png")).unwrap()[1..4], b"PNG");
+    // What a comparison keeps: per-run tables, specs and summary; figures under their name.
+    for kept in ["summary.md", "held.toml", "held-seed0/eval.csv", "held-seed0/metrics.csv", "scratch-seed1/run.json"] {
+        assert!(results.join(kept).exists(), "results lacks {kept}");
+    }
+    assert!(!results.join("held-seed0/checkpoint.bin").exists(), "never checkpoints");
+    assert!(figures.join("cmp-eval.png").exists() && figures.join("cmp-training.svg").exists());
+
+    // A misspelt override is refused before anything trains, naming the variant and the field.
+    std::fs::write(
+        &spec,
+        format!(
+            "experiment = \"{root}/tasks/experiments/ball_shaped_small.toml\"\nseeds = [0]\nthreshold = 1.0\n\
+             [[variant]]\nname = \"typo\"\nagent = {{ target_kll = 0.5 }}\n"
+        ),
+    )
+    .unwrap();
+    let bad_out = dir.path().join("bad");
+    let (code, _, err) = infoasym(&["compare", spec.to_str().unwrap(), "--out", bad_out.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("typo") && err.contains("target_kll"), "{err}");
+    assert!(!bad_out.join("typo-seed0").exists());
 }

@@ -1,15 +1,19 @@
-//! `infoasym compare <comparison.toml>`: variants × seeds of one experiment (resumable), then a
-//! report folder: per-run curves (CSV, in each run folder), a summary table (steps to a return
-//! threshold, final return mean ± sd, success rate), return- and success-vs-transitions plots
-//! (PNG and SVG; each seed's curve a trailing moving average over `smooth_rounds` rounds, then
-//! mean ± sd bands over seeds) and a markdown summary.
+//! `infoasym compare <comparison.toml>`: variants × seeds of one experiment (resumable: a killed
+//! comparison picks up each run where its checkpoint left it), then a report folder:
+//! `summary.md` (the decision rule, per-arm interquartile means with 95 % bootstrap intervals,
+//! each arm against the baseline, the per-seed table), `summary.csv`, and figures over env steps
+//! (thin per-seed lines, bold interquartile mean, at most five arms a figure): evaluation success,
+//! distance walked and KL from `eval.csv`, return and success from the training rounds.
+//! `--results` and `--figures` copy the small files a comparison should keep (per-run
+//! `eval.csv` / `metrics.csv`, the summary, the figures) to where they are committed.
 
 use crate::flags::CompareArgs;
-use crate::plot::{self, Series};
+use crate::plot;
 use anyhow::{Context, bail};
-use infoasym::comparison::{ComparisonSpec, VariantSummary, mean_sd, summarise, trailing_mean};
+use infoasym::comparison::{ComparisonSpec, SeedStats, VariantSummary, seed_table, summarise, trailing_mean};
 use infoasym::learn::metrics::MetricsRow;
 use infoasym::pipeline::TrainJob;
+use infoasym::statistics::{Estimate, bootstrap, bootstrap_difference, iqm, mann_whitney_p, mann_whitney_u, mean};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -25,7 +29,9 @@ pub fn run(args: CompareArgs) -> anyhow::Result<ExitCode> {
     });
     // Pass 1: every unfinished run, trained in this process or in `--jobs` child processes.
     let pending = cmp.plan(&out, args.steps, &args.registry)?;
-    if args.jobs <= 1 {
+    if args.report_only {
+        println!("{} run(s) unfinished; reporting what there is", pending.len());
+    } else if args.jobs <= 1 {
         for job in pending {
             println!("== {}", job.out.as_deref().unwrap_or(Path::new("?")).display());
             crate::commands::train::train_job(job)?;
@@ -35,7 +41,15 @@ pub fn run(args: CompareArgs) -> anyhow::Result<ExitCode> {
     }
     // Pass 2: the report.
     let summaries = summarise(&cmp, &out)?;
-    report(&out, &cmp, &summaries)?;
+    let table = seed_table(&cmp, &out)?;
+    report(&out, &cmp, &summaries, &table)?;
+    let name = args.spec.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    if let Some(dir) = &args.results {
+        keep_results(&out, &cmp, dir)?;
+    }
+    if let Some(dir) = &args.figures {
+        keep_figures(&out, &name, dir)?;
+    }
     Ok(ExitCode::SUCCESS)
 }
 
@@ -51,7 +65,10 @@ fn train_in_processes(runs: Vec<TrainJob>, jobs: usize) -> anyhow::Result<()> {
         while running.len() < jobs {
             let Some(run) = queue.next() else { break };
             let dir = run.out.clone().context("a comparison run has a folder")?;
-            let log_path = dir.with_extension("log");
+            // Appended, not `with_extension`: a variant named `alpha-0.01` has a dot in its name.
+            let mut log_name = dir.clone().into_os_string();
+            log_name.push(".log");
+            let log_path = PathBuf::from(log_name);
             let log = std::fs::File::create(&log_path).with_context(|| format!("creating {}", log_path.display()))?;
             let mut cmd = std::process::Command::new(&exe);
             cmd.arg("train").arg(&run.experiment).arg("--out").arg(&dir).arg("--registry").arg(&run.registry);
@@ -92,12 +109,19 @@ fn train_in_processes(runs: Vec<TrainJob>, jobs: usize) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn report(out: &Path, cmp: &ComparisonSpec, summaries: &[VariantSummary]) -> anyhow::Result<()> {
+fn report(
+    out: &Path,
+    cmp: &ComparisonSpec,
+    summaries: &[VariantSummary],
+    table: &[(String, Vec<SeedStats>)],
+) -> anyhow::Result<()> {
     let mut md = String::new();
+    statistics_section(&mut md, cmp, table)?;
+    eval_figures(out, cmp, table)?;
     writeln!(
         md,
-        "# Comparison\n\nSeeds {:?}; final return = mean episode return of the last {} rounds; threshold {}.\n",
-        cmp.seeds, cmp.final_rounds, cmp.threshold
+        "## Training rounds\n\nSampled actions, one episode per actor per round. Final return = mean episode return of the last {} rounds; threshold {}.\n",
+        cmp.final_rounds, cmp.threshold
     )?;
     writeln!(
         md,
@@ -129,38 +153,274 @@ fn report(out: &Path, cmp: &ComparisonSpec, summaries: &[VariantSummary]) -> any
     std::fs::write(out.join("summary.md"), &md)?;
     std::fs::write(out.join("summary.csv"), &csv)?;
     let w = cmp.smooth_rounds.max(1);
-    let smoothing = if w > 1 { format!(", moving average over {w} rounds") } else { String::new() };
-    let figures: [(&str, &str, Metric); 2] =
-        [("returns", "episode return", |r| r.episode_return), ("success", "success rate", |r| r.success_rate)];
-    for (file, what, metric) in figures {
-        let series: Vec<Series> = summaries
+    let smoothing = if w > 1 { format!("moving average over {w} rounds, ") } else { String::new() };
+    let figures: [(&str, Metric); 2] =
+        [("training episode return", |r| r.episode_return), ("training success rate", |r| r.success_rate)];
+    for (g, group) in arm_groups(cmp, table).iter().enumerate() {
+        let panels: Vec<plot::Panel> = figures
             .iter()
-            .map(|s| {
-                let n = s.curves.iter().map(Vec::len).min().unwrap_or(0);
-                let smoothed: Vec<Vec<f32>> =
-                    s.curves.iter().map(|c| trailing_mean(&c[..n].iter().map(metric).collect::<Vec<_>>(), w)).collect();
-                let mut points = Vec::with_capacity(n);
-                let mut band = Vec::with_capacity(n);
-                for i in 0..n {
-                    let vals: Vec<f32> = smoothed.iter().map(|c| c[i]).collect();
-                    let (m, sd) = mean_sd(&vals);
-                    let x = s.curves[0][i].transitions_processed as f64;
-                    points.push((x, m as f64));
-                    band.push(((m - sd) as f64, (m + sd) as f64));
-                }
-                Series { label: s.name.clone(), points, band: Some(band) }
+            .map(|(label, metric)| plot::Panel {
+                y_label: (*label).into(),
+                arms: group
+                    .iter()
+                    .filter_map(|&i| summaries.get(i))
+                    .map(|s| {
+                        let lines: Vec<Vec<(f64, f64)>> = s
+                            .curves
+                            .iter()
+                            .map(|c| {
+                                let y = trailing_mean(&c.iter().map(metric).collect::<Vec<_>>(), w);
+                                c.iter().zip(y).map(|(r, y)| (r.env_steps as f64, f64::from(y))).collect()
+                            })
+                            .collect();
+                        plot::ArmLines { label: s.name.clone(), summary: iqm_line(&lines), seeds: lines }
+                    })
+                    .collect(),
             })
             .collect();
+        let stem = if g == 0 { "training".to_string() } else { format!("training-{}", g + 1) };
         for ext in ["png", "svg"] {
-            plot::line_chart(
-                &out.join(format!("{file}.{ext}")),
-                &format!("{what}{smoothing} (mean ± sd over seeds)"),
-                "transitions processed by the learner",
-                what,
-                &series,
+            plot::panel_figure(
+                &out.join(format!("{stem}.{ext}")),
+                &format!("Training rounds (sampled actions; {smoothing}thin = seeds, bold = interquartile mean)"),
+                &panels,
             )?;
         }
     }
-    println!("wrote {}/{{summary.md,summary.csv,returns.png,returns.svg,success.png,success.svg}}", out.display());
+    println!("wrote {}/{{summary.md,summary.csv,eval.png,eval.svg,training.png,training.svg}}", out.display());
+    Ok(())
+}
+
+/// Per-arm numbers of the statistics section: a name, how it is computed from a seed's row.
+type SeedMetric = (&'static str, fn(&SeedStats) -> f64);
+
+const ARM_METRICS: [SeedMetric; 7] = [
+    ("AUC of eval success", |s| s.auc),
+    ("final eval success", |s| s.final_success),
+    ("final eval return", |s| s.final_return),
+    ("training successes", |s| s.successes as f64),
+    ("training successes ≤ 20k", |s| s.successes_20k as f64),
+    ("distance walked at 10k (m)", |s| s.distance_10k),
+    ("final KL (nats/step)", |s| s.final_kl),
+];
+
+fn fmt_estimate(e: &Estimate) -> String {
+    if !e.point.is_finite() {
+        return "—".into();
+    }
+    if e.lo.is_finite() { format!("{:.3} [{:.3}, {:.3}]", e.point, e.lo, e.hi) } else { format!("{:.3}", e.point) }
+}
+
+fn fmt_steps(s: Option<u64>) -> String {
+    s.map_or("—".into(), crate::plot::steps_label_u64)
+}
+
+/// The decision rule, the per-arm interquartile means, each arm against the baseline and the
+/// per-seed table.
+fn statistics_section(md: &mut String, cmp: &ComparisonSpec, table: &[(String, Vec<SeedStats>)]) -> anyhow::Result<()> {
+    writeln!(md, "# Comparison\n")?;
+    if let Some(rule) = &cmp.decision {
+        writeln!(md, "**Decision rule (stated before the runs):** {}\n", rule.trim())?;
+    }
+    let budget = table.iter().flat_map(|(_, s)| s.iter().map(|r| r.env_steps)).max().unwrap_or(0);
+    let started: usize = table.iter().map(|(_, s)| s.len()).sum();
+    let finished: usize = table.iter().map(|(_, s)| s.iter().filter(|r| r.finished).count()).sum();
+    writeln!(
+        md,
+        "Seeds {:?}; {finished} of {} runs finished, {started} started (furthest at {} env steps). \
+         Evaluation: mean actions on a fixed episode list shared by every run. Intervals: 95 % percentile bootstrap over seeds.\n",
+        cmp.seeds,
+        cmp.seeds.len() * cmp.variants.len(),
+        budget
+    )?;
+    write!(md, "| arm | seeds |")?;
+    for (name, _) in ARM_METRICS {
+        write!(md, " {name} (IQM) |")?;
+    }
+    writeln!(md, " eval success ≥ 0.5 | first training success (median) |")?;
+    writeln!(md, "|{}", "---|".repeat(ARM_METRICS.len() + 4))?;
+    for (k, (arm, seeds)) in table.iter().enumerate() {
+        write!(md, "| {arm} | {} |", seeds.len())?;
+        for (j, (_, f)) in ARM_METRICS.iter().enumerate() {
+            let v: Vec<f64> = seeds.iter().map(f).filter(|x| x.is_finite()).collect();
+            write!(md, " {} |", fmt_estimate(&bootstrap(&v, iqm, 1000 + (k * 16 + j) as u64)))?;
+        }
+        let reached = seeds.iter().filter(|s| s.steps_to_half.is_some()).count();
+        let mut firsts: Vec<u64> = seeds.iter().filter_map(|s| s.first_success).collect();
+        firsts.sort_unstable();
+        let median = (firsts.len() * 2 > seeds.len()).then(|| firsts[seeds.len() / 2]);
+        writeln!(
+            md,
+            " {reached} of {} by {} | {} |",
+            seeds.len(),
+            crate::plot::steps_label_u64(seeds.iter().map(|s| s.env_steps).max().unwrap_or(0)),
+            fmt_steps(median)
+        )?;
+    }
+    let base_name = cmp.baseline.clone().unwrap_or_else(|| cmp.variants[0].name.clone());
+    if let Some((_, base)) = table.iter().find(|(n, _)| *n == base_name) {
+        let base_auc: Vec<f64> = base.iter().map(|s| s.auc).filter(|x| x.is_finite()).collect();
+        writeln!(
+            md,
+            "\n## Against the baseline ({base_name})\n\nAUC difference = mean AUC of the arm − mean AUC of the baseline, 95 % bootstrap interval \
+             (each arm's seeds redrawn on their own); U = Mann–Whitney U of the arm's AUCs against the baseline's, with its exact two-sided p; \
+             P(better) = U / (n·m).\n"
+        )?;
+        writeln!(md, "| arm | AUC difference | U | p (exact) | P(better) |\n|---|---|---|---|---|")?;
+        for (k, (arm, seeds)) in table.iter().enumerate().filter(|(_, (n, _))| *n != base_name) {
+            let auc: Vec<f64> = seeds.iter().map(|s| s.auc).filter(|x| x.is_finite()).collect();
+            if auc.is_empty() || base_auc.is_empty() {
+                writeln!(md, "| {arm} | — | — | — | — |")?;
+                continue;
+            }
+            let d = bootstrap_difference(&auc, &base_auc, mean, 5000 + k as u64);
+            let u = mann_whitney_u(&auc, &base_auc);
+            let p = mann_whitney_p(&auc, &base_auc).map_or("—".into(), |p| format!("{p:.3}"));
+            let pb = u / (auc.len() * base_auc.len()) as f64;
+            let verdict = if d.excludes_zero() { " (interval excludes 0)" } else { "" };
+            writeln!(md, "| {arm} | {}{verdict} | {u} | {p} | {pb:.2} |", fmt_estimate(&d))?;
+        }
+    }
+    writeln!(
+        md,
+        "\n## Per seed\n\n| arm | seed | env steps | AUC | eval success ≥ 0.5 at | first training success | training successes (≤ 20k) | distance at 10k (m) | final KL | final eval return | final eval success |\n|---|---|---|---|---|---|---|---|---|---|---|"
+    )?;
+    for (arm, seeds) in table {
+        for s in seeds {
+            writeln!(
+                md,
+                "| {arm} | {} | {}{} | {:.3} | {} | {} | {} ({}) | {:.2} | {:.2} | {:.2} | {:.2} |",
+                s.seed,
+                s.env_steps,
+                if s.finished { "" } else { " (running)" },
+                s.auc,
+                fmt_steps(s.steps_to_half),
+                fmt_steps(s.first_success),
+                s.successes,
+                s.successes_20k,
+                s.distance_10k,
+                s.final_kl,
+                s.final_return,
+                s.final_success
+            )?;
+        }
+    }
+    writeln!(md)?;
+    Ok(())
+}
+
+/// Groups of at most five arms for the figures: the baseline in every group, the other arms
+/// four at a time, in the spec's order.
+fn arm_groups(cmp: &ComparisonSpec, table: &[(String, Vec<SeedStats>)]) -> Vec<Vec<usize>> {
+    let base_name = cmp.baseline.clone().unwrap_or_else(|| cmp.variants[0].name.clone());
+    let base = table.iter().position(|(n, _)| *n == base_name).unwrap_or(0);
+    let others: Vec<usize> = (0..table.len()).filter(|&i| i != base).collect();
+    if others.is_empty() {
+        return vec![vec![base]];
+    }
+    others.chunks(4).map(|c| std::iter::once(base).chain(c.iter().copied()).collect()).collect()
+}
+
+/// `eval.png`/`.svg` (and `eval-2.png`, … for more than five arms): evaluation success, distance
+/// walked and KL over env steps.
+fn eval_figures(out: &Path, cmp: &ComparisonSpec, table: &[(String, Vec<SeedStats>)]) -> anyhow::Result<()> {
+    if table.iter().all(|(_, s)| s.iter().all(|r| r.evals.is_empty())) {
+        return Ok(());
+    }
+    type EvalMetric = fn(&infoasym::learn::evaluation::EvalRow) -> f32;
+    let metrics: [(&str, EvalMetric); 3] = [
+        ("evaluation success", |r| r.outcome.success_rate),
+        ("distance walked per episode (m)", |r| r.outcome.mean_distance),
+        ("KL[π‖π0] (nats/step)", |r| r.outcome.mean_kl),
+    ];
+    for (g, group) in arm_groups(cmp, table).iter().enumerate() {
+        let panels: Vec<plot::Panel> = metrics
+            .iter()
+            .map(|(label, f)| plot::Panel {
+                y_label: (*label).into(),
+                arms: group
+                    .iter()
+                    .map(|&i| {
+                        let (name, seeds) = &table[i];
+                        let lines: Vec<Vec<(f64, f64)>> = seeds
+                            .iter()
+                            .map(|s| s.evals.iter().map(|r| (r.env_steps as f64, f64::from(f(r)))).collect())
+                            .collect();
+                        plot::ArmLines { label: name.clone(), summary: iqm_line(&lines), seeds: lines }
+                    })
+                    .collect(),
+            })
+            .collect();
+        let stem = if g == 0 { "eval".to_string() } else { format!("eval-{}", g + 1) };
+        for ext in ["png", "svg"] {
+            plot::panel_figure(
+                &out.join(format!("{stem}.{ext}")),
+                "Evaluation (mean actions, fixed episodes): thin = seeds, bold = interquartile mean",
+                &panels,
+            )?;
+        }
+    }
+    Ok(())
+}
+
+/// The interquartile mean over seeds at each evaluation index all seeds have, at the seeds'
+/// median env steps there (evaluations fall at the first round end past each multiple, so the
+/// seeds' x differ by less than a round).
+fn iqm_line(lines: &[Vec<(f64, f64)>]) -> Vec<(f64, f64)> {
+    let n = lines.iter().map(Vec::len).min().unwrap_or(0);
+    (0..n)
+        .map(|i| {
+            let mut xs: Vec<f64> = lines.iter().map(|l| l[i].0).collect();
+            xs.sort_by(f64::total_cmp);
+            let ys: Vec<f64> = lines.iter().map(|l| l[i].1).filter(|y| y.is_finite()).collect();
+            (xs[xs.len() / 2], iqm(&ys))
+        })
+        .collect()
+}
+
+/// Copies what a comparison keeps into `dir`: each run's `eval.csv` and `metrics.csv` (as
+/// `<run>/`), the variants' resolved specs and the summary. Never checkpoints or weights.
+fn keep_results(out: &Path, cmp: &ComparisonSpec, dir: &Path) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let copy = |from: &Path, to: &Path| -> anyhow::Result<()> {
+        std::fs::copy(from, to).with_context(|| format!("copying {} to {}", from.display(), to.display()))?;
+        Ok(())
+    };
+    for file in ["summary.md", "summary.csv"] {
+        copy(&out.join(file), &dir.join(file))?;
+    }
+    for v in &cmp.variants {
+        let spec = out.join(format!("{}.toml", v.name));
+        copy(&spec, &dir.join(format!("{}.toml", v.name)))?;
+        for &seed in &cmp.seeds {
+            let run = cmp.run_dir(out, v, seed);
+            let name = run.file_name().map(|n| n.to_os_string()).unwrap_or_default();
+            let files: Vec<&str> =
+                ["eval.csv", "metrics.csv", "run.json"].into_iter().filter(|f| run.join(f).exists()).collect();
+            if files.is_empty() {
+                continue;
+            }
+            std::fs::create_dir_all(dir.join(&name))?;
+            for f in files {
+                copy(&run.join(f), &dir.join(&name).join(f))?;
+            }
+        }
+    }
+    println!("kept the per-run tables and the summary in {}", dir.display());
+    Ok(())
+}
+
+/// Copies the report's figures into `dir` as `<comparison>-<figure>.{png,svg}`.
+fn keep_figures(out: &Path, name: &str, dir: &Path) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    for entry in std::fs::read_dir(out)? {
+        let path = entry?.path();
+        let is_figure = path.extension().is_some_and(|e| e == "png" || e == "svg");
+        if let (true, Some(file)) = (is_figure, path.file_name()) {
+            let to = dir.join(format!("{name}-{}", file.to_string_lossy()));
+            std::fs::copy(&path, &to).with_context(|| format!("copying {}", path.display()))?;
+        }
+    }
+    println!("copied the figures to {}", dir.display());
     Ok(())
 }

@@ -3,7 +3,7 @@
 use crate::flags::ZooCommand;
 use anyhow::{Context, bail};
 use infoasym::defaults::{Registry, check_walker_definition};
-use infoasym::evaluation::{evaluate, evaluate_random};
+use infoasym::evaluation::{evaluate, evaluate_random, evaluate_sampled};
 use infoasym::publish::{ReleaseRequest, manifest_for_run};
 use infoasym_envs::{PhysicsEnv, TaskSpec};
 use infoasym_learn::acting::Actor;
@@ -44,8 +44,8 @@ pub fn run(cmd: ZooCommand) -> anyhow::Result<ExitCode> {
             println!("{}", serde_json::json!({ "mean": mean, "std": std }));
             Ok(ExitCode::SUCCESS)
         }
-        ZooCommand::Behaviour { reference, episodes, seed, registry, cache } => {
-            behaviour(&reference, episodes, seed, &registry, &cache)
+        ZooCommand::Behaviour { reference, episodes, seed, sampled, task, registry, cache } => {
+            behaviour(&reference, &BehaviourProtocol { episodes, seed, sampled, task }, &registry, &cache)
         }
         ZooCommand::Alias { name, alias, version, to } => {
             let zoo = LocalZoo::open(&to);
@@ -56,27 +56,46 @@ pub fn run(cmd: ZooCommand) -> anyhow::Result<ExitCode> {
     }
 }
 
+/// How `zoo behaviour` lets the default act.
+struct BehaviourProtocol {
+    episodes: usize,
+    seed: u64,
+    sampled: bool,
+    task: Option<PathBuf>,
+}
+
 /// `zoo behaviour`: the release's default alone versus random actions, as JSON lines.
 fn behaviour(
     reference: &str,
-    episodes: usize,
-    seed: u64,
+    protocol: &BehaviourProtocol,
     registry: &str,
     cache: &Option<PathBuf>,
 ) -> anyhow::Result<ExitCode> {
+    let (episodes, seed) = (protocol.episodes, protocol.seed);
     let rel = Registry::open(registry, cache)?.load(&Reference::parse(reference)?)?;
-    let task = source_task(&rel.manifest)?;
+    let task = match &protocol.task {
+        Some(path) => TaskSpec::load(path)?,
+        None => source_task(&rel.manifest)?,
+    };
     check_walker_definition(&rel, PhysicsEnv::new(&task)?.walker_def())?;
     let actor = default_actor(&rel, &task)?;
-    let alone = evaluate(&task, &actor, None, episodes, seed, None)?;
+    let alone = if protocol.sampled {
+        evaluate_sampled(&task, &actor, episodes, seed)?
+    } else {
+        evaluate(&task, &actor, None, episodes, seed, None)?
+    };
     let action_dim = rel.manifest.architecture.policy.action_dim;
     let random = evaluate_random(&task, action_dim, episodes, seed)?;
     let name = format!("{}@{}", rel.release.name, rel.release.version);
-    for (policy, rep) in [(name.as_str(), &alone), ("random", &random)] {
+    let actions = if protocol.sampled { "sampled" } else { "mean" };
+    let task_name = protocol.task.as_ref().map_or("source task".to_string(), |p| p.display().to_string());
+    for (policy, acts, rep) in [(name.as_str(), actions, &alone), ("random", "uniform", &random)] {
         println!(
             "{}",
             serde_json::json!({
                 "policy": policy,
+                "actions": acts,
+                "task": task_name,
                 "episodes": rep.episodes,
                 "mean_return": rep.mean_return,
                 "success_rate": rep.success_rate,

@@ -142,6 +142,22 @@ pub struct AgentConfig {
     /// the paper): see [`crate::normalization`]. Omitted from serialisations when off.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub normalize_observations: bool,
+    /// KL strength by a target divergence (nats per step): α becomes exp(log α), with log α
+    /// learned by a dual step that raises α while the batch's mean KL[π‖π0] is above this
+    /// target and lowers it below (as SPiRL holds its policy near its skill prior); `alpha` is
+    /// then log α's starting point. `None` (the default) keeps α as `alpha` and
+    /// `alpha_schedule` say. See [`crate::alpha_dual`]. Omitted from serialisations when off.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub target_kl: Option<f32>,
+    /// Adam step size of the dual update of log α (`target_kl`; SPiRL's 3e-4 when omitted).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub alpha_lr: Option<f64>,
+    /// A fine-tuned default (`default_mode = "finetune"`) is held frozen for the first this many
+    /// env steps, so the policy learns to follow the pretrained behaviour before the default
+    /// starts to follow the policy. 0 (the default) trains it from the first update. Omitted
+    /// from serialisations when 0.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub default_freeze_env_steps: u64,
 }
 
 impl Default for AgentConfig {
@@ -173,6 +189,9 @@ impl Default for AgentConfig {
             value_samples: 4,
             critic_layer_norm: false,
             normalize_observations: false,
+            target_kl: None,
+            alpha_lr: None,
+            default_freeze_env_steps: 0,
         }
     }
 }
@@ -228,6 +247,35 @@ impl AgentConfig {
             ));
         }
         non_negative("alpha", self.alpha)?;
+        if let Some(t) = self.target_kl {
+            if !(t > 0.0 && t.is_finite()) {
+                return Err(format!("target_kl: must be a positive number of nats per step, got {t}"));
+            }
+            if !self.regularization.uses_default() {
+                return Err(format!(
+                    "target_kl: needs a default policy to measure KL[π‖π0] against; regularization {:?} has none",
+                    self.regularization
+                ));
+            }
+            if self.alpha <= 0.0 {
+                return Err("alpha: must be above 0 with target_kl (it is log α's starting point)".into());
+            }
+            if self.alpha_schedule != AlphaSchedule::Constant {
+                return Err("alpha_schedule: target_kl sets α itself; leave alpha_schedule out".into());
+            }
+        }
+        if let Some(lr) = self.alpha_lr {
+            positive("alpha_lr", lr)?;
+            if self.target_kl.is_none() {
+                return Err("alpha_lr: only applies with target_kl".into());
+            }
+        }
+        if self.default_freeze_env_steps > 0 && self.default_mode != DefaultMode::Finetune {
+            return Err(format!(
+                "default_freeze_env_steps: only applies to default_mode = \"finetune\", not {:?}",
+                self.default_mode
+            ));
+        }
         non_negative("entropy_bonus", self.entropy_bonus)?;
         if let AlphaSchedule::Linear { final_alpha, steps } = self.alpha_schedule {
             non_negative("alpha_schedule.final_alpha", final_alpha)?;
@@ -273,6 +321,12 @@ impl RunConfig {
             if v == 0 {
                 return Err(format!("{name}: must be at least 1"));
             }
+        }
+        if self.eval_episodes == Some(0) {
+            return Err("eval_episodes: must be at least 1".into());
+        }
+        if self.eval_every_env_steps == 0 && (self.eval_episodes.is_some() || self.eval_seed.is_some()) {
+            return Err("eval_episodes / eval_seed: only apply with eval_every_env_steps > 0".into());
         }
         let sequence = agent.unroll + 1;
         if self.replay_capacity < agent.batch_size * sequence {
@@ -326,6 +380,35 @@ pub struct RunConfig {
     /// Omitted from serialisations when 0, so older run configs keep their fingerprint.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub snapshot_every_env_steps: u64,
+    /// Evaluate the policy (mean actions, `eval_episodes` fixed episodes) before training, then
+    /// at the first round end at or past every multiple of this many env steps, and at the end;
+    /// one row per evaluation in `eval.csv`. 0 (the default) never evaluates. Evaluation reads
+    /// the networks and draws from no training RNG, so it does not change the run. Omitted from
+    /// serialisations when 0.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub eval_every_env_steps: u64,
+    /// Episodes per periodic evaluation (10 when omitted).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub eval_episodes: Option<usize>,
+    /// Base seed of the evaluation episodes: the same list for every run and every arm of a
+    /// comparison, whatever the run's own seed ([`DEFAULT_EVAL_SEED`] when omitted).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub eval_seed: Option<u64>,
+}
+
+/// Base seed of periodic evaluations when `run.eval_seed` is omitted.
+pub const DEFAULT_EVAL_SEED: u64 = 0xE7A1_5EED;
+
+impl RunConfig {
+    /// Episodes per periodic evaluation.
+    pub fn eval_episodes(&self) -> usize {
+        self.eval_episodes.unwrap_or(10)
+    }
+
+    /// Base seed of the evaluation episodes.
+    pub fn eval_seed(&self) -> u64 {
+        self.eval_seed.unwrap_or(DEFAULT_EVAL_SEED)
+    }
 }
 
 fn is_zero(v: &u64) -> bool {
@@ -344,6 +427,9 @@ impl Default for RunConfig {
             seed: 0,
             warmup_env_steps: 0,
             snapshot_every_env_steps: 0,
+            eval_every_env_steps: 0,
+            eval_episodes: None,
+            eval_seed: None,
         }
     }
 }

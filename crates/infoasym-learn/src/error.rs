@@ -42,6 +42,14 @@ pub enum LearnError {
         /// Details.
         message: String,
     },
+    /// A periodic evaluation failed (the environment refused an action, a physics error).
+    #[error("periodic evaluation at env step {env_steps}: {message}")]
+    Evaluation {
+        /// Env steps of the run.
+        env_steps: u64,
+        /// What went wrong.
+        message: String,
+    },
     /// Loaded default-policy weights do not fit the network they are loaded into.
     #[error("default-policy weights do not fit: {0}")]
     Weights(String),

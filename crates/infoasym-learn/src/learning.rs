@@ -15,6 +15,7 @@
 //! B·K including padding); sequences never cross episodes (acme's may, with a dummy step).
 
 use crate::acting::Actor;
+use crate::alpha_dual::{AlphaDual, DEFAULT_ALPHA_LR};
 use crate::batch::Batch;
 use crate::config::{AgentConfig, DefaultMode, Regularization};
 use crate::distributions::entropy;
@@ -58,6 +59,8 @@ pub struct StepStats {
     pub policy_entropy: f32,
     /// Mean Q^ret target.
     pub q_target: f32,
+    /// The α this step used (the schedule's, or the dual variable's with `target_kl`).
+    pub alpha: f32,
 }
 
 impl StepStats {
@@ -70,6 +73,7 @@ impl StepStats {
         self.default_entropy += s.default_entropy;
         self.policy_entropy += s.policy_entropy;
         self.q_target += s.q_target;
+        self.alpha += s.alpha;
     }
 }
 
@@ -111,6 +115,11 @@ pub struct Learner {
     default_norm: DefaultNormalization,
     /// Running statistics of every observation seen (`normalize_observations`), else `None`.
     pub obs_stats: Option<RunningMeanStd>,
+    /// The dual variable log α (`target_kl`), else `None`.
+    pub alpha_dual: Option<AlphaDual>,
+    /// Hold a fine-tuned default frozen (`default_freeze_env_steps`: the trainer sets this
+    /// while the run is younger than that); a trained default is then only measured.
+    pub hold_default: bool,
     /// Learner steps taken.
     pub step: u64,
     /// The learner's RNG (batch sampling and noise).
@@ -394,6 +403,10 @@ impl Learner {
             plain,
             step: 0,
             rng: ChaCha8Rng::seed_from_u64(setup.seed ^ 0x5EED),
+            alpha_dual: config
+                .target_kl
+                .map(|t| AlphaDual::new(config.alpha, t, config.alpha_lr.unwrap_or(DEFAULT_ALPHA_LR))),
+            hold_default: false,
             config,
         })
     }
@@ -460,7 +473,10 @@ impl Learner {
     /// was measured: +2 % on the small update with two threads, nothing measurable in the
     /// training loop; not worth the scheduling code.)
     pub fn update(&mut self, batch: &Batch) -> Result<StepStats, LearnError> {
-        let alpha = self.config.alpha_at(self.step);
+        let alpha = match &self.alpha_dual {
+            Some(dual) => dual.alpha(),
+            None => self.config.alpha_at(self.step),
+        };
         let shapes = Shapes::of(batch);
         let value_noise: Vec<Vec<f32>> =
             (0..self.config.value_samples).map(|_| self.noise(shapes.n * shapes.a)).collect();
@@ -484,7 +500,8 @@ impl Learner {
         };
         let (critic, opt_critic) = (&self.critic, &mut self.opt_critic);
         let (policy, opt_policy, critic_target) = (&self.policy, &mut self.opt_policy, &self.critic_target);
-        let (default, train_default, opt_default) = (self.default.as_ref(), self.train_default, &mut self.opt_default);
+        let train_default = self.train_default && !self.hold_default;
+        let (default, opt_default) = (self.default.as_ref(), &mut self.opt_default);
         // On rayon's persistent threads (one after the other with one thread): a thread spawned
         // per update made the two passes slower than running them in turn (fresh stacks and
         // allocator arenas every time; 2.0 against 1.5 ms on the small update).
@@ -520,10 +537,15 @@ impl Learner {
         // 5. Target networks.
         self.step += 1;
         self.copy_targets();
+        // The dual step on log α, from this batch's KL (the α above was this step's).
+        if let Some(dual) = self.alpha_dual.as_mut() {
+            dual.update(distilled.mean_kl);
+        }
         Ok(StepStats {
+            alpha,
             critic_loss,
             policy_loss,
-            default_loss: if self.train_default { distilled.loss } else { 0.0 },
+            default_loss: if train_default { distilled.loss } else { 0.0 },
             mean_kl: distilled.mean_kl,
             default_entropy: distilled.default_entropy,
             policy_entropy: priors.policy_entropy,
@@ -582,11 +604,15 @@ impl Learner {
     pub fn optimizer_bytes(&self) -> Result<Vec<(String, Vec<u8>)>, LearnError> {
         let enc =
             |o: &ModuleOptimizer| o.into_bytes().map(|b| b.to_vec()).map_err(|e| LearnError::Weights(format!("{e:?}")));
-        Ok(vec![
+        let mut out = vec![
             ("opt_policy".into(), enc(&self.opt_policy)?),
             ("opt_critic".into(), enc(&self.opt_critic)?),
             ("opt_default".into(), enc(&self.opt_default)?),
-        ])
+        ];
+        if let Some(dual) = &self.alpha_dual {
+            out.push(("alpha_dual".into(), serde_json::to_vec(dual).map_err(|e| LearnError::Weights(e.to_string()))?));
+        }
+        Ok(out)
     }
 
     /// Restores networks and optimisers saved by [`Learner::network_bytes`] and
@@ -615,6 +641,11 @@ impl Learner {
         self.opt_policy = dec(adam(), "opt_policy")?;
         self.opt_critic = dec(adam(), "opt_critic")?;
         self.opt_default = dec(adam(), "opt_default")?;
+        if self.alpha_dual.is_some() {
+            let bytes = get("alpha_dual")?;
+            self.alpha_dual =
+                Some(serde_json::from_slice(bytes).map_err(|e| LearnError::Weights(format!("alpha_dual: {e}")))?);
+        }
         Ok(())
     }
 

@@ -4,16 +4,19 @@
 //! Layout follows acme's agent split: [`config`] (plain data), [`networks`], [`acting`] (behaviour
 //! log-probs), [`adder`] (K-step sequences), [`replay`], [`learning`] (the update), and
 //! [`trainer`] (actors + learner loop, metrics, checkpoints). The Retrace target is in
-//! `losses/retrace.rs`, the KL terms in `losses/kl.rs`.
+//! `losses/retrace.rs`, the KL terms in `losses/kl.rs`, the KL strength held to a target
+//! divergence in [`alpha_dual`], periodic evaluation in [`evaluation`].
 
 pub mod acting;
 pub mod activation;
 pub mod adder;
+pub mod alpha_dual;
 pub mod batch;
 pub mod checkpoint;
 pub mod config;
 pub mod distributions;
 pub mod error;
+pub mod evaluation;
 pub mod inference;
 pub mod learning;
 pub mod losses;

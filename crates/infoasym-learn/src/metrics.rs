@@ -53,11 +53,19 @@ pub struct MetricsRow {
     /// Learner updates per second in this round (wall clock; not reproducible).
     #[serde(with = "nullable_f32")]
     pub updates_per_second: f32,
+    /// Mean α of this round's updates (the dual variable's with `target_kl`); rows written
+    /// before the column existed read as NaN.
+    #[serde(default = "nan", with = "nullable_f32")]
+    pub alpha: f32,
+}
+
+fn nan() -> f32 {
+    f32::NAN
 }
 
 /// JSON has no NaN: metrics that do not apply (e.g. the KL of a run without a default policy)
 /// are written as `null` and read back as NaN.
-mod nullable_f32 {
+pub(crate) mod nullable_f32 {
     use serde::{Deserialize, Deserializer, Serializer};
 
     pub fn serialize<S: Serializer>(v: &f32, s: S) -> Result<S::Ok, S::Error> {
@@ -69,12 +77,12 @@ mod nullable_f32 {
     }
 }
 
-const CSV_HEADER: &str = "round,env_steps,learner_steps,transitions_processed,episodes,episode_return,success_rate,mean_kl,default_entropy,policy_entropy,critic_loss,policy_loss,default_loss,q_target,env_steps_per_second,updates_per_second";
+const CSV_HEADER: &str = "round,env_steps,learner_steps,transitions_processed,episodes,episode_return,success_rate,mean_kl,default_entropy,policy_entropy,critic_loss,policy_loss,default_loss,q_target,env_steps_per_second,updates_per_second,alpha";
 
 impl MetricsRow {
     fn csv(&self) -> String {
         format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             self.round,
             self.env_steps,
             self.learner_steps,
@@ -90,7 +98,8 @@ impl MetricsRow {
             self.default_loss,
             self.q_target,
             self.env_steps_per_second,
-            self.updates_per_second
+            self.updates_per_second,
+            self.alpha
         )
     }
 }

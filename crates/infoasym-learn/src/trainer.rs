@@ -28,6 +28,7 @@ use crate::adder::SequenceAdder;
 use crate::batch::Batch;
 use crate::checkpoint;
 use crate::config::{AgentConfig, RunConfig};
+use crate::evaluation::{EvalLog, EvalRow, Evaluate, next_eval_at};
 use crate::learning::{Learner, LearnerSetup, StepStats};
 use crate::metrics::{MetricsLog, MetricsRow};
 use crate::normalization::RunningMeanStd;
@@ -94,6 +95,8 @@ pub struct TrainRequest<'a, E: Env> {
     pub stop_after_rounds: Option<u64>,
     /// Called after every round (progress bars).
     pub on_round: Option<&'a mut dyn FnMut(&MetricsRow)>,
+    /// Plays the periodic evaluations (`run.eval_every_env_steps`); required when they are on.
+    pub evaluator: Option<Box<dyn Evaluate>>,
 }
 
 /// A ChaCha8 generator's exact position, for checkpoints.
@@ -133,6 +136,9 @@ struct LoopState {
     /// Running observation statistics (`normalize_observations`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     obs_stats: Option<RunningMeanStd>,
+    /// Rows of `eval.csv` the checkpoint covers.
+    #[serde(default)]
+    eval_rows: usize,
 }
 
 fn config_fingerprint(agent: &AgentConfig, run: &RunConfig) -> String {
@@ -158,6 +164,10 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
     let mut replay = Replay::new(run.replay_capacity);
     let mut actor_rng = ChaCha8Rng::seed_from_u64(run.seed ^ 0xAC70);
     let (mut rounds, mut env_steps, mut episodes, mut metric_rows, mut pending) = (0u64, 0u64, 0u64, 0usize, 0usize);
+    let mut eval_rows = 0usize;
+    if run.eval_every_env_steps > 0 && req.evaluator.is_none() {
+        return Err(LearnError::Config("run.eval_every_env_steps is set but no evaluator was given".into()));
+    }
     let ckpt_path = req.out.join("checkpoint.bin");
     let fingerprint = config_fingerprint(&agent, &run);
     if req.resume {
@@ -183,8 +193,21 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
         replay = Replay::read_from(&mut blob.as_slice()).map_err(|e| corrupt(format!("replay: {e}")))?;
         (rounds, env_steps, episodes, metric_rows, pending) =
             (state.rounds, state.env_steps, state.episodes, state.metric_rows, state.pending_steps);
+        eval_rows = state.eval_rows;
     }
     let log = MetricsLog::open(&req.out, metric_rows)?;
+    let eval_log = match req.evaluator.as_deref_mut() {
+        Some(evaluator) if run.eval_every_env_steps > 0 => {
+            let eval_log = EvalLog::open(&req.out, eval_rows)?;
+            if eval_rows == 0 {
+                // The untrained policy: every evaluation curve starts at env step 0.
+                eval_log.append(&evaluate_now(evaluator, &learner, env_steps)?)?;
+                eval_rows += 1;
+            }
+            Some(eval_log)
+        }
+        _ => None,
+    };
     let n = req.envs.len();
     let threads = n.min(std::thread::available_parallelism().map_or(1, |c| c.get()));
     let mut envs = if run.snapshot_every_env_steps > 0 {
@@ -217,6 +240,7 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
             // Alternating: one snapshot for the round; updates as soon as transitions make them due.
             let actor = learner.actor()?;
             while actors.running() {
+                learner.hold_default = *counters.env_steps < agent.default_freeze_env_steps;
                 let mut produced = Produced::default();
                 actors.step(&actor, &mut actor_rng, *counters.env_steps, &ctx, &mut produced)?;
                 produced.flush(&mut replay, &mut learner, &mut counters);
@@ -237,6 +261,7 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
                 let due = due_updates(counters.pending, replay.transitions(), &run);
                 let actor = learner.actor()?;
                 let first_step = *counters.env_steps;
+                learner.hold_default = first_step < agent.default_freeze_env_steps;
                 let mut produced = Produced::default();
                 let (learned, acted) = rayon::join(
                     || tally.run(&mut learner, &replay, due, &shape),
@@ -280,6 +305,7 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
             q_target: stats_sum.q_target / u,
             env_steps_per_second: (round_steps as f64 / act_secs.unwrap_or(secs - update_time).max(1e-9)) as f32,
             updates_per_second: if update_time > 0.0 { (updates as f64 / update_time) as f32 } else { 0.0 },
+            alpha: stats_sum.alpha / u,
         };
         log.append(&row)?;
         metric_rows += 1;
@@ -288,6 +314,15 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
         }
         last_row = Some(row);
         let done = env_steps >= run.total_env_steps;
+        let every = run.eval_every_env_steps;
+        if let (Some(eval_log), Some(evaluator)) = (&eval_log, req.evaluator.as_deref_mut()) {
+            // Due when this round crossed a multiple of `every` (or the run ends); on resume the
+            // schedule follows from the checkpoint's env steps alone.
+            if done || env_steps >= next_eval_at(env_steps - round_steps, every) {
+                eval_log.append(&evaluate_now(evaluator, &learner, env_steps)?)?;
+                eval_rows += 1;
+            }
+        }
         let stopping = req.stop_after_rounds.is_some_and(|r| rounds >= r);
         if (done || rounds.is_multiple_of(run.checkpoint_every.max(1))) && !stopping {
             let state = LoopState {
@@ -301,6 +336,7 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
                 learner_rng: RngState::of(&learner.rng),
                 actor_rng: RngState::of(&actor_rng),
                 obs_stats: learner.obs_stats.clone(),
+                eval_rows,
             };
             save_checkpoint(&ckpt_path, &learner, &replay, &state)?;
         }
@@ -310,6 +346,16 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
         &learner,
         RunTotals { agent, run, provenance: req.provenance.clone(), env_steps, episodes, last_metrics: last_row },
     )
+}
+
+/// One periodic evaluation of the learner's current policy (and KL to its current default).
+fn evaluate_now(evaluator: &mut dyn Evaluate, learner: &Learner, env_steps: u64) -> Result<EvalRow, LearnError> {
+    let policy = learner.actor()?;
+    let default = learner.default_actor()?;
+    let outcome = evaluator
+        .evaluate(&policy, default.as_ref())
+        .map_err(|message| LearnError::Evaluation { env_steps, message })?;
+    Ok(EvalRow { env_steps, learner_steps: learner.step, outcome })
 }
 
 /// What a finished run reports besides the learner's own state.

@@ -1,5 +1,6 @@
 //! Learner behaviour on small, seeded budgets: distillation (eq. 4), learning, NaN handling,
-//! exact resume, frozen defaults and layout checks.
+//! exact resume, frozen defaults and layout checks, the KL held to a target, periodic
+//! evaluation and a fine-tuned default held frozen for a while.
 
 #![allow(clippy::unwrap_used)]
 
@@ -47,6 +48,9 @@ fn small_run(total: u64) -> RunConfig {
         seed: 3,
         warmup_env_steps: 0,
         snapshot_every_env_steps: 0,
+        eval_every_env_steps: 0,
+        eval_episodes: None,
+        eval_seed: None,
     }
 }
 
@@ -66,6 +70,7 @@ fn request<'a>(
         provenance: serde_json::json!({"test": true}),
         stop_after_rounds: None,
         on_round: None,
+        evaluator: None,
     }
 }
 
@@ -425,4 +430,209 @@ fn acting_concurrently_with_learning_learns_ignores_the_load_and_resumes_exactly
     assert_ne!(deterministic(&MetricsLog::read(alternating.path()).unwrap()), quiet_run.0);
 
     killed_and_resumed_equals_uninterrupted(&agent, &RunConfig { total_env_steps: 600, ..run });
+}
+
+/// A default pretrained with the method on the fake env (400 env steps), as a loaded release.
+fn pretrained_default() -> LoadedDefault {
+    let pre = tempfile::tempdir().unwrap();
+    let info = train(request(small_agent(), small_run(400), pre.path(), vec![PointGoal::default()])).unwrap();
+    LoadedDefault {
+        arch: info.default_arch.clone().unwrap(),
+        weights: std::fs::read(pre.path().join("default.safetensors")).unwrap(),
+        normalization: None,
+        source: "test@0.1.0".into(),
+    }
+}
+
+fn late_mean(rows: &[MetricsRow], f: fn(&MetricsRow) -> f32) -> f32 {
+    let tail = &rows[rows.len() - 30..];
+    tail.iter().map(f).sum::<f32>() / tail.len() as f32
+}
+
+#[test]
+fn a_target_kl_moves_alpha_until_the_measured_kl_sits_near_it_and_resumes_exactly() {
+    let loaded = pretrained_default();
+    let frozen = AgentConfig { default_mode: DefaultMode::Frozen, alpha: 1e-3, ..small_agent() };
+    let train_with = |agent: &AgentConfig| {
+        let dir = tempfile::tempdir().unwrap();
+        let mut req = request(agent.clone(), small_run(4000), dir.path(), vec![PointGoal::default()]);
+        req.loaded_default = Some(loaded.clone());
+        train(req).unwrap();
+        (MetricsLog::read(dir.path()).unwrap(), dir)
+    };
+    // A weak constant α lets the policy stray from the frozen default as it learns the task ...
+    let (constant, _) = train_with(&frozen);
+    let target = 0.3f32;
+    let free_kl = late_mean(&constant, |r| r.mean_kl);
+    assert!(free_kl > 3.0 * target, "the weak-α run should stray well past the target: KL {free_kl}");
+    // ... the dual step raises α until the KL is held near the target.
+    let held = AgentConfig { target_kl: Some(target), alpha_lr: Some(1e-2), ..frozen.clone() };
+    let (rows, _) = train_with(&held);
+    let held_kl = late_mean(&rows, |r| r.mean_kl);
+    let alpha = late_mean(&rows, |r| r.alpha);
+    eprintln!("late KL: constant α {free_kl:.3}, target {target} -> {held_kl:.3} at α {alpha:.4}");
+    assert!(alpha > 10.0 * frozen.alpha, "α should have risen from {}: {alpha}", frozen.alpha);
+    assert!(
+        (held_kl - target).abs() < 0.5 * target,
+        "KL {held_kl} should sit near the target {target} (constant α: {free_kl})"
+    );
+    // A target the policy never reaches lowers α instead.
+    let loose = AgentConfig { target_kl: Some(50.0), alpha_lr: Some(1e-2), ..frozen.clone() };
+    let (rows, _) = train_with(&loose);
+    assert!(late_mean(&rows, |r| r.alpha) < frozen.alpha / 10.0, "α should fall below its start");
+    // Without the option the α column is the constant.
+    assert!(constant.iter().filter(|r| r.learner_steps > 0).all(|r| (r.alpha - frozen.alpha).abs() < 1e-9));
+    // The dual variable is checkpointed with the learner: killed and resumed equals uninterrupted.
+    let short = RunConfig { total_env_steps: 600, ..small_run(600) };
+    let whole = tempfile::tempdir().unwrap();
+    let mut req = request(held.clone(), short.clone(), whole.path(), vec![PointGoal::default()]);
+    req.loaded_default = Some(loaded.clone());
+    train(req).unwrap();
+    let split = tempfile::tempdir().unwrap();
+    let mut first = request(held.clone(), short.clone(), split.path(), vec![PointGoal::default()]);
+    first.loaded_default = Some(loaded.clone());
+    first.stop_after_rounds = Some(13);
+    assert!(train(first).is_err());
+    let mut second = request(held, short, split.path(), vec![PointGoal::default()]);
+    second.loaded_default = Some(loaded);
+    second.resume = true;
+    train(second).unwrap();
+    assert_eq!(
+        deterministic(&MetricsLog::read(split.path()).unwrap()),
+        deterministic(&MetricsLog::read(whole.path()).unwrap())
+    );
+}
+
+/// Mean-action evaluation on the fake env's episodes `seed + i` (what the CLI's evaluator does
+/// on physics tasks), counting its calls.
+struct FakeEvaluator {
+    episodes: usize,
+    calls: std::sync::Arc<std::sync::atomic::AtomicUsize>,
+}
+
+impl infoasym_learn::evaluation::Evaluate for FakeEvaluator {
+    fn evaluate(
+        &mut self,
+        policy: &infoasym_learn::acting::Actor,
+        default: Option<&infoasym_learn::acting::Actor>,
+    ) -> Result<infoasym_learn::evaluation::EvalOutcome, String> {
+        use infoasym_spec::Env;
+        self.calls.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+        let (mut ret, mut successes, mut kl_sum, mut steps) = (0.0f32, 0usize, 0.0f32, 0usize);
+        for ep in 0..self.episodes {
+            let mut env = PointGoal::default();
+            let mut obs = env.reset(7000 + ep as u64);
+            let mut success = false;
+            loop {
+                let acted = policy.act(&[&obs], &mut rng, true).map_err(|e| e.to_string())?.remove(0);
+                if let Some(d) = default {
+                    let (m0, s0) = d.distribution(&[&obs]).map_err(|e| e.to_string())?;
+                    kl_sum += infoasym_learn::distributions::kl_slice(&acted.mean, &acted.std, &m0[0], &s0[0]);
+                }
+                let r = env.step(&acted.action).map_err(|e| e.to_string())?;
+                ret += r.reward;
+                success |= r.success;
+                steps += 1;
+                obs = r.obs;
+                if r.end.is_end() {
+                    break;
+                }
+            }
+            successes += usize::from(success);
+        }
+        let n = self.episodes as f32;
+        Ok(infoasym_learn::evaluation::EvalOutcome {
+            episodes: self.episodes,
+            mean_return: ret / n,
+            success_rate: successes as f32 / n,
+            mean_distance: 0.0,
+            mean_box_displacement: f32::NAN,
+            mean_kl: if default.is_some() { kl_sum / steps as f32 } else { f32::NAN },
+        })
+    }
+}
+
+#[test]
+fn periodic_evaluation_is_scheduled_changes_nothing_shows_learning_and_resumes_exactly() {
+    use infoasym_learn::evaluation::EvalLog;
+    let counter = || std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(0));
+    let with_eval = |run: &RunConfig, out: &std::path::Path| {
+        let calls = counter();
+        let mut req = request(small_agent(), run.clone(), out, vec![PointGoal::default()]);
+        req.evaluator = Some(Box::new(FakeEvaluator { episodes: 4, calls: calls.clone() }));
+        (req, calls)
+    };
+    let run = RunConfig { eval_every_env_steps: 1000, ..small_run(6000) };
+    let dir = tempfile::tempdir().unwrap();
+    let (req, calls) = with_eval(&run, dir.path());
+    train(req).unwrap();
+    let evals = EvalLog::read(dir.path()).unwrap();
+    // Before training, once past each multiple of 1000, and at the end (6000 is a multiple).
+    assert_eq!(evals.len(), 7, "{evals:?}");
+    assert_eq!(calls.load(std::sync::atomic::Ordering::SeqCst), 7);
+    assert_eq!(evals[0].env_steps, 0);
+    for (k, row) in evals.iter().enumerate().skip(1) {
+        assert!(row.env_steps >= 1000 * k as u64 && row.env_steps < 1000 * k as u64 + 20, "{row:?}");
+        assert!(row.outcome.mean_kl.is_finite());
+    }
+    assert!(
+        evals[6].outcome.mean_return > evals[0].outcome.mean_return + 4.0,
+        "the evaluation shows the learning: {:?} -> {:?}",
+        evals[0].outcome,
+        evals[6].outcome
+    );
+    // Evaluating reads the networks only: the same weights as a run without it.
+    let plain = tempfile::tempdir().unwrap();
+    train(request(small_agent(), small_run(6000), plain.path(), vec![PointGoal::default()])).unwrap();
+    assert_eq!(
+        std::fs::read(plain.path().join("policy.safetensors")).unwrap(),
+        std::fs::read(dir.path().join("policy.safetensors")).unwrap()
+    );
+    // Killed after round 13 (checkpoint at 10) and resumed: the same table, evaluated again only
+    // where the checkpoint did not cover it.
+    let short = RunConfig { eval_every_env_steps: 100, ..small_run(600) };
+    let whole = tempfile::tempdir().unwrap();
+    train(with_eval(&short, whole.path()).0).unwrap();
+    let split = tempfile::tempdir().unwrap();
+    let (mut first, _) = with_eval(&short, split.path());
+    first.stop_after_rounds = Some(13);
+    assert!(train(first).is_err());
+    let (mut second, _) = with_eval(&short, split.path());
+    second.resume = true;
+    train(second).unwrap();
+    assert_eq!(
+        std::fs::read_to_string(whole.path().join("eval.csv")).unwrap(),
+        std::fs::read_to_string(split.path().join("eval.csv")).unwrap()
+    );
+    // Asking for evaluations without an evaluator is an error, not a silent skip.
+    let none = tempfile::tempdir().unwrap();
+    let err = train(request(small_agent(), short, none.path(), vec![PointGoal::default()])).unwrap_err();
+    assert!(err.to_string().contains("evaluator"), "{err}");
+}
+
+#[test]
+fn a_fine_tuned_default_held_frozen_is_not_trained_until_its_freeze_ends() {
+    let loaded = pretrained_default();
+    let finetune = AgentConfig { default_mode: DefaultMode::Finetune, ..small_agent() };
+    let run_with = |freeze: u64| {
+        let dir = tempfile::tempdir().unwrap();
+        let agent = AgentConfig { default_freeze_env_steps: freeze, ..finetune.clone() };
+        let mut req = request(agent, small_run(800), dir.path(), vec![PointGoal::default()]);
+        req.loaded_default = Some(loaded.clone());
+        train(req).unwrap();
+        let rows = MetricsLog::read(dir.path()).unwrap();
+        (std::fs::read(dir.path().join("default.safetensors")).unwrap(), rows)
+    };
+    let (held, rows) = run_with(800);
+    assert_eq!(held, loaded.weights, "held for the whole run: the default is the loaded one");
+    assert!(rows.iter().all(|r| r.default_loss == 0.0));
+    let (released, rows) = run_with(400);
+    assert_ne!(released, loaded.weights, "released half way: trained after that");
+    assert!(rows.iter().filter(|r| r.env_steps <= 380).all(|r| r.default_loss == 0.0));
+    assert!(rows.iter().any(|r| r.env_steps > 420 && r.default_loss > 0.0));
+    // Without the option, fine-tuning trains from the first update.
+    let (from_start, rows) = run_with(0);
+    assert_ne!(from_start, released);
+    assert!(rows.iter().any(|r| r.env_steps <= 380 && r.default_loss > 0.0));
 }

@@ -114,6 +114,11 @@ struct RemoteState {
 pub fn train_remote(mut req: RemoteTrainRequest<'_>) -> Result<(RunInfo, StreamCounts), RemoteError> {
     crate::keys::check_name("run", &req.run_name).map_err(RemoteError::Config)?;
     let (agent, run) = (req.agent.clone(), req.run.clone());
+    if run.eval_every_env_steps > 0 {
+        return Err(RemoteError::Config(
+            "run.eval_every_env_steps: periodic evaluation runs in the local loop only; evaluate a remote run's policy with `infoasym eval`".into(),
+        ));
+    }
     std::fs::create_dir_all(&req.out).map_err(|e| RemoteError::Io(req.out.display().to_string(), e))?;
     let obs_dim = req.obs_spec.dim();
     let mut learner = Learner::new(
@@ -278,6 +283,7 @@ pub fn train_remote(mut req: RemoteTrainRequest<'_>) -> Result<(RunInfo, StreamC
                 let seqs = replay.sample(agent.batch_size, &mut learner.rng);
                 Batch::build(&seqs, obs_dim, req.action_dim, agent.discount, &pi, &d)?
             };
+            learner.hold_default = st.env_steps < agent.default_freeze_env_steps;
             let s = learner.update(&batch)?;
             window.update_time += t0.elapsed().as_secs_f64();
             window.add(&s);
@@ -400,6 +406,7 @@ impl Window {
             } else {
                 0.0
             },
+            alpha: self.sum.alpha / u,
         }
     }
 }
