@@ -145,3 +145,37 @@ fn a_box_default_is_refused_on_a_task_without_a_box() {
     let err = refused_as_default("tasks/experiments/quadruped_3_targets_small.toml", "quadruped-mb-box@^1");
     assert!(err.contains("quadruped-mb-box@1.0.0") && err.contains("box"), "{err}");
 }
+
+#[test]
+fn zoo_behaviour_lets_the_walking_default_act_sampled_and_blind_on_a_transfer_target() {
+    // What the KL pulls a regularised policy towards: the default's full distribution, on the
+    // go-to-one-of-3 task it never saw (blind to which target is commanded).
+    let (code, out, err) = common::infoasym(&[
+        "zoo",
+        "behaviour",
+        "quadruped-gtt-proprio@^2",
+        "--sampled",
+        "--task",
+        "tasks/quadruped/go_to_3_targets_small.toml",
+        "--episodes",
+        "4",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let lines: Vec<serde_json::Value> = out.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert_eq!(lines.len(), 2, "{out}");
+    assert_eq!(lines[0]["actions"], "sampled");
+    assert_eq!(lines[0]["task"], "tasks/quadruped/go_to_3_targets_small.toml");
+    assert_eq!(lines[1]["policy"], "random");
+    let (walked, random) = (lines[0]["mean_distance"].as_f64().unwrap(), lines[1]["mean_distance"].as_f64().unwrap());
+    // Measured (20 episodes): sampled 8.2 m, mean actions 9.7 m, random 4.1 m.
+    assert!(walked > random + 2.0, "sampled default {walked} m vs random {random} m");
+    // A task the default cannot read is refused, not evaluated.
+    let (code, _, err) = common::infoasym(&[
+        "zoo",
+        "behaviour",
+        "quadruped-gtt-proprio@^2",
+        "--task",
+        "tasks/jumping_ball/go_to_target_small.toml",
+    ]);
+    assert_eq!(code, 2, "{err}");
+}
