@@ -163,7 +163,7 @@ impl ComparisonSpec {
     }
 
     /// Writes `<out>/<variant>.toml` (the base experiment with the variant's regulariser and
-    /// default) for every variant and returns the runs not yet finished, resuming those with a
+    /// default) for every variant and returns the runs not yet finished (seed by seed), resuming those with a
     /// checkpoint. `steps` overrides every run's budget; `registry` resolves the defaults.
     pub fn plan(&self, out: &Path, steps: Option<u64>, registry: &str) -> anyhow::Result<Vec<TrainJob>> {
         let exp = self.base_experiment()?;
@@ -197,7 +197,40 @@ impl ComparisonSpec {
                 }
             }
         }
+        // Seed by seed across the variants (seed 0 of every arm, then seed 1, …): a comparison
+        // cut short by the end of a session then has the same seeds in every arm.
+        let position = |j: &TrainJob| self.seeds.iter().position(|&s| Some(s) == j.seed).unwrap_or(usize::MAX);
+        jobs.sort_by_key(position);
         Ok(jobs)
+    }
+
+    /// Takes finished runs back from a comparison's kept results (`compare --results DIR`, e.g.
+    /// committed under `results/` by an earlier session) wherever `out` lacks them: their
+    /// `run.json`, `eval.csv` and `metrics.csv` are copied into the run folder, so the run is not
+    /// trained again and the report reads it as before. Unfinished runs kept nothing to resume
+    /// from (checkpoints are never kept) and are left to train. Returns how many were restored.
+    pub fn restore_kept(&self, out: &Path, kept: &Path) -> anyhow::Result<usize> {
+        let mut restored = 0;
+        for v in &self.variants {
+            for &seed in &self.seeds {
+                let dir = self.run_dir(out, v, seed);
+                let from = kept.join(dir.file_name().unwrap_or_default());
+                let here = infoasym_learn::trainer::read_run_info(&dir).map(|i| i.finished).unwrap_or(false);
+                let there = infoasym_learn::trainer::read_run_info(&from).map(|i| i.finished).unwrap_or(false);
+                if here || !there || dir.join("checkpoint.bin").exists() {
+                    continue;
+                }
+                std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+                for file in ["run.json", "eval.csv", "metrics.csv"] {
+                    if from.join(file).exists() {
+                        std::fs::copy(from.join(file), dir.join(file))
+                            .with_context(|| format!("restoring {}", from.join(file).display()))?;
+                    }
+                }
+                restored += 1;
+            }
+        }
+        Ok(restored)
     }
 
     /// The run folder of `variant` and `seed`.
@@ -244,7 +277,7 @@ pub fn summarise(spec: &ComparisonSpec, out: &Path) -> anyhow::Result<Vec<Varian
             .seeds
             .iter()
             .map(|&s| spec.run_dir(out, v, s))
-            .filter(|d| d.join("metrics.jsonl").exists())
+            .filter(|d| d.join("metrics.jsonl").exists() || d.join("metrics.csv").exists())
             .map(|d| MetricsLog::read(&d))
             .collect::<Result<Vec<_>, _>>()?;
         let finals: Vec<f32> = curves.iter().map(|c| tail_mean(c, |r| r.episode_return)).collect();
@@ -355,7 +388,7 @@ pub fn seed_table(spec: &ComparisonSpec, out: &Path) -> anyhow::Result<Vec<(Stri
         let mut seeds = Vec::new();
         for &s in &spec.seeds {
             let dir = spec.run_dir(out, v, s);
-            if dir.join("metrics.jsonl").exists() {
+            if dir.join("metrics.jsonl").exists() || dir.join("metrics.csv").exists() {
                 let budget = infoasym_learn::trainer::read_run_info(&dir)
                     .map(|i| i.run.total_env_steps)
                     .unwrap_or(vexp.run.total_env_steps);

@@ -210,6 +210,15 @@ fn compare_applies_variant_overrides_evaluates_reports_statistics_and_keeps_its_
     }
     assert!(!results.join("held-seed0/checkpoint.bin").exists(), "never checkpoints");
     assert!(figures.join("cmp-eval.png").exists() && figures.join("cmp-training.svg").exists());
+    // A fresh checkout has the kept results but no run folders: the finished runs are restored
+    // from them, not trained again, and the report is the same.
+    let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    std::fs::remove_dir_all(&out).unwrap();
+    let args = ["compare", spec.to_str().unwrap(), "--steps", "1200", "--out", out.to_str().unwrap()];
+    let (code, stdout, err) = infoasym(&[&args[..], &["--results", results.to_str().unwrap()]].concat());
+    assert_eq!(code, 0, "{stdout}{err}");
+    assert!(stdout.contains("restored 4 finished run(s)") && !stdout.contains("== "), "{stdout}");
+    assert_eq!(std::fs::read_to_string(out.join("summary.md")).unwrap(), summary);
 
     // A misspelt override is refused before anything trains, naming the variant and the field.
     std::fs::write(

@@ -27,6 +27,14 @@ pub fn run(args: CompareArgs) -> anyhow::Result<ExitCode> {
     let out = args.out.clone().unwrap_or_else(|| {
         PathBuf::from("runs").join(args.spec.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default())
     });
+    // Finished runs an earlier session kept (a fresh checkout has no run folders) are not
+    // trained again.
+    if let Some(kept) = args.results.as_ref().filter(|d| d.exists()) {
+        let n = cmp.restore_kept(&out, kept)?;
+        if n > 0 {
+            println!("restored {n} finished run(s) from {}", kept.display());
+        }
+    }
     // Pass 1: every unfinished run, trained in this process or in `--jobs` child processes.
     let pending = cmp.plan(&out, args.steps, &args.registry)?;
     if args.report_only {

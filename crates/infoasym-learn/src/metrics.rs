@@ -80,6 +80,35 @@ pub(crate) mod nullable_f32 {
 const CSV_HEADER: &str = "round,env_steps,learner_steps,transitions_processed,episodes,episode_return,success_rate,mean_kl,default_entropy,policy_entropy,critic_loss,policy_loss,default_loss,q_target,env_steps_per_second,updates_per_second,alpha";
 
 impl MetricsRow {
+    /// Parses a line of `metrics.csv` (16 columns, or 17 with `alpha`).
+    fn from_csv(line: &str) -> Result<Self, String> {
+        let f: Vec<&str> = line.split(',').map(str::trim).collect();
+        if f.len() != 16 && f.len() != 17 {
+            return Err(format!("expected 16 or 17 fields, got {}", f.len()));
+        }
+        let u = |i: usize| f[i].parse::<u64>().map_err(|e| format!("field {}: {e}", i + 1));
+        let x = |i: usize| f[i].parse::<f32>().map_err(|e| format!("field {}: {e}", i + 1));
+        Ok(MetricsRow {
+            round: u(0)?,
+            env_steps: u(1)?,
+            learner_steps: u(2)?,
+            transitions_processed: u(3)?,
+            episodes: u(4)?,
+            episode_return: x(5)?,
+            success_rate: x(6)?,
+            mean_kl: x(7)?,
+            default_entropy: x(8)?,
+            policy_entropy: x(9)?,
+            critic_loss: x(10)?,
+            policy_loss: x(11)?,
+            default_loss: x(12)?,
+            q_target: x(13)?,
+            env_steps_per_second: x(14)?,
+            updates_per_second: x(15)?,
+            alpha: if f.len() == 17 { x(16)? } else { f32::NAN },
+        })
+    }
+
     fn csv(&self) -> String {
         format!(
             "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
@@ -145,9 +174,13 @@ impl MetricsLog {
         Ok(())
     }
 
-    /// Reads all rows back from `metrics.jsonl`.
+    /// Reads all rows back from `metrics.jsonl`, or from `metrics.csv` where only the table was
+    /// kept (a comparison's committed `results/`).
     pub fn read(dir: &Path) -> Result<Vec<MetricsRow>, LearnError> {
         let path = dir.join("metrics.jsonl");
+        if !path.exists() && dir.join("metrics.csv").exists() {
+            return Self::read_csv(&dir.join("metrics.csv"));
+        }
         let text = std::fs::read_to_string(&path).map_err(|e| LearnError::io(&path, e))?;
         text.lines()
             .map(|l| {
@@ -158,5 +191,53 @@ impl MetricsLog {
                 })
             })
             .collect()
+    }
+
+    fn read_csv(path: &Path) -> Result<Vec<MetricsRow>, LearnError> {
+        let text = std::fs::read_to_string(path).map_err(|e| LearnError::io(path, e))?;
+        let corrupt = |m: String| LearnError::Corrupt { what: "metrics", path: path.to_path_buf(), message: m };
+        let mut lines = text.lines();
+        match lines.next() {
+            Some(h) if h.starts_with("round,env_steps,") => {}
+            other => return Err(corrupt(format!("header is {other:?}"))),
+        }
+        lines
+            .enumerate()
+            .filter(|(_, l)| !l.trim().is_empty())
+            .map(|(i, l)| MetricsRow::from_csv(l).map_err(|e| corrupt(format!("line {}: {e}", i + 2))))
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_run_whose_table_alone_was_kept_reads_back_the_same_rows() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let log = MetricsLog::open(dir.path(), 0).expect("open");
+        let rows: Vec<MetricsRow> = (1..4)
+            .map(|i| MetricsRow {
+                round: i,
+                env_steps: 400 * i,
+                learner_steps: 300 * i,
+                episode_return: 1.5 * i as f32,
+                success_rate: 0.5,
+                mean_kl: f32::NAN,
+                alpha: 0.01,
+                ..MetricsRow::default()
+            })
+            .collect();
+        for r in &rows {
+            log.append(r).expect("append");
+        }
+        std::fs::remove_file(dir.path().join("metrics.jsonl")).expect("remove");
+        let back = MetricsLog::read(dir.path()).expect("read csv");
+        assert_eq!(back.len(), 3);
+        assert_eq!((back[2].env_steps, back[2].episode_return, back[2].alpha), (1200, 4.5, 0.01));
+        assert!(back[1].mean_kl.is_nan());
+        std::fs::write(dir.path().join("metrics.csv"), "round,env_steps\n1,2\n").expect("write");
+        assert!(MetricsLog::read(dir.path()).is_err());
     }
 }
