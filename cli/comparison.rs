@@ -112,9 +112,8 @@ fn with_overrides(exp: &ExperimentSpec, v: &Variant) -> anyhow::Result<Experimen
             section.insert(k.clone(), val.clone());
         }
     }
-    let e: ExperimentSpec = table
-        .try_into()
-        .map_err(|e: toml::de::Error| anyhow::anyhow!("variant {}: agent/run overrides: {}", v.name, e.message()))?;
+    let e: ExperimentSpec =
+        table.try_into().map_err(|e: toml::de::Error| anyhow::anyhow!("agent/run overrides: {}", e.message()))?;
     Ok(e)
 }
 
@@ -129,6 +128,9 @@ impl ComparisonSpec {
             bail!("{}: `seeds` and `variant` must not be empty", path.display());
         }
         for (i, v) in spec.variants.iter().enumerate() {
+            // The name becomes the run folders `<name>-seed<S>` under `--out`.
+            infoasym_spec::names::check_name("variant name", &v.name)
+                .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
             if spec.variants[..i].iter().any(|w| w.name == v.name) {
                 bail!("{}: variant name {:?} is used twice", path.display(), v.name);
             }
@@ -162,23 +164,47 @@ impl ComparisonSpec {
         Ok(exp)
     }
 
+    /// The base experiment with variant `v`'s overrides, regulariser and default, validated.
+    fn variant_experiment(&self, exp: &ExperimentSpec, v: &Variant) -> anyhow::Result<ExperimentSpec> {
+        let mut e = with_overrides(exp, v)?;
+        if let Some(r) = v.regularization {
+            e.agent.regularization = r;
+        }
+        if let Some(mode) = v.default_mode {
+            e.agent.default_mode = mode;
+        }
+        e.default = v.default.clone();
+        e.validate().map_err(|err| anyhow::anyhow!("{err}"))?;
+        Ok(e)
+    }
+
     /// Writes `<out>/<variant>.toml` (the base experiment with the variant's regulariser and
-    /// default) for every variant and returns the runs not yet finished (seed by seed), resuming those with a
-    /// checkpoint. `steps` overrides every run's budget; `registry` resolves the defaults.
+    /// default) for every variant and returns the runs not yet finished (seed by seed), resuming
+    /// those with a checkpoint. `steps` overrides every run's budget; `registry` resolves the
+    /// defaults. Every variant is checked before anything is written: one error lists every
+    /// variant whose overrides or settings are refused. [`ComparisonSpec::check`] then checks
+    /// what only loading can (defaults against the task).
     pub fn plan(&self, out: &Path, steps: Option<u64>, registry: &str) -> anyhow::Result<Vec<TrainJob>> {
         let exp = self.base_experiment()?;
+        let mut problems = Vec::new();
+        let mut experiments = Vec::new();
+        for v in &self.variants {
+            match self.variant_experiment(&exp, v) {
+                Ok(e) => experiments.push(e),
+                Err(err) => problems.push(format!("variant {}: {err:#}", v.name)),
+            }
+        }
+        if !problems.is_empty() {
+            bail!(
+                "{}: {} problem(s), nothing trained:\n  {}",
+                self.base.display(),
+                problems.len(),
+                problems.join("\n  ")
+            );
+        }
         std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
         let mut jobs = Vec::new();
-        for v in &self.variants {
-            let mut e = with_overrides(&exp, v)?;
-            if let Some(r) = v.regularization {
-                e.agent.regularization = r;
-            }
-            if let Some(mode) = v.default_mode {
-                e.agent.default_mode = mode;
-            }
-            e.default = v.default.clone();
-            e.validate().map_err(|err| anyhow::anyhow!("{}: variant {}: {err}", self.base.display(), v.name))?;
+        for (v, e) in self.variants.iter().zip(experiments) {
             let spec_path = out.join(format!("{}.toml", v.name));
             std::fs::write(&spec_path, toml::to_string(&e)?)
                 .with_context(|| format!("writing {}", spec_path.display()))?;
@@ -202,6 +228,34 @@ impl ComparisonSpec {
         let position = |j: &TrainJob| self.seeds.iter().position(|&s| Some(s) == j.seed).unwrap_or(usize::MAX);
         jobs.sort_by_key(position);
         Ok(jobs)
+    }
+
+    /// Prepares one run of every variant among `jobs` as training would — experiment and task
+    /// loaded, flags applied, the default resolved in the registry and checked against the task
+    /// (walker, spec version, observation groups, architecture) — without training or writing
+    /// anything; one error lists every variant that would fail, so a typo in the last variant does
+    /// not cost the earlier variants' compute.
+    pub fn check(&self, jobs: &[TrainJob]) -> anyhow::Result<()> {
+        let mut problems = Vec::new();
+        let mut seen = std::collections::BTreeSet::new();
+        for job in jobs {
+            if !seen.insert(job.experiment.clone()) {
+                continue;
+            }
+            if let Err(err) = job.prepare() {
+                let name = job.experiment.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+                problems.push(format!("variant {name}: {err:#}"));
+            }
+        }
+        if !problems.is_empty() {
+            bail!(
+                "{}: {} problem(s), nothing trained:\n  {}",
+                self.base.display(),
+                problems.len(),
+                problems.join("\n  ")
+            );
+        }
+        Ok(())
     }
 
     /// Takes finished runs back from a comparison's kept results (`compare --results DIR`, e.g.

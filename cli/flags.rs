@@ -49,8 +49,9 @@ pub struct ActorArgs {
     /// Stop after this many episodes (default: when the learner finishes).
     #[arg(long)]
     pub max_episodes: Option<u64>,
-    /// Seconds to wait for the learner to publish the run.
-    #[arg(long, default_value_t = 120)]
+    /// Seconds to wait for the learner to publish the run before exiting with an error (the
+    /// actor says what it waits for after 3 s); `--wait` is the older name.
+    #[arg(long = "wait-timeout", alias = "wait", default_value_t = 120)]
     pub wait: u64,
 }
 

@@ -235,3 +235,66 @@ fn compare_applies_variant_overrides_evaluates_reports_statistics_and_keeps_its_
     assert!(err.contains("typo") && err.contains("target_kll"), "{err}");
     assert!(!bad_out.join("typo-seed0").exists());
 }
+
+#[test]
+fn a_comparison_is_checked_whole_before_anything_trains() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let dir = tempfile::tempdir().unwrap();
+    let spec = dir.path().join("cmp.toml");
+    // Two good variants first, then a default that does not exist and one for another walker.
+    std::fs::write(
+        &spec,
+        format!(
+            "experiment = \"{root}/tasks/experiments/ball_shaped_small.toml\"\nseeds = [0]\nthreshold = 1.0\n\
+             [[variant]]\nname = \"baseline\"\nregularization = \"entropy_bonus\"\n\
+             [[variant]]\nname = \"learned\"\n\
+             [[variant]]\nname = \"nobody\"\ndefault = \"nobody@^1\"\ndefault_mode = \"frozen\"\n\
+             [[variant]]\nname = \"wrong-walker\"\ndefault = \"quadruped-gtt-proprio@^2\"\ndefault_mode = \"frozen\"\n"
+        ),
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let (code, stdout, err) =
+        infoasym(&["compare", spec.to_str().unwrap(), "--steps", "400", "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 2, "{stdout}{err}");
+    assert!(err.contains("2 problem(s), nothing trained"), "{err}");
+    assert!(err.contains("variant nobody:") && err.contains("nobody"), "{err}");
+    assert!(err.contains("variant wrong-walker:") && err.contains("quadruped"), "{err}");
+    for run in ["baseline-seed0", "learned-seed0", "nobody-seed0", "wrong-walker-seed0"] {
+        assert!(!out.join(run).exists(), "{run} was created before the comparison was refused");
+    }
+    // Overrides are checked for every variant too, all reported at once.
+    std::fs::write(
+        &spec,
+        format!(
+            "experiment = \"{root}/tasks/experiments/ball_shaped_small.toml\"\nseeds = [0]\nthreshold = 1.0\n\
+             [[variant]]\nname = \"a\"\nagent = {{ batch_size = 0 }}\n\
+             [[variant]]\nname = \"b\"\nrun = {{ eval_episodes = 3 }}\n"
+        ),
+    )
+    .unwrap();
+    let (code, _, err) = infoasym(&["compare", spec.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("variant a: agent.batch_size") && err.contains("variant b: run.eval_episodes"), "{err}");
+}
+
+#[test]
+fn a_variant_name_that_would_leave_the_output_folder_is_refused() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let dir = tempfile::tempdir().unwrap();
+    let spec = dir.path().join("cmp.toml");
+    std::fs::write(
+        &spec,
+        format!(
+            "experiment = \"{root}/tasks/experiments/ball_shaped_small.toml\"\nseeds = [0]\nthreshold = 1.0\n\
+             [[variant]]\nname = \"../../escape\"\n"
+        ),
+    )
+    .unwrap();
+    let out = dir.path().join("a").join("b").join("out");
+    let (code, _, err) =
+        infoasym(&["compare", spec.to_str().unwrap(), "--steps", "400", "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("variant name `../../escape`"), "{err}");
+    assert!(!dir.path().join("a").join("escape-seed0").exists() && !out.exists());
+}

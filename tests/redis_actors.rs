@@ -202,3 +202,24 @@ fn a_learner_without_actors_gives_up_after_its_idle_timeout_and_resumes_when_the
     let _ = actor.kill();
     let _ = actor.wait();
 }
+
+#[test]
+fn an_actor_for_a_run_nobody_publishes_says_what_it_waits_for_and_gives_up_at_its_timeout() {
+    let server = redis_server();
+    let tmp = tempfile::tempdir().unwrap();
+    let log = tmp.path().join("actor.log");
+    let started = Instant::now();
+    let args = ["actor", "--redis", &server.url, "--run", "nosuchrun", "--id", "a1", "--wait-timeout", "5"];
+    let status = spawn(&args, &log).wait().unwrap();
+    let waited = started.elapsed();
+    let err = std::fs::read_to_string(log.with_extension("err")).unwrap();
+    assert_eq!(status.code(), Some(2), "{err}");
+    assert!(waited >= Duration::from_secs(5) && waited < Duration::from_secs(30), "{waited:?}");
+    assert!(err.contains("waiting for a learner to publish run `nosuchrun`") && err.contains(&server.url), "{err}");
+    assert!(err.contains("no learner has published run `nosuchrun`"), "{err}");
+    // A run name that could leave its folder is refused at once.
+    let status = spawn(&["actor", "--redis", &server.url, "--run", "../x", "--id", "a1"], &log).wait().unwrap();
+    let err = std::fs::read_to_string(log.with_extension("err")).unwrap();
+    assert_eq!(status.code(), Some(2), "{err}");
+    assert!(err.contains("run `../x`"), "{err}");
+}

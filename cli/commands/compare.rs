@@ -37,6 +37,9 @@ pub fn run(args: CompareArgs) -> anyhow::Result<ExitCode> {
     }
     // Pass 1: every unfinished run, trained in this process or in `--jobs` child processes.
     let pending = cmp.plan(&out, args.steps, &args.registry)?;
+    if !args.report_only {
+        cmp.check(&pending)?;
+    }
     if args.report_only {
         println!("{} run(s) unfinished; reporting what there is", pending.len());
     } else if args.jobs <= 1 {

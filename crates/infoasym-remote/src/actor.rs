@@ -174,8 +174,12 @@ pub fn run_actor(opts: &ActorOptions) -> Result<ActorReport, RemoteError> {
     Ok(report)
 }
 
+/// After this long without a run description the actor says on stderr what it waits for.
+const ANNOUNCE_WAIT: Duration = Duration::from_secs(3);
+
 fn wait_for_description(link: &mut Link, opts: &ActorOptions) -> Result<RunDescription, RemoteError> {
     let started = Instant::now();
+    let mut announced = false;
     loop {
         let text: Option<String> = link.retry(|c, k| c.get(&k.config))?;
         if let Some(text) = text {
@@ -191,9 +195,17 @@ fn wait_for_description(link: &mut Link, opts: &ActorOptions) -> Result<RunDescr
         }
         if started.elapsed() > opts.wait_for_run {
             return Err(RemoteError::Config(format!(
-                "no learner has published run `{}` at {} within {:?}",
-                opts.run, opts.redis_url, opts.wait_for_run
+                "no learner has published run `{}` at {} within {:?}: start the learner with `infoasym train … --redis {} --run {}`, or check the run name (--wait-timeout sets how long to wait)",
+                opts.run, opts.redis_url, opts.wait_for_run, opts.redis_url, opts.run
             )));
+        }
+        if !announced && started.elapsed() > ANNOUNCE_WAIT {
+            // Silence here looks like a hang: say what the actor waits for, and for how long.
+            eprintln!(
+                "actor {}: waiting for a learner to publish run `{}` at {} (giving up after {:?}; --wait-timeout)",
+                opts.id, opts.run, opts.redis_url, opts.wait_for_run
+            );
+            announced = true;
         }
         std::thread::sleep(Duration::from_millis(100));
     }

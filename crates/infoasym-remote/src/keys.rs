@@ -38,14 +38,9 @@ impl RunKeys {
     }
 }
 
-/// Checks a run or actor name: it becomes part of Redis keys and sequence ids.
+/// Checks a run or actor name: it becomes part of Redis keys, sequence ids and (for runs) the
+/// learner's run folder — the workspace's one rule for such names
+/// ([`infoasym_spec::names::check_name`]).
 pub fn check_name(what: &str, name: &str) -> Result<(), String> {
-    if !name.is_empty()
-        && name.len() <= 100
-        && name.chars().all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.'))
-    {
-        Ok(())
-    } else {
-        Err(format!("{what} `{}`: use 1-100 characters from A-Z a-z 0-9 - _ .", name.escape_default()))
-    }
+    infoasym_spec::names::check_name(what, name)
 }

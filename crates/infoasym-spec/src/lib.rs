@@ -11,6 +11,7 @@ pub mod atomic;
 pub mod env;
 pub mod error;
 pub mod info_set;
+pub mod names;
 pub mod normalization;
 pub mod obs;
 pub mod timestep;

@@ -26,10 +26,11 @@ pub struct Reference {
     pub selector: Selector,
 }
 
-/// Names: 1–64 chars of `[a-z0-9._-]`, starting with a letter or digit; no `/`, `..` or control
-/// characters (they end up in paths and URLs).
+/// Names: the workspace's rule for names in paths ([`infoasym_spec::names::check_name`]), and
+/// for a registry's URLs also lowercase and at most 64 characters.
 pub fn validate_name(name: &str) -> Result<(), ZooError> {
     let bad = |why: &str| ZooError::Invalid { what: "name", value: name.escape_default().to_string(), why: why.into() };
+    infoasym_spec::names::check_name("name", name).map_err(|e| bad(&e))?;
     if name.is_empty() || name.len() > 64 {
         return Err(bad("must be 1 to 64 characters"));
     }
