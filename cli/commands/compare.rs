@@ -229,6 +229,7 @@ fn fmt_steps(s: Option<u64>) -> String {
 /// The decision rule, the per-arm interquartile means, each arm against the baseline and the
 /// per-seed table.
 fn statistics_section(md: &mut String, cmp: &ComparisonSpec, table: &[(String, Vec<SeedStats>)]) -> anyhow::Result<()> {
+    let all_runs = table;
     writeln!(md, "# Comparison\n")?;
     if let Some(rule) = &cmp.decision {
         writeln!(md, "**Decision rule (stated before the runs):** {}\n", rule.trim())?;
@@ -244,7 +245,14 @@ fn statistics_section(md: &mut String, cmp: &ComparisonSpec, table: &[(String, V
         cmp.seeds.len() * cmp.variants.len(),
         budget
     )?;
-    write!(md, "| arm | seeds |")?;
+    // Arm statistics over finished runs only: an unfinished run's AUC covers part of the budget.
+    let done: Vec<(String, Vec<SeedStats>)> =
+        table.iter().map(|(n, s)| (n.clone(), s.iter().filter(|r| r.finished).cloned().collect())).collect();
+    let table = done.as_slice();
+    if finished < started {
+        writeln!(md, "Arm statistics below are over finished runs only; the per-seed table has every started run.\n")?;
+    }
+    write!(md, "| arm | finished seeds |")?;
     for (name, _) in ARM_METRICS {
         write!(md, " {name} (IQM) |")?;
     }
@@ -259,7 +267,9 @@ fn statistics_section(md: &mut String, cmp: &ComparisonSpec, table: &[(String, V
         let reached = seeds.iter().filter(|s| s.steps_to_half.is_some()).count();
         let mut firsts: Vec<u64> = seeds.iter().filter_map(|s| s.first_success).collect();
         firsts.sort_unstable();
-        let median = (firsts.len() * 2 > seeds.len()).then(|| firsts[seeds.len() / 2]);
+        // Lower median, runs that never succeeded counted as the largest values.
+        let mid = seeds.len().saturating_sub(1) / 2;
+        let median = (mid < firsts.len()).then(|| firsts[mid]);
         writeln!(
             md,
             " {reached} of {} by {} | {} |",
@@ -296,7 +306,7 @@ fn statistics_section(md: &mut String, cmp: &ComparisonSpec, table: &[(String, V
         md,
         "\n## Per seed\n\n| arm | seed | env steps | AUC | eval success ≥ 0.5 at | first training success | training successes (≤ 20k) | distance at 10k (m) | final KL | final eval return | final eval success |\n|---|---|---|---|---|---|---|---|---|---|---|"
     )?;
-    for (arm, seeds) in table {
+    for (arm, seeds) in all_runs {
         for s in seeds {
             writeln!(
                 md,
