@@ -194,14 +194,7 @@ impl ComparisonSpec {
                 Err(err) => problems.push(format!("variant {}: {err:#}", v.name)),
             }
         }
-        if !problems.is_empty() {
-            bail!(
-                "{}: {} problem(s), nothing trained:\n  {}",
-                self.base.display(),
-                problems.len(),
-                problems.join("\n  ")
-            );
-        }
+        self.refuse_if_any(&problems)?;
         std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
         let mut jobs = Vec::new();
         for (v, e) in self.variants.iter().zip(experiments) {
@@ -247,14 +240,7 @@ impl ComparisonSpec {
                 problems.push(format!("variant {name}: {err:#}"));
             }
         }
-        if !problems.is_empty() {
-            bail!(
-                "{}: {} problem(s), nothing trained:\n  {}",
-                self.base.display(),
-                problems.len(),
-                problems.join("\n  ")
-            );
-        }
+        self.refuse_if_any(&problems)?;
         Ok(())
     }
 
@@ -285,6 +271,14 @@ impl ComparisonSpec {
             }
         }
         Ok(restored)
+    }
+
+    /// One error listing every problem found, or nothing when there is none.
+    fn refuse_if_any(&self, problems: &[String]) -> anyhow::Result<()> {
+        if problems.is_empty() {
+            return Ok(());
+        }
+        bail!("{}: {} problem(s), nothing trained:\n  {}", self.base.display(), problems.len(), problems.join("\n  "))
     }
 
     /// The run folder of `variant` and `seed`.
