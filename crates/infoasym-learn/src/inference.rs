@@ -248,7 +248,7 @@ mod tests {
             // An empty information set reads a constant 1.
             (arch(0, 0, vec![64, 64], 0), [1, 2, 3]),
         ] {
-            let policy = randomised(GaussianPolicy::new(&arch, &device), &mut rng);
+            let policy = randomised(GaussianPolicy::blank(&arch, &device), &mut rng);
             let kernel = PolicyKernel::of(&policy);
             for n in rows {
                 let dim = arch.input_dim();
@@ -275,7 +275,7 @@ mod tests {
     fn nan_inputs_give_nan_outputs() {
         let device = plain_device();
         let arch = arch(5, 3, vec![4], 2);
-        let kernel = PolicyKernel::of(&GaussianPolicy::new(&arch, &device));
+        let kernel = PolicyKernel::of(&GaussianPolicy::blank(&arch, &device));
         let mut x = vec![0.5f32; arch.input_dim()];
         x[0] = f32::NAN;
         let (m, s) = kernel.forward(&x);

@@ -321,93 +321,98 @@ impl Learner {
         config.validate().map_err(LearnError::Config)?;
         let device = Device::flex().autodiff();
         let plain = Device::flex();
-        device.seed(setup.seed);
-        let policy_info = policy_info_set(&config, setup.obs_spec)?;
-        let policy_sel = policy_info.resolve(setup.obs_spec)?;
-        let policy_arch = PolicyArchitecture {
-            layout: policy_sel.layout(),
-            action_dim: setup.action_dim,
-            hidden: config.actor_sizes.clone(),
-            task_encoder: config.task_encoder,
-            sigma_min: config.sigma_min,
-            sigma_max: config.sigma_max,
-        };
-        let policy = with_stable_ids(GaussianPolicy::new(&policy_arch, &device), POLICY_IDS);
-        let critic = with_stable_ids(
-            Critic::new(&policy_arch, &config.critic_sizes, config.critic_layer_norm, &device),
-            CRITIC_IDS,
-        );
-        let needs_loaded = matches!(config.default_mode, DefaultMode::Frozen | DefaultMode::Finetune);
-        let mut default_norm = DefaultNormalization::Run;
-        let (default, default_arch, default_sel, train_default) =
-            if config.regularization == Regularization::KlOldPolicy {
-                (Some(policy.clone()), Some(policy_arch.clone()), policy_sel.clone(), false)
-            } else if !config.regularization.uses_default() {
-                (None, None, InfoSet::empty().resolve(setup.obs_spec)?, false)
-            } else if needs_loaded {
-                let loaded = setup.loaded_default.ok_or_else(|| {
-                    LearnError::Config(format!(
-                        "default_mode {:?} needs a pretrained default (--default <ref>)",
-                        config.default_mode
-                    ))
-                })?;
-                let sel = loaded.arch.layout.check_against(setup.obs_spec)?;
-                if loaded.arch.action_dim != setup.action_dim {
-                    return Err(LearnError::Weights(format!(
-                        "{} acts in {} dimensions; this walker has {}",
-                        loaded.source, loaded.arch.action_dim, setup.action_dim
-                    )));
-                }
-                if let Some(norm) = &loaded.normalization {
-                    norm.validate(loaded.arch.layout.dim())
-                        .map_err(|e| LearnError::Weights(format!("{}: normalization: {e}", loaded.source)))?;
-                }
-                default_norm = DefaultNormalization::Loaded(loaded.normalization.clone());
-                let net = with_stable_ids(load_policy(&loaded.arch, &loaded.weights, &device)?, DEFAULT_IDS);
-                (Some(net), Some(loaded.arch.clone()), sel, config.default_mode == DefaultMode::Finetune)
-            } else {
-                let info = if config.default_mode == DefaultMode::Expert {
-                    policy_info.clone()
-                } else {
-                    config.default_info.clone()
-                };
-                let sel = info.resolve(setup.obs_spec)?;
-                let arch = PolicyArchitecture {
-                    layout: sel.layout(),
-                    action_dim: setup.action_dim,
-                    hidden: config.default_sizes.clone(),
-                    task_encoder: config.task_encoder,
-                    sigma_min: config.sigma_min,
-                    sigma_max: config.sigma_max,
-                };
-                (Some(with_stable_ids(GaussianPolicy::new(&arch, &device), DEFAULT_IDS)), Some(arch), sel, true)
+        // Every fresh network is drawn here, from one seeding of burn's process-wide RNG that no
+        // other thread can draw from meanwhile (`with_stable_ids` finishes each one's lazy
+        // initialisation inside the lock).
+        let seed = setup.seed;
+        crate::networks::seeded_init(&device.clone(), seed, move || {
+            let policy_info = policy_info_set(&config, setup.obs_spec)?;
+            let policy_sel = policy_info.resolve(setup.obs_spec)?;
+            let policy_arch = PolicyArchitecture {
+                layout: policy_sel.layout(),
+                action_dim: setup.action_dim,
+                hidden: config.actor_sizes.clone(),
+                task_encoder: config.task_encoder,
+                sigma_min: config.sigma_min,
+                sigma_max: config.sigma_max,
             };
-        Ok(Learner {
-            policy_target: policy.clone(),
-            critic_target: critic.clone(),
-            default_target: default.clone(),
-            policy,
-            critic,
-            default,
-            opt_policy: adam(),
-            opt_critic: adam(),
-            opt_default: adam(),
-            train_default,
-            default_norm,
-            obs_stats: config.normalize_observations.then(|| RunningMeanStd::new(setup.obs_spec.dim())),
-            policy_arch,
-            default_arch,
-            policy_sel,
-            default_sel,
-            device,
-            plain,
-            step: 0,
-            rng: ChaCha8Rng::seed_from_u64(setup.seed ^ 0x5EED),
-            alpha_dual: config
-                .target_kl
-                .map(|t| AlphaDual::new(config.alpha, t, config.alpha_lr.unwrap_or(DEFAULT_ALPHA_LR))),
-            hold_default: false,
-            config,
+            let policy = with_stable_ids(GaussianPolicy::new(&policy_arch, &device), POLICY_IDS);
+            let critic = with_stable_ids(
+                Critic::new(&policy_arch, &config.critic_sizes, config.critic_layer_norm, &device),
+                CRITIC_IDS,
+            );
+            let needs_loaded = matches!(config.default_mode, DefaultMode::Frozen | DefaultMode::Finetune);
+            let mut default_norm = DefaultNormalization::Run;
+            let (default, default_arch, default_sel, train_default) =
+                if config.regularization == Regularization::KlOldPolicy {
+                    (Some(policy.clone()), Some(policy_arch.clone()), policy_sel.clone(), false)
+                } else if !config.regularization.uses_default() {
+                    (None, None, InfoSet::empty().resolve(setup.obs_spec)?, false)
+                } else if needs_loaded {
+                    let loaded = setup.loaded_default.ok_or_else(|| {
+                        LearnError::Config(format!(
+                            "default_mode {:?} needs a pretrained default (--default <ref>)",
+                            config.default_mode
+                        ))
+                    })?;
+                    let sel = loaded.arch.layout.check_against(setup.obs_spec)?;
+                    if loaded.arch.action_dim != setup.action_dim {
+                        return Err(LearnError::Weights(format!(
+                            "{} acts in {} dimensions; this walker has {}",
+                            loaded.source, loaded.arch.action_dim, setup.action_dim
+                        )));
+                    }
+                    if let Some(norm) = &loaded.normalization {
+                        norm.validate(loaded.arch.layout.dim())
+                            .map_err(|e| LearnError::Weights(format!("{}: normalization: {e}", loaded.source)))?;
+                    }
+                    default_norm = DefaultNormalization::Loaded(loaded.normalization.clone());
+                    let net = with_stable_ids(load_policy(&loaded.arch, &loaded.weights, &device)?, DEFAULT_IDS);
+                    (Some(net), Some(loaded.arch.clone()), sel, config.default_mode == DefaultMode::Finetune)
+                } else {
+                    let info = if config.default_mode == DefaultMode::Expert {
+                        policy_info.clone()
+                    } else {
+                        config.default_info.clone()
+                    };
+                    let sel = info.resolve(setup.obs_spec)?;
+                    let arch = PolicyArchitecture {
+                        layout: sel.layout(),
+                        action_dim: setup.action_dim,
+                        hidden: config.default_sizes.clone(),
+                        task_encoder: config.task_encoder,
+                        sigma_min: config.sigma_min,
+                        sigma_max: config.sigma_max,
+                    };
+                    (Some(with_stable_ids(GaussianPolicy::new(&arch, &device), DEFAULT_IDS)), Some(arch), sel, true)
+                };
+            Ok(Learner {
+                policy_target: policy.clone(),
+                critic_target: critic.clone(),
+                default_target: default.clone(),
+                policy,
+                critic,
+                default,
+                opt_policy: adam(),
+                opt_critic: adam(),
+                opt_default: adam(),
+                train_default,
+                default_norm,
+                obs_stats: config.normalize_observations.then(|| RunningMeanStd::new(setup.obs_spec.dim())),
+                policy_arch,
+                default_arch,
+                policy_sel,
+                default_sel,
+                device,
+                plain,
+                step: 0,
+                rng: ChaCha8Rng::seed_from_u64(setup.seed ^ 0x5EED),
+                alpha_dual: config
+                    .target_kl
+                    .map(|t| AlphaDual::new(config.alpha, t, config.alpha_lr.unwrap_or(DEFAULT_ALPHA_LR))),
+                hold_default: false,
+                config,
+            })
         })
     }
 

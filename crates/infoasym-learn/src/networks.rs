@@ -31,10 +31,45 @@ pub struct Encoder {
     input_dim: usize,
 }
 
+/// How a network's parameters start: drawn from burn's RNG (a fresh network, built inside
+/// [`seeded_init`]) or all zero (a network about to receive saved weights, which must not
+/// draw from, and so disturb, the process-wide RNG another thread may be initialising from).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Start {
+    Random,
+    Zero,
+}
+
+impl Start {
+    fn linear(self, input: usize, output: usize, device: &Device) -> Linear {
+        let config = LinearConfig::new(input, output);
+        match self {
+            Start::Random => config.init(device),
+            Start::Zero => config.with_initializer(Initializer::Zeros).init(device),
+        }
+    }
+}
+
+/// burn's CPU backend keeps one process-wide RNG, which `Device::seed` resets and every fresh
+/// parameter draws from. Two learners built at once on two threads (parallel tests, parallel
+/// runs in one process) would interleave their draws and get different weights from the same
+/// seed; this lock makes "seed, then build" one step.
+static INIT_LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// Seeds burn's RNG with `seed` and runs `build` while no other thread can draw from it: the
+/// one way this crate initialises networks, so a seed gives the same weights whatever else the
+/// process is doing. `build` must finish the initialisation (burn initialises parameters
+/// lazily; [`with_stable_ids`] touches every one).
+pub fn seeded_init<T>(device: &Device, seed: u64, build: impl FnOnce() -> T) -> T {
+    let _guard = INIT_LOCK.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    device.seed(seed);
+    build()
+}
+
 impl Encoder {
-    fn new(arch: &PolicyArchitecture, device: &Device) -> Self {
+    fn new(arch: &PolicyArchitecture, start: Start, device: &Device) -> Self {
         let slice = arch.task_slice();
-        let task = slice.map(|(_, d)| LinearConfig::new(d, arch.task_encoder).init(device));
+        let task = slice.map(|(_, d)| start.linear(d, arch.task_encoder, device));
         Encoder { task, slice, input_dim: arch.input_dim() }
     }
 
@@ -88,12 +123,12 @@ pub struct Mlp {
 }
 
 impl Mlp {
-    fn new(input: usize, sizes: &[usize], layer_norm: bool, device: &Device) -> Self {
+    fn new(input: usize, sizes: &[usize], layer_norm: bool, start: Start, device: &Device) -> Self {
         let mut width = input;
         let layers = sizes
             .iter()
             .map(|&h| {
-                let l = LinearConfig::new(width, h).init(device);
+                let l = start.linear(width, h, device);
                 width = h;
                 l
             })
@@ -123,8 +158,13 @@ impl Mlp {
 
 /// A near-zero-initialised readout, so that initial means are ≈ 0 and σ ≈ (σ_min + σ_max)/2
 /// (acme's `VarianceScaling(1e-4)` head).
-fn small_linear(input: usize, output: usize, device: &Device) -> Linear {
-    LinearConfig::new(input, output).with_initializer(Initializer::Uniform { min: -1e-3, max: 1e-3 }).init(device)
+fn small_linear(input: usize, output: usize, start: Start, device: &Device) -> Linear {
+    match start {
+        Start::Random => LinearConfig::new(input, output)
+            .with_initializer(Initializer::Uniform { min: -1e-3, max: 1e-3 })
+            .init(device),
+        Start::Zero => start.linear(input, output, device),
+    }
 }
 
 /// The Gaussian policy (actor or default policy).
@@ -145,15 +185,26 @@ pub struct GaussianPolicy {
 }
 
 impl GaussianPolicy {
-    /// Builds a freshly initialised policy for `arch`.
+    /// Builds a freshly initialised policy for `arch`, drawing from burn's RNG: call it inside
+    /// [`seeded_init`].
     pub fn new(arch: &PolicyArchitecture, device: &Device) -> Self {
-        let encoder = Encoder::new(arch, device);
-        let mlp = Mlp::new(arch.encoded_dim(), &arch.hidden, false, device);
+        Self::build(arch, Start::Random, device)
+    }
+
+    /// A policy for `arch` with every parameter zero, to load saved weights into; it draws
+    /// nothing from burn's RNG.
+    pub fn blank(arch: &PolicyArchitecture, device: &Device) -> Self {
+        Self::build(arch, Start::Zero, device)
+    }
+
+    fn build(arch: &PolicyArchitecture, start: Start, device: &Device) -> Self {
+        let encoder = Encoder::new(arch, start, device);
+        let mlp = Mlp::new(arch.encoded_dim(), &arch.hidden, false, start, device);
         let last = arch.hidden.last().copied().unwrap_or(arch.encoded_dim());
         GaussianPolicy {
             encoder,
             mlp,
-            head: small_linear(last, 2 * arch.action_dim, device),
+            head: small_linear(last, 2 * arch.action_dim, start, device),
             action_dim: arch.action_dim,
             sigma_min: arch.sigma_min,
             sigma_max: arch.sigma_max,
@@ -218,11 +269,22 @@ pub struct Critic {
 impl Critic {
     /// Builds a critic reading `arch.layout` plus `arch.action_dim` actions; `layer_norm` puts a
     /// LayerNorm after every hidden linear layer (as SimBa / BRO / DroQ critics do).
+    /// Drawn from burn's RNG: call it inside [`seeded_init`].
     pub fn new(arch: &PolicyArchitecture, sizes: &[usize], layer_norm: bool, device: &Device) -> Self {
-        let encoder = Encoder::new(arch, device);
-        let mlp = Mlp::new(arch.encoded_dim() + arch.action_dim, sizes, layer_norm, device);
+        Self::build(arch, sizes, layer_norm, Start::Random, device)
+    }
+
+    /// A critic with every parameter zero, to load saved weights into; it draws nothing from
+    /// burn's RNG.
+    pub fn blank(arch: &PolicyArchitecture, sizes: &[usize], layer_norm: bool, device: &Device) -> Self {
+        Self::build(arch, sizes, layer_norm, Start::Zero, device)
+    }
+
+    fn build(arch: &PolicyArchitecture, sizes: &[usize], layer_norm: bool, start: Start, device: &Device) -> Self {
+        let encoder = Encoder::new(arch, start, device);
+        let mlp = Mlp::new(arch.encoded_dim() + arch.action_dim, sizes, layer_norm, start, device);
         let last = sizes.last().copied().unwrap_or(1);
-        Critic { encoder, mlp, head: small_linear(last, 1, device) }
+        Critic { encoder, mlp, head: small_linear(last, 1, start, device) }
     }
 
     /// `[N, input_dim]`, `[N, A]` → `[N, 1]`. Actions are clipped to [-1, 1] as the env does.

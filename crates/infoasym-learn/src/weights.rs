@@ -48,7 +48,7 @@ fn load_into<M: Module + ModuleSnapshot>(module: &mut M, bytes: &[u8], what: &st
 
 /// A policy for `arch` with weights from `bytes`.
 pub fn load_policy(arch: &PolicyArchitecture, bytes: &[u8], device: &Device) -> Result<GaussianPolicy, LearnError> {
-    let mut policy = GaussianPolicy::new(arch, device);
+    let mut policy = GaussianPolicy::blank(arch, device);
     load_into(&mut policy, bytes, "policy")?;
     Ok(policy)
 }
@@ -61,7 +61,7 @@ pub fn load_critic(
     bytes: &[u8],
     device: &Device,
 ) -> Result<Critic, LearnError> {
-    let mut critic = Critic::new(arch, sizes, layer_norm, device);
+    let mut critic = Critic::blank(arch, sizes, layer_norm, device);
     load_into(&mut critic, bytes, "critic")?;
     Ok(critic)
 }

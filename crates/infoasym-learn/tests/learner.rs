@@ -10,7 +10,7 @@ use burn::tensor::{Device, Tensor, TensorData};
 use infoasym_learn::config::{AgentConfig, DefaultMode, Regularization, RunConfig};
 use infoasym_learn::distributions::kl;
 use infoasym_learn::metrics::{MetricsLog, MetricsRow};
-use infoasym_learn::networks::GaussianPolicy;
+use infoasym_learn::networks::{GaussianPolicy, seeded_init, with_stable_ids};
 use infoasym_learn::testing::PointGoal;
 use infoasym_learn::trainer::{TrainRequest, train};
 use infoasym_learn::{LearnError, LoadedDefault};
@@ -80,13 +80,12 @@ fn distilling_a_hidden_variable_gives_the_average_policy() {
     // E_h KL[π ‖ π0] over Gaussians (eq. 4 within the family) matches moments: mean 0,
     // σ² = 0.1² + 0.5² = 0.26.
     let dev = Device::flex().autodiff();
-    dev.seed(1);
     let spec = PointGoal::default();
     let layout =
         InfoSet::parse("proprio").unwrap().resolve(infoasym_spec::Env::observation_spec(&spec)).unwrap().layout();
     let arch =
         PolicyArchitecture { layout, action_dim: 1, hidden: vec![16], task_encoder: 0, sigma_min: 0.1, sigma_max: 1.0 };
-    let mut net = GaussianPolicy::new(&arch, &dev);
+    let mut net = seeded_init(&dev, 1, || with_stable_ids(GaussianPolicy::new(&arch, &dev), 1));
     let mut opt = AdamConfig::new().init();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
     let n = 256;
@@ -331,6 +330,36 @@ fn two_actors_are_deterministic_too() {
     };
     let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
     assert_eq!(run(a.path()), run(b.path()));
+}
+
+#[test]
+fn learners_built_on_several_threads_at_once_get_the_weights_of_their_seed() {
+    //! Regression: burn's CPU backend has one process-wide RNG. Learners seeded and built on
+    //! parallel threads (the test harness, two runs in one process) once interleaved their draws,
+    //! so the same seed gave different weights whenever another learner was being built.
+    use infoasym_learn::learning::{Learner, LearnerSetup};
+    use infoasym_spec::Env;
+    let spec = PointGoal::default().observation_spec().clone();
+    let build = |seed: u64| {
+        let l =
+            Learner::new(small_agent(), LearnerSetup { obs_spec: &spec, action_dim: 1, loaded_default: None, seed })
+                .unwrap();
+        l.network_bytes().unwrap()
+    };
+    let alone = build(3);
+    let concurrent: Vec<_> = std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..4u64)
+            .map(|t| {
+                scope.spawn(move || (0..6u64).map(|i| (3 + (t + i) % 2, build(3 + (t + i) % 2))).collect::<Vec<_>>())
+            })
+            .collect();
+        handles.into_iter().flat_map(|h| h.join().unwrap()).collect()
+    });
+    let other = build(4);
+    assert_ne!(alone, other, "two seeds, two sets of weights");
+    for (seed, nets) in concurrent {
+        assert_eq!(nets, if seed == 3 { alone.clone() } else { other.clone() }, "seed {seed} built beside others");
+    }
 }
 
 #[test]
