@@ -1,13 +1,16 @@
 //! Cost of one K-step sequence on the remote-actor path: encoding and decoding the wire format
 //! (quadruped sizes: K = 10, 44 observations, 8 actions), and — when `redis-server` is on the
-//! PATH — the transport: an actor's `MULTI; XADD; HINCRBY; EXEC` plus the learner's `XREAD` of
-//! it, over loopback (TCP_NODELAY, as the actors and learner connect) to a server this bench
-//! starts (persistence off).
+//! PATH — the transport: what an actor sends per sequence (its back-pressure `HMGET`, then the
+//! `MULTI; XADD; HINCRBY; HINCRBY; EXEC` transaction — the actor's own functions) plus the
+//! learner's `XREAD` of it, over loopback (TCP_NODELAY, as the actors and learner connect) to a
+//! server this bench starts (persistence off).
 
 #![allow(clippy::unwrap_used)]
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use infoasym::learn::adder::Sequence;
+use infoasym::remote::actor::{add_sequence, backlog};
+use infoasym::remote::keys::RunKeys;
 use infoasym::remote::wire::{EpisodeSummary, RunDescription, SequenceMessage, WIRE_VERSION};
 use infoasym::spec::{InfoLayout, PolicyArchitecture};
 use redis::Commands;
@@ -87,25 +90,15 @@ fn bench(c: &mut Criterion) {
     std::thread::sleep(Duration::from_millis(300));
     let mut con = infoasym::remote::connect(&url).unwrap();
     let encoded = m.encode();
-    group.bench_function("xadd_transaction_and_xread_loopback", |b| {
+    let keys = RunKeys::new("bench");
+    group.bench_function("actor_send_and_learner_xread_loopback", |b| {
         let mut last = "0-0".to_string();
         b.iter(|| {
-            let mut xadd = redis::cmd("XADD");
-            xadd.arg("s").arg("*");
-            for (k, v) in &encoded {
-                xadd.arg(*k).arg(v.as_slice());
-            }
-            redis::pipe()
-                .atomic()
-                .add_command(xadd)
-                .ignore()
-                .hincr("stats", "sent", 1)
-                .ignore()
-                .query::<()>(&mut con)
-                .unwrap();
-            let reply: redis::streams::StreamReadReply = con.xread(&["s"], &[&last]).unwrap();
+            black_box(backlog(&mut con, &keys).unwrap());
+            add_sequence(&mut con, &keys, &encoded, "a0").unwrap();
+            let reply: redis::streams::StreamReadReply = con.xread(&[&keys.sequences], &[&last]).unwrap();
             last = reply.keys[0].ids.last().map(|e| e.id.clone()).unwrap_or(last.clone());
-            let _: () = con.xtrim("s", redis::streams::StreamMaxlen::Approx(1000)).unwrap();
+            let _: () = con.xtrim(&keys.sequences, redis::streams::StreamMaxlen::Approx(1000)).unwrap();
             black_box(reply)
         })
     });

@@ -131,14 +131,23 @@ pub struct TrainArgs {
     pub resume: bool,
     #[command(flatten)]
     pub default: DefaultArgs,
-    /// Registry (zoo folder or http(s) URL) to resolve --default in (default: ./zoo).
-    #[arg(long, default_value = "zoo")]
-    pub registry: String,
-    /// Cache folder for remote registries.
-    #[arg(long)]
-    pub cache: Option<PathBuf>,
+    #[command(flatten)]
+    pub zoo: RegistryArgs,
     #[command(flatten)]
     pub remote: RemoteArgs,
+}
+
+/// Where releases come from: `--registry` (a zoo folder or an http(s) URL, default `./zoo`) and
+/// `--cache` (where a remote registry's downloads are kept and re-verified). Every command that
+/// reads the zoo takes these two, declared once here.
+#[derive(Debug, Args, Clone)]
+pub struct RegistryArgs {
+    /// Registry: a zoo folder or an http(s) URL.
+    #[arg(long, default_value = "zoo")]
+    pub registry: String,
+    /// Cache folder for a remote registry.
+    #[arg(long)]
+    pub cache: Option<PathBuf>,
 }
 
 /// Remote actors: learn from `infoasym actor` processes through Redis instead of local actors.
@@ -215,23 +224,15 @@ pub struct EvalArgs {
 pub enum ZooCommand {
     /// Releases in a registry.
     List {
-        /// Zoo folder or http(s) URL.
-        #[arg(long, default_value = "zoo")]
-        registry: String,
-        /// Cache folder for remote registries.
-        #[arg(long)]
-        cache: Option<PathBuf>,
+        #[command(flatten)]
+        zoo: RegistryArgs,
     },
     /// A release's manifest.
     Show {
         /// Reference.
         reference: String,
-        /// Zoo folder or URL.
-        #[arg(long, default_value = "zoo")]
-        registry: String,
-        /// Cache folder.
-        #[arg(long)]
-        cache: Option<PathBuf>,
+        #[command(flatten)]
+        zoo: RegistryArgs,
     },
     /// Re-hash and strictly re-parse releases; with --eval, re-run their evaluation protocol.
     Verify {
@@ -243,12 +244,8 @@ pub enum ZooCommand {
         /// Re-run the declared evaluation and compare with the recorded metrics.
         #[arg(long)]
         eval: bool,
-        /// Zoo folder or URL.
-        #[arg(long, default_value = "zoo")]
-        registry: String,
-        /// Cache folder.
-        #[arg(long)]
-        cache: Option<PathBuf>,
+        #[command(flatten)]
+        zoo: RegistryArgs,
     },
     /// Publish a run's default policy.
     Publish(PublishArgs),
@@ -270,12 +267,8 @@ pub enum ZooCommand {
         /// The selected observation (the manifest's input layout) as a JSON array.
         #[arg(long)]
         obs: String,
-        /// Zoo folder or URL.
-        #[arg(long, default_value = "zoo")]
-        registry: String,
-        /// Cache folder.
-        #[arg(long)]
-        cache: Option<PathBuf>,
+        #[command(flatten)]
+        zoo: RegistryArgs,
     },
     /// What a release's default does acting alone (mean or sampled actions) on its source task
     /// or a given one, beside a uniformly random policy: return, success, distance walked, box
@@ -297,12 +290,8 @@ pub enum ZooCommand {
         /// the default acts blind to the new task's goal, and its success is chance).
         #[arg(long)]
         task: Option<PathBuf>,
-        /// Zoo folder or URL.
-        #[arg(long, default_value = "zoo")]
-        registry: String,
-        /// Cache folder.
-        #[arg(long)]
-        cache: Option<PathBuf>,
+        #[command(flatten)]
+        zoo: RegistryArgs,
     },
     /// Point an alias (e.g. `paper`) at a version; the history is kept.
     Alias {

@@ -356,7 +356,9 @@ where
         let labels: Vec<String> =
             panels.first().map(|p| p.arms.iter().map(|a| a.label.clone()).collect()).unwrap_or_default();
         let style = ("sans-serif", 15).into_text_style(&legend);
-        legend.draw_text("thin: seeds; bold: IQM", &style, (10, 40)).map_err(err)?;
+        if panels.iter().any(|p| p.arms.iter().any(|a| !a.seeds.is_empty())) {
+            legend.draw_text("thin: seeds; bold: IQM", &style, (10, 40)).map_err(err)?;
+        }
         for (i, label) in labels.iter().enumerate() {
             let y = 75 + 26 * i as i32;
             legend

@@ -77,7 +77,7 @@ fn a_run_records_the_commit_its_code_was_built_from() {
         ..TrainJob::new(format!("{ROOT}/tasks/experiments/ball_shaped_small.toml"))
     };
     job.prepare().unwrap().train(None).unwrap();
-    let info = infoasym::learn::trainer::read_run_info(out.path()).unwrap();
+    let info = infoasym::learn::run_folder::read_run_info(out.path()).unwrap();
     let build = infoasym::provenance::BUILD_COMMIT;
     assert_eq!(info.provenance["git_commit"], build);
     let head = std::process::Command::new("git").args(["rev-parse", "HEAD"]).current_dir(ROOT).output().unwrap();

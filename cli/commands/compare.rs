@@ -82,16 +82,7 @@ fn train_in_processes(runs: Vec<TrainJob>, jobs: usize) -> anyhow::Result<()> {
             let log_path = PathBuf::from(log_name);
             let log = std::fs::File::create(&log_path).with_context(|| format!("creating {}", log_path.display()))?;
             let mut cmd = std::process::Command::new(&exe);
-            cmd.arg("train").arg(&run.experiment).arg("--out").arg(&dir).arg("--registry").arg(&run.registry);
-            if let Some(seed) = run.seed {
-                cmd.arg("--seed").arg(seed.to_string());
-            }
-            if let Some(steps) = run.steps {
-                cmd.arg("--steps").arg(steps.to_string());
-            }
-            if run.resume {
-                cmd.arg("--resume");
-            }
+            cmd.args(run.to_args()?);
             println!("== {} (log {})", dir.display(), log_path.display());
             let child = cmd
                 .stdout(log.try_clone()?)

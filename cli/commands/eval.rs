@@ -7,7 +7,7 @@ use anyhow::Context;
 use infoasym::evaluation::{StepRecord, evaluate, run_task_spec};
 use infoasym_envs::PhysicsEnv;
 use infoasym_learn::metrics::MetricsLog;
-use infoasym_learn::trainer::load_run;
+use infoasym_learn::run_folder::load_run;
 use infoasym_spec::Env;
 use std::io::Write;
 use std::path::Path;
@@ -15,7 +15,7 @@ use std::process::ExitCode;
 
 /// Runs `eval`.
 pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
-    let info = infoasym_learn::trainer::read_run_info(&args.run_dir)?;
+    let info = infoasym_learn::run_folder::read_run_info(&args.run_dir)?;
     let spec = run_task_spec(&info)?;
     let env = PhysicsEnv::new(&spec)?;
     let (_, policy, default) = load_run(&args.run_dir, env.observation_spec())?;
@@ -103,5 +103,31 @@ pub fn plot_curves(dir: &Path) -> anyhow::Result<()> {
         "transitions processed",
         "return",
         &[Series { label: "episode return".into(), points: pts(&|r| r.episode_return), band: None }],
+    )?;
+    plot_evaluations(dir)
+}
+
+/// `evaluation.png` beside `eval.csv` when the run evaluated periodically: success, return and
+/// KL[π‖π0] of the mean-action episodes over env steps.
+fn plot_evaluations(dir: &Path) -> anyhow::Result<()> {
+    if !dir.join("eval.csv").exists() {
+        return Ok(());
+    }
+    let rows = infoasym_learn::evaluation::EvalLog::read(dir)?;
+    let line = |f: &dyn Fn(&infoasym_learn::evaluation::EvalOutcome) -> f32| -> Vec<(f64, f64)> {
+        rows.iter().map(|r| (r.env_steps as f64, f(&r.outcome) as f64)).collect()
+    };
+    let panel = |y_label: &str, points: Vec<(f64, f64)>| plot::Panel {
+        y_label: y_label.into(),
+        arms: vec![plot::ArmLines { label: "this run".into(), seeds: vec![], summary: points }],
+    };
+    plot::panel_figure(
+        &dir.join("evaluation.png"),
+        "Evaluation (mean actions, a fixed list of episodes)",
+        &[
+            panel("success rate", line(&|o| o.success_rate)),
+            panel("return", line(&|o| o.mean_return)),
+            panel("KL[π‖π0] (nats/step)", line(&|o| o.mean_kl)),
+        ],
     )
 }

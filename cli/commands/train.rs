@@ -17,8 +17,8 @@ impl From<TrainArgs> for TrainJob {
             resume: args.resume,
             default: args.default.reference,
             default_mode: args.default.mode.map(Into::into),
-            registry: args.registry,
-            cache: args.cache,
+            registry: args.zoo.registry,
+            cache: args.zoo.cache,
         }
     }
 }
@@ -112,6 +112,9 @@ pub fn train_job(job: TrainJob) -> anyhow::Result<ExitCode> {
         );
     }
     println!("wrote {}/{{run.json,metrics.csv,metrics.jsonl,curves.png,policy.safetensors}}", out.display());
+    if out.join("eval.csv").exists() {
+        println!("wrote {}/{{eval.csv,evaluation.png}} (periodic evaluation)", out.display());
+    }
     Ok(ExitCode::SUCCESS)
 }
 
@@ -123,4 +126,50 @@ fn env_step_bar(total: u64) -> ProgressBar {
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     bar
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::flags::{Cli, Command};
+    use clap::Parser;
+    use infoasym::learn::DefaultMode;
+    use infoasym::pipeline::TrainJob;
+
+    /// What `compare --jobs` hands a child: the child's flags parse back into the same job.
+    fn round_trip(job: &TrainJob) -> TrainJob {
+        let mut argv: Vec<std::ffi::OsString> = vec!["infoasym".into()];
+        argv.extend(job.to_args().expect("expressible as flags"));
+        match Cli::try_parse_from(argv).expect("the child's flags parse").command {
+            Command::Train(args) => args.into(),
+            other => panic!("not a train command: {other:?}"),
+        }
+    }
+
+    #[test]
+    fn a_train_job_survives_its_command_line_with_every_field_set() {
+        let full = TrainJob {
+            out: Some("runs/cmp/a-seed3".into()),
+            seed: Some(3),
+            steps: Some(1234),
+            actors: Some(4),
+            resume: true,
+            default: Some("quadruped-gtt-proprio@^2".into()),
+            default_mode: Some(DefaultMode::Finetune),
+            registry: "http://127.0.0.1:9/zoo".into(),
+            cache: Some("cache dir".into()),
+            ..TrainJob::new("tasks/experiments/x y.toml")
+        };
+        assert_eq!(round_trip(&full), full);
+        let frozen = TrainJob { default_mode: Some(DefaultMode::Frozen), ..TrainJob::new("e.toml") };
+        assert_eq!(round_trip(&frozen), frozen);
+        let plain = TrainJob::new("e.toml");
+        assert_eq!(round_trip(&plain), plain);
+    }
+
+    #[test]
+    fn a_mode_without_a_flag_is_an_error_not_dropped() {
+        let job = TrainJob { default_mode: Some(DefaultMode::Expert), ..TrainJob::new("e.toml") };
+        let err = job.to_args().unwrap_err().to_string();
+        assert!(err.contains("agent.default_mode"), "{err}");
+    }
 }

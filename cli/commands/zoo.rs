@@ -5,11 +5,9 @@ use anyhow::{Context, bail};
 use infoasym::defaults::{Registry, check_walker_definition};
 use infoasym::evaluation::{evaluate, evaluate_random, evaluate_sampled};
 use infoasym::publish::{ReleaseRequest, manifest_for_run};
+use infoasym::verification::{EvaluationReplay, default_actor, replay_evaluation, source_task};
 use infoasym_envs::{PhysicsEnv, TaskSpec};
-use infoasym_learn::acting::Actor;
-use infoasym_spec::Env;
-use infoasym_zoo::manifest::Manifest;
-use infoasym_zoo::store::{LoadedRelease, PublishOutcome};
+use infoasym_zoo::store::PublishOutcome;
 use infoasym_zoo::{LocalZoo, Reference};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -17,35 +15,35 @@ use std::process::ExitCode;
 /// Runs a `zoo` subcommand.
 pub fn run(cmd: ZooCommand) -> anyhow::Result<ExitCode> {
     match cmd {
-        ZooCommand::List { registry, cache } => {
-            let index = Registry::open(&registry, &cache)?.index()?;
+        ZooCommand::List { zoo } => {
+            let index = Registry::open(&zoo.registry, &zoo.cache)?.index()?;
             println!("{:<20} {:<10} {:<14} {:<16} sha256", "name", "version", "walker", "info set");
             for r in &index.releases {
                 println!("{:<20} {:<10} {:<14} {:<16} {}", r.name, r.version, r.walker, r.info_set, r.sha256);
             }
             Ok(ExitCode::SUCCESS)
         }
-        ZooCommand::Show { reference, registry, cache } => {
-            let rel = Registry::open(&registry, &cache)?.load(&Reference::parse(&reference)?)?;
+        ZooCommand::Show { reference, zoo } => {
+            let rel = Registry::open(&zoo.registry, &zoo.cache)?.load(&Reference::parse(&reference)?)?;
             print!("{}", rel.manifest.to_toml()?);
             Ok(ExitCode::SUCCESS)
         }
-        ZooCommand::Verify { reference, all, eval, registry, cache } => verify(reference, all, eval, &registry, &cache),
+        ZooCommand::Verify { reference, all, eval, zoo } => verify(reference, all, eval, &zoo.registry, &zoo.cache),
         ZooCommand::Publish(args) => publish(args),
         ZooCommand::Pull { reference, registry, cache } => {
             let rel = Registry::open(&registry, &cache)?.load(&Reference::parse(&reference)?)?;
             println!("pulled {}@{} (sha256 {}), verified", rel.release.name, rel.release.version, rel.release.sha256);
             Ok(ExitCode::SUCCESS)
         }
-        ZooCommand::Infer { reference, obs, registry, cache } => {
-            let rel = Registry::open(&registry, &cache)?.load(&Reference::parse(&reference)?)?;
+        ZooCommand::Infer { reference, obs, zoo } => {
+            let rel = Registry::open(&zoo.registry, &zoo.cache)?.load(&Reference::parse(&reference)?)?;
             let obs: Vec<f32> = serde_json::from_str(&obs).context("--obs must be a JSON array of numbers")?;
             let (mean, std) = infoasym_zoo::infer::infer(&rel.manifest, &rel.tensors, &obs)?;
             println!("{}", serde_json::json!({ "mean": mean, "std": std }));
             Ok(ExitCode::SUCCESS)
         }
-        ZooCommand::Behaviour { reference, episodes, seed, sampled, task, registry, cache } => {
-            behaviour(&reference, &BehaviourProtocol { episodes, seed, sampled, task }, &registry, &cache)
+        ZooCommand::Behaviour { reference, episodes, seed, sampled, task, zoo } => {
+            behaviour(&reference, &BehaviourProtocol { episodes, seed, sampled, task }, &zoo.registry, &zoo.cache)
         }
         ZooCommand::Alias { name, alias, version, to } => {
             let zoo = LocalZoo::open(&to);
@@ -112,25 +110,6 @@ fn now() -> String {
     format!("{secs}")
 }
 
-/// The default policy of a release as an actor for `task`.
-fn default_actor(rel: &LoadedRelease, task: &TaskSpec) -> anyhow::Result<Actor> {
-    let env = PhysicsEnv::new(task)?;
-    let plain = burn_device();
-    let arch = &rel.manifest.architecture.policy;
-    let net = infoasym_learn::weights::load_policy(arch, &rel.weights, &plain)?;
-    Ok(Actor::new(&net, arch.layout.check_against(env.observation_spec())?)
-        .with_normalization(rel.manifest.normalization.affine()))
-}
-
-fn burn_device() -> infoasym_learn::networks::PlainDevice {
-    infoasym_learn::networks::plain_device()
-}
-
-fn source_task(m: &Manifest) -> anyhow::Result<TaskSpec> {
-    let text = toml::to_string(&m.source_task)?;
-    Ok(TaskSpec::parse(&text, None)?)
-}
-
 fn verify(
     reference: Option<String>,
     all: bool,
@@ -155,27 +134,22 @@ fn verify(
             Ok(rel) => {
                 print!("{}@{}: sha256 and strict checks ok", rel.release.name, rel.release.version);
                 if eval {
-                    let m = &rel.manifest;
-                    let task = source_task(m)?;
-                    // A release for an older walker keeps its integrity (and stays loadable),
-                    // but its evaluation cannot be reproduced on this build's physics.
-                    if let Err(e) = check_walker_definition(&rel, PhysicsEnv::new(&task)?.walker_def()) {
-                        println!("; evaluation not re-run: {e:#}");
-                        superseded += 1;
-                        continue;
+                    match replay_evaluation(&rel)? {
+                        EvaluationReplay::Superseded(why) => {
+                            println!("; evaluation not re-run: {why}");
+                            superseded += 1;
+                            continue;
+                        }
+                        replay @ EvaluationReplay::Replayed { replayed, recorded, tolerance } => {
+                            let ok = replay.verified() == Some(true);
+                            print!(
+                                "; eval {replayed} (recorded {recorded}, |diff| {:.4}, tolerance {tolerance}): {}",
+                                (replayed - recorded).abs(),
+                                if ok { "verified" } else { "MISMATCH" }
+                            );
+                            failed += usize::from(!ok);
+                        }
                     }
-                    let actor = default_actor(&rel, &task)?;
-                    let rep = evaluate(&task, &actor, None, m.evaluation.episodes, m.evaluation.seed, None)?;
-                    let diff = (rep.mean_return - m.evaluation.mean_return).abs();
-                    let ok = diff <= m.evaluation.tolerance;
-                    print!(
-                        "; eval {} (recorded {}, |diff| {diff:.4}, tolerance {}): {}",
-                        rep.mean_return,
-                        m.evaluation.mean_return,
-                        m.evaluation.tolerance,
-                        if ok { "verified" } else { "MISMATCH" }
-                    );
-                    failed += usize::from(!ok);
                 }
                 println!();
             }

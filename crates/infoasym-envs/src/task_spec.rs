@@ -20,6 +20,7 @@
 //! ```
 
 use crate::EnvError;
+pub use crate::checks::Checks;
 pub use crate::tasks::TaskConfig;
 pub use crate::tasks::go_to_k_targets::GoToKTargets;
 pub use crate::tasks::go_to_target_shaped::GoToTargetShaped;
@@ -27,34 +28,9 @@ pub use crate::tasks::move_box::MoveBoxToKTargets;
 pub use crate::tasks::move_box_then_go::MoveBoxAndGoToAnother;
 pub use crate::tasks::moving_target::GoToMovingTarget;
 pub use crate::tasks::walking::Walking;
+pub use crate::walkers::WalkerKind;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
-
-/// The walker kinds.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum WalkerKind {
-    /// dm_control's jumping ball (3 actuators).
-    JumpingBall,
-    /// The ant-like quadruped (8 actuators).
-    Quadruped,
-    /// The suite-like humanoid (21 actuators).
-    Humanoid,
-}
-
-impl WalkerKind {
-    /// All kinds.
-    pub const ALL: [WalkerKind; 3] = [WalkerKind::JumpingBall, WalkerKind::Quadruped, WalkerKind::Humanoid];
-
-    /// Name as written in task files.
-    pub fn name(self) -> &'static str {
-        match self {
-            WalkerKind::JumpingBall => "jumping_ball",
-            WalkerKind::Quadruped => "quadruped",
-            WalkerKind::Humanoid => "humanoid",
-        }
-    }
-}
 
 /// A task file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -189,7 +165,7 @@ impl TaskSpec {
 
     /// Checks ranges (timing, physics, then the task's own parameters); the error names the field.
     pub fn validate(&self, path: Option<&Path>) -> Result<(), EnvError> {
-        let check = Checks { path };
+        let check = Checks::for_file(path);
         let t = self.timing;
         for (field, v) in [
             ("timing.control_dt", t.control_dt),
@@ -216,36 +192,6 @@ impl TaskSpec {
             return Err(check.invalid("physics.solver_iterations", format!("must be in 1..=64, got {sub}")));
         }
         self.task.validate(&check)
-    }
-}
-
-/// Range checks for task files; every error names the file and the field (`task.num_targets`).
-pub struct Checks<'a> {
-    path: Option<&'a Path>,
-}
-
-impl Checks<'_> {
-    /// An error for `field`.
-    pub fn invalid(&self, field: &str, message: String) -> EnvError {
-        EnvError::Invalid { path: self.path.map(Path::to_path_buf), field: field.to_string(), message }
-    }
-
-    /// `v` is a finite positive number.
-    pub fn positive(&self, field: &str, v: f32) -> Result<(), EnvError> {
-        if v.is_finite() && v > 0.0 {
-            Ok(())
-        } else {
-            Err(self.invalid(field, format!("must be a positive number, got {v}")))
-        }
-    }
-
-    /// A count of targets in `min..=16`.
-    pub fn count(&self, field: &str, k: usize, min: usize) -> Result<(), EnvError> {
-        if (min..=16).contains(&k) {
-            Ok(())
-        } else {
-            Err(self.invalid(field, format!("must be in {min}..=16, got {k}")))
-        }
     }
 }
 

@@ -34,6 +34,20 @@ pub struct Acted {
 pub type GaussianBatch = (Vec<Vec<f32>>, Vec<Vec<f32>>);
 
 impl Actor {
+    /// An actor from saved policy weights (a run's `policy.safetensors`, a release's weights, a
+    /// remote learner's published parameters): loaded strictly for `arch`, reading `selector`'s
+    /// groups, normalised by `normalization` when the network was trained with it. The one way
+    /// weights become an actor.
+    pub fn from_weights(
+        arch: &infoasym_spec::PolicyArchitecture,
+        weights: &[u8],
+        selector: Selector,
+        normalization: Option<Affine>,
+    ) -> Result<Self, crate::LearnError> {
+        let net = crate::weights::load_policy(arch, weights, &crate::networks::plain_device())?;
+        Ok(Actor::new(&net, selector).with_normalization(normalization))
+    }
+
     /// A snapshot of `policy` (on any device) reading `selector`'s groups raw.
     pub fn new(policy: &GaussianPolicy, selector: Selector) -> Self {
         Actor { kernel: PolicyKernel::of(policy), input: NetworkInput::raw(selector) }

@@ -50,6 +50,32 @@ pub enum LearnError {
         /// What went wrong.
         message: String,
     },
+    /// Training stopped where the request asked it to (`TrainRequest::stop_after_rounds`, the
+    /// tests' stand-in for a kill); the last checkpoint is on disk and `resume` continues.
+    #[error("stopped after {rounds} rounds (stop_after_rounds); resume continues from the last checkpoint")]
+    Stopped {
+        /// Rounds completed.
+        rounds: u64,
+    },
+    /// A checkpoint was written by a run with another agent or run config.
+    #[error(
+        "{path} was written with a different agent/run config; resume with the same experiment (only the step budget may change)"
+    )]
+    ResumeMismatch {
+        /// The checkpoint.
+        path: PathBuf,
+    },
+    /// Something this crate writes (run info, a metrics row, loop state) could not be encoded.
+    #[error("encoding {what}: {message}")]
+    Encode {
+        /// What was being written.
+        what: &'static str,
+        /// The encoder's message.
+        message: String,
+    },
+    /// An internal invariant failed: a bug, not bad input (please report it).
+    #[error("internal error: {0}")]
+    Internal(String),
     /// Loaded default-policy weights do not fit the network they are loaded into.
     #[error("default-policy weights do not fit: {0}")]
     Weights(String),

@@ -26,6 +26,7 @@ use crate::losses::kl::regularizer;
 use crate::networks::{Critic, GaussianPolicy, with_stable_ids};
 use crate::normalization::{NetworkInput, RunningMeanStd};
 use crate::targets::{Priors, TargetNetworks, TargetPasses, retrace};
+use crate::tensors::{Shapes, on_device, scalar, tensor};
 
 /// Parameter-id ranges of the three networks (see [`with_stable_ids`]).
 const POLICY_IDS: u64 = 1_000_000;
@@ -35,7 +36,7 @@ use crate::LearnError;
 use crate::weights::{LoadedDefault, load_policy, module_bytes};
 use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
-use burn::tensor::{Device, Tensor, TensorData};
+use burn::tensor::{Device, Tensor};
 use infoasym_spec::{Affine, InfoSet, ObsGroup, ObservationSpec, PolicyArchitecture, Selector};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -148,56 +149,6 @@ fn adam() -> ModuleOptimizer {
     AdamConfig::new().with_epsilon(1e-8).init()
 }
 
-pub(crate) fn tensor(data: Vec<f32>, rows: usize, cols: usize, device: &Device) -> Tensor<2> {
-    Tensor::from_data(TensorData::new(data, [rows, cols]), device)
-}
-
-pub(crate) fn to_vec(t: Tensor<2>) -> Vec<f32> {
-    t.into_data().try_to_vec().unwrap_or_default()
-}
-
-pub(crate) fn scalar(t: Tensor<1>) -> f32 {
-    t.into_scalar()
-}
-
-/// The rows at t < K of a `[B(K+1), D]` tensor laid out sequence by sequence, `[BK, D]`.
-pub(crate) fn at_now(t: Tensor<2>, b: usize, k: usize) -> Tensor<2> {
-    time_window(t, b, k, 0)
-}
-
-/// The rows at t ≥ 1 (the next states) of a `[B(K+1), D]` tensor, `[BK, D]`.
-pub(crate) fn at_next(t: Tensor<2>, b: usize, k: usize) -> Tensor<2> {
-    time_window(t, b, k, 1)
-}
-
-fn time_window(t: Tensor<2>, b: usize, k: usize, start: usize) -> Tensor<2> {
-    let d = t.dims()[1];
-    t.reshape([b, k + 1, d]).narrow(1, start, k).reshape([b * k, d])
-}
-
-/// A plain-device tensor as a constant on the autodiff device (no graph behind it).
-fn on_device(t: Tensor<2>, device: &Device) -> Tensor<2> {
-    Tensor::from_data(t.into_data(), device)
-}
-
-/// Sizes of one batch: B sequences of K transitions, A actions, N = BK, N_all = B(K + 1).
-pub(crate) struct Shapes {
-    pub b: usize,
-    pub k: usize,
-    pub a: usize,
-    pub n: usize,
-    pub n_all: usize,
-    /// Real (unpadded) transitions.
-    pub count: f32,
-}
-
-impl Shapes {
-    pub(crate) fn of(batch: &Batch) -> Self {
-        let (b, k) = (batch.batch, batch.len);
-        Shapes { b, k, a: batch.action_dim, n: b * k, n_all: b * (k + 1), count: batch.count() }
-    }
-}
-
 /// What step 4 returns.
 struct Distilled {
     new_default: Option<GaussianPolicy>,
@@ -302,7 +253,7 @@ fn default_step(
         // An untrained default equals its target (both are copied together and never
         // stepped), so the target pass already holds π0 at t < K.
         let Some((m0, s0)) = t.prior_now.clone() else {
-            return Err(LearnError::Config("a default policy without a target".into()));
+            return Err(LearnError::Internal("a default policy without a target".into()));
         };
         let plain = inp.plain;
         let policy =

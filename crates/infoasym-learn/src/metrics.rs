@@ -162,7 +162,8 @@ impl MetricsLog {
 
     /// Appends a row to both files.
     pub fn append(&self, row: &MetricsRow) -> Result<(), LearnError> {
-        let json = serde_json::to_string(row).map_err(|e| LearnError::Config(e.to_string()))?;
+        let json = serde_json::to_string(row)
+            .map_err(|e| LearnError::Encode { what: "metrics row", message: e.to_string() })?;
         for (path, line) in [(&self.jsonl, json), (&self.csv, row.csv())] {
             let mut f = std::fs::OpenOptions::new()
                 .append(true)

@@ -14,10 +14,10 @@
 use crate::batch::Batch;
 use crate::config::AgentConfig;
 use crate::distributions::{entropy, log_prob};
-use crate::learning::{Shapes, at_next, at_now, scalar, tensor, to_vec};
 use crate::losses::kl::regularizer;
 use crate::losses::retrace::{RetraceInputs, retrace_targets, trace_coefficients};
 use crate::networks::{Critic, GaussianPolicy, PlainExp};
+use crate::tensors::{Shapes, at_next, at_now, scalar, tensor, to_vec};
 use burn::tensor::{Device, Tensor};
 
 /// The exponential of the target passes' ELUs: they only feed the losses, so they take the

@@ -33,47 +33,15 @@ use crate::learning::{Learner, LearnerSetup, StepStats};
 use crate::metrics::{MetricsLog, MetricsRow};
 use crate::normalization::RunningMeanStd;
 use crate::replay::Replay;
+use crate::run_folder::{RunInfo, RunTotals, finish_run, save_learner_checkpoint};
 use crate::weights::LoadedDefault;
 use infoasym_envs::VecEnv;
-use infoasym_spec::{Affine, Env, PolicyArchitecture};
+use infoasym_spec::Env;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-
-/// What a run folder's `run.json` records.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct RunInfo {
-    /// Agent config.
-    pub agent: AgentConfig,
-    /// Run config.
-    pub run: RunConfig,
-    /// Caller-provided provenance: the resolved experiment and task specs, default lock, ...
-    pub provenance: serde_json::Value,
-    /// Actor architecture.
-    pub policy_arch: PolicyArchitecture,
-    /// Default-policy architecture.
-    pub default_arch: Option<PolicyArchitecture>,
-    /// The policy's input normalisation at the end of the run (`normalize_observations`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub policy_normalization: Option<Affine>,
-    /// The default policy's input normalisation at the end of the run (what a release of it
-    /// records in its manifest).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub default_normalization: Option<Affine>,
-    /// Environment steps.
-    pub env_steps: u64,
-    /// Learner updates.
-    pub learner_steps: u64,
-    /// Episodes.
-    pub episodes: u64,
-    /// Whether the run reached `total_env_steps`.
-    pub finished: bool,
-    /// The last metrics row.
-    pub last_metrics: Option<MetricsRow>,
-}
 
 /// A training request.
 pub struct TrainRequest<'a, E: Env> {
@@ -147,6 +115,55 @@ fn config_fingerprint(agent: &AgentConfig, run: &RunConfig) -> String {
     serde_json::to_string(&(agent, r)).unwrap_or_default()
 }
 
+/// The loop's counters and file offsets, as a checkpoint carries them (all zero for a new run).
+#[derive(Default)]
+struct Progress {
+    rounds: u64,
+    env_steps: u64,
+    episodes: u64,
+    metric_rows: usize,
+    pending: usize,
+    eval_rows: usize,
+}
+
+/// Restores a run from its checkpoint at `path`: the learner (networks, optimisers, step, RNG,
+/// running statistics), the actors' RNG and the replay; returns the loop's progress. A
+/// checkpoint written under another agent or run config is refused.
+fn resume_from(
+    path: &Path,
+    fingerprint: &str,
+    agent: &AgentConfig,
+    learner: &mut Learner,
+    actor_rng: &mut ChaCha8Rng,
+    replay: &mut Replay,
+) -> Result<Progress, LearnError> {
+    let parts = checkpoint::read(path)?;
+    let corrupt = |m: String| LearnError::Corrupt { what: "checkpoint", path: path.to_path_buf(), message: m };
+    let state: LoopState = serde_json::from_slice(parts.get("state").ok_or_else(|| corrupt("no state".into()))?)
+        .map_err(|e| corrupt(e.to_string()))?;
+    if state.config != fingerprint {
+        return Err(LearnError::ResumeMismatch { path: path.to_path_buf() });
+    }
+    learner.restore(&parts)?;
+    learner.step = state.learner_step;
+    learner.rng = state.learner_rng.restore();
+    *actor_rng = state.actor_rng.restore();
+    learner.obs_stats = state.obs_stats;
+    if agent.normalize_observations != learner.obs_stats.is_some() {
+        return Err(corrupt("observation statistics do not match normalize_observations".into()));
+    }
+    let blob = parts.get("replay").ok_or_else(|| corrupt("no replay".into()))?;
+    *replay = Replay::read_from(&mut blob.as_slice()).map_err(|e| corrupt(format!("replay: {e}")))?;
+    Ok(Progress {
+        rounds: state.rounds,
+        env_steps: state.env_steps,
+        episodes: state.episodes,
+        metric_rows: state.metric_rows,
+        pending: state.pending_steps,
+        eval_rows: state.eval_rows,
+    })
+}
+
 /// Trains and returns the run info written to `out/run.json`.
 pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError> {
     let (agent, run) = (req.agent.clone(), req.run.clone());
@@ -163,38 +180,17 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
     )?;
     let mut replay = Replay::new(run.replay_capacity);
     let mut actor_rng = ChaCha8Rng::seed_from_u64(run.seed ^ 0xAC70);
-    let (mut rounds, mut env_steps, mut episodes, mut metric_rows, mut pending) = (0u64, 0u64, 0u64, 0usize, 0usize);
-    let mut eval_rows = 0usize;
     if run.eval_every_env_steps > 0 && req.evaluator.is_none() {
         return Err(LearnError::Config("run.eval_every_env_steps is set but no evaluator was given".into()));
     }
     let ckpt_path = req.out.join("checkpoint.bin");
     let fingerprint = config_fingerprint(&agent, &run);
-    if req.resume {
-        let parts = checkpoint::read(&ckpt_path)?;
-        let corrupt = |m: String| LearnError::Corrupt { what: "checkpoint", path: ckpt_path.clone(), message: m };
-        let state: LoopState = serde_json::from_slice(parts.get("state").ok_or_else(|| corrupt("no state".into()))?)
-            .map_err(|e| corrupt(e.to_string()))?;
-        if state.config != fingerprint {
-            return Err(LearnError::Config(format!(
-                "{} was written with a different agent/run config; resume with the same experiment (only the step budget may change)",
-                ckpt_path.display()
-            )));
-        }
-        learner.restore(&parts)?;
-        learner.step = state.learner_step;
-        learner.rng = state.learner_rng.restore();
-        actor_rng = state.actor_rng.restore();
-        learner.obs_stats = state.obs_stats;
-        if agent.normalize_observations != learner.obs_stats.is_some() {
-            return Err(corrupt("observation statistics do not match normalize_observations".into()));
-        }
-        let blob = parts.get("replay").ok_or_else(|| corrupt("no replay".into()))?;
-        replay = Replay::read_from(&mut blob.as_slice()).map_err(|e| corrupt(format!("replay: {e}")))?;
-        (rounds, env_steps, episodes, metric_rows, pending) =
-            (state.rounds, state.env_steps, state.episodes, state.metric_rows, state.pending_steps);
-        eval_rows = state.eval_rows;
-    }
+    let progress = if req.resume {
+        resume_from(&ckpt_path, &fingerprint, &agent, &mut learner, &mut actor_rng, &mut replay)?
+    } else {
+        Progress::default()
+    };
+    let Progress { mut rounds, mut env_steps, mut episodes, mut metric_rows, mut pending, mut eval_rows } = progress;
     let log = MetricsLog::open(&req.out, metric_rows)?;
     let eval_log = match req.evaluator.as_deref_mut() {
         Some(evaluator) if run.eval_every_env_steps > 0 => {
@@ -220,7 +216,7 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
 
     while env_steps < run.total_env_steps {
         if req.stop_after_rounds.is_some_and(|r| rounds >= r) {
-            return Err(LearnError::Config(format!("stopped after {rounds} rounds (stop_after_rounds)")));
+            return Err(LearnError::Stopped { rounds });
         }
         let started = Instant::now();
         let ctx = ActingContext {
@@ -234,79 +230,28 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
         }
         let shape = BatchShape { batch_size: agent.batch_size, obs_dim, action_dim, discount: agent.discount };
         let mut tally = UpdateTally::default();
-        let mut act_secs = None;
         let mut counters = Counters { env_steps: &mut env_steps, episodes: &mut episodes, pending: &mut pending };
-        if run.snapshot_every_env_steps == 0 {
-            // Alternating: one snapshot for the round; updates as soon as transitions make them due.
-            let actor = learner.actor()?;
-            while actors.running() {
-                learner.hold_default = *counters.env_steps < agent.default_freeze_env_steps;
-                let mut produced = Produced::default();
-                actors.step(&actor, &mut actor_rng, *counters.env_steps, &ctx, &mut produced)?;
-                produced.flush(&mut replay, &mut learner, &mut counters);
-                let due = due_updates(counters.pending, replay.transitions(), &run);
-                tally.run(&mut learner, &replay, due, &shape)?;
-            }
+        let mut work = RoundWork {
+            learner: &mut learner,
+            replay: &mut replay,
+            actor_rng: &mut actor_rng,
+            counters: &mut counters,
+            tally: &mut tally,
+        };
+        let act_secs = if run.snapshot_every_env_steps == 0 {
+            work.alternating(&mut actors, &ctx, &shape, &agent, &run)?;
+            None
         } else {
-            // Concurrent: per segment, the learner performs the updates already due (on the replay
-            // as it is now) while the actors act with the parameters as they are now; the
-            // segment's data enters replay when both are done. Both sides are tasks of rayon's
-            // pool, the actors' environments too (`VecEnv::sharing_pool`): one thread per core
-            // takes whichever piece is waiting. A learner thread of its own beside the pool, and
-            // the environments on a pool of their own, kept 3–5 threads busy on 2 cores,
-            // preempting the learner's pieces mid-way (utilisation of the 2 cores 0.88–0.90
-            // against 0.92–0.93 this way; bit for bit the same run).
-            let mut secs = 0.0f64;
-            while actors.running() {
-                let due = due_updates(counters.pending, replay.transitions(), &run);
-                let actor = learner.actor()?;
-                let first_step = *counters.env_steps;
-                learner.hold_default = first_step < agent.default_freeze_env_steps;
-                let mut produced = Produced::default();
-                let (learned, acted) = rayon::join(
-                    || tally.run(&mut learner, &replay, due, &shape),
-                    || {
-                        let t0 = Instant::now();
-                        let mut acted = Ok(());
-                        while acted.is_ok() && actors.running() && produced.steps < run.snapshot_every_env_steps {
-                            acted =
-                                actors.step(&actor, &mut actor_rng, first_step + produced.steps, &ctx, &mut produced);
-                        }
-                        secs += t0.elapsed().as_secs_f64();
-                        acted
-                    },
-                );
-                learned?;
-                acted?;
-                produced.flush(&mut replay, &mut learner, &mut counters);
-            }
-            act_secs = Some(secs);
-        }
+            Some(work.concurrent(&mut actors, &ctx, &shape, &agent, &run)?)
+        };
         let round_steps = actors.steps;
         let (returns, successes) = (actors.returns, actors.successes);
         let (stats_sum, updates, update_time) = (tally.sum, tally.updates, tally.secs);
         rounds += 1;
         let secs = started.elapsed().as_secs_f64().max(1e-9);
-        let u = updates.max(1) as f32;
-        let row = MetricsRow {
-            round: rounds,
-            env_steps,
-            learner_steps: learner.step,
-            transitions_processed: learner.step * (agent.batch_size * agent.unroll) as u64,
-            episodes,
-            episode_return: returns.iter().sum::<f32>() / n as f32,
-            success_rate: successes.iter().filter(|&&s| s).count() as f32 / n as f32,
-            mean_kl: stats_sum.mean_kl / u,
-            default_entropy: stats_sum.default_entropy / u,
-            policy_entropy: stats_sum.policy_entropy / u,
-            critic_loss: stats_sum.critic_loss / u,
-            policy_loss: stats_sum.policy_loss / u,
-            default_loss: stats_sum.default_loss / u,
-            q_target: stats_sum.q_target / u,
-            env_steps_per_second: (round_steps as f64 / act_secs.unwrap_or(secs - update_time).max(1e-9)) as f32,
-            updates_per_second: if update_time > 0.0 { (updates as f64 / update_time) as f32 } else { 0.0 },
-            alpha: stats_sum.alpha / u,
-        };
+        let timing = RoundTiming { round_steps, secs, act_secs, update_secs: update_time };
+        let counts = (rounds, env_steps, episodes);
+        let row = round_row(&learner, &agent, counts, (&returns, &successes), &stats_sum, updates, &timing);
         log.append(&row)?;
         metric_rows += 1;
         if let Some(cb) = req.on_round.as_mut() {
@@ -348,6 +293,131 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
     )
 }
 
+/// What one round's acting and learning change: the learner and replay, the actors' RNG, the
+/// loop's counters and the round's update tally. The two schedules below are its two ways of
+/// sharing a round between acting and learning.
+struct RoundWork<'w, 'c> {
+    learner: &'w mut Learner,
+    replay: &'w mut Replay,
+    actor_rng: &'w mut ChaCha8Rng,
+    counters: &'w mut Counters<'c>,
+    tally: &'w mut UpdateTally,
+}
+
+impl RoundWork<'_, '_> {
+    /// Alternating (`snapshot_every_env_steps = 0`): one snapshot for the round; updates as soon
+    /// as transitions make them due, between the actors' steps.
+    fn alternating<E: Env>(
+        &mut self,
+        actors: &mut RoundActors<'_, E>,
+        ctx: &ActingContext,
+        shape: &BatchShape,
+        agent: &AgentConfig,
+        run: &RunConfig,
+    ) -> Result<(), LearnError> {
+        let actor = self.learner.actor()?;
+        while actors.running() {
+            self.learner.hold_default = *self.counters.env_steps < agent.default_freeze_env_steps;
+            let mut produced = Produced::default();
+            actors.step(&actor, self.actor_rng, *self.counters.env_steps, ctx, &mut produced)?;
+            produced.flush(self.replay, self.learner, self.counters);
+            let due = due_updates(self.counters.pending, self.replay.transitions(), run);
+            self.tally.run(self.learner, self.replay, due, shape)?;
+        }
+        Ok(())
+    }
+
+    /// Concurrent (`snapshot_every_env_steps = N`): per segment of N env steps, the learner
+    /// performs the updates already due (on the replay as it is now) while the actors act with
+    /// the parameters as they are now; the segment's data enters replay when both are done.
+    /// Both sides are tasks of rayon's pool, the actors' environments too
+    /// (`VecEnv::sharing_pool`): one thread per core takes whichever piece is waiting. A learner
+    /// thread of its own beside the pool, and the environments on a pool of their own, kept 3–5
+    /// threads busy on 2 cores, preempting the learner's pieces mid-way (utilisation of the 2
+    /// cores 0.88–0.90 against 0.92–0.93 this way; bit for bit the same run). Returns the
+    /// seconds the actors spent acting.
+    fn concurrent<E: Env>(
+        &mut self,
+        actors: &mut RoundActors<'_, E>,
+        ctx: &ActingContext,
+        shape: &BatchShape,
+        agent: &AgentConfig,
+        run: &RunConfig,
+    ) -> Result<f64, LearnError> {
+        let mut secs = 0.0f64;
+        while actors.running() {
+            let due = due_updates(self.counters.pending, self.replay.transitions(), run);
+            let actor = self.learner.actor()?;
+            let first_step = *self.counters.env_steps;
+            self.learner.hold_default = first_step < agent.default_freeze_env_steps;
+            let mut produced = Produced::default();
+            let RoundWork { learner, replay, actor_rng, tally, .. } = self;
+            let (learned, acted) = rayon::join(
+                || tally.run(learner, replay, due, shape),
+                || {
+                    let t0 = Instant::now();
+                    let mut acted = Ok(());
+                    while acted.is_ok() && actors.running() && produced.steps < run.snapshot_every_env_steps {
+                        acted = actors.step(&actor, actor_rng, first_step + produced.steps, ctx, &mut produced);
+                    }
+                    secs += t0.elapsed().as_secs_f64();
+                    acted
+                },
+            );
+            learned?;
+            acted?;
+            produced.flush(self.replay, self.learner, self.counters);
+        }
+        Ok(secs)
+    }
+}
+
+/// Wall-clock figures of one round, for the metrics row's two rates.
+struct RoundTiming {
+    round_steps: u64,
+    secs: f64,
+    /// Seconds spent acting, when acting ran beside learning (concurrent); else the round's
+    /// time less the updates'.
+    act_secs: Option<f64>,
+    update_secs: f64,
+}
+
+/// The metrics row of one round: counters `(rounds, env_steps, episodes)`, the actors'
+/// `(returns, successes)`, the mean of the round's update statistics.
+fn round_row(
+    learner: &Learner,
+    agent: &AgentConfig,
+    (rounds, env_steps, episodes): (u64, u64, u64),
+    (returns, successes): (&[f32], &[bool]),
+    stats_sum: &StepStats,
+    updates: u32,
+    timing: &RoundTiming,
+) -> MetricsRow {
+    let n = returns.len();
+    let u = updates.max(1) as f32;
+    MetricsRow {
+        round: rounds,
+        env_steps,
+        learner_steps: learner.step,
+        transitions_processed: learner.step * (agent.batch_size * agent.unroll) as u64,
+        episodes,
+        episode_return: returns.iter().sum::<f32>() / n as f32,
+        success_rate: successes.iter().filter(|&&s| s).count() as f32 / n as f32,
+        mean_kl: stats_sum.mean_kl / u,
+        default_entropy: stats_sum.default_entropy / u,
+        policy_entropy: stats_sum.policy_entropy / u,
+        critic_loss: stats_sum.critic_loss / u,
+        policy_loss: stats_sum.policy_loss / u,
+        default_loss: stats_sum.default_loss / u,
+        q_target: stats_sum.q_target / u,
+        env_steps_per_second: (timing.round_steps as f64
+            / timing.act_secs.unwrap_or(timing.secs - timing.update_secs).max(1e-9))
+            as f32,
+        updates_per_second: if timing.update_secs > 0.0 { (updates as f64 / timing.update_secs) as f32 } else { 0.0 },
+        alpha: stats_sum.alpha / u,
+    }
+}
+
 /// One periodic evaluation of the learner's current policy (and KL to its current default).
 fn evaluate_now(evaluator: &mut dyn Evaluate, learner: &Learner, env_steps: u64) -> Result<EvalRow, LearnError> {
     let policy = learner.actor()?;
@@ -356,49 +426,6 @@ fn evaluate_now(evaluator: &mut dyn Evaluate, learner: &Learner, env_steps: u64)
         .evaluate(&policy, default.as_ref())
         .map_err(|message| LearnError::Evaluation { env_steps, message })?;
     Ok(EvalRow { env_steps, learner_steps: learner.step, outcome })
-}
-
-/// What a finished run reports besides the learner's own state.
-pub struct RunTotals {
-    /// Agent config.
-    pub agent: AgentConfig,
-    /// Run config.
-    pub run: RunConfig,
-    /// Caller-provided provenance.
-    pub provenance: serde_json::Value,
-    /// Environment steps.
-    pub env_steps: u64,
-    /// Episodes.
-    pub episodes: u64,
-    /// The last metrics row of this process (else the log's last row is read).
-    pub last_metrics: Option<MetricsRow>,
-}
-
-/// Ends a run: writes the policy and default weights and `run.json` (atomically), with each
-/// network's input normalisation; returns the run info. Shared by the local and remote loops.
-pub fn finish_run(out: &Path, learner: &Learner, totals: RunTotals) -> Result<RunInfo, LearnError> {
-    write_artifacts(out, learner)?;
-    let info = RunInfo {
-        agent: totals.agent,
-        run: totals.run,
-        provenance: totals.provenance,
-        policy_arch: learner.policy_arch.clone(),
-        default_arch: learner.default_arch.clone(),
-        policy_normalization: learner.policy_input()?.normalization,
-        default_normalization: if learner.default_arch.is_some() {
-            learner.default_input()?.normalization
-        } else {
-            None
-        },
-        env_steps: totals.env_steps,
-        learner_steps: learner.step,
-        episodes: totals.episodes,
-        finished: true,
-        last_metrics: totals.last_metrics.or_else(|| MetricsLog::read(out).ok().and_then(|r| r.last().cloned())),
-    };
-    let json = serde_json::to_vec_pretty(&info).map_err(|e| LearnError::Config(e.to_string()))?;
-    checkpoint::atomic_write(&out.join("run.json"), &json)?;
-    Ok(info)
 }
 
 /// What acting needs besides the actors themselves.
@@ -464,7 +491,7 @@ impl<'e, E: Env> RoundActors<'e, E> {
         }
         let mut results = self.envs.step_some(&actions)?;
         for (&i, a) in idx.iter().zip(&acted) {
-            let r = results[i].take().ok_or_else(|| LearnError::Config(format!("actor {i} was not stepped")))?;
+            let r = results[i].take().ok_or_else(|| LearnError::Internal(format!("actor {i} was not stepped")))?;
             self.returns[i] += r.reward;
             self.successes[i] |= r.success;
             if let Some(seq) = self.adders[i].add(&self.obs[i], &a.action, a.log_mu, r.reward, &r.obs, r.end) {
@@ -590,80 +617,6 @@ fn save_checkpoint(path: &Path, learner: &Learner, replay: &Replay, state: &Loop
         path,
         learner,
         replay,
-        serde_json::to_vec(state).map_err(|e| LearnError::Config(e.to_string()))?,
+        serde_json::to_vec(state).map_err(|e| LearnError::Encode { what: "loop state", message: e.to_string() })?,
     )
-}
-
-/// Writes a checkpoint (atomically): networks, optimiser states, the replay and the caller's
-/// loop state (`state`, opaque bytes). [`read_learner_checkpoint`] reads it back.
-pub fn save_learner_checkpoint(
-    path: &Path,
-    learner: &Learner,
-    replay: &Replay,
-    state: Vec<u8>,
-) -> Result<(), LearnError> {
-    let mut parts: BTreeMap<String, Vec<u8>> = learner.network_bytes()?.into_iter().collect();
-    parts.extend(learner.optimizer_bytes()?);
-    let mut blob = Vec::new();
-    replay.write_to(&mut blob).map_err(|e| LearnError::io(path, e))?;
-    parts.insert("replay".into(), blob);
-    parts.insert("state".into(), state);
-    checkpoint::write(path, &parts)
-}
-
-/// Restores `learner` from a checkpoint written by [`save_learner_checkpoint`]; returns the
-/// replay and the loop-state bytes.
-pub fn read_learner_checkpoint(path: &Path, learner: &mut Learner) -> Result<(Replay, Vec<u8>), LearnError> {
-    let mut parts = checkpoint::read(path)?;
-    let corrupt = |m: &str| LearnError::Corrupt { what: "checkpoint", path: path.to_path_buf(), message: m.into() };
-    learner.restore(&parts)?;
-    let blob = parts.remove("replay").ok_or_else(|| corrupt("no replay"))?;
-    let replay = Replay::read_from(&mut blob.as_slice()).map_err(|e| corrupt(&format!("replay: {e}")))?;
-    let state = parts.remove("state").ok_or_else(|| corrupt("no state"))?;
-    Ok((replay, state))
-}
-
-/// Writes `policy.safetensors` and (when present) `default.safetensors`.
-pub fn write_artifacts(out: &Path, learner: &Learner) -> Result<(), LearnError> {
-    checkpoint::atomic_write(&out.join("policy.safetensors"), &learner.policy_bytes()?)?;
-    if let Some(bytes) = learner.default_bytes()? {
-        checkpoint::atomic_write(&out.join("default.safetensors"), &bytes)?;
-    }
-    Ok(())
-}
-
-/// Reads a run folder's `run.json`.
-pub fn read_run_info(dir: &Path) -> Result<RunInfo, LearnError> {
-    let path = dir.join("run.json");
-    let text = std::fs::read(&path).map_err(|e| LearnError::io(&path, e))?;
-    serde_json::from_slice(&text).map_err(|e| LearnError::Corrupt {
-        what: "run info",
-        path: path.clone(),
-        message: e.to_string(),
-    })
-}
-
-/// Loads a finished run's policy (and default policy) as actors for an environment with
-/// observation layout `obs_spec` (checked against the layouts the networks were trained on).
-pub fn load_run(
-    dir: &Path,
-    obs_spec: &infoasym_spec::ObservationSpec,
-) -> Result<(RunInfo, Actor, Option<Actor>), LearnError> {
-    let info = read_run_info(dir)?;
-    let plain = burn::tensor::Device::flex();
-    let read = |name: &str| std::fs::read(dir.join(name)).map_err(|e| LearnError::io(dir.join(name), e));
-    let policy = crate::weights::load_policy(&info.policy_arch, &read("policy.safetensors")?, &plain)?;
-    let actor = Actor::new(&policy, info.policy_arch.layout.check_against(obs_spec)?)
-        .with_normalization(info.policy_normalization.clone());
-    let default = match &info.default_arch {
-        Some(arch) if dir.join("default.safetensors").exists() => {
-            let net = crate::weights::load_policy(arch, &read("default.safetensors")?, &plain)?;
-            Some(
-                Actor::new(&net, arch.layout.check_against(obs_spec)?)
-                    .with_normalization(info.default_normalization.clone()),
-            )
-        }
-        _ => None,
-    };
-    Ok((info, actor, default))
 }

@@ -149,7 +149,7 @@ fn killed_and_resumed_equals_uninterrupted(
     let split = tempfile::tempdir().unwrap();
     let mut first = request(agent.clone(), run.clone(), split.path(), vec![PointGoal::default()]);
     first.stop_after_rounds = Some(13);
-    assert!(train(first).is_err());
+    assert!(matches!(train(first), Err(LearnError::Stopped { rounds: 13 })));
     let mut second = request(agent.clone(), run.clone(), split.path(), vec![PointGoal::default()]);
     second.resume = true;
     train(second).unwrap();
@@ -183,11 +183,11 @@ fn with_running_observation_normalization_it_learns_resumes_exactly_and_records_
     assert_eq!(dn.dim(), info.default_arch.as_ref().unwrap().layout.dim());
     pn.validate(pn.dim()).unwrap();
     assert!(pn.scale.iter().any(|&s| (s - 1.0).abs() > 0.05), "statistics moved off the identity: {pn:?}");
-    let reread = infoasym_learn::trainer::read_run_info(dir.path()).unwrap();
+    let reread = infoasym_learn::run_folder::read_run_info(dir.path()).unwrap();
     assert_eq!(reread.default_normalization, Some(dn));
     // Evaluation loads the policy with them.
     let spec = infoasym_spec::Env::observation_spec(&PointGoal::default()).clone();
-    let (_, actor, default) = infoasym_learn::trainer::load_run(dir.path(), &spec).unwrap();
+    let (_, actor, default) = infoasym_learn::run_folder::load_run(dir.path(), &spec).unwrap();
     assert_eq!(actor.input().normalization, Some(pn));
     assert!(default.unwrap().input().normalization.is_some());
 
@@ -198,8 +198,8 @@ fn with_running_observation_normalization_it_learns_resumes_exactly_and_records_
 
     let (whole, split) = killed_and_resumed_equals_uninterrupted(&agent, &small_run(600));
     assert_eq!(
-        infoasym_learn::trainer::read_run_info(whole.path()).unwrap().policy_normalization,
-        infoasym_learn::trainer::read_run_info(split.path()).unwrap().policy_normalization,
+        infoasym_learn::run_folder::read_run_info(whole.path()).unwrap().policy_normalization,
+        infoasym_learn::run_folder::read_run_info(split.path()).unwrap().policy_normalization,
         "the resumed run ends with the same statistics"
     );
 }
@@ -217,7 +217,7 @@ fn resume_after_kill_equals_the_uninterrupted_run() {
     let split = tempfile::tempdir().unwrap();
     let mut first = request(small_agent(), small_run(600), split.path(), vec![PointGoal::default()]);
     first.stop_after_rounds = Some(13); // "killed" three rounds after the checkpoint at round 10
-    assert!(train(first).is_err());
+    assert!(matches!(train(first), Err(LearnError::Stopped { rounds: 13 })));
     assert_eq!(MetricsLog::read(split.path()).unwrap().len(), 13);
     let mut second = request(small_agent(), small_run(600), split.path(), vec![PointGoal::default()]);
     second.resume = true;
@@ -316,7 +316,7 @@ fn every_regularisation_scheme_trains() {
         // Metrics without a value (NaN) survive the JSON round trip.
         let rows = MetricsLog::read(dir.path()).unwrap();
         assert_eq!(rows.last().unwrap().mean_kl.is_nan(), last.mean_kl.is_nan());
-        infoasym_learn::trainer::read_run_info(dir.path()).unwrap();
+        infoasym_learn::run_folder::read_run_info(dir.path()).unwrap();
     }
 }
 
@@ -521,7 +521,7 @@ fn a_target_kl_moves_alpha_until_the_measured_kl_sits_near_it_and_resumes_exactl
     let mut first = request(held.clone(), short.clone(), split.path(), vec![PointGoal::default()]);
     first.loaded_default = Some(loaded.clone());
     first.stop_after_rounds = Some(13);
-    assert!(train(first).is_err());
+    assert!(matches!(train(first), Err(LearnError::Stopped { rounds: 13 })));
     let mut second = request(held, short, split.path(), vec![PointGoal::default()]);
     second.loaded_default = Some(loaded);
     second.resume = true;
@@ -626,7 +626,7 @@ fn periodic_evaluation_is_scheduled_changes_nothing_shows_learning_and_resumes_e
     let split = tempfile::tempdir().unwrap();
     let (mut first, _) = with_eval(&short, split.path());
     first.stop_after_rounds = Some(13);
-    assert!(train(first).is_err());
+    assert!(matches!(train(first), Err(LearnError::Stopped { rounds: 13 })));
     let (mut second, _) = with_eval(&short, split.path());
     second.resume = true;
     train(second).unwrap();

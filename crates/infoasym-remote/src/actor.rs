@@ -17,7 +17,6 @@ use crate::{RemoteError, connect};
 use infoasym_envs::{PhysicsEnv, TaskSpec};
 use infoasym_learn::acting::{Acted, Actor};
 use infoasym_learn::adder::SequenceAdder;
-use infoasym_learn::networks::plain_device;
 use infoasym_spec::{Affine, Env};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -104,10 +103,7 @@ pub fn run_actor(opts: &ActorOptions) -> Result<ActorReport, RemoteError> {
     let task: TaskSpec = serde_json::from_value(desc.task_spec.clone())
         .map_err(|e| RemoteError::Config(format!("the run's task spec does not parse on this build: {e}")))?;
     let mut env = PhysicsEnv::new(&task).map_err(|e| RemoteError::Config(e.to_string()))?;
-    let walker: String = {
-        use sha2::Digest;
-        sha2::Sha256::digest(env.walker_def().fingerprint().as_bytes()).iter().map(|b| format!("{b:02x}")).collect()
-    };
+    let walker = env.walker_def().definition_sha256();
     if walker != desc.walker_sha256 {
         return Err(RemoteError::Config(format!(
             "this build's {} definition (sha256 {}…) is not the learner's ({}…): build the actor from the learner's version",
@@ -228,9 +224,7 @@ fn refresh(
     })?;
     let normalization: Option<Affine> = serde_json::from_str(&normalization)
         .map_err(|e| RemoteError::Config(format!("published normalisation does not parse: {e}")))?;
-    let plain = plain_device();
-    let net = infoasym_learn::weights::load_policy(&desc.policy_arch, &policy, &plain)?;
-    params.actor = Some(Actor::new(&net, selector.clone()).with_normalization(normalization));
+    params.actor = Some(Actor::from_weights(&desc.policy_arch, &policy, selector.clone(), normalization)?);
     params.version = v;
     params.warmup = warmup == 1;
     Ok(())
@@ -257,11 +251,7 @@ fn send(
 ) -> Result<(), RemoteError> {
     let fields = message.encode();
     loop {
-        // Unconsumed sequences: all sent minus what the learner reports it has consumed (the
-        // stream itself keeps consumed entries until the learner's next checkpoint).
-        let (sent, consumed): (Option<u64>, Option<u64>) =
-            link.retry(|c, k| redis::cmd("HMGET").arg(&k.stats).arg(&["sent", "consumed"]).query(c))?;
-        if sent.unwrap_or(0).saturating_sub(consumed.unwrap_or(0)) < desc.max_backlog as u64 {
+        if link.retry(backlog)? < desc.max_backlog as u64 {
             break;
         }
         report.backpressure_waits += 1;
@@ -271,24 +261,42 @@ fn send(
         }
         std::thread::sleep(Duration::from_millis(20));
     }
-    link.retry(|c, k| {
-        let mut xadd = redis::cmd("XADD");
-        xadd.arg(&k.sequences).arg("*");
-        for (name, value) in &fields {
-            xadd.arg(*name).arg(value.as_slice());
-        }
-        redis::pipe()
-            .atomic()
-            .add_command(xadd)
-            .ignore()
-            .hincr(&k.stats, format!("sent:{id}"), 1)
-            .ignore()
-            .hincr(&k.stats, "sent", 1)
-            .ignore()
-            .query::<()>(c)
-    })?;
+    link.retry(|c, k| add_sequence(c, k, &fields, id))?;
     report.sequences_sent += 1;
     Ok(())
+}
+
+/// Sequences sent but not yet consumed by the learner: all sent minus what the learner reports
+/// it has consumed (the stream itself keeps consumed entries until the learner's next
+/// checkpoint). An actor asks before every sequence and waits while it is at `max_backlog`.
+pub fn backlog(con: &mut Connection, keys: &RunKeys) -> redis::RedisResult<u64> {
+    let (sent, consumed): (Option<u64>, Option<u64>) =
+        redis::cmd("HMGET").arg(&keys.stats).arg(&["sent", "consumed"]).query(con)?;
+    Ok(sent.unwrap_or(0).saturating_sub(consumed.unwrap_or(0)))
+}
+
+/// The one transaction that sends a sequence: `MULTI; XADD; HINCRBY sent:<id>; HINCRBY sent;
+/// EXEC`, so the stream and the counters never disagree (the remote bench times this call).
+pub fn add_sequence(
+    con: &mut Connection,
+    keys: &RunKeys,
+    fields: &[(&str, Vec<u8>)],
+    id: &str,
+) -> redis::RedisResult<()> {
+    let mut xadd = redis::cmd("XADD");
+    xadd.arg(&keys.sequences).arg("*");
+    for (name, value) in fields {
+        xadd.arg(*name).arg(value.as_slice());
+    }
+    redis::pipe()
+        .atomic()
+        .add_command(xadd)
+        .ignore()
+        .hincr(&keys.stats, format!("sent:{id}"), 1)
+        .ignore()
+        .hincr(&keys.stats, "sent", 1)
+        .ignore()
+        .query::<()>(con)
 }
 
 /// A stable 64-bit hash of an actor id (FNV-1a), so episode seeds depend on the id.

@@ -23,9 +23,8 @@ use crate::{RemoteError, connect};
 use infoasym_learn::batch::Batch;
 use infoasym_learn::metrics::{MetricsLog, MetricsRow};
 use infoasym_learn::replay::Replay;
-use infoasym_learn::trainer::{
-    RngState, RunInfo, RunTotals, due_updates, finish_run, read_learner_checkpoint, save_learner_checkpoint,
-};
+use infoasym_learn::run_folder::{RunInfo, RunTotals, finish_run, read_learner_checkpoint, save_learner_checkpoint};
+use infoasym_learn::trainer::{RngState, due_updates};
 use infoasym_learn::{AgentConfig, Learner, LearnerSetup, LoadedDefault, RunConfig, StepStats};
 use infoasym_spec::ObservationSpec;
 use redis::streams::{StreamReadOptions, StreamReadReply};

@@ -6,6 +6,12 @@ use infoasym_spec::PolicyArchitecture;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
+/// Manifest file name inside a release folder.
+pub const MANIFEST: &str = "manifest.toml";
+/// Weights file name inside a release folder (the only `weights.file` a manifest may name). Here,
+/// beside the manifest that checks it, so the store and the manifest do not import each other.
+pub const WEIGHTS: &str = "weights.safetensors";
+
 /// The manifest schema this build reads and writes.
 pub const SCHEMA_VERSION: u32 = 1;
 
@@ -262,11 +268,11 @@ impl Manifest {
             return Err(format!("evaluation.tolerance: {} must be a finite number ≥ 0", e.tolerance));
         }
         let wr = &self.weights;
-        if wr.file != crate::store::WEIGHTS {
+        if wr.file != WEIGHTS {
             return Err(format!(
                 "weights.file: `{}` must be the plain file name `{}` next to the manifest (no folders, no `..`)",
                 wr.file.escape_default(),
-                crate::store::WEIGHTS
+                WEIGHTS
             ));
         }
         if wr.bytes < 8 {

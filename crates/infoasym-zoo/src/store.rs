@@ -16,10 +16,7 @@ use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-/// Manifest file name inside a release folder.
-pub const MANIFEST: &str = "manifest.toml";
-/// Weights file name inside a release folder.
-pub const WEIGHTS: &str = "weights.safetensors";
+pub use crate::manifest::{MANIFEST, WEIGHTS};
 
 /// One release in the index.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]

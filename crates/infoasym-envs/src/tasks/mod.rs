@@ -18,7 +18,9 @@ pub use observation::ObsField;
 
 use crate::EnvError;
 use crate::arenas::Arena;
-use crate::task_spec::{Checks, WalkerKind, task_params};
+use crate::checks::Checks;
+use crate::task_spec::task_params;
+use crate::walkers::WalkerKind;
 use crate::world::World;
 use rand_chacha::ChaCha8Rng;
 use rapier3d::prelude::Vector;

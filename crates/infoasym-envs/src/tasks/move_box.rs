@@ -6,9 +6,9 @@ use super::common::{Outcome, StepContext, box_group, one_hot_field, random_yaw, 
 use super::{ObsField, Task, TaskParams};
 use crate::EnvError;
 use crate::arenas::{Arena, WalledRoom};
+use crate::checks::Checks;
 use crate::props::target::xy_distance;
 use crate::props::{PushBox, Targets};
-use crate::task_spec::Checks;
 use crate::world::World;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;

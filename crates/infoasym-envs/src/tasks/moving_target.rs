@@ -5,8 +5,8 @@ use super::common::{Outcome, StepContext, random_yaw, targets_field, walker_dist
 use super::{ObsField, Task, TaskParams};
 use crate::EnvError;
 use crate::arenas::{Arena, Floor};
+use crate::checks::Checks;
 use crate::props::Targets;
-use crate::task_spec::Checks;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rapier3d::prelude::Vector;

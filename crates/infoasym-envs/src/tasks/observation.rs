@@ -51,7 +51,7 @@ pub fn write_group(group: &str, fields: &[ObsField<'_>], ctx: &StepContext<'_>, 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::task_spec::WalkerKind;
+    use crate::walkers::WalkerKind;
     use crate::walkers::{Walker, definition};
     use crate::world::{PhysicsSettings, World};
     use rapier3d::prelude::Pose;

@@ -201,6 +201,14 @@ impl WalkerDef {
         serde_json::to_string(self).unwrap_or_default()
     }
 
+    /// The walker definition's identity, as manifests (`walker.definition_sha256`) and remote
+    /// runs record it: the sha256 (lower-case hex) of [`WalkerDef::fingerprint`]. The one place
+    /// this rule is written; loading a default and joining a remote run both compare it.
+    pub fn definition_sha256(&self) -> String {
+        use sha2::Digest;
+        sha2::Sha256::digest(self.fingerprint().as_bytes()).iter().map(|b| format!("{b:02x}")).collect()
+    }
+
     /// Indices of the links whose joints are actuated, in action order.
     pub fn actuated_links(&self) -> Vec<usize> {
         self.actuators.iter().map(|a| a.link).collect()

@@ -7,12 +7,12 @@ pub mod articulated;
 pub mod body_tree;
 pub mod humanoid;
 pub mod jumping_ball;
+mod kind;
 pub mod quadruped;
 
 pub use articulated::Walker;
 pub use body_tree::WalkerDef;
-
-use crate::task_spec::WalkerKind;
+pub use kind::WalkerKind;
 
 /// The definition of a walker kind.
 pub fn definition(kind: WalkerKind) -> WalkerDef {

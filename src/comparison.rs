@@ -203,7 +203,7 @@ impl ComparisonSpec {
                 .with_context(|| format!("writing {}", spec_path.display()))?;
             for &seed in &self.seeds {
                 let dir = self.run_dir(out, v, seed);
-                let done = infoasym_learn::trainer::read_run_info(&dir).map(|i| i.finished).unwrap_or(false);
+                let done = infoasym_learn::run_folder::read_run_info(&dir).map(|i| i.finished).unwrap_or(false);
                 if !done {
                     jobs.push(TrainJob {
                         out: Some(dir.clone()),
@@ -255,8 +255,8 @@ impl ComparisonSpec {
             for &seed in &self.seeds {
                 let dir = self.run_dir(out, v, seed);
                 let from = kept.join(dir.file_name().unwrap_or_default());
-                let here = infoasym_learn::trainer::read_run_info(&dir).map(|i| i.finished).unwrap_or(false);
-                let there = infoasym_learn::trainer::read_run_info(&from).map(|i| i.finished).unwrap_or(false);
+                let here = infoasym_learn::run_folder::read_run_info(&dir).map(|i| i.finished).unwrap_or(false);
+                let there = infoasym_learn::run_folder::read_run_info(&from).map(|i| i.finished).unwrap_or(false);
                 if here || !there || dir.join("checkpoint.bin").exists() {
                     continue;
                 }
@@ -393,7 +393,7 @@ pub fn seed_stats(dir: &Path, seed: u64, budget: u64, actors: usize) -> anyhow::
     let rows = MetricsLog::read(dir)?;
     let evals =
         if dir.join("eval.csv").exists() { infoasym_learn::evaluation::EvalLog::read(dir)? } else { Vec::new() };
-    let finished = infoasym_learn::trainer::read_run_info(dir).map(|i| i.finished).unwrap_or(false);
+    let finished = infoasym_learn::run_folder::read_run_info(dir).map(|i| i.finished).unwrap_or(false);
     let env_steps = rows.last().map_or(0, |r| r.env_steps);
     let successes_in = |until: u64| -> u64 {
         rows.iter().filter(|r| r.env_steps <= until).map(|r| (r.success_rate * actors as f32).round() as u64).sum()
@@ -437,7 +437,7 @@ pub fn seed_table(spec: &ComparisonSpec, out: &Path) -> anyhow::Result<Vec<(Stri
         for &s in &spec.seeds {
             let dir = spec.run_dir(out, v, s);
             if dir.join("metrics.jsonl").exists() || dir.join("metrics.csv").exists() {
-                let budget = infoasym_learn::trainer::read_run_info(&dir)
+                let budget = infoasym_learn::run_folder::read_run_info(&dir)
                     .map(|i| i.run.total_env_steps)
                     .unwrap_or(vexp.run.total_env_steps);
                 seeds.push(seed_stats(&dir, s, budget, vexp.run.actors)?);

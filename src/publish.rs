@@ -2,7 +2,6 @@
 //! walker hash, provenance, weights hash) and the evaluation protocol it is verified with —
 //! constructed in this one place, whether `infoasym zoo publish` or a library user calls it.
 
-use crate::defaults::walker_hash;
 use crate::evaluation::{evaluate, run_task_spec};
 use crate::provenance::CRATE_VERSIONS;
 use anyhow::Context;
@@ -44,17 +43,15 @@ pub struct ReleaseRequest<'a> {
 /// Builds the manifest for a finished run's default policy, running its evaluation protocol;
 /// returns it with the weights' bytes, ready for `LocalZoo::publish` / `RemoteZoo::publish`.
 pub fn manifest_for_run(run_dir: &Path, request: &ReleaseRequest<'_>) -> anyhow::Result<(Manifest, Vec<u8>)> {
-    let info = infoasym_learn::trainer::read_run_info(run_dir)?;
+    let info = infoasym_learn::run_folder::read_run_info(run_dir)?;
     let arch =
         info.default_arch.clone().context("this run has no default policy to publish (entropy schemes train none)")?;
     let weights = std::fs::read(run_dir.join("default.safetensors"))
         .with_context(|| format!("reading {}/default.safetensors", run_dir.display()))?;
     let task = run_task_spec(&info)?;
     let env = PhysicsEnv::new(&task)?;
-    let plain = infoasym_learn::networks::plain_device();
-    let net = infoasym_learn::weights::load_policy(&arch, &weights, &plain)?;
-    let actor = Actor::new(&net, arch.layout.check_against(env.observation_spec())?)
-        .with_normalization(info.default_normalization.clone());
+    let selector = arch.layout.check_against(env.observation_spec())?;
+    let actor = Actor::from_weights(&arch, &weights, selector, info.default_normalization.clone())?;
     let episodes = request.evaluation_episodes;
     let rep = evaluate(&task, &actor, None, episodes, EVALUATION_SEED, None)?;
     let prov = &info.provenance;
@@ -72,7 +69,7 @@ pub fn manifest_for_run(run_dir: &Path, request: &ReleaseRequest<'_>) -> anyhow:
         walker: infoasym_zoo::manifest::WalkerRecord {
             name: def.name.into(),
             spec_version: def.spec_version,
-            definition_sha256: walker_hash(def),
+            definition_sha256: def.definition_sha256(),
         },
         architecture: ArchitectureRecord::new(arch),
         normalization: Normalization::of(info.default_normalization.as_ref()),

@@ -1,7 +1,7 @@
 //! infoasym: learned default policies with information asymmetry (Galashov et al., ICLR 2019).
 //!
 //! The facade crate: it re-exports the workspace crates and holds the pipeline a user runs —
-//! the same functions the `infoasym` binary (`cli/main.rs`) calls, so the CLI is flags plus
+//! the same functions the `infoasym` binary (`cli/`) calls, so the CLI is flags plus
 //! calls:
 //!
 //! | use | entry point |
@@ -13,6 +13,7 @@
 //! | publish a run's default: manifest, provenance, evaluation protocol | [`publish::manifest_for_run`] |
 //! | compare variants × seeds (learned vs transferred defaults) | [`comparison::ComparisonSpec`] |
 //! | interquartile means, bootstrap intervals, the U test of a comparison | [`statistics`] |
+//! | re-run a release's recorded evaluation; a release's default as an actor | [`verification::replay_evaluation`] |
 //!
 //! `examples/` has the design card's three uses as short programs: `pretrain_and_publish`,
 //! `transfer_a_default`, `compare_defaults`.
@@ -25,6 +26,7 @@ pub mod pipeline;
 pub mod provenance;
 pub mod publish;
 pub mod statistics;
+pub mod verification;
 
 pub use infoasym_envs as envs;
 pub use infoasym_learn as learn;

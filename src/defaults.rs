@@ -18,7 +18,7 @@ use infoasym_learn::LoadedDefault;
 use infoasym_spec::Env;
 use infoasym_zoo::remote::{RemoteZoo, default_cache};
 use infoasym_zoo::store::LoadedRelease;
-use infoasym_zoo::{LocalZoo, Reference, ZooIndex, sha256_hex};
+use infoasym_zoo::{LocalZoo, Reference, ZooIndex};
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -79,11 +79,6 @@ impl Registry {
     }
 }
 
-/// sha256 of a walker definition's canonical text.
-pub fn walker_hash(def: &infoasym_envs::walkers::WalkerDef) -> String {
-    sha256_hex(def.fingerprint().as_bytes())
-}
-
 /// Checks a release against the task it will regularise: walker, walker definition, layout.
 pub fn check_fits(rel: &LoadedRelease, task: &TaskSpec) -> anyhow::Result<()> {
     let env = PhysicsEnv::new(task)?;
@@ -101,7 +96,7 @@ pub fn check_fits(rel: &LoadedRelease, task: &TaskSpec) -> anyhow::Result<()> {
 /// hash must be this build's.
 pub fn check_walker_definition(rel: &LoadedRelease, def: &infoasym_envs::walkers::WalkerDef) -> anyhow::Result<()> {
     let m = &rel.manifest;
-    let here = walker_hash(def);
+    let here = def.definition_sha256();
     if m.walker.definition_sha256 != here {
         bail!(
             "{}@{} was trained on {} spec version {} (definition {}); this build's {} is spec version {} ({}): physics or layout changed — use a release trained on spec version {} (see `infoasym zoo list`) or retrain",

@@ -22,12 +22,13 @@ use crate::experiment::{ExperimentSpec, ResolvedExperiment};
 use anyhow::{Context, bail};
 use infoasym_envs::{PhysicsEnv, TaskSpec};
 use infoasym_learn::metrics::MetricsRow;
-use infoasym_learn::trainer::{RunInfo, TrainRequest, train};
+use infoasym_learn::run_folder::RunInfo;
+use infoasym_learn::trainer::{TrainRequest, train};
 use infoasym_learn::{DefaultMode, LoadedDefault};
 use std::path::PathBuf;
 
 /// One training run: an experiment file and what overrides it.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct TrainJob {
     /// Experiment file (`tasks/experiments/*.toml`).
     pub experiment: PathBuf,
@@ -52,6 +53,53 @@ pub struct TrainJob {
 }
 
 impl TrainJob {
+    /// The `infoasym train` arguments that run this job in another process (`compare --jobs`
+    /// starts its children with them): every field becomes its flag, and the destructuring
+    /// below stops compiling when a field is added without one, so nothing a job sets can be
+    /// dropped on the way to a child. A default mode the CLI has no flag value for (`learned`,
+    /// `expert`: they come from the experiment file) is an error rather than lost.
+    pub fn to_args(&self) -> anyhow::Result<Vec<std::ffi::OsString>> {
+        let TrainJob { experiment, out, seed, steps, actors, resume, default, default_mode, registry, cache } = self;
+        let mut args: Vec<std::ffi::OsString> = vec!["train".into(), experiment.into()];
+        let mut flag = |name: &str, value: std::ffi::OsString| {
+            args.push(name.into());
+            args.push(value);
+        };
+        if let Some(out) = out {
+            flag("--out", out.into());
+        }
+        if let Some(seed) = seed {
+            flag("--seed", seed.to_string().into());
+        }
+        if let Some(steps) = steps {
+            flag("--steps", steps.to_string().into());
+        }
+        if let Some(actors) = actors {
+            flag("--actors", actors.to_string().into());
+        }
+        if let Some(default) = default {
+            flag("--default", default.into());
+        }
+        if let Some(mode) = default_mode {
+            let value = match mode {
+                DefaultMode::Frozen => "frozen",
+                DefaultMode::Finetune => "finetune",
+                DefaultMode::Learned | DefaultMode::Expert => {
+                    bail!("default mode {mode:?} has no --default-mode flag: set agent.default_mode in the experiment")
+                }
+            };
+            flag("--default-mode", value.into());
+        }
+        flag("--registry", registry.into());
+        if let Some(cache) = cache {
+            flag("--cache", cache.into());
+        }
+        if *resume {
+            args.push("--resume".into());
+        }
+        Ok(args)
+    }
+
     /// The experiment as written: first seed, its own budget and default, registry `./zoo`.
     pub fn new(experiment: impl Into<PathBuf>) -> Self {
         TrainJob {
@@ -186,7 +234,7 @@ impl PreparedRun {
             obs_spec: env.observation_spec().clone(),
             action_dim: env.action_spec().dim(),
             task_spec: serde_json::to_value(&self.resolved.task_spec)?,
-            walker_sha256: crate::defaults::walker_hash(env.walker_def()),
+            walker_sha256: env.walker_def().definition_sha256(),
             out: out.clone(),
             resume: self.resume,
             loaded_default: self.default.map(|(d, _)| d),

@@ -232,7 +232,7 @@ pub fn run_episode_range(
 }
 
 /// The task spec embedded in a run's provenance.
-pub fn run_task_spec(info: &infoasym_learn::trainer::RunInfo) -> anyhow::Result<TaskSpec> {
+pub fn run_task_spec(info: &infoasym_learn::run_folder::RunInfo) -> anyhow::Result<TaskSpec> {
     let v = info.provenance.get("task_spec").context("run.json has no embedded task_spec")?;
     let spec: TaskSpec = serde_json::from_value(v.clone()).context("decoding the embedded task spec")?;
     spec.validate(None)?;
