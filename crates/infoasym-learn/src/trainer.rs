@@ -237,12 +237,16 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
             actor_rng: &mut actor_rng,
             counters: &mut counters,
             tally: &mut tally,
+            ctx: &ctx,
+            shape: &shape,
+            agent: &agent,
+            run: &run,
         };
         let act_secs = if run.snapshot_every_env_steps == 0 {
-            work.alternating(&mut actors, &ctx, &shape, &agent, &run)?;
+            work.alternating(&mut actors)?;
             None
         } else {
-            Some(work.concurrent(&mut actors, &ctx, &shape, &agent, &run)?)
+            Some(work.concurrent(&mut actors)?)
         };
         let round_steps = actors.steps;
         let (returns, successes) = (actors.returns, actors.successes);
@@ -293,36 +297,33 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
     )
 }
 
-/// What one round's acting and learning change: the learner and replay, the actors' RNG, the
-/// loop's counters and the round's update tally. The two schedules below are its two ways of
-/// sharing a round between acting and learning.
+/// One round's acting and learning: what they change (the learner and replay, the actors' RNG,
+/// the loop's counters, the round's update tally) and the settings they read. The two schedules
+/// below are its two ways of sharing a round between acting and learning.
 struct RoundWork<'w, 'c> {
     learner: &'w mut Learner,
     replay: &'w mut Replay,
     actor_rng: &'w mut ChaCha8Rng,
     counters: &'w mut Counters<'c>,
     tally: &'w mut UpdateTally,
+    ctx: &'w ActingContext,
+    shape: &'w BatchShape,
+    agent: &'w AgentConfig,
+    run: &'w RunConfig,
 }
 
 impl RoundWork<'_, '_> {
     /// Alternating (`snapshot_every_env_steps = 0`): one snapshot for the round; updates as soon
     /// as transitions make them due, between the actors' steps.
-    fn alternating<E: Env>(
-        &mut self,
-        actors: &mut RoundActors<'_, E>,
-        ctx: &ActingContext,
-        shape: &BatchShape,
-        agent: &AgentConfig,
-        run: &RunConfig,
-    ) -> Result<(), LearnError> {
+    fn alternating<E: Env>(&mut self, actors: &mut RoundActors<'_, E>) -> Result<(), LearnError> {
         let actor = self.learner.actor()?;
         while actors.running() {
-            self.learner.hold_default = *self.counters.env_steps < agent.default_freeze_env_steps;
+            self.learner.hold_default = *self.counters.env_steps < self.agent.default_freeze_env_steps;
             let mut produced = Produced::default();
-            actors.step(&actor, self.actor_rng, *self.counters.env_steps, ctx, &mut produced)?;
+            actors.step(&actor, self.actor_rng, *self.counters.env_steps, self.ctx, &mut produced)?;
             produced.flush(self.replay, self.learner, self.counters);
-            let due = due_updates(self.counters.pending, self.replay.transitions(), run);
-            self.tally.run(self.learner, self.replay, due, shape)?;
+            let due = due_updates(self.counters.pending, self.replay.transitions(), self.run);
+            self.tally.run(self.learner, self.replay, due, self.shape)?;
         }
         Ok(())
     }
@@ -336,22 +337,15 @@ impl RoundWork<'_, '_> {
     /// threads busy on 2 cores, preempting the learner's pieces mid-way (utilisation of the 2
     /// cores 0.88–0.90 against 0.92–0.93 this way; bit for bit the same run). Returns the
     /// seconds the actors spent acting.
-    fn concurrent<E: Env>(
-        &mut self,
-        actors: &mut RoundActors<'_, E>,
-        ctx: &ActingContext,
-        shape: &BatchShape,
-        agent: &AgentConfig,
-        run: &RunConfig,
-    ) -> Result<f64, LearnError> {
+    fn concurrent<E: Env>(&mut self, actors: &mut RoundActors<'_, E>) -> Result<f64, LearnError> {
         let mut secs = 0.0f64;
         while actors.running() {
-            let due = due_updates(self.counters.pending, self.replay.transitions(), run);
+            let due = due_updates(self.counters.pending, self.replay.transitions(), self.run);
             let actor = self.learner.actor()?;
             let first_step = *self.counters.env_steps;
-            self.learner.hold_default = first_step < agent.default_freeze_env_steps;
+            self.learner.hold_default = first_step < self.agent.default_freeze_env_steps;
             let mut produced = Produced::default();
-            let RoundWork { learner, replay, actor_rng, tally, .. } = self;
+            let RoundWork { learner, replay, actor_rng, tally, ctx, shape, run, .. } = self;
             let (learned, acted) = rayon::join(
                 || tally.run(learner, replay, due, shape),
                 || {
