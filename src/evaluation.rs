@@ -31,6 +31,10 @@ pub struct EvalReport {
     /// tasks with a box (does it move the box?).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mean_box_displacement: Option<f32>,
+    /// Fraction of episodes in which the box was at some step at least [`BOX_TOUCHED`] metres
+    /// from its spawn, on tasks with a box (does it reach the box at all?).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub box_touched_rate: Option<f32>,
     /// Per-episode lengths in control steps.
     #[serde(default)]
     pub lengths: Vec<usize>,
@@ -38,6 +42,10 @@ pub struct EvalReport {
     #[serde(default)]
     pub ends: EndCounts,
 }
+
+/// How far (xy, metres) the box must have moved from its spawn for an episode to count as one
+/// in which the walker reached it: more than the few millimetres it settles by at rest.
+pub const BOX_TOUCHED: f32 = 0.1;
 
 /// How episodes ended: terminations (a fall or the task complete), truncations (the time limit)
 /// and failures (a physics blow-up; the environment hands on its last good observation).
@@ -175,17 +183,20 @@ pub fn run_episode_range(
     let episodes = range.len();
     let mut env = PhysicsEnv::new(spec)?;
     let (mut returns, mut lengths, mut successes, mut ends) = (Vec::new(), Vec::new(), 0usize, EndCounts::default());
-    let (mut distance, mut box_moved) = (0.0f32, None::<f32>);
+    let (mut distance, mut box_moved, mut touched) = (0.0f32, None::<f32>, 0usize);
     let xy = |a: [f32; 3], b: [f32; 3]| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
     for ep in range {
         let mut obs = env.reset(infoasym_envs::vec_env::episode_seed(seed, 0, ep as u64));
         let (box_start, mut at) = (env.box_position(), env.position());
-        let (mut ret, mut success, mut t) = (0.0f32, false, 0usize);
+        let (mut ret, mut success, mut t, mut reached) = (0.0f32, false, 0usize, false);
         loop {
             let (action, kl) = act(&obs)?;
             let r = env.step(&action)?;
             ret += r.reward;
             success |= r.success;
+            if let (Some(start), Some(now)) = (box_start, env.box_position()) {
+                reached |= xy(now, start) >= BOX_TOUCHED;
+            }
             distance += xy(env.position(), at);
             at = env.position();
             if let Some(rec) = record.as_deref_mut() {
@@ -216,6 +227,7 @@ pub fn run_episode_range(
         returns.push(ret);
         lengths.push(t);
         successes += usize::from(success);
+        touched += usize::from(reached);
     }
     let n = episodes.max(1) as f32;
     Ok(EvalReport {
@@ -225,6 +237,7 @@ pub fn run_episode_range(
         success_rate: successes as f32 / n,
         returns,
         mean_distance: distance / n,
+        box_touched_rate: box_moved.map(|_| touched as f32 / n),
         mean_box_displacement: box_moved.map(|d| d / n),
         lengths,
         ends,

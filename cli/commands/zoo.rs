@@ -99,6 +99,7 @@ fn behaviour(
                 "success_rate": rep.success_rate,
                 "mean_distance": rep.mean_distance,
                 "mean_box_displacement": rep.mean_box_displacement,
+                "box_touched_rate": rep.box_touched_rate,
             })
         );
     }

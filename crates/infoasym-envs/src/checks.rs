@@ -30,6 +30,15 @@ impl<'a> Checks<'a> {
         }
     }
 
+    /// `v` is a finite number ≥ 0.
+    pub fn non_negative(&self, field: &str, v: f32) -> Result<(), EnvError> {
+        if v.is_finite() && v >= 0.0 {
+            Ok(())
+        } else {
+            Err(self.invalid(field, format!("must be a number ≥ 0, got {v}")))
+        }
+    }
+
     /// A count of targets in `min..=16`.
     pub fn count(&self, field: &str, k: usize, min: usize) -> Result<(), EnvError> {
         if (min..=16).contains(&k) {

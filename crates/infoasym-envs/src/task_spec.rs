@@ -24,7 +24,7 @@ pub use crate::checks::Checks;
 pub use crate::tasks::TaskConfig;
 pub use crate::tasks::go_to_k_targets::GoToKTargets;
 pub use crate::tasks::go_to_target_shaped::GoToTargetShaped;
-pub use crate::tasks::move_box::MoveBoxToKTargets;
+pub use crate::tasks::move_box::{MoveBoxToKTargets, ProgressReward};
 pub use crate::tasks::move_box_then_go::MoveBoxAndGoToAnother;
 pub use crate::tasks::moving_target::GoToMovingTarget;
 pub use crate::tasks::walking::Walking;

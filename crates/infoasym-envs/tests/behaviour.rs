@@ -181,6 +181,28 @@ fn move_box_rewards_box_on_commanded_target() {
 }
 
 #[test]
+fn progress_shaped_move_box_pays_the_bonus_on_target_and_nothing_for_standing_still() {
+    let config = MoveBoxToKTargets {
+        num_targets: 1,
+        room_size: 4.0,
+        reward: 20.0,
+        progress_reward: Some(ProgressReward { box_weight: 10.0, walker_weight: 5.0, contact_distance: 0.6 }),
+        ..MoveBoxToKTargets::default()
+    };
+    let mut e = env(WalkerKind::JumpingBall, TaskConfig::MoveBoxToKTargets(config));
+    e.reset(4);
+    // At rest, neither the walker nor the box moves: the progress terms pay (almost) nothing.
+    let idle: f32 = (0..20).map(|_| e.step(&zeros(&e)).unwrap().reward).sum();
+    assert!(idle.abs() < 0.05, "standing still earned {idle}");
+    // The box put on the target: the first step of a rebuilt world pays no progress, so the
+    // reward is the bonus alone, and the episode ends as in the sparse task.
+    let t = e.targets()[0];
+    e.place_box(t.x, t.y);
+    let r = e.step(&zeros(&e)).unwrap();
+    assert_eq!((r.reward, r.end, r.success), (20.0, EpisodeEnd::Terminated, true));
+}
+
+#[test]
 fn move_box_then_go_pays_ten_per_subtask_and_fifty_for_both() {
     let mut e = env(WalkerKind::JumpingBall, TaskConfig::MoveBoxAndGoToAnother(MoveBoxAndGoToAnother::default()));
     let obs = e.reset(6);

@@ -158,6 +158,12 @@ pub struct AgentConfig {
     /// from serialisations when 0.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub default_freeze_env_steps: u64,
+    /// A fine-tuned default reads `default_info` instead of its release's narrower information
+    /// set: the groups it did not read join its input with zero weights, so at the start it acts
+    /// exactly as released, and fine-tuning teaches it what the new groups say (a walking default
+    /// grown into one that also sees the box). Omitted from serialisations when false.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub widen_default: bool,
 }
 
 impl Default for AgentConfig {
@@ -192,6 +198,7 @@ impl Default for AgentConfig {
             target_kl: None,
             alpha_lr: None,
             default_freeze_env_steps: 0,
+            widen_default: false,
         }
     }
 }
@@ -273,6 +280,12 @@ impl AgentConfig {
         if self.default_freeze_env_steps > 0 && self.default_mode != DefaultMode::Finetune {
             return Err(format!(
                 "default_freeze_env_steps: only applies to default_mode = \"finetune\", not {:?}",
+                self.default_mode
+            ));
+        }
+        if self.widen_default && self.default_mode != DefaultMode::Finetune {
+            return Err(format!(
+                "widen_default: only applies to default_mode = \"finetune\", not {:?}",
                 self.default_mode
             ));
         }

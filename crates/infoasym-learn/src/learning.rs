@@ -33,7 +33,7 @@ const POLICY_IDS: u64 = 1_000_000;
 const CRITIC_IDS: u64 = 2_000_000;
 const DEFAULT_IDS: u64 = 3_000_000;
 use crate::LearnError;
-use crate::weights::{LoadedDefault, load_policy, module_bytes};
+use crate::weights::{LoadedDefault, load_policy, module_bytes, widen_default};
 use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use burn::tensor::{Device, Tensor};
@@ -306,6 +306,13 @@ impl Learner {
                             config.default_mode
                         ))
                     })?;
+                    let widened;
+                    let loaded = if config.widen_default {
+                        widened = widen_default(loaded, &config.default_info.resolve(setup.obs_spec)?.layout())?;
+                        &widened
+                    } else {
+                        loaded
+                    };
                     let sel = loaded.arch.layout.check_against(setup.obs_spec)?;
                     if loaded.arch.action_dim != setup.action_dim {
                         return Err(LearnError::Weights(format!(

@@ -1,6 +1,7 @@
 //! `move_box_to_k_targets`: a walled room, one box, K targets; r = 60 when the box centre is
 //! within `on_target_radius` of the commanded target, and the episode ends (30 s). With
-//! `shaped_length_scale` set, a dense laptop-scale pretraining variant instead (see the config).
+//! `shaped_length_scale` set, a dense laptop-scale pretraining variant instead; with
+//! `progress_reward` set, a progress-shaped one (see the config).
 
 use super::common::{Outcome, StepContext, box_group, one_hot_field, random_yaw, targets_field};
 use super::{ObsField, Task, TaskParams};
@@ -39,6 +40,37 @@ pub struct MoveBoxToKTargets {
     /// sparse `reward` is not paid). Unset: the paper's sparse reward.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub shaped_length_scale: Option<f32>,
+    /// A progress-shaped *pretraining* variant (not the paper's task): every step pays for the
+    /// distance gained since the last step (see [`ProgressReward`]), and the box on the target
+    /// pays `reward` and ends the episode as in the sparse task. The exp shaping above pays a
+    /// walker that stands still near the box almost as much as one that pushes it; a difference
+    /// of distances pays only for moving it (potential-based, so it leaves the sparse task's
+    /// optimal policies optimal). Unset: no shaping.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub progress_reward: Option<ProgressReward>,
+}
+
+/// Weights of the progress-shaped reward: r_t = `box_weight`·(d_bt(t−1) − d_bt(t)) +
+/// `walker_weight`·(max(d_wb(t−1), c) − max(d_wb(t), c)), with d_bt the box's xy distance from the
+/// commanded target, d_wb the walker's from the box, and c = `contact_distance` (closer than c
+/// the walker is at the box and earns nothing more for closing in).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProgressReward {
+    /// Reward per metre the box moves towards the target.
+    pub box_weight: f32,
+    /// Reward per metre the walker closes on the box.
+    pub walker_weight: f32,
+    /// Walker–box distance (centre to centre, metres) below which closing in pays nothing.
+    pub contact_distance: f32,
+}
+
+impl ProgressReward {
+    /// This step's reward for distances `(box to target, walker to box)` now and one step ago.
+    fn reward(&self, before: (f32, f32), now: (f32, f32)) -> f32 {
+        let c = self.contact_distance;
+        self.box_weight * (before.0 - now.0) + self.walker_weight * (before.1.max(c) - now.1.max(c))
+    }
 }
 
 impl Default for MoveBoxToKTargets {
@@ -51,6 +83,7 @@ impl Default for MoveBoxToKTargets {
             on_target_radius: 0.5,
             reward: 60.0,
             shaped_length_scale: None,
+            progress_reward: None,
         }
     }
 }
@@ -67,6 +100,17 @@ impl TaskParams for MoveBoxToKTargets {
         check.positive("task.on_target_radius", self.on_target_radius)?;
         if let Some(l) = self.shaped_length_scale {
             check.positive("task.shaped_length_scale", l)?;
+        }
+        if let Some(p) = &self.progress_reward {
+            if self.shaped_length_scale.is_some() {
+                return Err(check.invalid(
+                    "task.progress_reward",
+                    "set either shaped_length_scale or progress_reward, not both".into(),
+                ));
+            }
+            check.non_negative("task.progress_reward.box_weight", p.box_weight)?;
+            check.non_negative("task.progress_reward.walker_weight", p.walker_weight)?;
+            check.non_negative("task.progress_reward.contact_distance", p.contact_distance)?;
         }
         Ok(())
     }
@@ -101,12 +145,15 @@ pub struct MoveBoxTask {
     layout: RoomLayout,
     command: usize,
     push_box: Option<PushBox>,
+    /// (box to target, walker to box) after the last step, for the progress reward; `None`
+    /// before an episode's (or a rebuilt world's) first step, which pays no progress.
+    last_distances: Option<(f32, f32)>,
 }
 
 impl MoveBoxTask {
     /// A task with `config`.
     pub fn new(config: MoveBoxToKTargets) -> Self {
-        MoveBoxTask { config, layout: RoomLayout::default(), command: 0, push_box: None }
+        MoveBoxTask { config, layout: RoomLayout::default(), command: 0, push_box: None, last_distances: None }
     }
 }
 
@@ -137,6 +184,7 @@ impl Task for MoveBoxTask {
         let l = &self.layout;
         self.push_box =
             Some(PushBox::build(world, l.box_xy.x, l.box_xy.y, l.box_yaw, self.config.box_half, self.config.box_mass));
+        self.last_distances = None;
     }
 
     fn after_step(&mut self, ctx: &StepContext<'_>, _rng: &mut ChaCha8Rng) -> Outcome {
@@ -149,10 +197,19 @@ impl Task for MoveBoxTask {
             let reward = (-to_target / l).exp() + 0.5 * (-to_box / l).exp();
             return Outcome { reward, terminal: false, success: on_target };
         }
+        let shaping = match &self.config.progress_reward {
+            Some(p) => {
+                let now = (to_target, xy_distance(ctx.walker.position(ctx.world), box_pos));
+                let r = p.reward(self.last_distances.unwrap_or(now), now);
+                self.last_distances = Some(now);
+                r
+            }
+            None => 0.0,
+        };
         if on_target {
-            Outcome { reward: self.config.reward, terminal: true, success: true }
+            Outcome { reward: self.config.reward + shaping, terminal: true, success: true }
         } else {
-            Outcome::default()
+            Outcome { reward: shaping, ..Outcome::default() }
         }
     }
 
@@ -166,5 +223,29 @@ impl Task for MoveBoxTask {
 
     fn set_box_spawn(&mut self, x: f32, y: f32) {
         self.layout.box_xy = Vector::new(x, y, 0.0);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::ProgressReward;
+
+    const P: ProgressReward = ProgressReward { box_weight: 10.0, walker_weight: 5.0, contact_distance: 0.6 };
+
+    #[test]
+    fn progress_pays_the_distance_gained_and_charges_the_distance_lost() {
+        // Box 0.1 m closer to the target, walker 0.2 m closer to the box (still beyond contact).
+        assert!((P.reward((2.0, 1.5), (1.9, 1.3)) - (1.0 + 1.0)).abs() < 1e-6);
+        // The same steps backwards cost what they paid.
+        assert!((P.reward((1.9, 1.3), (2.0, 1.5)) + 2.0).abs() < 1e-6);
+        // Standing still pays nothing.
+        assert_eq!(P.reward((1.9, 1.3), (1.9, 1.3)), 0.0);
+    }
+
+    #[test]
+    fn closing_in_below_the_contact_distance_pays_nothing() {
+        assert_eq!(P.reward((2.0, 0.5), (2.0, 0.3)), 0.0);
+        // Crossing the contact distance pays only the part above it.
+        assert!((P.reward((2.0, 0.8), (2.0, 0.3)) - 5.0 * 0.2).abs() < 1e-6);
     }
 }
