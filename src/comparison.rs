@@ -35,6 +35,10 @@ pub struct ComparisonSpec {
     /// The variant the others are compared with (AUC difference, U test); the first when omitted.
     #[serde(default)]
     pub baseline: Option<String>,
+    /// An ordering to test, best arm first (e.g. the paper's MB-box > MB-proprio > GTT >
+    /// scratch): `summary.md` gives each adjacent pair's AUC difference, interval and U test.
+    #[serde(default)]
+    pub ordering: Vec<String>,
     /// The decision rule, stated before the runs (copied into `summary.md`).
     #[serde(default)]
     pub decision: Option<String>,
@@ -147,6 +151,12 @@ impl ComparisonSpec {
             && !spec.variants.iter().any(|v| &v.name == b)
         {
             bail!("{}: baseline {b:?} is not one of the variants", path.display());
+        }
+        if let Some(o) = spec.ordering.iter().find(|o| !spec.variants.iter().any(|v| &v.name == *o)) {
+            bail!("{}: ordering names {o:?}, which is not one of the variants", path.display());
+        }
+        if spec.ordering.len() == 1 {
+            bail!("{}: ordering needs at least two arms (best first)", path.display());
         }
         spec.base = path.parent().unwrap_or(Path::new(".")).to_path_buf();
         Ok(spec)

@@ -162,7 +162,8 @@ fn compare_applies_variant_overrides_evaluates_reports_statistics_and_keeps_its_
         &spec,
         format!(
             "experiment = \"{root}/tasks/experiments/ball_shaped_small.toml\"\nseeds = [0, 1]\nthreshold = 1.0\n\
-             baseline = \"scratch\"\ndecision = \"the held arm wins if its AUC interval excludes 0\"\n\
+             baseline = \"scratch\"\nordering = [\"held\", \"scratch\"]\n\
+             decision = \"the held arm wins if its AUC interval excludes 0\"\n\
              [[variant]]\nname = \"scratch\"\nregularization = \"entropy_bonus\"\nagent = {{ entropy_bonus = 1e-3 }}\n{eval}\n\
              [[variant]]\nname = \"held\"\nagent = {{ target_kl = 0.5, alpha_lr = 1e-2 }}\n{eval}\n"
         ),
@@ -200,6 +201,8 @@ fn compare_applies_variant_overrides_evaluates_reports_statistics_and_keeps_its_
         "## Against the baseline (scratch)",
         "| held | ",
         "| held | 1 | ",
+        "## The ordering held > scratch",
+        "| held > scratch | ",
     ] {
         assert!(md.contains(needle), "summary.md lacks {needle:?}:\n{md}");
     }

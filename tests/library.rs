@@ -33,6 +33,13 @@ fn a_comparison_spec_is_checked_on_load() {
     assert!(format!("{no_mode:#}").contains("go together"), "{no_mode:#}");
     let bad_mode = comparison("[[variant]]\nname = \"a\"\ndefault_mode = \"thawed\"\n").unwrap_err();
     assert!(format!("{bad_mode:#}").contains("thawed"), "{bad_mode:#}");
+    // The ordering under test names variants, at least two of them (`ordering` is a top-level
+    // key, so it goes before the first [[variant]] table).
+    let stray =
+        comparison("ordering = [\"a\", \"c\"]\n[[variant]]\nname = \"a\"\n[[variant]]\nname = \"b\"\n").unwrap_err();
+    assert!(format!("{stray:#}").contains("ordering names \"c\""), "{stray:#}");
+    let lonely = comparison("ordering = [\"a\"]\n[[variant]]\nname = \"a\"\n").unwrap_err();
+    assert!(format!("{lonely:#}").contains("at least two"), "{lonely:#}");
 }
 
 #[test]
@@ -118,4 +125,57 @@ fn every_committed_experiment_and_comparison_prepares() {
         }
     }
     assert!(experiments >= 10 && comparisons >= 4, "{experiments} experiments, {comparisons} comparisons");
+}
+
+#[test]
+fn a_widened_fine_tuned_default_reads_the_box_and_acts_as_released_until_it_is_trained() {
+    use infoasym::envs::PhysicsEnv;
+    use infoasym::learn::acting::Actor;
+    use infoasym::spec::{Env, ObsGroup};
+    use infoasym::zoo::{LocalZoo, Reference};
+    let dir = tempfile::tempdir().unwrap();
+    let exp = dir.path().join("widen.toml");
+    let held = |freeze: u64| {
+        format!(
+            "task = \"{ROOT}/tasks/jumping_ball/move_box_to_k_targets.toml\"\ndefault = \"ball-gtt-proprio@^2\"\n\
+             [agent]\ndefault_mode = \"finetune\"\ndefault_info = [\"proprio\", \"box\"]\nwiden_default = true\n\
+             default_freeze_env_steps = {freeze}\nactor_sizes = [32]\ncritic_sizes = [32]\nbatch_size = 8\n\
+             [run]\ntotal_env_steps = 600\nmin_replay = 200\n"
+        )
+    };
+    let run = |freeze: u64, name: &str| {
+        std::fs::write(&exp, held(freeze)).unwrap();
+        let out = dir.path().join(name);
+        let job = TrainJob { out: Some(out.clone()), registry: format!("{ROOT}/zoo"), ..TrainJob::new(exp.clone()) };
+        job.prepare().unwrap().train(None).unwrap();
+        out
+    };
+    let rel = LocalZoo::open(format!("{ROOT}/zoo")).load(&Reference::parse("ball-gtt-proprio@^2").unwrap()).unwrap();
+    let (held_run, trained_run) = (run(1_000_000, "held"), run(200, "trained"));
+    let spec = infoasym::envs::TaskSpec::load(format!("{ROOT}/tasks/jumping_ball/move_box_to_k_targets.toml").as_ref())
+        .unwrap();
+    let mut env = PhysicsEnv::new(&spec).unwrap();
+    let obs_spec = env.observation_spec().clone();
+    let arch = &rel.manifest.architecture.policy;
+    let released =
+        Actor::from_weights(arch, &rel.weights, arch.layout.check_against(&obs_spec).unwrap(), None).unwrap();
+    let (_, _, held_default) = infoasym::learn::run_folder::load_run(&held_run, &obs_spec).unwrap();
+    let (info, _, trained_default) = infoasym::learn::run_folder::load_run(&trained_run, &obs_spec).unwrap();
+    let groups: Vec<ObsGroup> = info.default_arch.unwrap().layout.groups.iter().map(|g| g.group).collect();
+    assert_eq!(groups, [ObsGroup::Proprio, ObsGroup::Box], "the default now reads the box");
+    let (held_default, trained_default) = (held_default.unwrap(), trained_default.unwrap());
+    let mut moved = false;
+    for seed in 0..5 {
+        let obs = env.reset(seed);
+        let mut shifted = obs.clone();
+        let b = obs_spec.group(ObsGroup::Box).unwrap();
+        shifted[b.offset..b.offset + b.dim].iter_mut().for_each(|v| *v += 1.0);
+        let want = released.distribution(&[&obs]).unwrap();
+        // Held for the whole run: exactly the release, whatever the box inputs say.
+        assert_eq!(held_default.distribution(&[&obs]).unwrap(), want);
+        assert_eq!(held_default.distribution(&[&shifted]).unwrap(), want);
+        // Released after 200 env steps: the box inputs have weights now.
+        moved |= trained_default.distribution(&[&shifted]).unwrap() != trained_default.distribution(&[&obs]).unwrap();
+    }
+    assert!(moved, "fine-tuning taught the widened default's box inputs nothing");
 }

@@ -217,8 +217,23 @@ fn fmt_steps(s: Option<u64>) -> String {
     s.map_or("—".into(), crate::plot::steps_label_u64)
 }
 
-/// The decision rule, the per-arm interquartile means, each arm against the baseline and the
-/// per-seed table.
+/// The AUC-difference cells of one arm against another: `difference [interval] | U | p | P(better)`.
+fn difference_cells(arm: &[SeedStats], other: &[SeedStats], seed: u64) -> String {
+    let auc = |s: &[SeedStats]| -> Vec<f64> { s.iter().map(|r| r.auc).filter(|x| x.is_finite()).collect() };
+    let (a, b) = (auc(arm), auc(other));
+    if a.is_empty() || b.is_empty() {
+        return "— | — | — | —".into();
+    }
+    let d = bootstrap_difference(&a, &b, mean, seed);
+    let u = mann_whitney_u(&a, &b);
+    let p = mann_whitney_p(&a, &b).map_or("—".into(), |p| format!("{p:.3}"));
+    let pb = u / (a.len() * b.len()) as f64;
+    let verdict = if d.excludes_zero() { " (interval excludes 0)" } else { "" };
+    format!("{}{verdict} | {u} | {p} | {pb:.2}", fmt_estimate(&d))
+}
+
+/// The decision rule, the per-arm interquartile means, each arm against the baseline, the
+/// ordering under test (if any) and the per-seed table.
 fn statistics_section(md: &mut String, cmp: &ComparisonSpec, table: &[(String, Vec<SeedStats>)]) -> anyhow::Result<()> {
     let all_runs = table;
     writeln!(md, "# Comparison\n")?;
@@ -271,7 +286,6 @@ fn statistics_section(md: &mut String, cmp: &ComparisonSpec, table: &[(String, V
     }
     let base_name = cmp.baseline.clone().unwrap_or_else(|| cmp.variants[0].name.clone());
     if let Some((_, base)) = table.iter().find(|(n, _)| *n == base_name) {
-        let base_auc: Vec<f64> = base.iter().map(|s| s.auc).filter(|x| x.is_finite()).collect();
         writeln!(
             md,
             "\n## Against the baseline ({base_name})\n\nAUC difference = mean AUC of the arm − mean AUC of the baseline, 95 % bootstrap interval \
@@ -280,17 +294,24 @@ fn statistics_section(md: &mut String, cmp: &ComparisonSpec, table: &[(String, V
         )?;
         writeln!(md, "| arm | AUC difference | U | p (exact) | P(better) |\n|---|---|---|---|---|")?;
         for (k, (arm, seeds)) in table.iter().enumerate().filter(|(_, (n, _))| *n != base_name) {
-            let auc: Vec<f64> = seeds.iter().map(|s| s.auc).filter(|x| x.is_finite()).collect();
-            if auc.is_empty() || base_auc.is_empty() {
-                writeln!(md, "| {arm} | — | — | — | — |")?;
-                continue;
-            }
-            let d = bootstrap_difference(&auc, &base_auc, mean, 5000 + k as u64);
-            let u = mann_whitney_u(&auc, &base_auc);
-            let p = mann_whitney_p(&auc, &base_auc).map_or("—".into(), |p| format!("{p:.3}"));
-            let pb = u / (auc.len() * base_auc.len()) as f64;
-            let verdict = if d.excludes_zero() { " (interval excludes 0)" } else { "" };
-            writeln!(md, "| {arm} | {}{verdict} | {u} | {p} | {pb:.2} |", fmt_estimate(&d))?;
+            writeln!(md, "| {arm} | {} |", difference_cells(seeds, base, 5000 + k as u64))?;
+        }
+    }
+    let arm = |name: &String| table.iter().find(|(n, _)| n == name).map(|(_, s)| s.as_slice());
+    if !cmp.ordering.is_empty() {
+        writeln!(
+            md,
+            "\n## The ordering {}\n\nEach arm against the next: AUC difference (the first − the second), 95 % bootstrap interval, exact U test; \
+             the ordering holds where every interval lies above 0.\n",
+            cmp.ordering.join(" > ")
+        )?;
+        writeln!(md, "| pair | AUC difference | U | p (exact) | P(better) |\n|---|---|---|---|---|")?;
+        for (k, pair) in cmp.ordering.windows(2).enumerate() {
+            let cells = match (arm(&pair[0]), arm(&pair[1])) {
+                (Some(a), Some(b)) => difference_cells(a, b, 7000 + k as u64),
+                _ => "— | — | — | —".into(),
+            };
+            writeln!(md, "| {} > {} | {cells} |", pair[0], pair[1])?;
         }
     }
     writeln!(
