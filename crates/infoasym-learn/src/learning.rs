@@ -111,9 +111,8 @@ pub struct Learner {
     opt_policy: ModuleOptimizer,
     opt_critic: ModuleOptimizer,
     opt_default: ModuleOptimizer,
-    train_default: bool,
-    /// Where the default's input normalisation comes from.
-    default_norm: DefaultNormalization,
+    /// Where π0 comes from and whether it is trained.
+    pub default_role: DefaultRole,
     /// Running statistics of every observation seen (`normalize_observations`), else `None`.
     pub obs_stats: Option<RunningMeanStd>,
     /// The dual variable log α (`target_kl`), else `None`.
@@ -127,13 +126,38 @@ pub struct Learner {
     pub rng: ChaCha8Rng,
 }
 
-/// How the default policy's input is normalised.
-#[derive(Debug, Clone)]
-enum DefaultNormalization {
-    /// As the policy's: the run's running statistics (a default learned in this run).
-    Run,
-    /// Frozen statistics that came with a loaded default (or none: it was trained raw).
-    Loaded(Option<Affine>),
+/// Where the learner's default policy π0 comes from and what happens to it, decided once in
+/// [`Learner::new`] from the regularisation scheme and `default_mode` (nothing else asks the
+/// scheme or the mode by name).
+#[derive(Debug, Clone, PartialEq)]
+pub enum DefaultRole {
+    /// No default: no KL term (an entropy bonus or nothing).
+    None,
+    /// The old-policy scheme: π0 is a copy of the policy, refreshed every `old_policy_period`
+    /// learner steps, never trained.
+    OldPolicy,
+    /// Learned alongside the policy from scratch, reading the run's normalised observations.
+    Learned,
+    /// A loaded release, never updated, with the input normalisation it came with.
+    Frozen(Option<Affine>),
+    /// A loaded release, trained from there, with the input normalisation it came with.
+    Finetuned(Option<Affine>),
+}
+
+impl DefaultRole {
+    /// Whether π0 is distilled from the policy.
+    pub fn trained(&self) -> bool {
+        matches!(self, DefaultRole::Learned | DefaultRole::Finetuned(_))
+    }
+
+    /// The frozen normalisation a loaded default came with; `None` for a default that reads the
+    /// run's running statistics like the policy.
+    fn loaded_normalization(&self) -> Option<&Option<Affine>> {
+        match self {
+            DefaultRole::Frozen(norm) | DefaultRole::Finetuned(norm) => Some(norm),
+            _ => None,
+        }
+    }
 }
 
 /// The policy's information set: what the config says, or every group but `global`.
@@ -142,6 +166,79 @@ pub fn policy_info_set(config: &AgentConfig, spec: &ObservationSpec) -> Result<I
         InfoSet::new(spec.groups.iter().map(|g| g.group).filter(|&g| g != ObsGroup::Global)).map_err(Into::into)
     } else {
         Ok(config.policy_info.clone())
+    }
+}
+
+/// What π0 is for this config: the network (a copy of the policy, a loaded release, a fresh
+/// one, or none), its architecture, the groups it reads and its [`DefaultRole`]. Runs inside
+/// [`Learner::new`]'s seeded initialisation, after the policy and critic are drawn.
+#[allow(clippy::type_complexity)]
+fn build_default(
+    config: &AgentConfig,
+    setup: &LearnerSetup<'_>,
+    policy: &GaussianPolicy,
+    policy_arch: &PolicyArchitecture,
+    policy_sel: &Selector,
+    policy_info: &InfoSet,
+    device: &Device,
+) -> Result<(Option<GaussianPolicy>, Option<PolicyArchitecture>, Selector, DefaultRole), LearnError> {
+    if config.regularization == Regularization::KlOldPolicy {
+        return Ok((Some(policy.clone()), Some(policy_arch.clone()), policy_sel.clone(), DefaultRole::OldPolicy));
+    }
+    if !config.regularization.uses_default() {
+        return Ok((None, None, InfoSet::empty().resolve(setup.obs_spec)?, DefaultRole::None));
+    }
+    if let DefaultMode::Frozen | DefaultMode::Finetune = config.default_mode {
+        let loaded = setup.loaded_default.ok_or_else(|| {
+            LearnError::Config(format!(
+                "default_mode {:?} needs a pretrained default (--default <ref>)",
+                config.default_mode
+            ))
+        })?;
+        let widened;
+        let loaded = if config.widen_default {
+            widened = widen_default(loaded, &config.default_info.resolve(setup.obs_spec)?.layout())?;
+            &widened
+        } else {
+            loaded
+        };
+        let sel = loaded.arch.layout.check_against(setup.obs_spec)?;
+        if loaded.arch.action_dim != setup.action_dim {
+            return Err(LearnError::Weights(format!(
+                "{} acts in {} dimensions; this walker has {}",
+                loaded.source, loaded.arch.action_dim, setup.action_dim
+            )));
+        }
+        if let Some(norm) = &loaded.normalization {
+            norm.validate(loaded.arch.layout.dim())
+                .map_err(|e| LearnError::Weights(format!("{}: normalization: {e}", loaded.source)))?;
+        }
+        let net = with_stable_ids(load_policy(&loaded.arch, &loaded.weights, device)?, DEFAULT_IDS);
+        let norm = loaded.normalization.clone();
+        let role = if config.default_mode == DefaultMode::Finetune {
+            DefaultRole::Finetuned(norm)
+        } else {
+            DefaultRole::Frozen(norm)
+        };
+        return Ok((Some(net), Some(loaded.arch.clone()), sel, role));
+    }
+    let info =
+        if config.default_mode == DefaultMode::Expert { policy_info.clone() } else { config.default_info.clone() };
+    let sel = info.resolve(setup.obs_spec)?;
+    let arch = gaussian_arch(config, &sel, setup.action_dim, &config.default_sizes);
+    let net = with_stable_ids(GaussianPolicy::new(&arch, device), DEFAULT_IDS);
+    Ok((Some(net), Some(arch), sel, DefaultRole::Learned))
+}
+
+/// The architecture of a Gaussian network (the policy, or a fresh default) reading `sel`.
+fn gaussian_arch(config: &AgentConfig, sel: &Selector, action_dim: usize, hidden: &[usize]) -> PolicyArchitecture {
+    PolicyArchitecture {
+        layout: sel.layout(),
+        action_dim,
+        hidden: hidden.to_vec(),
+        task_encoder: config.task_encoder,
+        sigma_min: config.sigma_min,
+        sigma_max: config.sigma_max,
     }
 }
 
@@ -279,71 +376,14 @@ impl Learner {
         crate::networks::seeded_init(&device.clone(), seed, move || {
             let policy_info = policy_info_set(&config, setup.obs_spec)?;
             let policy_sel = policy_info.resolve(setup.obs_spec)?;
-            let policy_arch = PolicyArchitecture {
-                layout: policy_sel.layout(),
-                action_dim: setup.action_dim,
-                hidden: config.actor_sizes.clone(),
-                task_encoder: config.task_encoder,
-                sigma_min: config.sigma_min,
-                sigma_max: config.sigma_max,
-            };
+            let policy_arch = gaussian_arch(&config, &policy_sel, setup.action_dim, &config.actor_sizes);
             let policy = with_stable_ids(GaussianPolicy::new(&policy_arch, &device), POLICY_IDS);
             let critic = with_stable_ids(
                 Critic::new(&policy_arch, &config.critic_sizes, config.critic_layer_norm, &device),
                 CRITIC_IDS,
             );
-            let needs_loaded = matches!(config.default_mode, DefaultMode::Frozen | DefaultMode::Finetune);
-            let mut default_norm = DefaultNormalization::Run;
-            let (default, default_arch, default_sel, train_default) =
-                if config.regularization == Regularization::KlOldPolicy {
-                    (Some(policy.clone()), Some(policy_arch.clone()), policy_sel.clone(), false)
-                } else if !config.regularization.uses_default() {
-                    (None, None, InfoSet::empty().resolve(setup.obs_spec)?, false)
-                } else if needs_loaded {
-                    let loaded = setup.loaded_default.ok_or_else(|| {
-                        LearnError::Config(format!(
-                            "default_mode {:?} needs a pretrained default (--default <ref>)",
-                            config.default_mode
-                        ))
-                    })?;
-                    let widened;
-                    let loaded = if config.widen_default {
-                        widened = widen_default(loaded, &config.default_info.resolve(setup.obs_spec)?.layout())?;
-                        &widened
-                    } else {
-                        loaded
-                    };
-                    let sel = loaded.arch.layout.check_against(setup.obs_spec)?;
-                    if loaded.arch.action_dim != setup.action_dim {
-                        return Err(LearnError::Weights(format!(
-                            "{} acts in {} dimensions; this walker has {}",
-                            loaded.source, loaded.arch.action_dim, setup.action_dim
-                        )));
-                    }
-                    if let Some(norm) = &loaded.normalization {
-                        norm.validate(loaded.arch.layout.dim())
-                            .map_err(|e| LearnError::Weights(format!("{}: normalization: {e}", loaded.source)))?;
-                    }
-                    default_norm = DefaultNormalization::Loaded(loaded.normalization.clone());
-                    let net = with_stable_ids(load_policy(&loaded.arch, &loaded.weights, &device)?, DEFAULT_IDS);
-                    (Some(net), Some(loaded.arch.clone()), sel, config.default_mode == DefaultMode::Finetune)
-                } else {
-                    let info = if config.default_mode == DefaultMode::Expert {
-                        policy_info.clone()
-                    } else {
-                        config.default_info.clone()
-                    };
-                    let sel = info.resolve(setup.obs_spec)?;
-                    let arch = PolicyArchitecture {
-                        layout: sel.layout(),
-                        action_dim: setup.action_dim,
-                        hidden: config.default_sizes.clone(),
-                        task_encoder: config.task_encoder,
-                        sigma_min: config.sigma_min,
-                        sigma_max: config.sigma_max,
-                    };
-                    (Some(with_stable_ids(GaussianPolicy::new(&arch, &device), DEFAULT_IDS)), Some(arch), sel, true)
-                };
+            let (default, default_arch, default_sel, default_role) =
+                build_default(&config, &setup, &policy, &policy_arch, &policy_sel, &policy_info, &device)?;
             Ok(Learner {
                 policy_target: policy.clone(),
                 critic_target: critic.clone(),
@@ -354,8 +394,7 @@ impl Learner {
                 opt_policy: adam(),
                 opt_critic: adam(),
                 opt_default: adam(),
-                train_default,
-                default_norm,
+                default_role,
                 obs_stats: config.normalize_observations.then(|| RunningMeanStd::new(setup.obs_spec.dim())),
                 policy_arch,
                 default_arch,
@@ -397,9 +436,9 @@ impl Learner {
 
     /// What the default policy reads now (a loaded default keeps the statistics it came with).
     pub fn default_input(&self) -> Result<NetworkInput, LearnError> {
-        let normalization = match &self.default_norm {
-            DefaultNormalization::Run => self.run_normalization(&self.default_sel)?,
-            DefaultNormalization::Loaded(norm) => norm.clone(),
+        let normalization = match self.default_role.loaded_normalization() {
+            Some(norm) => norm.clone(),
+            None => self.run_normalization(&self.default_sel)?,
         };
         Ok(NetworkInput { selector: self.default_sel.clone(), normalization })
     }
@@ -463,7 +502,7 @@ impl Learner {
         };
         let (critic, opt_critic) = (&self.critic, &mut self.opt_critic);
         let (policy, opt_policy, critic_target) = (&self.policy, &mut self.opt_policy, &self.critic_target);
-        let train_default = self.train_default && !self.hold_default;
+        let train_default = self.default_role.trained() && !self.hold_default;
         let (default, opt_default) = (self.default.as_ref(), &mut self.opt_default);
         // On rayon's persistent threads (one after the other with one thread): a thread spawned
         // per update made the two passes slower than running them in turn (fresh stacks and
@@ -524,7 +563,7 @@ impl Learner {
             self.policy_target = self.policy.clone();
             self.critic_target = self.critic.clone();
         }
-        if cfg.regularization == Regularization::KlOldPolicy {
+        if self.default_role == DefaultRole::OldPolicy {
             if self.step.is_multiple_of(cfg.old_policy_period) {
                 self.default = Some(self.policy.clone());
                 self.default_target = Some(self.policy.clone());
@@ -592,7 +631,7 @@ impl Learner {
         self.critic_target = with_stable_ids(critic("critic_target")?, CRITIC_IDS);
         if let Some(darch) = self.default_arch.clone() {
             // The old-policy scheme's "default" is a copy of the policy and keeps its ids.
-            let ids = if self.config.regularization == Regularization::KlOldPolicy { POLICY_IDS } else { DEFAULT_IDS };
+            let ids = if self.default_role == DefaultRole::OldPolicy { POLICY_IDS } else { DEFAULT_IDS };
             self.default = Some(with_stable_ids(load_policy(&darch, get("default")?, &dev)?, ids));
             self.default_target = Some(with_stable_ids(load_policy(&darch, get("default_target")?, &dev)?, ids));
         }

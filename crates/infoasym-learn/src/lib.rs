@@ -25,6 +25,7 @@ pub mod networks;
 pub mod normalization;
 pub mod replay;
 pub mod run_folder;
+pub mod session;
 mod targets;
 mod tensors;
 pub mod testing;
@@ -33,5 +34,5 @@ pub mod weights;
 
 pub use config::{AgentConfig, DefaultMode, Regularization, RunConfig};
 pub use error::LearnError;
-pub use learning::{Learner, LearnerSetup, StepStats};
+pub use learning::{DefaultRole, Learner, LearnerSetup, StepStats};
 pub use weights::LoadedDefault;

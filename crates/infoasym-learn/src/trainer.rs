@@ -25,22 +25,19 @@
 use crate::LearnError;
 use crate::acting::Actor;
 use crate::adder::SequenceAdder;
-use crate::batch::Batch;
-use crate::checkpoint;
 use crate::config::{AgentConfig, RunConfig};
 use crate::evaluation::{EvalLog, EvalRow, Evaluate, next_eval_at};
-use crate::learning::{Learner, LearnerSetup, StepStats};
-use crate::metrics::{MetricsLog, MetricsRow};
-use crate::normalization::RunningMeanStd;
-use crate::replay::Replay;
-use crate::run_folder::{RunInfo, RunTotals, finish_run, save_learner_checkpoint};
+use crate::learning::Learner;
+use crate::metrics::MetricsRow;
+use crate::run_folder::RunInfo;
+use crate::session::{RngState, RowEpisodes, Session, SessionSetup, UpdateTally, config_fingerprint, update_once};
 use crate::weights::LoadedDefault;
 use infoasym_envs::VecEnv;
 use infoasym_spec::Env;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
 /// A training request.
@@ -67,101 +64,14 @@ pub struct TrainRequest<'a, E: Env> {
     pub evaluator: Option<Box<dyn Evaluate>>,
 }
 
-/// A ChaCha8 generator's exact position, for checkpoints.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct RngState {
-    seed: [u8; 32],
-    stream: u64,
-    word_pos: u128,
-}
-
-impl RngState {
-    /// The state of `rng`.
-    pub fn of(rng: &ChaCha8Rng) -> Self {
-        RngState { seed: rng.get_seed(), stream: rng.get_stream(), word_pos: rng.get_word_pos() }
-    }
-
-    /// A generator at exactly this state.
-    pub fn restore(&self) -> ChaCha8Rng {
-        let mut rng = ChaCha8Rng::from_seed(self.seed);
-        rng.set_stream(self.stream);
-        rng.set_word_pos(self.word_pos);
-        rng
-    }
-}
-
+/// The local loop's own part of a checkpoint, saved beside the session's counters.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 struct LoopState {
-    config: String,
     rounds: u64,
-    env_steps: u64,
-    episodes: u64,
-    metric_rows: usize,
-    pending_steps: usize,
-    learner_step: u64,
-    learner_rng: RngState,
     actor_rng: RngState,
-    /// Running observation statistics (`normalize_observations`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    obs_stats: Option<RunningMeanStd>,
     /// Rows of `eval.csv` the checkpoint covers.
     #[serde(default)]
     eval_rows: usize,
-}
-
-fn config_fingerprint(agent: &AgentConfig, run: &RunConfig) -> String {
-    let mut r = run.clone();
-    r.total_env_steps = 0; // a resumed run may extend its budget
-    serde_json::to_string(&(agent, r)).unwrap_or_default()
-}
-
-/// The loop's counters and file offsets, as a checkpoint carries them (all zero for a new run).
-#[derive(Default)]
-struct Progress {
-    rounds: u64,
-    env_steps: u64,
-    episodes: u64,
-    metric_rows: usize,
-    pending: usize,
-    eval_rows: usize,
-}
-
-/// Restores a run from its checkpoint at `path`: the learner (networks, optimisers, step, RNG,
-/// running statistics), the actors' RNG and the replay; returns the loop's progress. A
-/// checkpoint written under another agent or run config is refused.
-fn resume_from(
-    path: &Path,
-    fingerprint: &str,
-    agent: &AgentConfig,
-    learner: &mut Learner,
-    actor_rng: &mut ChaCha8Rng,
-    replay: &mut Replay,
-) -> Result<Progress, LearnError> {
-    let parts = checkpoint::read(path)?;
-    let corrupt = |m: String| LearnError::Corrupt { what: "checkpoint", path: path.to_path_buf(), message: m };
-    let state: LoopState = serde_json::from_slice(parts.get("state").ok_or_else(|| corrupt("no state".into()))?)
-        .map_err(|e| corrupt(e.to_string()))?;
-    if state.config != fingerprint {
-        return Err(LearnError::ResumeMismatch { path: path.to_path_buf() });
-    }
-    learner.restore(&parts)?;
-    learner.step = state.learner_step;
-    learner.rng = state.learner_rng.restore();
-    *actor_rng = state.actor_rng.restore();
-    learner.obs_stats = state.obs_stats;
-    if agent.normalize_observations != learner.obs_stats.is_some() {
-        return Err(corrupt("observation statistics do not match normalize_observations".into()));
-    }
-    let blob = parts.get("replay").ok_or_else(|| corrupt("no replay".into()))?;
-    *replay = Replay::read_from(&mut blob.as_slice()).map_err(|e| corrupt(format!("replay: {e}")))?;
-    Ok(Progress {
-        rounds: state.rounds,
-        env_steps: state.env_steps,
-        episodes: state.episodes,
-        metric_rows: state.metric_rows,
-        pending: state.pending_steps,
-        eval_rows: state.eval_rows,
-    })
 }
 
 /// Trains and returns the run info written to `out/run.json`.
@@ -170,34 +80,32 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
     if req.envs.is_empty() {
         return Err(LearnError::Config("at least one actor (environment) is needed".into()));
     }
-    std::fs::create_dir_all(&req.out).map_err(|e| LearnError::io(&req.out, e))?;
-    let obs_spec = req.envs[0].observation_spec().clone();
-    let action_dim = req.envs[0].action_spec().dim();
-    let obs_dim = obs_spec.dim();
-    let mut learner = Learner::new(
-        agent.clone(),
-        LearnerSetup { obs_spec: &obs_spec, action_dim, loaded_default: req.loaded_default.as_ref(), seed: run.seed },
-    )?;
-    let mut replay = Replay::new(run.replay_capacity);
-    let mut actor_rng = ChaCha8Rng::seed_from_u64(run.seed ^ 0xAC70);
     if run.eval_every_env_steps > 0 && req.evaluator.is_none() {
         return Err(LearnError::Config("run.eval_every_env_steps is set but no evaluator was given".into()));
     }
-    let ckpt_path = req.out.join("checkpoint.bin");
-    let fingerprint = config_fingerprint(&agent, &run);
-    let progress = if req.resume {
-        resume_from(&ckpt_path, &fingerprint, &agent, &mut learner, &mut actor_rng, &mut replay)?
-    } else {
-        Progress::default()
+    let obs_spec = req.envs[0].observation_spec().clone();
+    let action_dim = req.envs[0].action_spec().dim();
+    let obs_dim = obs_spec.dim();
+    let (mut session, saved) = Session::open::<LoopState>(SessionSetup {
+        agent: agent.clone(),
+        run: run.clone(),
+        obs_spec: &obs_spec,
+        action_dim,
+        loaded_default: req.loaded_default.as_ref(),
+        out: &req.out,
+        resume: req.resume,
+        fingerprint: config_fingerprint(&agent, &run),
+    })?;
+    let (mut rounds, mut actor_rng, mut eval_rows) = match saved {
+        Some(s) => (s.rounds, s.actor_rng.restore(), s.eval_rows),
+        None => (0, ChaCha8Rng::seed_from_u64(run.seed ^ 0xAC70), 0),
     };
-    let Progress { mut rounds, mut env_steps, mut episodes, mut metric_rows, mut pending, mut eval_rows } = progress;
-    let log = MetricsLog::open(&req.out, metric_rows)?;
     let eval_log = match req.evaluator.as_deref_mut() {
         Some(evaluator) if run.eval_every_env_steps > 0 => {
             let eval_log = EvalLog::open(&req.out, eval_rows)?;
             if eval_rows == 0 {
                 // The untrained policy: every evaluation curve starts at env step 0.
-                eval_log.append(&evaluate_now(evaluator, &learner, env_steps)?)?;
+                eval_log.append(&evaluate_now(evaluator, &session.learner, session.counts.env_steps)?)?;
                 eval_rows += 1;
             }
             Some(eval_log)
@@ -214,7 +122,7 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
     };
     let mut last_row = None;
 
-    while env_steps < run.total_env_steps {
+    while session.counts.env_steps < run.total_env_steps {
         if req.stop_after_rounds.is_some_and(|r| rounds >= r) {
             return Err(LearnError::Stopped { rounds });
         }
@@ -222,108 +130,76 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
         let ctx = ActingContext {
             warmup_env_steps: run.warmup_env_steps,
             action_dim,
-            keep_observations: learner.obs_stats.is_some(),
+            keep_observations: session.learner.obs_stats.is_some(),
         };
         let mut actors = RoundActors::reset(&mut envs, rounds, agent.unroll, obs_dim, action_dim);
         for o in &actors.obs {
-            learner.observe(o);
+            session.learner.observe(o);
         }
-        let shape = BatchShape { batch_size: agent.batch_size, obs_dim, action_dim, discount: agent.discount };
         let mut tally = UpdateTally::default();
-        let mut counters = Counters { env_steps: &mut env_steps, episodes: &mut episodes, pending: &mut pending };
-        let mut work = RoundWork {
-            learner: &mut learner,
-            replay: &mut replay,
-            actor_rng: &mut actor_rng,
-            counters: &mut counters,
-            tally: &mut tally,
-            ctx: &ctx,
-            shape: &shape,
-            agent: &agent,
-            run: &run,
-        };
+        let mut work = RoundWork { session: &mut session, actor_rng: &mut actor_rng, tally: &mut tally, ctx: &ctx };
         let act_secs = if run.snapshot_every_env_steps == 0 {
             work.alternating(&mut actors)?;
             None
         } else {
             Some(work.concurrent(&mut actors)?)
         };
-        let round_steps = actors.steps;
-        let (returns, successes) = (actors.returns, actors.successes);
-        let (stats_sum, updates, update_time) = (tally.sum, tally.updates, tally.secs);
         rounds += 1;
         let secs = started.elapsed().as_secs_f64().max(1e-9);
-        let timing = RoundTiming { round_steps, secs, act_secs, update_secs: update_time };
-        let counts = (rounds, env_steps, episodes);
-        let row = round_row(&learner, &agent, counts, (&returns, &successes), &stats_sum, updates, &timing);
-        log.append(&row)?;
-        metric_rows += 1;
+        // Acting's own time: measured beside learning (concurrent), else the round's less the updates'.
+        let acting_secs = act_secs.unwrap_or(secs - tally.secs).max(1e-9);
+        let successes = actors.successes.iter().filter(|&&s| s).count();
+        let episodes = RowEpisodes { returns: &actors.returns, successes };
+        let row = session.row(rounds, episodes, &tally, actors.steps as f64 / acting_secs);
+        session.append_row(&row)?;
         if let Some(cb) = req.on_round.as_mut() {
             cb(&row);
         }
         last_row = Some(row);
+        let (env_steps, round_steps) = (session.counts.env_steps, actors.steps);
         let done = env_steps >= run.total_env_steps;
         let every = run.eval_every_env_steps;
         if let (Some(eval_log), Some(evaluator)) = (&eval_log, req.evaluator.as_deref_mut()) {
             // Due when this round crossed a multiple of `every` (or the run ends); on resume the
             // schedule follows from the checkpoint's env steps alone.
             if done || env_steps >= next_eval_at(env_steps - round_steps, every) {
-                eval_log.append(&evaluate_now(evaluator, &learner, env_steps)?)?;
+                eval_log.append(&evaluate_now(evaluator, &session.learner, env_steps)?)?;
                 eval_rows += 1;
             }
         }
         let stopping = req.stop_after_rounds.is_some_and(|r| rounds >= r);
         if (done || rounds.is_multiple_of(run.checkpoint_every.max(1))) && !stopping {
-            let state = LoopState {
-                config: fingerprint.clone(),
-                rounds,
-                env_steps,
-                episodes,
-                metric_rows,
-                pending_steps: pending,
-                learner_step: learner.step,
-                learner_rng: RngState::of(&learner.rng),
-                actor_rng: RngState::of(&actor_rng),
-                obs_stats: learner.obs_stats.clone(),
-                eval_rows,
-            };
-            save_checkpoint(&ckpt_path, &learner, &replay, &state)?;
+            session.save(&LoopState { rounds, actor_rng: RngState::of(&actor_rng), eval_rows })?;
         }
     }
-    finish_run(
-        &req.out,
-        &learner,
-        RunTotals { agent, run, provenance: req.provenance.clone(), env_steps, episodes, last_metrics: last_row },
-    )
+    session.finish(req.provenance.clone(), last_row)
 }
 
-/// One round's acting and learning: what they change (the learner and replay, the actors' RNG,
-/// the loop's counters, the round's update tally) and the settings they read. The two schedules
-/// below are its two ways of sharing a round between acting and learning.
-struct RoundWork<'w, 'c> {
-    learner: &'w mut Learner,
-    replay: &'w mut Replay,
+/// One round's acting and learning: the session they advance, the actors' RNG, the round's
+/// update tally and what acting reads. The two schedules below are its two ways of sharing a
+/// round between acting and learning.
+struct RoundWork<'w> {
+    session: &'w mut Session,
     actor_rng: &'w mut ChaCha8Rng,
-    counters: &'w mut Counters<'c>,
     tally: &'w mut UpdateTally,
     ctx: &'w ActingContext,
-    shape: &'w BatchShape,
-    agent: &'w AgentConfig,
-    run: &'w RunConfig,
 }
 
-impl RoundWork<'_, '_> {
+impl RoundWork<'_> {
     /// Alternating (`snapshot_every_env_steps = 0`): one snapshot for the round; updates as soon
     /// as transitions make them due, between the actors' steps.
     fn alternating<E: Env>(&mut self, actors: &mut RoundActors<'_, E>) -> Result<(), LearnError> {
-        let actor = self.learner.actor()?;
+        let actor = self.session.learner.actor()?;
+        let shape = self.session.shape();
         while actors.running() {
-            self.learner.hold_default = *self.counters.env_steps < self.agent.default_freeze_env_steps;
+            let s = &mut *self.session;
+            s.learner.hold_default = s.counts.env_steps < s.agent.default_freeze_env_steps;
             let mut produced = Produced::default();
-            actors.step(&actor, self.actor_rng, *self.counters.env_steps, self.ctx, &mut produced)?;
-            produced.flush(self.replay, self.learner, self.counters);
-            let due = due_updates(self.counters.pending, self.replay.transitions(), self.run);
-            self.tally.run(self.learner, self.replay, due, self.shape)?;
+            actors.step(&actor, self.actor_rng, s.counts.env_steps, self.ctx, &mut produced)?;
+            produced.flush(s);
+            for _ in 0..s.take_due() {
+                update_once(&mut s.learner, &s.replay, &shape, self.tally)?;
+            }
         }
         Ok(())
     }
@@ -339,19 +215,27 @@ impl RoundWork<'_, '_> {
     /// seconds the actors spent acting.
     fn concurrent<E: Env>(&mut self, actors: &mut RoundActors<'_, E>) -> Result<f64, LearnError> {
         let mut secs = 0.0f64;
+        let shape = self.session.shape();
+        let segment = self.session.run.snapshot_every_env_steps;
         while actors.running() {
-            let due = due_updates(self.counters.pending, self.replay.transitions(), self.run);
-            let actor = self.learner.actor()?;
-            let first_step = *self.counters.env_steps;
-            self.learner.hold_default = first_step < self.agent.default_freeze_env_steps;
+            let due = self.session.take_due();
+            let actor = self.session.learner.actor()?;
+            let first_step = self.session.counts.env_steps;
+            self.session.learner.hold_default = first_step < self.session.agent.default_freeze_env_steps;
             let mut produced = Produced::default();
-            let RoundWork { learner, replay, actor_rng, tally, ctx, shape, run, .. } = self;
+            let Session { learner, replay, .. } = &mut *self.session;
+            let (actor_rng, tally, ctx) = (&mut *self.actor_rng, &mut *self.tally, self.ctx);
             let (learned, acted) = rayon::join(
-                || tally.run(learner, replay, due, shape),
+                || -> Result<(), LearnError> {
+                    for _ in 0..due {
+                        update_once(learner, replay, &shape, tally)?;
+                    }
+                    Ok(())
+                },
                 || {
                     let t0 = Instant::now();
                     let mut acted = Ok(());
-                    while acted.is_ok() && actors.running() && produced.steps < run.snapshot_every_env_steps {
+                    while acted.is_ok() && actors.running() && produced.steps < segment {
                         acted = actors.step(&actor, actor_rng, first_step + produced.steps, ctx, &mut produced);
                     }
                     secs += t0.elapsed().as_secs_f64();
@@ -360,55 +244,9 @@ impl RoundWork<'_, '_> {
             );
             learned?;
             acted?;
-            produced.flush(self.replay, self.learner, self.counters);
+            produced.flush(self.session);
         }
         Ok(secs)
-    }
-}
-
-/// Wall-clock figures of one round, for the metrics row's two rates.
-struct RoundTiming {
-    round_steps: u64,
-    secs: f64,
-    /// Seconds spent acting, when acting ran beside learning (concurrent); else the round's
-    /// time less the updates'.
-    act_secs: Option<f64>,
-    update_secs: f64,
-}
-
-/// The metrics row of one round: counters `(rounds, env_steps, episodes)`, the actors'
-/// `(returns, successes)`, the mean of the round's update statistics.
-fn round_row(
-    learner: &Learner,
-    agent: &AgentConfig,
-    (rounds, env_steps, episodes): (u64, u64, u64),
-    (returns, successes): (&[f32], &[bool]),
-    stats_sum: &StepStats,
-    updates: u32,
-    timing: &RoundTiming,
-) -> MetricsRow {
-    let n = returns.len();
-    let u = updates.max(1) as f32;
-    MetricsRow {
-        round: rounds,
-        env_steps,
-        learner_steps: learner.step,
-        transitions_processed: learner.step * (agent.batch_size * agent.unroll) as u64,
-        episodes,
-        episode_return: returns.iter().sum::<f32>() / n as f32,
-        success_rate: successes.iter().filter(|&&s| s).count() as f32 / n as f32,
-        mean_kl: stats_sum.mean_kl / u,
-        default_entropy: stats_sum.default_entropy / u,
-        policy_entropy: stats_sum.policy_entropy / u,
-        critic_loss: stats_sum.critic_loss / u,
-        policy_loss: stats_sum.policy_loss / u,
-        default_loss: stats_sum.default_loss / u,
-        q_target: stats_sum.q_target / u,
-        env_steps_per_second: (timing.round_steps as f64
-            / timing.act_secs.unwrap_or(timing.secs - timing.update_secs).max(1e-9))
-            as f32,
-        updates_per_second: if timing.update_secs > 0.0 { (updates as f64 / timing.update_secs) as f32 } else { 0.0 },
-        alpha: stats_sum.alpha / u,
     }
 }
 
@@ -515,82 +353,18 @@ struct Produced {
     steps: u64,
 }
 
-/// The loop's counters that acting advances.
-struct Counters<'c> {
-    env_steps: &'c mut u64,
-    episodes: &'c mut u64,
-    /// Env steps not yet turned into updates.
-    pending: &'c mut usize,
-}
-
 impl Produced {
     /// Sequences into replay, observations into the running statistics, counters forward.
-    fn flush(self, replay: &mut Replay, learner: &mut Learner, counters: &mut Counters<'_>) {
+    fn flush(self, session: &mut Session) {
         for seq in self.sequences {
-            replay.insert(seq);
+            session.replay.insert(seq);
         }
         for o in &self.observations {
-            learner.observe(o);
+            session.learner.observe(o);
         }
-        *counters.env_steps += self.steps;
-        *counters.episodes += self.episodes;
-        *counters.pending += self.steps as usize;
-    }
-}
-
-/// Turns pending env steps into updates: one per `env_steps_per_update` once replay holds
-/// `min_replay` transitions; before that, at most one update's worth of steps is kept pending.
-/// Shared by the local and the remote loop.
-pub fn due_updates(pending: &mut usize, transitions: usize, run: &RunConfig) -> usize {
-    let mut due = 0;
-    while *pending >= run.env_steps_per_update && transitions >= run.min_replay.max(1) {
-        *pending -= run.env_steps_per_update;
-        due += 1;
-    }
-    if transitions < run.min_replay {
-        *pending = (*pending).min(run.env_steps_per_update);
-    }
-    due
-}
-
-/// The shapes a batch is built with.
-struct BatchShape {
-    batch_size: usize,
-    obs_dim: usize,
-    action_dim: usize,
-    discount: f32,
-}
-
-/// Updates performed in a round: summed statistics, count and time spent.
-#[derive(Default)]
-struct UpdateTally {
-    sum: StepStats,
-    updates: u32,
-    secs: f64,
-}
-
-impl UpdateTally {
-    /// `due` updates, each on a batch sampled from `replay` with the learner's RNG.
-    fn run(
-        &mut self,
-        learner: &mut Learner,
-        replay: &Replay,
-        due: usize,
-        shape: &BatchShape,
-    ) -> Result<(), LearnError> {
-        for _ in 0..due {
-            let t0 = Instant::now();
-            let batch = {
-                let (policy_input, default_input) = (learner.policy_input()?, learner.default_input()?);
-                let seqs = replay.sample(shape.batch_size, &mut learner.rng);
-                Batch::build(&seqs, shape.obs_dim, shape.action_dim, shape.discount, &policy_input, &default_input)?
-            };
-            let s = learner.update(&batch)?;
-            self.secs += t0.elapsed().as_secs_f64();
-            self.sum.accumulate(&s);
-            self.updates += 1;
-        }
-        Ok(())
+        session.counts.env_steps += self.steps;
+        session.counts.episodes += self.episodes;
+        session.counts.pending += self.steps as usize;
     }
 }
 
@@ -604,13 +378,4 @@ fn uniform_actions(n: usize, action_dim: usize, rng: &mut ChaCha8Rng) -> Vec<cra
             crate::acting::Acted { mean: vec![0.0; action_dim], std: vec![1.0; action_dim], action, log_mu }
         })
         .collect()
-}
-
-fn save_checkpoint(path: &Path, learner: &Learner, replay: &Replay, state: &LoopState) -> Result<(), LearnError> {
-    save_learner_checkpoint(
-        path,
-        learner,
-        replay,
-        serde_json::to_vec(state).map_err(|e| LearnError::Encode { what: "loop state", message: e.to_string() })?,
-    )
 }

@@ -102,7 +102,7 @@ pub fn run_actor(opts: &ActorOptions) -> Result<ActorReport, RemoteError> {
     let desc = wait_for_description(&mut link, opts)?;
     let task: TaskSpec = serde_json::from_value(desc.task_spec.clone())
         .map_err(|e| RemoteError::Config(format!("the run's task spec does not parse on this build: {e}")))?;
-    let mut env = PhysicsEnv::new(&task).map_err(|e| RemoteError::Config(e.to_string()))?;
+    let mut env = PhysicsEnv::new(&task)?;
     let walker = env.walker_def().definition_sha256();
     if walker != desc.walker_sha256 {
         return Err(RemoteError::Config(format!(
@@ -140,7 +140,7 @@ pub fn run_actor(opts: &ActorOptions) -> Result<ActorReport, RemoteError> {
                 refresh(&mut link, &desc, &selector, &mut params)?;
             }
             let acted = act(&params, &obs, action_dim, &mut rng)?;
-            let r = env.step(&acted.action).map_err(|e| RemoteError::Config(e.to_string()))?;
+            let r = env.step(&acted.action)?;
             ret += r.reward;
             success |= r.success;
             steps += 1;

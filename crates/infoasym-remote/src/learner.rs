@@ -20,12 +20,10 @@
 use crate::keys::RunKeys;
 use crate::wire::{RunDescription, SequenceMessage, WIRE_VERSION};
 use crate::{RemoteError, connect};
-use infoasym_learn::batch::Batch;
-use infoasym_learn::metrics::{MetricsLog, MetricsRow};
-use infoasym_learn::replay::Replay;
-use infoasym_learn::run_folder::{RunInfo, RunTotals, finish_run, read_learner_checkpoint, save_learner_checkpoint};
-use infoasym_learn::trainer::{RngState, due_updates};
-use infoasym_learn::{AgentConfig, Learner, LearnerSetup, LoadedDefault, RunConfig, StepStats};
+use infoasym_learn::metrics::MetricsRow;
+use infoasym_learn::run_folder::RunInfo;
+use infoasym_learn::session::{RowEpisodes, Session, SessionSetup, UpdateTally};
+use infoasym_learn::{AgentConfig, Learner, LoadedDefault, RunConfig};
 use infoasym_spec::ObservationSpec;
 use redis::streams::{StreamReadOptions, StreamReadReply};
 use redis::{Commands, Connection};
@@ -95,16 +93,9 @@ pub struct StreamCounts {
     pub staleness_sum: u64,
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
-struct RemoteState {
-    config: String,
-    rows: u64,
-    env_steps: u64,
-    episodes: u64,
-    pending: usize,
-    learner_step: u64,
-    learner_rng: RngState,
-    obs_stats: Option<infoasym_learn::normalization::RunningMeanStd>,
+/// The remote learner's own part of a checkpoint, saved beside the session's counters.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+struct StreamState {
     high_water: BTreeMap<String, (u64, u32)>,
     counts: StreamCounts,
 }
@@ -118,30 +109,36 @@ pub fn train_remote(mut req: RemoteTrainRequest<'_>) -> Result<(RunInfo, StreamC
             "run.eval_every_env_steps: periodic evaluation runs in the local loop only; evaluate a remote run's policy with `infoasym eval`".into(),
         ));
     }
-    std::fs::create_dir_all(&req.out).map_err(|e| RemoteError::Io(req.out.display().to_string(), e))?;
     let obs_dim = req.obs_spec.dim();
-    let mut learner = Learner::new(
-        agent.clone(),
-        LearnerSetup {
-            obs_spec: &req.obs_spec,
-            action_dim: req.action_dim,
-            loaded_default: req.loaded_default.as_ref(),
-            seed: run.seed,
-        },
-    )?;
-    let agent_json = serde_json::to_string(&agent).map_err(|e| RemoteError::Config(e.to_string()))?;
+    let agent_json = serde_json::to_string(&agent).map_err(|e| RemoteError::encode("agent config", e))?;
+    let stream_fingerprint =
+        RunDescription::fingerprint_of(&req.run_name, &agent_json, &req.task_spec.to_string(), &req.walker_sha256);
+    let fingerprint = {
+        let mut r = run.clone();
+        r.total_env_steps = 0;
+        format!("{stream_fingerprint}|{}", serde_json::to_string(&r).unwrap_or_default())
+    };
+    let (mut session, saved) = Session::open::<StreamState>(SessionSetup {
+        agent: agent.clone(),
+        run: run.clone(),
+        obs_spec: &req.obs_spec,
+        action_dim: req.action_dim,
+        loaded_default: req.loaded_default.as_ref(),
+        out: &req.out,
+        resume: req.resume,
+        fingerprint,
+    })?;
+    let mut st = saved.unwrap_or_else(|| StreamState {
+        counts: StreamCounts { last_id: "0-0".into(), ..StreamCounts::default() },
+        ..StreamState::default()
+    });
     let desc = RunDescription {
         wire_version: WIRE_VERSION,
         run: req.run_name.clone(),
-        fingerprint: RunDescription::fingerprint_of(
-            &req.run_name,
-            &agent_json,
-            &req.task_spec.to_string(),
-            &req.walker_sha256,
-        ),
+        fingerprint: stream_fingerprint,
         task_spec: req.task_spec.clone(),
         walker_sha256: req.walker_sha256.clone(),
-        policy_arch: learner.policy_arch.clone(),
+        policy_arch: session.learner.policy_arch.clone(),
         unroll: agent.unroll,
         obs_dim,
         action_dim: req.action_dim,
@@ -150,41 +147,6 @@ pub fn train_remote(mut req: RemoteTrainRequest<'_>) -> Result<(RunInfo, StreamC
         max_backlog: req.max_backlog.max(1),
     };
     let keys = RunKeys::new(&req.run_name);
-    let ckpt = req.out.join("checkpoint.bin");
-    let fingerprint = {
-        let mut r = run.clone();
-        r.total_env_steps = 0;
-        format!("{}|{}", desc.fingerprint, serde_json::to_string(&r).unwrap_or_default())
-    };
-    let mut replay = Replay::new(run.replay_capacity);
-    let mut st = RemoteState {
-        config: fingerprint.clone(),
-        rows: 0,
-        env_steps: 0,
-        episodes: 0,
-        pending: 0,
-        learner_step: 0,
-        learner_rng: RngState::of(&learner.rng),
-        obs_stats: learner.obs_stats.clone(),
-        high_water: BTreeMap::new(),
-        counts: StreamCounts { last_id: "0-0".into(), ..StreamCounts::default() },
-    };
-    if req.resume {
-        let (r, bytes) = read_learner_checkpoint(&ckpt, &mut learner)?;
-        let restored: RemoteState = serde_json::from_slice(&bytes)
-            .map_err(|e| RemoteError::Config(format!("{}: not a remote-run checkpoint ({e})", ckpt.display())))?;
-        if restored.config != fingerprint {
-            return Err(RemoteError::Config(format!(
-                "{} was written for another run or config; resume with the same experiment and --run",
-                ckpt.display()
-            )));
-        }
-        replay = r;
-        learner.step = restored.learner_step;
-        learner.rng = restored.learner_rng.restore();
-        learner.obs_stats = restored.obs_stats.clone();
-        st = restored;
-    }
     let mut con = connect(&req.redis_url)?;
     if !req.resume {
         // A fresh run under a name used before starts from an empty stream and zero counters
@@ -193,28 +155,29 @@ pub fn train_remote(mut req: RemoteTrainRequest<'_>) -> Result<(RunInfo, StreamC
             .arg(&[&keys.config, &keys.params, &keys.sequences, &keys.stats, &keys.done])
             .query::<()>(&mut con)?;
     }
-    let desc_json = serde_json::to_string(&desc).map_err(|e| RemoteError::Config(e.to_string()))?;
+    let desc_json = serde_json::to_string(&desc).map_err(|e| RemoteError::encode("run description", e))?;
     con.set::<_, _, ()>(&keys.config, desc_json)?;
     con.del::<_, ()>(&keys.done)?;
-    publish(&mut con, &keys, &learner, st.env_steps < run.warmup_env_steps)?;
+    let warming = |s: &Session| s.counts.env_steps < s.run.warmup_env_steps;
+    publish(&mut con, &keys, &session.learner, warming(&session))?;
     st.counts.publishes += 1;
-    let log = MetricsLog::open(&req.out, st.rows as usize)?;
 
+    let every_row = req.row_env_steps.max(1);
     let mut window = Window::default();
     let mut row_started = Instant::now();
-    let mut next_row = (st.env_steps / req.row_env_steps.max(1) + 1) * req.row_env_steps.max(1);
+    let mut next_row = (session.counts.env_steps / every_row + 1) * every_row;
     let mut since_publish = 0u64;
     let mut last_row = None;
     let mut last_entry = Instant::now();
     let mut last_notice = Instant::now();
-    while st.env_steps < run.total_env_steps {
+    while session.counts.env_steps < run.total_env_steps {
         let opts = StreamReadOptions::default().count(64).block(200);
         let reply: StreamReadReply = con.xread_options(&[&keys.sequences], &[&st.counts.last_id], &opts)?;
         let entries: Vec<_> = reply.keys.into_iter().flat_map(|k| k.ids).collect();
         if entries.is_empty() {
             let idle = last_entry.elapsed();
             if req.idle_timeout.is_some_and(|limit| idle >= limit) {
-                checkpoint(&ckpt, &learner, &replay, &mut st)?;
+                session.save(&st)?;
                 return Err(RemoteError::Idle { run: req.run_name.clone(), secs: idle.as_secs_f64() });
             }
             if last_notice.elapsed() >= IDLE_NOTICE {
@@ -222,7 +185,7 @@ pub fn train_remote(mut req: RemoteTrainRequest<'_>) -> Result<(RunInfo, StreamC
                     "waiting for actors of run `{}`: nothing received for {:.0} s ({} of {} env steps so far); start one with `infoasym actor --redis URL --run {} --id ID`",
                     req.run_name,
                     idle.as_secs_f64(),
-                    st.env_steps,
+                    session.counts.env_steps,
                     run.total_env_steps,
                     req.run_name
                 );
@@ -231,117 +194,101 @@ pub fn train_remote(mut req: RemoteTrainRequest<'_>) -> Result<(RunInfo, StreamC
         } else {
             last_entry = Instant::now();
         }
-        for entry in entries {
-            if st.env_steps >= run.total_env_steps {
-                break; // the rest stays unread: the budget is met exactly, to one sequence
-            }
-            st.counts.last_id = entry.id.clone();
-            let fields: HashMap<String, Vec<u8>> = entry
-                .map
-                .into_iter()
-                .filter_map(|(k, v)| redis::from_redis_value::<Vec<u8>>(v).ok().map(|b| (k, b)))
-                .collect();
-            let message = match SequenceMessage::decode(&fields, &desc) {
-                Ok(m) => m,
-                Err(e) => {
-                    if st.counts.refused < 10 {
-                        eprintln!("refused stream entry {}: {e}", entry.id);
-                    }
-                    st.counts.refused += 1;
-                    continue;
-                }
-            };
-            let key = (message.episode, message.index);
-            if st.high_water.get(&message.actor).is_some_and(|&hw| key <= hw) {
-                st.counts.duplicates += 1;
-                continue;
-            }
-            st.high_water.insert(message.actor.clone(), key);
-            st.counts.accepted += 1;
-            st.counts.staleness_sum += learner.step.saturating_sub(message.params_version);
-            let n = message.sequence.len();
-            for t in 0..=n {
-                learner.observe(&message.sequence.obs[t * obs_dim..(t + 1) * obs_dim]);
-            }
-            replay.insert(message.sequence);
-            st.env_steps += n as u64;
-            st.pending += n;
-            window.steps += n as u64;
-            if let Some(end) = message.end {
-                st.episodes += 1;
-                window.returns.push(end.episode_return);
-                window.successes += u32::from(end.success);
-            }
-        }
+        accept(entries, &desc, &mut session, &mut st, &mut window);
         let consumed = st.counts.accepted + st.counts.duplicates + st.counts.refused;
         con.hset::<_, _, _, ()>(&keys.stats, "consumed", consumed)?;
-        for _ in 0..due_updates(&mut st.pending, replay.transitions(), &run) {
-            let t0 = Instant::now();
-            let (pi, d) = (learner.policy_input()?, learner.default_input()?);
-            let batch = {
-                let seqs = replay.sample(agent.batch_size, &mut learner.rng);
-                Batch::build(&seqs, obs_dim, req.action_dim, agent.discount, &pi, &d)?
-            };
-            learner.hold_default = st.env_steps < agent.default_freeze_env_steps;
-            let s = learner.update(&batch)?;
-            window.update_time += t0.elapsed().as_secs_f64();
-            window.add(&s);
+        for _ in 0..session.take_due() {
+            session.learner.hold_default = session.counts.env_steps < agent.default_freeze_env_steps;
+            session.update(&mut window.tally)?;
             since_publish += 1;
             if since_publish >= req.publish_every.max(1) {
-                publish(&mut con, &keys, &learner, st.env_steps < run.warmup_env_steps)?;
+                publish(&mut con, &keys, &session.learner, warming(&session))?;
                 st.counts.publishes += 1;
                 since_publish = 0;
             }
         }
-        let finished = st.env_steps >= run.total_env_steps;
-        if st.env_steps >= next_row || finished {
-            next_row = (st.env_steps / req.row_env_steps.max(1) + 1) * req.row_env_steps.max(1);
-            st.rows += 1;
-            let row = window.row(st.rows, &st, &learner, &agent, row_started.elapsed().as_secs_f64());
-            log.append(&row)?;
+        let finished = session.counts.env_steps >= run.total_env_steps;
+        if session.counts.env_steps >= next_row || finished {
+            next_row = (session.counts.env_steps / every_row + 1) * every_row;
+            let round = session.counts.metric_rows as u64 + 1;
+            let secs = row_started.elapsed().as_secs_f64().max(1e-9);
+            let episodes = RowEpisodes { returns: &window.returns, successes: window.successes };
+            let row = session.row(round, episodes, &window.tally, window.steps as f64 / secs);
+            session.append_row(&row)?;
             if let Some(cb) = req.on_row.as_mut() {
                 cb(&row);
             }
             last_row = Some(row);
             window = Window::default();
             row_started = Instant::now();
-            if finished || st.rows.is_multiple_of(run.checkpoint_every.max(1)) {
-                checkpoint(&ckpt, &learner, &replay, &mut st)?;
+            if finished || round.is_multiple_of(run.checkpoint_every.max(1)) {
+                session.save(&st)?;
                 // Only entries the checkpoint already reflects may go.
                 redis::cmd("XTRIM").arg(&keys.sequences).arg("MINID").arg(&st.counts.last_id).query::<()>(&mut con)?;
             }
         }
     }
-    let info = finish_run(
-        &req.out,
-        &learner,
-        RunTotals {
-            agent,
-            run,
-            provenance: req.provenance.clone(),
-            env_steps: st.env_steps,
-            episodes: st.episodes,
-            last_metrics: last_row,
-        },
-    )?;
+    let out = session.out().to_path_buf();
+    let info = session.finish(req.provenance.clone(), last_row)?;
     con.set::<_, _, ()>(&keys.done, 1)?;
-    let counts = serde_json::to_vec_pretty(&st.counts).map_err(|e| RemoteError::Config(e.to_string()))?;
-    infoasym_learn::checkpoint::atomic_write(&req.out.join("remote.json"), &counts)?;
+    let counts = serde_json::to_vec_pretty(&st.counts).map_err(|e| RemoteError::encode("stream counts", e))?;
+    infoasym_learn::checkpoint::atomic_write(&out.join("remote.json"), &counts)?;
     Ok((info, st.counts))
 }
 
-fn checkpoint(
-    path: &std::path::Path,
-    learner: &Learner,
-    replay: &Replay,
-    st: &mut RemoteState,
-) -> Result<(), RemoteError> {
-    st.learner_step = learner.step;
-    st.learner_rng = RngState::of(&learner.rng);
-    st.obs_stats = learner.obs_stats.clone();
-    let bytes = serde_json::to_vec(st).map_err(|e| RemoteError::Config(e.to_string()))?;
-    save_learner_checkpoint(path, learner, replay, bytes)?;
-    Ok(())
+/// Takes stream entries into the replay, in order, until the env-step budget is met (the rest
+/// stay unread): each is decoded and checked against the run (refused if it does not fit),
+/// dropped if its actor's high-water mark shows it was accepted before, else accepted.
+fn accept(
+    entries: Vec<redis::streams::StreamId>,
+    desc: &RunDescription,
+    session: &mut Session,
+    st: &mut StreamState,
+    window: &mut Window,
+) {
+    let obs_dim = desc.obs_dim;
+    for entry in entries {
+        if session.counts.env_steps >= session.run.total_env_steps {
+            break; // the budget is met exactly, to one sequence
+        }
+        st.counts.last_id = entry.id.clone();
+        let fields: HashMap<String, Vec<u8>> = entry
+            .map
+            .into_iter()
+            .filter_map(|(k, v)| redis::from_redis_value::<Vec<u8>>(v).ok().map(|b| (k, b)))
+            .collect();
+        let message = match SequenceMessage::decode(&fields, desc) {
+            Ok(m) => m,
+            Err(e) => {
+                if st.counts.refused < 10 {
+                    eprintln!("refused stream entry {}: {e}", entry.id);
+                }
+                st.counts.refused += 1;
+                continue;
+            }
+        };
+        let key = (message.episode, message.index);
+        if st.high_water.get(&message.actor).is_some_and(|&hw| key <= hw) {
+            st.counts.duplicates += 1;
+            continue;
+        }
+        st.high_water.insert(message.actor.clone(), key);
+        st.counts.accepted += 1;
+        st.counts.staleness_sum += session.learner.step.saturating_sub(message.params_version);
+        let n = message.sequence.len();
+        for t in 0..=n {
+            session.learner.observe(&message.sequence.obs[t * obs_dim..(t + 1) * obs_dim]);
+        }
+        session.replay.insert(message.sequence);
+        session.counts.env_steps += n as u64;
+        session.counts.pending += n;
+        window.steps += n as u64;
+        if let Some(end) = message.end {
+            session.counts.episodes += 1;
+            window.returns.push(end.episode_return);
+            window.successes += usize::from(end.success);
+        }
+    }
 }
 
 /// Publishes the current policy: version, weights, normalisation and the warm-up flag, in one
@@ -349,7 +296,7 @@ fn checkpoint(
 fn publish(con: &mut Connection, keys: &RunKeys, learner: &Learner, warmup: bool) -> Result<(), RemoteError> {
     let policy = learner.policy_bytes()?;
     let normalization = serde_json::to_string(&learner.policy_input()?.normalization)
-        .map_err(|e| RemoteError::Config(e.to_string()))?;
+        .map_err(|e| RemoteError::encode("normalisation", e))?;
     redis::cmd("HSET")
         .arg(&keys.params)
         .arg("version")
@@ -364,48 +311,11 @@ fn publish(con: &mut Connection, keys: &RunKeys, learner: &Learner, warmup: bool
     Ok(())
 }
 
-/// What one metrics row averages.
+/// What one metrics row covers: env steps received, finished episodes, updates.
 #[derive(Default)]
 struct Window {
     steps: u64,
     returns: Vec<f32>,
-    successes: u32,
-    sum: StepStats,
-    updates: u32,
-    update_time: f64,
-}
-
-impl Window {
-    fn add(&mut self, s: &StepStats) {
-        self.sum.accumulate(s);
-        self.updates += 1;
-    }
-
-    fn row(&self, round: u64, st: &RemoteState, learner: &Learner, agent: &AgentConfig, secs: f64) -> MetricsRow {
-        let u = self.updates.max(1) as f32;
-        let episodes = self.returns.len().max(1) as f32;
-        MetricsRow {
-            round,
-            env_steps: st.env_steps,
-            learner_steps: learner.step,
-            transitions_processed: learner.step * (agent.batch_size * agent.unroll) as u64,
-            episodes: st.episodes,
-            episode_return: self.returns.iter().sum::<f32>() / episodes,
-            success_rate: self.successes as f32 / episodes,
-            mean_kl: self.sum.mean_kl / u,
-            default_entropy: self.sum.default_entropy / u,
-            policy_entropy: self.sum.policy_entropy / u,
-            critic_loss: self.sum.critic_loss / u,
-            policy_loss: self.sum.policy_loss / u,
-            default_loss: self.sum.default_loss / u,
-            q_target: self.sum.q_target / u,
-            env_steps_per_second: (self.steps as f64 / secs.max(1e-9)) as f32,
-            updates_per_second: if self.update_time > 0.0 {
-                (self.updates as f64 / self.update_time) as f32
-            } else {
-                0.0
-            },
-            alpha: self.sum.alpha / u,
-        }
-    }
+    successes: usize,
+    tally: UpdateTally,
 }

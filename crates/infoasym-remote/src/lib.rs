@@ -46,6 +46,24 @@ pub enum RemoteError {
     /// A file could not be written.
     #[error("{0}: {1}")]
     Io(String, std::io::Error),
+    /// The actor's environment failed to build or to step.
+    #[error(transparent)]
+    Env(#[from] infoasym_envs::EnvError),
+    /// Something this process built could not be encoded (a bug, not bad input).
+    #[error("encoding the {what}: {message}")]
+    Encode {
+        /// What was being encoded.
+        what: &'static str,
+        /// The encoder's message.
+        message: String,
+    },
+}
+
+impl RemoteError {
+    /// An [`RemoteError::Encode`] for `what`.
+    pub fn encode(what: &'static str, e: impl std::fmt::Display) -> Self {
+        RemoteError::Encode { what, message: e.to_string() }
+    }
 }
 
 /// Connects with TCP_NODELAY (requests are small and latency-bound; redis-cli does the same),
