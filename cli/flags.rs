@@ -22,6 +22,9 @@ pub enum Command {
     Train(TrainArgs),
     /// Evaluate a run with mean actions; record trajectories and KL.
     Eval(EvalArgs),
+    /// Distil a default policy from a finished run's policy (offline, on the policy's own
+    /// states); the output folder is a run folder `zoo publish` takes.
+    Distil(DistilArgs),
     /// Run variants × seeds of an experiment and write a comparison report.
     Compare(CompareArgs),
     /// Exact tabular oracle for KL-regularised RL.
@@ -217,6 +220,37 @@ pub struct EvalArgs {
     /// Write per-step position and KL[π‖π0] to this CSV (and a PNG beside it).
     #[arg(long)]
     pub record: Option<PathBuf>,
+}
+
+/// `infoasym distil`
+#[derive(Debug, Args)]
+pub struct DistilArgs {
+    /// The teacher: a finished run folder (its policy and task).
+    pub run_dir: PathBuf,
+    /// The groups the distilled default reads, e.g. `proprio` or `proprio,box`.
+    #[arg(long)]
+    pub info: String,
+    /// Output run folder.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Episodes the teacher plays (sampled actions) for demonstrations.
+    #[arg(long, default_value_t = 200)]
+    pub episodes: usize,
+    /// Base seed of those episodes.
+    #[arg(long, default_value_t = 4000)]
+    pub episode_seed: u64,
+    /// Adam updates.
+    #[arg(long, default_value_t = 20000)]
+    pub updates: usize,
+    /// States per update.
+    #[arg(long, default_value_t = 256)]
+    pub batch_size: usize,
+    /// Adam step size.
+    #[arg(long, default_value_t = 1e-3)]
+    pub lr: f64,
+    /// Seed of the default's initialisation and batch order.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
 }
 
 /// `infoasym zoo ...`

@@ -20,6 +20,7 @@
 
 pub mod comparison;
 pub mod defaults;
+pub mod distillation;
 pub mod evaluation;
 pub mod experiment;
 pub mod pipeline;

@@ -83,6 +83,10 @@ pub fn manifest_for_run(run_dir: &Path, request: &ReleaseRequest<'_>) -> anyhow:
             git_dirty: prov.get("git_dirty").and_then(|v| v.as_bool()).unwrap_or(true),
             crate_versions: CRATE_VERSIONS.iter().map(|(a, b)| (a.to_string(), b.to_string())).collect(),
             date: get_str("commit_date"),
+            distillation: match prov.get("distillation") {
+                Some(d) => Some(table(Some(d))),
+                None => None,
+            },
         },
         evaluation: Evaluation {
             protocol: "default policy acting alone, mean actions, on the source task; episode seeds from `seed`".into(),

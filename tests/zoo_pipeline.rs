@@ -292,3 +292,44 @@ fn a_default_needing_the_box_is_refused_on_a_task_without_one() {
     assert!(e.contains("needs box[22..31]") && e.contains("proprio[0..22]"), "{e}");
     assert!(!tmp.path().join("x/checkpoint.bin").exists(), "nothing trained");
 }
+
+#[test]
+fn a_default_distilled_from_a_run_publishes_verifies_and_records_how_it_was_made() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (zoo, run, student) = (tmp.path().join("zoo"), tmp.path().join("teacher"), tmp.path().join("student"));
+    // The teacher learns with an entropy bonus: no default of its own, so the distilled one is
+    // the only default in play.
+    let extra = "";
+    let exp = experiment(tmp.path(), "teacher.toml", "jumping_ball/move_box_to_k_targets.toml", "[\"proprio\"]", extra);
+    let text =
+        std::fs::read_to_string(&exp).unwrap().replace("[agent]\n", "[agent]\nregularization = \"entropy_bonus\"\n");
+    std::fs::write(&exp, text).unwrap();
+    let (c, _, e) = infoasym(&["train", &exp, "--out", run.to_str().unwrap()]);
+    assert_eq!(c, 0, "{e}");
+    let args = ["distil", run.to_str().unwrap(), "--info", "proprio,box", "--out", student.to_str().unwrap()];
+    let (c, out, e) = infoasym(&[&args[..], &["--episodes", "2", "--updates", "400", "--batch-size", "64"]].concat());
+    assert_eq!(c, 0, "{e}");
+    // The KL to the teacher falls as π0 learns (first and last lines of the curve).
+    let kls: Vec<f32> = out.lines().filter_map(|l| l.split("= ").nth(1)?.split(' ').next()?.parse().ok()).collect();
+    assert!(kls.len() >= 2 && kls[kls.len() - 1] < 0.5 * kls[0], "{out}");
+    let (c, _, e) = infoasym(&[
+        "zoo",
+        "publish",
+        student.to_str().unwrap(),
+        "--name",
+        "ball-distilled",
+        "--version",
+        "1.0.0",
+        "--to",
+        zoo.to_str().unwrap(),
+        "--eval-episodes",
+        "2",
+    ]);
+    assert_eq!(c, 0, "{e}");
+    let (c, out, e) =
+        infoasym(&["zoo", "verify", "ball-distilled@1.0.0", "--eval", "--registry", zoo.to_str().unwrap()]);
+    assert_eq!(c, 0, "{out}{e}");
+    let manifest = std::fs::read_to_string(zoo.join("ball-distilled/1.0.0/manifest.toml")).unwrap();
+    assert!(manifest.contains("[provenance.distillation]") && manifest.contains("infoasym distil "), "{manifest}");
+    assert!(manifest.contains("group = \"box\""), "the distilled default reads the box:\n{manifest}");
+}

@@ -2,6 +2,7 @@
 
 mod actor;
 mod compare;
+mod distil;
 mod env;
 pub mod eval;
 mod oracle;
@@ -19,6 +20,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Train(args) => train::run(args),
         Command::Eval(args) => eval::run(args),
         Command::Zoo(cmd) => zoo::run(cmd),
+        Command::Distil(args) => distil::run(args),
         Command::Compare(args) => compare::run(args),
         Command::Actor(args) => actor::run(args),
     }

@@ -14,6 +14,7 @@ pub mod alpha_dual;
 pub mod batch;
 pub mod checkpoint;
 pub mod config;
+pub mod distil;
 pub mod distributions;
 pub mod error;
 pub mod evaluation;

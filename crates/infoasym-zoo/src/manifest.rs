@@ -171,6 +171,11 @@ pub struct Provenance {
     pub crate_versions: BTreeMap<String, String>,
     /// Date of the commit that trained it (RFC 3339), from `git log -1 --format=%cI`.
     pub date: String,
+    /// For a default distilled offline from a trained policy (`infoasym distil`): the teacher
+    /// run, the demonstrations and the distillation settings. The fields above describe the
+    /// teacher's training.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub distillation: Option<toml::Table>,
 }
 
 /// The evaluation protocol and its result.

@@ -61,6 +61,7 @@ pub fn manifest(name: &str, version: &str, w: &[u8]) -> Manifest {
             git_dirty: false,
             crate_versions: Default::default(),
             date: "2026-12-12".into(),
+            distillation: None,
         },
         evaluation: Evaluation {
             protocol: "test".into(),
