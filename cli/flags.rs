@@ -261,12 +261,27 @@ pub enum ZooCommand {
         #[command(flatten)]
         zoo: RegistryArgs,
     },
-    /// A release's manifest.
+    /// A release's model card (its README.md), or its manifest where it has no card.
     Show {
         /// Reference.
         reference: String,
+        /// Print the manifest even where there is a card.
+        #[arg(long)]
+        manifest: bool,
         #[command(flatten)]
         zoo: RegistryArgs,
+    },
+    /// (Re)write a local release's model card from its manifest and a measurement of its
+    /// behaviour acting alone (what `zoo publish` does for new releases).
+    Card {
+        /// Reference (or --all).
+        reference: Option<String>,
+        /// Every release in the zoo.
+        #[arg(long)]
+        all: bool,
+        /// Zoo folder.
+        #[arg(long, default_value = "zoo")]
+        to: String,
     },
     /// Re-hash and strictly re-parse releases; with --eval, re-run their evaluation protocol.
     Verify {

@@ -83,10 +83,8 @@ pub fn manifest_for_run(run_dir: &Path, request: &ReleaseRequest<'_>) -> anyhow:
             git_dirty: prov.get("git_dirty").and_then(|v| v.as_bool()).unwrap_or(true),
             crate_versions: CRATE_VERSIONS.iter().map(|(a, b)| (a.to_string(), b.to_string())).collect(),
             date: get_str("commit_date"),
-            distillation: match prov.get("distillation") {
-                Some(d) => Some(table(Some(d))),
-                None => None,
-            },
+            distillation: prov.get("distillation").map(|d| table(Some(d))),
+            experiment_source: prov.get("experiment_source").and_then(|v| v.as_str()).map(str::to_string),
         },
         evaluation: Evaluation {
             protocol: "default policy acting alone, mean actions, on the source task; episode seeds from `seed`".into(),

@@ -27,6 +27,32 @@ fn shipped_releases_verify_including_their_evaluation() {
     let old = line("ball-gtt-proprio@1.0.0");
     assert!(old.contains("sha256 and strict checks ok") && old.contains("evaluation not re-run"), "{text}");
     assert!(old.contains("spec version 2") && old.contains("spec version 3"), "{text}");
+    // Every shipped release has a model card, and it describes this release's manifest.
+    for l in text.lines().filter(|l| l.contains("sha256 and strict checks ok")) {
+        assert!(l.contains("; card ok"), "{l}");
+    }
+}
+
+#[test]
+fn zoo_show_prints_the_card_and_zoo_list_what_each_release_does() {
+    let (code, card, err) = common::infoasym(&["zoo", "show", "quadruped-gtt-proprio@2.0.0"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(card.starts_with("---\nname: quadruped-gtt-proprio\nversion: 2.0.0\n"), "{card}");
+    for section in
+        ["## How it was made", "Reproduce:", "## Compatibility", "| `proprio` |", "```python", "## Known limitations"]
+    {
+        assert!(card.contains(section), "the card lacks {section:?}");
+    }
+    let (code, manifest, _) = common::infoasym(&["zoo", "show", "quadruped-gtt-proprio@2.0.0", "--manifest"]);
+    assert_eq!(code, 0);
+    assert!(manifest.starts_with("schema_version = 1"), "{manifest}");
+    let (code, list, _) = common::infoasym(&["zoo", "list"]);
+    assert_eq!(code, 0);
+    let line = list.lines().find(|l| l.starts_with("quadruped-gtt-proprio  2.0.0")).unwrap_or_default();
+    assert!(
+        line.contains("go_to_moving_target") && line.contains("walks ") && line.contains(" m per episode"),
+        "{list}"
+    );
 }
 
 /// `infoasym train <experiment> --default <reference> --default-mode frozen` must be refused

@@ -60,10 +60,20 @@ fn train_publish_verify_infer_and_load_frozen() {
     assert!(out.contains("nothing changed"), "re-publishing the same bytes is a no-op: {out}");
     let (c, out, e) = infoasym(&["zoo", "verify", "ball-test@^1", "--eval", "--registry", zoo.to_str().unwrap()]);
     assert_eq!(c, 0, "{out}{e}");
-    assert!(out.contains("verified"), "{out}");
+    assert!(out.contains("verified") && out.contains("; card ok"), "publish wrote a card that verifies: {out}");
     let (c, out, _) = infoasym(&["zoo", "list", "--registry", zoo.to_str().unwrap()]);
     assert_eq!(c, 0);
-    assert!(out.contains("ball-test") && out.contains("proprio"), "{out}");
+    assert!(out.contains("ball-test") && out.contains("proprio") && out.contains("go_to_target"), "{out}");
+    // The card records the manifest it describes and the command that made it; a card that
+    // describes another manifest fails verification.
+    let card_path = zoo.join("ball-test/1.0.0/README.md");
+    let card = std::fs::read_to_string(&card_path).unwrap();
+    assert!(card.contains("manifest_sha256: ") && card.contains("infoasym train "), "{card}");
+    std::fs::write(&card_path, card.replace("manifest_sha256: ", "manifest_sha256: 00")).unwrap();
+    let (c, out, _) = infoasym(&["zoo", "verify", "ball-test@^1", "--registry", zoo.to_str().unwrap()]);
+    assert_eq!(c, 1, "{out}");
+    assert!(out.contains("CARD MISMATCH"), "{out}");
+    std::fs::write(&card_path, card).unwrap();
     let manifest = std::fs::read_to_string(zoo.join("ball-test/1.0.0/manifest.toml")).unwrap();
     for key in [
         "schema_version",

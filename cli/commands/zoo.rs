@@ -4,6 +4,7 @@ use crate::flags::ZooCommand;
 use anyhow::{Context, bail};
 use infoasym::defaults::{Registry, check_walker_definition};
 use infoasym::evaluation::{evaluate, evaluate_random, evaluate_sampled};
+use infoasym::model_card::{check_card, measure_behaviour, render_card};
 use infoasym::publish::{ReleaseRequest, manifest_for_run};
 use infoasym::verification::{EvaluationReplay, default_actor, replay_evaluation, source_task};
 use infoasym_envs::{PhysicsEnv, TaskSpec};
@@ -15,19 +16,21 @@ use std::process::ExitCode;
 /// Runs a `zoo` subcommand.
 pub fn run(cmd: ZooCommand) -> anyhow::Result<ExitCode> {
     match cmd {
-        ZooCommand::List { zoo } => {
-            let index = Registry::open(&zoo.registry, &zoo.cache)?.index()?;
-            println!("{:<20} {:<10} {:<14} {:<16} sha256", "name", "version", "walker", "info set");
-            for r in &index.releases {
-                println!("{:<20} {:<10} {:<14} {:<16} {}", r.name, r.version, r.walker, r.info_set, r.sha256);
+        ZooCommand::List { zoo } => list(&zoo.registry, &zoo.cache),
+        ZooCommand::Show { reference, manifest, zoo } => {
+            let registry = Registry::open(&zoo.registry, &zoo.cache)?;
+            let rel = registry.load(&Reference::parse(&reference)?)?;
+            let card = match &registry {
+                Registry::Local(z) if !manifest => z.card(&rel.release)?,
+                _ => None,
+            };
+            match card {
+                Some(card) => print!("{card}"),
+                None => print!("{}", rel.manifest.to_toml()?),
             }
             Ok(ExitCode::SUCCESS)
         }
-        ZooCommand::Show { reference, zoo } => {
-            let rel = Registry::open(&zoo.registry, &zoo.cache)?.load(&Reference::parse(&reference)?)?;
-            print!("{}", rel.manifest.to_toml()?);
-            Ok(ExitCode::SUCCESS)
-        }
+        ZooCommand::Card { reference, all, to } => write_cards(reference, all, &to),
         ZooCommand::Verify { reference, all, eval, zoo } => verify(reference, all, eval, &zoo.registry, &zoo.cache),
         ZooCommand::Publish(args) => publish(args),
         ZooCommand::Pull { reference, registry, cache } => {
@@ -52,6 +55,70 @@ pub fn run(cmd: ZooCommand) -> anyhow::Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
     }
+}
+
+/// `zoo list`: one line per release a person can scan. A local zoo's lines add each release's
+/// source task and, from its card, what it does alone; a remote index has neither.
+fn list(registry: &str, cache: &Option<PathBuf>) -> anyhow::Result<ExitCode> {
+    let registry = Registry::open(registry, cache)?;
+    let index = registry.index()?;
+    println!(
+        "{:<22} {:<8} {:<13} {:<12} {:<24} acting alone (mean actions)",
+        "name", "version", "walker", "info set", "source task"
+    );
+    for r in &index.releases {
+        let (task, alone) = match &registry {
+            Registry::Local(z) => {
+                let rel = z.load_release(r)?;
+                let kind = rel.manifest.source_task.get("task").and_then(|t| t.get("kind")).and_then(|k| k.as_str());
+                let card = z.card(r)?.filter(|c| check_card(c, &rel).is_ok());
+                let walked = card
+                    .as_deref()
+                    .and_then(card_distance)
+                    .map_or("no card".to_string(), |d| format!("walks {d} m per episode"));
+                (kind.unwrap_or("?").to_string(), walked)
+            }
+            Registry::Remote(_) => ("—".into(), "—".into()),
+        };
+        println!("{:<22} {:<8} {:<13} {:<12} {:<24} {alone}", r.name, r.version, r.walker, r.info_set, task);
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The distance-walked metric of a card's front matter.
+fn card_distance(card: &str) -> Option<&str> {
+    let mut lines = card.lines().skip_while(|l| !l.contains("name: distance walked"));
+    lines.next()?;
+    lines.next()?.trim().strip_prefix("value:").map(str::trim)
+}
+
+/// `zoo card`: writes the model card of one or every release of a local zoo.
+fn write_cards(reference: Option<String>, all: bool, to: &str) -> anyhow::Result<ExitCode> {
+    let zoo = LocalZoo::open(to);
+    let releases: Vec<_> = match (reference, all) {
+        (Some(r), false) => vec![zoo.resolve(&Reference::parse(&r)?)?],
+        (None, true) => zoo.index()?.releases,
+        _ => bail!("give a reference or --all"),
+    };
+    for r in releases {
+        let rel = zoo.load_release(&r)?;
+        write_card(&zoo, &rel)?;
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn write_card(zoo: &LocalZoo, rel: &infoasym_zoo::store::LoadedRelease) -> anyhow::Result<()> {
+    let behaviour = measure_behaviour(rel)?;
+    zoo.write_card(&rel.release, &render_card(rel, &behaviour))?;
+    println!(
+        "wrote the card of {}@{} ({}/{}/{}/README.md)",
+        rel.release.name,
+        rel.release.version,
+        zoo.root().display(),
+        rel.release.name,
+        rel.release.version
+    );
+    Ok(())
 }
 
 /// How `zoo behaviour` lets the default act.
@@ -134,6 +201,16 @@ fn verify(
         match reg.load(&r) {
             Ok(rel) => {
                 print!("{}@{}: sha256 and strict checks ok", rel.release.name, rel.release.version);
+                if let Registry::Local(z) = &reg {
+                    match z.card(&rel.release)?.map(|c| check_card(&c, &rel)) {
+                        Some(Ok(())) => print!("; card ok"),
+                        Some(Err(why)) => {
+                            print!("; CARD MISMATCH: {why}");
+                            failed += 1;
+                        }
+                        None => print!("; no card"),
+                    }
+                }
                 if eval {
                     match replay_evaluation(&rel)? {
                         EvaluationReplay::Superseded(why) => {
@@ -180,7 +257,8 @@ fn publish(args: crate::flags::PublishArgs) -> anyhow::Result<ExitCode> {
         evaluation_episodes: args.eval_episodes,
     };
     let (manifest, weights) = manifest_for_run(&args.run_dir, &request)?;
-    let outcome = match Registry::open(&args.to, &args.cache)? {
+    let registry = Registry::open(&args.to, &args.cache)?;
+    let outcome = match &registry {
         Registry::Local(z) => z.publish(&manifest, &weights)?,
         Registry::Remote(z) => z.publish(&manifest, &weights)?,
     };
@@ -192,6 +270,12 @@ fn publish(args: crate::flags::PublishArgs) -> anyhow::Result<ExitCode> {
         PublishOutcome::AlreadyPresent => {
             println!("{}@{} is already published with these bytes; nothing changed", manifest.name, manifest.version)
         }
+    }
+    // A local release gets its card (a remote registry serves what its folder holds: write the
+    // card locally with `zoo card` and upload the folder).
+    if let (Registry::Local(z), PublishOutcome::Published) = (&registry, outcome) {
+        let reference = Reference::parse(&format!("{}@{}", manifest.name, manifest.version))?;
+        write_card(z, &z.load(&reference)?)?;
     }
     Ok(ExitCode::SUCCESS)
 }

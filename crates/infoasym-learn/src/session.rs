@@ -345,6 +345,18 @@ pub struct BatchShape {
     discount: f32,
 }
 
+impl BatchShape {
+    /// Observation width.
+    pub fn obs_dim(&self) -> usize {
+        self.obs_dim
+    }
+
+    /// Action width.
+    pub fn action_dim(&self) -> usize {
+        self.action_dim
+    }
+}
+
 /// One update of `learner` on a batch sampled from `replay` with the learner's RNG, tallied. A
 /// free function over the learner and the replay, not a method of the session, so the
 /// concurrent schedule can lend them to the two sides of a `rayon::join`.

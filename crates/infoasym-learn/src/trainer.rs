@@ -85,7 +85,6 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
     }
     let obs_spec = req.envs[0].observation_spec().clone();
     let action_dim = req.envs[0].action_spec().dim();
-    let obs_dim = obs_spec.dim();
     let (mut session, saved) = Session::open::<LoopState>(SessionSetup {
         agent: agent.clone(),
         run: run.clone(),
@@ -126,37 +125,14 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
         if req.stop_after_rounds.is_some_and(|r| rounds >= r) {
             return Err(LearnError::Stopped { rounds });
         }
-        let started = Instant::now();
-        let ctx = ActingContext {
-            warmup_env_steps: run.warmup_env_steps,
-            action_dim,
-            keep_observations: session.learner.obs_stats.is_some(),
-        };
-        let mut actors = RoundActors::reset(&mut envs, rounds, agent.unroll, obs_dim, action_dim);
-        for o in &actors.obs {
-            session.learner.observe(o);
-        }
-        let mut tally = UpdateTally::default();
-        let mut work = RoundWork { session: &mut session, actor_rng: &mut actor_rng, tally: &mut tally, ctx: &ctx };
-        let act_secs = if run.snapshot_every_env_steps == 0 {
-            work.alternating(&mut actors)?;
-            None
-        } else {
-            Some(work.concurrent(&mut actors)?)
-        };
+        let (row, round_steps) = play_round(&mut session, &mut envs, rounds, &mut actor_rng)?;
         rounds += 1;
-        let secs = started.elapsed().as_secs_f64().max(1e-9);
-        // Acting's own time: measured beside learning (concurrent), else the round's less the updates'.
-        let acting_secs = act_secs.unwrap_or(secs - tally.secs).max(1e-9);
-        let successes = actors.successes.iter().filter(|&&s| s).count();
-        let episodes = RowEpisodes { returns: &actors.returns, successes };
-        let row = session.row(rounds, episodes, &tally, actors.steps as f64 / acting_secs);
         session.append_row(&row)?;
         if let Some(cb) = req.on_round.as_mut() {
             cb(&row);
         }
         last_row = Some(row);
-        let (env_steps, round_steps) = (session.counts.env_steps, actors.steps);
+        let env_steps = session.counts.env_steps;
         let done = env_steps >= run.total_env_steps;
         let every = run.eval_every_env_steps;
         if let (Some(eval_log), Some(evaluator)) = (&eval_log, req.evaluator.as_deref_mut()) {
@@ -173,6 +149,44 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
         }
     }
     session.finish(req.provenance.clone(), last_row)
+}
+
+/// Plays round `round` (every actor one episode, the learner's due updates between or beside
+/// their steps) and returns its metrics row and env steps.
+fn play_round<E: Env>(
+    session: &mut Session,
+    envs: &mut VecEnv<E>,
+    round: u64,
+    actor_rng: &mut ChaCha8Rng,
+) -> Result<(MetricsRow, u64), LearnError> {
+    let started = Instant::now();
+    let (agent, run) = (&session.agent, &session.run);
+    let shape = session.shape();
+    let ctx = ActingContext {
+        warmup_env_steps: run.warmup_env_steps,
+        action_dim: shape.action_dim(),
+        keep_observations: session.learner.obs_stats.is_some(),
+    };
+    let concurrent = run.snapshot_every_env_steps > 0;
+    let mut actors = RoundActors::reset(envs, round, agent.unroll, shape.obs_dim(), shape.action_dim());
+    for o in &actors.obs {
+        session.learner.observe(o);
+    }
+    let mut tally = UpdateTally::default();
+    let mut work = RoundWork { session, actor_rng, tally: &mut tally, ctx: &ctx };
+    let act_secs = if concurrent {
+        Some(work.concurrent(&mut actors)?)
+    } else {
+        work.alternating(&mut actors)?;
+        None
+    };
+    let secs = started.elapsed().as_secs_f64().max(1e-9);
+    // Acting's own time: measured beside learning (concurrent), else the round's less the updates'.
+    let acting_secs = act_secs.unwrap_or(secs - tally.secs).max(1e-9);
+    let successes = actors.successes.iter().filter(|&&s| s).count();
+    let episodes = RowEpisodes { returns: &actors.returns, successes };
+    let row = session.row(round + 1, episodes, &tally, actors.steps as f64 / acting_secs);
+    Ok((row, actors.steps))
 }
 
 /// One round's acting and learning: the session they advance, the actors' RNG, the round's

@@ -11,6 +11,9 @@ pub const MANIFEST: &str = "manifest.toml";
 /// Weights file name inside a release folder (the only `weights.file` a manifest may name). Here,
 /// beside the manifest that checks it, so the store and the manifest do not import each other.
 pub const WEIGHTS: &str = "weights.safetensors";
+/// Model card file name inside a release folder: written from the manifest, it records the
+/// manifest's sha256 so `zoo verify` can tell that it describes this release.
+pub const CARD: &str = "README.md";
 
 /// The manifest schema this build reads and writes.
 pub const SCHEMA_VERSION: u32 = 1;
@@ -176,6 +179,10 @@ pub struct Provenance {
     /// teacher's training.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub distillation: Option<toml::Table>,
+    /// The experiment file the training run was started from, as it was named (with
+    /// `git_commit`, the command that reproduces it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub experiment_source: Option<String>,
 }
 
 /// The evaluation protocol and its result.

@@ -1,4 +1,5 @@
-//! The local zoo: `<root>/<name>/<version>/{manifest.toml, weights.safetensors}`, plus
+//! The local zoo: `<root>/<name>/<version>/{manifest.toml, weights.safetensors, README.md}` (the
+//! last a model card derived from the manifest), plus
 //! `<root>/index.toml` (every release with its sha256s) and `<root>/aliases.toml` (append-only
 //! alias history). The same layout is served over HTTP by [`crate::remote`].
 //!
@@ -16,7 +17,7 @@ use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-pub use crate::manifest::{MANIFEST, WEIGHTS};
+pub use crate::manifest::{CARD, MANIFEST, WEIGHTS};
 
 /// One release in the index.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
@@ -34,6 +35,13 @@ pub struct Release {
     pub walker: String,
     /// Information set, e.g. `proprio+box`.
     pub info_set: String,
+}
+
+/// The manifest sha256 a model card says it describes: the `manifest_sha256:` line of its YAML
+/// front matter.
+pub fn card_manifest_sha256(card: &str) -> Option<&str> {
+    let front = card.strip_prefix("---\n")?.split("\n---").next()?;
+    front.lines().find_map(|l| l.strip_prefix("manifest_sha256:")).map(|v| v.trim().trim_matches('"'))
 }
 
 /// One alias assignment (the history is append-only; the last one per name+alias wins).
@@ -264,6 +272,35 @@ impl LocalZoo {
         let m = std::fs::read(dir.join(MANIFEST)).map_err(|e| ZooError::io(dir.join(MANIFEST), e))?;
         let w = std::fs::read(dir.join(WEIGHTS)).map_err(|e| ZooError::io(dir.join(WEIGHTS), e))?;
         verify_release(rel, &m, w, &dir.display().to_string())
+    }
+
+    /// The release's model card (`README.md`), if it has one.
+    pub fn card(&self, rel: &Release) -> Result<Option<String>, ZooError> {
+        let path = self.release_dir(&rel.name, &rel.version).join(CARD);
+        match std::fs::read_to_string(&path) {
+            Ok(text) => Ok(Some(text)),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+            Err(e) => Err(ZooError::io(path, e)),
+        }
+    }
+
+    /// Writes the release's model card atomically. The card is derived from the manifest (the
+    /// release's identity — weights and manifest — never changes), so it may be rewritten; it
+    /// must name this release's manifest sha256, or it is refused.
+    pub fn write_card(&self, rel: &Release, text: &str) -> Result<(), ZooError> {
+        let found = card_manifest_sha256(text);
+        if found != Some(rel.manifest_sha256.as_str()) {
+            return Err(ZooError::HashMismatch {
+                file: format!("{}@{} {CARD}", rel.name, rel.version),
+                expected: rel.manifest_sha256.clone(),
+                actual: found.unwrap_or("(none)").to_string(),
+            });
+        }
+        let dir = self.release_dir(&rel.name, &rel.version);
+        if !dir.join(MANIFEST).exists() {
+            return Err(ZooError::io(dir.join(MANIFEST), std::io::Error::from(std::io::ErrorKind::NotFound)));
+        }
+        atomic_write(&dir.join(CARD), text.as_bytes())
     }
 
     /// Publishes `manifest` + `weights` (the manifest's weights record must describe them).

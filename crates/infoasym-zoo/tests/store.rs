@@ -288,3 +288,21 @@ fn a_registry_folder_that_does_not_exist_is_an_error_and_publish_creates_it() {
     let empty = tempfile::tempdir().unwrap();
     assert!(LocalZoo::open(empty.path()).index().unwrap().releases.is_empty());
 }
+
+#[test]
+fn a_model_card_is_written_only_for_the_manifest_it_names() {
+    let (dir, zoo) = zoo_with(&["1.0.0"]);
+    let rel = zoo.resolve(&Reference::parse("mb-box@1.0.0").unwrap()).unwrap();
+    assert_eq!(zoo.card(&rel).unwrap(), None);
+    let card = |sha: &str| format!("---\nname: mb-box\nmanifest_sha256: {sha}\n---\n\n# mb-box@1.0.0\n");
+    assert_eq!(infoasym_zoo::store::card_manifest_sha256(&card("abc")), Some("abc"));
+    assert_eq!(infoasym_zoo::store::card_manifest_sha256("# no front matter\nmanifest_sha256: abc\n"), None);
+    let err = zoo.write_card(&rel, &card(&"0".repeat(64))).unwrap_err();
+    assert!(matches!(err, ZooError::HashMismatch { .. }), "{err}");
+    assert_eq!(zoo.card(&rel).unwrap(), None, "a refused card is not written");
+    zoo.write_card(&rel, &card(&rel.manifest_sha256)).unwrap();
+    assert_eq!(zoo.card(&rel).unwrap(), Some(card(&rel.manifest_sha256)));
+    // The release itself is untouched: it still loads and verifies.
+    zoo.load(&Reference::parse("mb-box@1.0.0").unwrap()).unwrap();
+    assert!(dir.path().join("mb-box/1.0.0/README.md").exists());
+}

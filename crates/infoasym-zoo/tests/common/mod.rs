@@ -62,6 +62,7 @@ pub fn manifest(name: &str, version: &str, w: &[u8]) -> Manifest {
             crate_versions: Default::default(),
             date: "2026-12-12".into(),
             distillation: None,
+            experiment_source: None,
         },
         evaluation: Evaluation {
             protocol: "test".into(),
