@@ -97,6 +97,9 @@ pub struct RolloutArgs {
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
+    /// Write a 3-D replay of the episodes to this HTML page (opens in a browser, offline).
+    #[arg(long)]
+    pub html: Option<PathBuf>,
 }
 
 /// `infoasym oracle`
@@ -220,6 +223,9 @@ pub struct EvalArgs {
     /// Write per-step position and KL[π‖π0] to this CSV (and a PNG beside it).
     #[arg(long)]
     pub record: Option<PathBuf>,
+    /// Write a 3-D replay of the episodes (with KL[π‖π0] under the scene) to this HTML page.
+    #[arg(long)]
+    pub html: Option<PathBuf>,
 }
 
 /// `infoasym distil`
@@ -339,6 +345,9 @@ pub enum ZooCommand {
         /// the default acts blind to the new task's goal, and its success is chance).
         #[arg(long)]
         task: Option<PathBuf>,
+        /// Write a 3-D replay of the default's episodes to this HTML page.
+        #[arg(long)]
+        html: Option<PathBuf>,
         #[command(flatten)]
         zoo: RegistryArgs,
     },

@@ -141,12 +141,18 @@ impl infoasym_learn::evaluation::Evaluate for TaskEvaluator {
 
 /// The same protocol with actions sampled from `policy` (a default's full distribution: what
 /// the KL pulls a regularised policy towards), from a generator seeded by `seed`.
-pub fn evaluate_sampled(spec: &TaskSpec, policy: &Actor, episodes: usize, seed: u64) -> anyhow::Result<EvalReport> {
+pub fn evaluate_sampled(
+    spec: &TaskSpec,
+    policy: &Actor,
+    episodes: usize,
+    seed: u64,
+    record: Option<&mut Vec<StepRecord>>,
+) -> anyhow::Result<EvalReport> {
     let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(seed ^ 0x5A3B1ED);
     let act = |obs: &[f32]| -> anyhow::Result<(Vec<f32>, f32)> {
         Ok((policy.act(&[obs], &mut rng, false)?.remove(0).action, f32::NAN))
     };
-    run_episodes(spec, episodes, seed, act, None)
+    run_episodes(spec, episodes, seed, act, record)
 }
 
 /// The same protocol with uniformly random actions in [-1, 1] (the baseline that "does the
@@ -209,6 +215,7 @@ pub fn run_episode_range(
                     kl,
                     targets,
                     box_position: env.box_position(),
+                    poses: infoasym_envs::scene::poses(env.world()),
                 });
             }
             t += 1;
@@ -268,4 +275,7 @@ pub struct StepRecord {
     pub targets: Vec<[f32; 3]>,
     /// Box position, on tasks with a box.
     pub box_position: Option<[f32; 3]>,
+    /// Every collider's pose `[x, y, z, qx, qy, qz, qw]` after the step (the replay viewer's
+    /// frames; `infoasym_envs::scene` lists the shapes in the same order).
+    pub poses: Vec<[f32; 7]>,
 }

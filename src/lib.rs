@@ -29,6 +29,7 @@ pub mod provenance;
 pub mod publish;
 pub mod statistics;
 pub mod verification;
+pub mod viewer;
 
 pub use infoasym_envs as envs;
 pub use infoasym_learn as learn;

@@ -66,8 +66,14 @@ fn rollout(args: &RolloutArgs) -> anyhow::Result<ExitCode> {
             f32::NAN,
         ))
     };
+    let mut steps = Vec::new();
     let start = Instant::now();
-    let eval = run_episodes(&spec, args.episodes, args.seed, act, None)?;
+    let eval = run_episodes(&spec, args.episodes, args.seed, act, args.html.as_ref().map(|_| &mut steps))?;
+    if let Some(page) = &args.html {
+        let title = format!("{} ({:?} actions)", args.task.display(), args.policy);
+        infoasym::viewer::write_replay(page, &spec, &steps, &title)?;
+        eprintln!("wrote {} (recording the replay slows the env steps/s below)", page.display());
+    }
     let steps: usize = eval.lengths.iter().sum();
     let report = RolloutReport {
         task: args.task.display().to_string(),

@@ -20,9 +20,14 @@ pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
     let env = PhysicsEnv::new(&spec)?;
     let (_, policy, default) = load_run(&args.run_dir, env.observation_spec())?;
     let mut rec = Vec::new();
-    let report =
-        evaluate(&spec, &policy, default.as_ref(), args.episodes, args.seed, args.record.as_ref().map(|_| &mut rec))?;
+    let recording = args.record.is_some() || args.html.is_some();
+    let report = evaluate(&spec, &policy, default.as_ref(), args.episodes, args.seed, recording.then_some(&mut rec))?;
     println!("{}", serde_json::to_string_pretty(&report)?);
+    if let Some(page) = &args.html {
+        let title = format!("{} — mean actions, episodes from seed {}", args.run_dir.display(), args.seed);
+        infoasym::viewer::write_replay(page, &spec, &rec, &title)?;
+        eprintln!("wrote {}", page.display());
+    }
     if let Some(path) = &args.record {
         let mut f = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
         writeln!(f, "episode,t,x,y,z,reward,kl,box_x,box_y")?;

@@ -45,8 +45,8 @@ pub fn run(cmd: ZooCommand) -> anyhow::Result<ExitCode> {
             println!("{}", serde_json::json!({ "mean": mean, "std": std }));
             Ok(ExitCode::SUCCESS)
         }
-        ZooCommand::Behaviour { reference, episodes, seed, sampled, task, zoo } => {
-            behaviour(&reference, &BehaviourProtocol { episodes, seed, sampled, task }, &zoo.registry, &zoo.cache)
+        ZooCommand::Behaviour { reference, episodes, seed, sampled, task, html, zoo } => {
+            behaviour(&reference, &BehaviourProtocol { episodes, seed, sampled, task, html }, &zoo.registry, &zoo.cache)
         }
         ZooCommand::Alias { name, alias, version, to } => {
             let zoo = LocalZoo::open(&to);
@@ -127,6 +127,7 @@ struct BehaviourProtocol {
     seed: u64,
     sampled: bool,
     task: Option<PathBuf>,
+    html: Option<PathBuf>,
 }
 
 /// `zoo behaviour`: the release's default alone versus random actions, as JSON lines.
@@ -144,11 +145,18 @@ fn behaviour(
     };
     check_walker_definition(&rel, PhysicsEnv::new(&task)?.walker_def())?;
     let actor = default_actor(&rel, &task)?;
+    let mut steps = Vec::new();
+    let record = protocol.html.as_ref().map(|_| &mut steps);
     let alone = if protocol.sampled {
-        evaluate_sampled(&task, &actor, episodes, seed)?
+        evaluate_sampled(&task, &actor, episodes, seed, record)?
     } else {
-        evaluate(&task, &actor, None, episodes, seed, None)?
+        evaluate(&task, &actor, None, episodes, seed, record)?
     };
+    if let Some(page) = &protocol.html {
+        let title = format!("{}@{} acting alone", rel.release.name, rel.release.version);
+        infoasym::viewer::write_replay(page, &task, &steps, &title)?;
+        eprintln!("wrote {}", page.display());
+    }
     let action_dim = rel.manifest.architecture.policy.action_dim;
     let random = evaluate_random(&task, action_dim, episodes, seed)?;
     let name = format!("{}@{}", rel.release.name, rel.release.version);

@@ -14,6 +14,7 @@ pub mod environment;
 pub mod error;
 pub mod props;
 pub mod registry;
+pub mod scene;
 pub mod task_spec;
 pub mod tasks;
 pub mod vec_env;
