@@ -43,7 +43,7 @@ struct Replay<'a> {
 }
 
 /// Millimetres (and thousandths of a quaternion component) are what a viewer can show; rounding
-/// keeps 10 quadruped episodes of 400 steps near 2 MB.
+/// keeps 10 quadruped episodes of 400 steps near 3 MB.
 fn mm(v: f32) -> f64 {
     (f64::from(v) * 1000.0).round() / 1000.0
 }
