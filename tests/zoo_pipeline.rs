@@ -20,6 +20,12 @@ fn experiment(dir: &Path, name: &str, task: &str, default_info: &str, extra: &st
     p.display().to_string()
 }
 
+/// `infoasym zoo publish RUN --name NAME --version 1.0.0 --to ZOO --eval-episodes 2`.
+fn publish(run: &Path, name: &str, zoo: &Path) -> (i32, String, String) {
+    let (run, zoo) = (run.to_str().unwrap(), zoo.to_str().unwrap());
+    infoasym(&["zoo", "publish", run, "--name", name, "--version", "1.0.0", "--to", zoo, "--eval-episodes", "2"])
+}
+
 #[test]
 fn train_publish_verify_infer_and_load_frozen() {
     let tmp = tempfile::tempdir().unwrap();
@@ -28,34 +34,10 @@ fn train_publish_verify_infer_and_load_frozen() {
     let exp = experiment(tmp.path(), "pre.toml", "jumping_ball/go_to_target_small.toml", "[\"proprio\"]", "");
     let (c, _, e) = infoasym(&["train", &exp, "--out", run.to_str().unwrap()]);
     assert_eq!(c, 0, "{e}");
-    let (c, out, e) = infoasym(&[
-        "zoo",
-        "publish",
-        run.to_str().unwrap(),
-        "--name",
-        "ball-test",
-        "--version",
-        "1.0.0",
-        "--to",
-        zoo.to_str().unwrap(),
-        "--eval-episodes",
-        "2",
-    ]);
+    let (c, out, e) = publish(&run, "ball-test", &zoo);
     assert_eq!(c, 0, "{e}");
     assert!(out.contains("published ball-test@1.0.0"), "{out}");
-    let (c, out, _) = infoasym(&[
-        "zoo",
-        "publish",
-        run.to_str().unwrap(),
-        "--name",
-        "ball-test",
-        "--version",
-        "1.0.0",
-        "--to",
-        zoo.to_str().unwrap(),
-        "--eval-episodes",
-        "2",
-    ]);
+    let (c, out, _) = publish(&run, "ball-test", &zoo);
     assert_eq!(c, 0);
     assert!(out.contains("nothing changed"), "re-publishing the same bytes is a no-op: {out}");
     let (c, out, e) = infoasym(&["zoo", "verify", "ball-test@^1", "--eval", "--registry", zoo.to_str().unwrap()]);
@@ -322,19 +304,7 @@ fn a_default_distilled_from_a_run_publishes_verifies_and_records_how_it_was_made
     // The KL to the teacher falls as π0 learns (first and last lines of the curve).
     let kls: Vec<f32> = out.lines().filter_map(|l| l.split("= ").nth(1)?.split(' ').next()?.parse().ok()).collect();
     assert!(kls.len() >= 2 && kls[kls.len() - 1] < 0.5 * kls[0], "{out}");
-    let (c, _, e) = infoasym(&[
-        "zoo",
-        "publish",
-        student.to_str().unwrap(),
-        "--name",
-        "ball-distilled",
-        "--version",
-        "1.0.0",
-        "--to",
-        zoo.to_str().unwrap(),
-        "--eval-episodes",
-        "2",
-    ]);
+    let (c, _, e) = publish(&student, "ball-distilled", &zoo);
     assert_eq!(c, 0, "{e}");
     let (c, out, e) =
         infoasym(&["zoo", "verify", "ball-distilled@1.0.0", "--eval", "--registry", zoo.to_str().unwrap()]);
