@@ -207,6 +207,10 @@ pub fn run_episode_range(
             at = env.position();
             if let Some(rec) = record.as_deref_mut() {
                 let targets = env.targets().iter().map(|p| [p.x, p.y, p.z]).collect();
+                let command = env
+                    .observation_spec()
+                    .field(&obs, infoasym_spec::ObsGroup::Task, "command")
+                    .and_then(|hot| hot.iter().position(|&v| v == 1.0));
                 rec.push(StepRecord {
                     episode: ep,
                     step: t,
@@ -216,6 +220,7 @@ pub fn run_episode_range(
                     targets,
                     box_position: env.box_position(),
                     poses: infoasym_envs::scene::poses(env.world()),
+                    command,
                 });
             }
             t += 1;
@@ -278,4 +283,6 @@ pub struct StepRecord {
     /// Every collider's pose `[x, y, z, qx, qy, qz, qw]` after the step (the replay viewer's
     /// frames; `infoasym_envs::scene` lists the shapes in the same order).
     pub poses: Vec<[f32; 7]>,
+    /// Which target is commanded, on tasks whose observation says (a one-hot `command` field).
+    pub command: Option<usize>,
 }

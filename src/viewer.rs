@@ -26,6 +26,8 @@ struct Episode {
     poses: Vec<Vec<f64>>,
     /// Target positions per step (3 per target).
     targets: Vec<Vec<f64>>,
+    /// The commanded target per step (`null` where the task has no command).
+    command: Vec<Option<usize>>,
     /// KL[π‖π0] per step (`null` without a default).
     kl: Vec<Option<f64>>,
     /// Reward per step.
@@ -76,6 +78,7 @@ pub fn write_replay(path: &Path, spec: &TaskSpec, records: &[StepRecord], title:
                 root: vec![],
                 poses: vec![],
                 targets: vec![],
+                command: vec![],
                 kl: vec![],
                 reward: vec![],
             });
@@ -94,6 +97,7 @@ pub fn write_replay(path: &Path, spec: &TaskSpec, records: &[StepRecord], title:
         e.root.extend(r.position.iter().map(|&v| mm(v)));
         e.poses.push(r.poses.iter().flatten().map(|&v| mm(v)).collect());
         e.targets.push(r.targets.iter().flatten().map(|&v| mm(v)).collect());
+        e.command.push(r.command);
         e.kl.push(r.kl.is_finite().then(|| f64::from(r.kl)));
         e.reward.push(f64::from(r.reward));
     }

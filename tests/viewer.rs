@@ -47,6 +47,9 @@ fn every_task_of_every_walker_replays_with_a_pose_for_every_collider_at_every_st
                 assert_eq!(step.as_array().unwrap().len(), 7 * shapes.len(), "{}", task.display());
             }
             assert_eq!(episode["root"].as_array().unwrap().len(), 3 * steps.len());
+            if task.file_stem().unwrap().to_string_lossy().starts_with("go_to_k_targets") {
+                assert!(episode["command"][0].is_u64(), "{}: the commanded target is not recorded", task.display());
+            }
             if task.to_string_lossy().contains("move_box") {
                 assert!(shapes.iter().any(|s| s["role"] == "prop"), "{}: the box is missing", task.display());
             }

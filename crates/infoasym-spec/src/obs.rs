@@ -113,4 +113,17 @@ impl ObservationSpec {
         let g = self.group(group)?;
         obs.get(g.offset..g.offset + g.dim)
     }
+
+    /// The slice of `obs` that holds field `name` of `group` (e.g. the task's `command`).
+    pub fn field<'a>(&self, obs: &'a [f32], group: ObsGroup, name: &str) -> Option<&'a [f32]> {
+        let g = self.group(group)?;
+        let mut offset = g.offset;
+        for (field, width) in &g.fields {
+            if field == name {
+                return obs.get(offset..offset + width);
+            }
+            offset += width;
+        }
+        None
+    }
 }
