@@ -127,3 +127,29 @@ impl ObservationSpec {
         None
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_field_is_found_inside_its_group_and_nowhere_else() {
+        let spec = ObservationSpec {
+            groups: vec![
+                GroupLayout { group: ObsGroup::Proprio, offset: 0, dim: 2, fields: vec![("joints".into(), 2)] },
+                GroupLayout {
+                    group: ObsGroup::Task,
+                    offset: 2,
+                    dim: 5,
+                    fields: vec![("target_positions".into(), 3), ("command".into(), 2)],
+                },
+            ],
+        };
+        let obs = [0.1, 0.2, 1.0, 2.0, 3.0, 0.0, 1.0];
+        assert_eq!(spec.field(&obs, ObsGroup::Task, "command"), Some(&[0.0, 1.0][..]));
+        assert_eq!(spec.field(&obs, ObsGroup::Task, "target_positions"), Some(&[1.0, 2.0, 3.0][..]));
+        assert_eq!(spec.field(&obs, ObsGroup::Proprio, "command"), None);
+        assert_eq!(spec.field(&obs, ObsGroup::Box, "command"), None);
+        assert_eq!(spec.field(&obs[..5], ObsGroup::Task, "command"), None, "a short observation has no such slice");
+    }
+}
