@@ -170,9 +170,15 @@ pub fn policy_info_set(config: &AgentConfig, spec: &ObservationSpec) -> Result<I
 }
 
 /// What π0 is for this config: the network (a copy of the policy, a loaded release, a fresh
-/// one, or none), its architecture, the groups it reads and its [`DefaultRole`]. Runs inside
+/// one, or none), its architecture, the groups it reads and its [`DefaultRole`]. Built inside
 /// [`Learner::new`]'s seeded initialisation, after the policy and critic are drawn.
-#[allow(clippy::type_complexity)]
+struct DefaultSetup {
+    net: Option<GaussianPolicy>,
+    arch: Option<PolicyArchitecture>,
+    sel: Selector,
+    role: DefaultRole,
+}
+
 fn build_default(
     config: &AgentConfig,
     setup: &LearnerSetup<'_>,
@@ -181,12 +187,14 @@ fn build_default(
     policy_sel: &Selector,
     policy_info: &InfoSet,
     device: &Device,
-) -> Result<(Option<GaussianPolicy>, Option<PolicyArchitecture>, Selector, DefaultRole), LearnError> {
+) -> Result<DefaultSetup, LearnError> {
     if config.regularization == Regularization::KlOldPolicy {
-        return Ok((Some(policy.clone()), Some(policy_arch.clone()), policy_sel.clone(), DefaultRole::OldPolicy));
+        let (net, arch, sel) = (Some(policy.clone()), Some(policy_arch.clone()), policy_sel.clone());
+        return Ok(DefaultSetup { net, arch, sel, role: DefaultRole::OldPolicy });
     }
     if !config.regularization.uses_default() {
-        return Ok((None, None, InfoSet::empty().resolve(setup.obs_spec)?, DefaultRole::None));
+        let sel = InfoSet::empty().resolve(setup.obs_spec)?;
+        return Ok(DefaultSetup { net: None, arch: None, sel, role: DefaultRole::None });
     }
     if let DefaultMode::Frozen | DefaultMode::Finetune = config.default_mode {
         let loaded = setup.loaded_default.ok_or_else(|| {
@@ -220,14 +228,14 @@ fn build_default(
         } else {
             DefaultRole::Frozen(norm)
         };
-        return Ok((Some(net), Some(loaded.arch.clone()), sel, role));
+        return Ok(DefaultSetup { net: Some(net), arch: Some(loaded.arch.clone()), sel, role });
     }
     let info =
         if config.default_mode == DefaultMode::Expert { policy_info.clone() } else { config.default_info.clone() };
     let sel = info.resolve(setup.obs_spec)?;
     let arch = gaussian_arch(config, &sel, setup.action_dim, &config.default_sizes);
     let net = with_stable_ids(GaussianPolicy::new(&arch, device), DEFAULT_IDS);
-    Ok((Some(net), Some(arch), sel, DefaultRole::Learned))
+    Ok(DefaultSetup { net: Some(net), arch: Some(arch), sel, role: DefaultRole::Learned })
 }
 
 /// The architecture of a Gaussian network (the policy, or a fresh default) reading `sel`.
@@ -382,7 +390,7 @@ impl Learner {
                 Critic::new(&policy_arch, &config.critic_sizes, config.critic_layer_norm, &device),
                 CRITIC_IDS,
             );
-            let (default, default_arch, default_sel, default_role) =
+            let DefaultSetup { net: default, arch: default_arch, sel: default_sel, role: default_role } =
                 build_default(&config, &setup, &policy, &policy_arch, &policy_sel, &policy_info, &device)?;
             Ok(Learner {
                 policy_target: policy.clone(),

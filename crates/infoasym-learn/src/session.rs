@@ -382,7 +382,10 @@ pub fn update_once(
 /// A fingerprint of the configs a checkpoint may be resumed under: everything but the env-step
 /// budget (a resumed run may extend it).
 pub fn config_fingerprint(agent: &AgentConfig, run: &RunConfig) -> String {
-    let mut r = run.clone();
-    r.total_env_steps = 0;
-    serde_json::to_string(&(agent, r)).unwrap_or_default()
+    serde_json::to_string(&(agent, without_budget(run))).unwrap_or_default()
+}
+
+/// `run` less its env-step budget: what a checkpoint's fingerprint covers of it.
+pub fn without_budget(run: &RunConfig) -> RunConfig {
+    RunConfig { total_env_steps: 0, ..run.clone() }
 }

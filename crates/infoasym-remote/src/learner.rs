@@ -22,7 +22,7 @@ use crate::wire::{RunDescription, SequenceMessage, WIRE_VERSION};
 use crate::{RemoteError, connect};
 use infoasym_learn::metrics::MetricsRow;
 use infoasym_learn::run_folder::RunInfo;
-use infoasym_learn::session::{RowEpisodes, Session, SessionSetup, UpdateTally};
+use infoasym_learn::session::{RowEpisodes, Session, SessionSetup, UpdateTally, without_budget};
 use infoasym_learn::{AgentConfig, Learner, LoadedDefault, RunConfig};
 use infoasym_spec::ObservationSpec;
 use redis::streams::{StreamReadOptions, StreamReadReply};
@@ -113,11 +113,8 @@ pub fn train_remote(mut req: RemoteTrainRequest<'_>) -> Result<(RunInfo, StreamC
     let agent_json = serde_json::to_string(&agent).map_err(|e| RemoteError::encode("agent config", e))?;
     let stream_fingerprint =
         RunDescription::fingerprint_of(&req.run_name, &agent_json, &req.task_spec.to_string(), &req.walker_sha256);
-    let fingerprint = {
-        let mut r = run.clone();
-        r.total_env_steps = 0;
-        format!("{stream_fingerprint}|{}", serde_json::to_string(&r).unwrap_or_default())
-    };
+    let fingerprint =
+        format!("{stream_fingerprint}|{}", serde_json::to_string(&without_budget(&run)).unwrap_or_default());
     let (mut session, saved) = Session::open::<StreamState>(SessionSetup {
         agent: agent.clone(),
         run: run.clone(),
