@@ -100,6 +100,13 @@ pub struct RolloutArgs {
     /// Write a 3-D replay of the episodes to this HTML page (opens in a browser, offline).
     #[arg(long)]
     pub html: Option<PathBuf>,
+    /// Write what the walker's camera sees in the first episode to this PNG (a strip of frames;
+    /// tasks with a `[camera]` table).
+    #[arg(long)]
+    pub frames: Option<PathBuf>,
+    /// Every how many control steps a frame goes into the strip.
+    #[arg(long, default_value_t = 10)]
+    pub frame_every: usize,
 }
 
 /// `infoasym oracle`
@@ -220,7 +227,8 @@ pub struct EvalArgs {
     /// Seed of the evaluation episodes.
     #[arg(long, default_value_t = 1000)]
     pub seed: u64,
-    /// Write per-step position and KL[π‖π0] to this CSV (and a PNG beside it).
+    /// Write per-step position and KL[π‖π0] to this CSV (and a PNG beside it; on tasks with a
+    /// camera also `<name>_camera.png`, what the policy saw in the first episode).
     #[arg(long)]
     pub record: Option<PathBuf>,
     /// Write a 3-D replay of the episodes (with KL[π‖π0] under the scene) to this HTML page.

@@ -186,7 +186,7 @@ pub fn run_episode_range(
     mut act: impl FnMut(&[f32]) -> anyhow::Result<(Vec<f32>, f32)>,
     mut record: Option<&mut Vec<StepRecord>>,
 ) -> anyhow::Result<EvalReport> {
-    let episodes = range.len();
+    let (episodes, first_episode) = (range.len(), range.start);
     let mut env = PhysicsEnv::new(spec)?;
     let (mut returns, mut lengths, mut successes, mut ends) = (Vec::new(), Vec::new(), 0usize, EndCounts::default());
     let (mut distance, mut box_moved, mut touched) = (0.0f32, None::<f32>, 0usize);
@@ -211,7 +211,12 @@ pub fn run_episode_range(
                     .observation_spec()
                     .field(&obs, infoasym_spec::ObsGroup::Task, "command")
                     .and_then(|hot| hot.iter().position(|&v| v == 1.0));
+                let frame = (ep == first_episode)
+                    .then(|| env.observation_spec().slice(&obs, infoasym_spec::ObsGroup::EgocentricCamera))
+                    .flatten()
+                    .map(|px| px.iter().map(|&v| v as u8).collect());
                 rec.push(StepRecord {
+                    frame,
                     episode: ep,
                     step: t,
                     position: env.position(),
@@ -220,6 +225,7 @@ pub fn run_episode_range(
                     targets,
                     box_position: env.box_position(),
                     poses: infoasym_envs::scene::poses(env.world()),
+                    shapes: (t == 0).then(|| infoasym_envs::scene::shapes(env.world())),
                     command,
                 });
             }
@@ -264,6 +270,14 @@ pub fn run_task_spec(info: &infoasym_learn::run_folder::RunInfo) -> anyhow::Resu
     Ok(spec)
 }
 
+/// Writes the camera frames recorded in `records` (the first episode's) as a PNG strip, every
+/// `every`-th step; returns how many frames it holds.
+pub fn write_camera_strip(path: &std::path::Path, spec: &TaskSpec, records: &[StepRecord], every: usize) -> anyhow::Result<usize> {
+    let camera = spec.camera.as_ref().context("the task file has no [camera] table: there are no frames")?;
+    let frames: Vec<Vec<u8>> = records.iter().filter_map(|r| r.frame.clone()).collect();
+    crate::frames::write_strip(path, &frames, camera.shape(), every, 48)
+}
+
 /// One recorded step.
 pub struct StepRecord {
     /// Episode index.
@@ -283,6 +297,11 @@ pub struct StepRecord {
     /// Every collider's pose `[x, y, z, qx, qy, qz, qw]` after the step (the replay viewer's
     /// frames; `infoasym_envs::scene` lists the shapes in the same order).
     pub poses: Vec<[f32; 7]>,
+    /// Every collider's shape, at an episode's first step (arenas may differ per episode).
+    pub shapes: Option<Vec<infoasym_envs::scene::SceneShape>>,
+    /// The camera image the policy acted on (values 0–255, HWC), in the first episode of a
+    /// recording, on tasks with a camera.
+    pub frame: Option<Vec<u8>>,
     /// Which target is commanded, on tasks whose observation says (a one-hot `command` field).
     pub command: Option<usize>,
 }

@@ -23,6 +23,7 @@ pub mod defaults;
 pub mod distillation;
 pub mod evaluation;
 pub mod experiment;
+pub mod frames;
 pub mod model_card;
 pub mod pipeline;
 pub mod provenance;

@@ -32,6 +32,9 @@ struct Episode {
     kl: Vec<Option<f64>>,
     /// Reward per step.
     reward: Vec<f64>,
+    /// The episode's colliders, when its arena differs from the first episode's.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    shapes: Option<Vec<infoasym_envs::scene::SceneShape>>,
 }
 
 #[derive(Serialize)]
@@ -67,12 +70,20 @@ fn fill(template: &str, parts: &[(&str, &str)]) -> anyhow::Result<String> {
 
 /// Writes the replay page for `records` (episodes of `spec`) to `path`.
 pub fn write_replay(path: &Path, spec: &TaskSpec, records: &[StepRecord], title: &str) -> anyhow::Result<()> {
-    let mut env = PhysicsEnv::new(spec)?;
-    let _ = infoasym_spec::Env::reset(&mut env, 0);
-    let shapes = infoasym_envs::scene::shapes(env.world());
+    let first = match records.first().and_then(|r| r.shapes.clone()) {
+        Some(shapes) => shapes,
+        None => {
+            let mut env = PhysicsEnv::new(spec)?;
+            let _ = infoasym_spec::Env::reset(&mut env, 0);
+            infoasym_envs::scene::shapes(env.world())
+        }
+    };
+    let mut shapes = first.clone();
     let mut episodes: Vec<Episode> = Vec::new();
     for r in records {
         if r.step == 0 || episodes.is_empty() {
+            let own = r.shapes.clone().filter(|s| *s != first);
+            shapes = own.clone().unwrap_or_else(|| first.clone());
             episodes.push(Episode {
                 total: 0.0,
                 root: vec![],
@@ -81,6 +92,7 @@ pub fn write_replay(path: &Path, spec: &TaskSpec, records: &[StepRecord], title:
                 command: vec![],
                 kl: vec![],
                 reward: vec![],
+                shapes: own,
             });
         }
         let e = episodes.last_mut().context("no episode")?;
@@ -110,7 +122,7 @@ pub fn write_replay(path: &Path, spec: &TaskSpec, records: &[StepRecord], title:
         control_dt: timing.control_dt,
         target_radius: 0.25,
         camera_distance: if spec.walker == infoasym_envs::WalkerKind::JumpingBall { 3.0 } else { 4.0 },
-        shapes,
+        shapes: first,
         episodes,
     };
     // Inside <script> elements nothing may read as a closing tag.

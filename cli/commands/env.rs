@@ -68,7 +68,12 @@ fn rollout(args: &RolloutArgs) -> anyhow::Result<ExitCode> {
     };
     let mut steps = Vec::new();
     let start = Instant::now();
-    let eval = run_episodes(&spec, args.episodes, args.seed, act, args.html.as_ref().map(|_| &mut steps))?;
+    let recording = args.html.is_some() || args.frames.is_some();
+    let eval = run_episodes(&spec, args.episodes, args.seed, act, recording.then_some(&mut steps))?;
+    if let Some(path) = &args.frames {
+        let n = infoasym::evaluation::write_camera_strip(path, &spec, &steps, args.frame_every)?;
+        eprintln!("wrote {} ({n} camera frames of episode 0)", path.display());
+    }
     if let Some(page) = &args.html {
         let title = format!("{} ({:?} actions)", args.task.display(), args.policy);
         infoasym::viewer::write_replay(page, &spec, &steps, &title)?;

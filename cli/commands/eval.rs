@@ -39,6 +39,12 @@ pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
         let png = path.with_extension("png");
         plot_record(&png, &rec)?;
         println!("wrote {} and {}", path.display(), png.display());
+        if spec.camera.is_some() {
+            let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+            let strip = path.with_file_name(format!("{stem}_camera.png"));
+            let n = infoasym::evaluation::write_camera_strip(&strip, &spec, &rec, 10)?;
+            println!("wrote {} ({n} camera frames of episode 0)", strip.display());
+        }
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -1,7 +1,7 @@
 //! `PhysicsEnv`: a walker, an arena and a task composed into an [`Env`].
 
 use crate::EnvError;
-use crate::arenas::Arena;
+use crate::camera::EgocentricCamera;
 use crate::task_spec::{ResolvedTiming, TaskSpec};
 use crate::tasks::{ObsField, StepContext, Task, observation};
 use crate::walkers::{self, Walker, WalkerDef, articulated::proprio_group};
@@ -17,7 +17,8 @@ pub struct PhysicsEnv {
     timing: ResolvedTiming,
     def: WalkerDef,
     task: Box<dyn Task>,
-    arena: Box<dyn Arena>,
+    /// The walker's camera, when the task file has a `[camera]` table.
+    camera: Option<EgocentricCamera>,
     world: World,
     walker: Walker,
     obs_spec: ObservationSpec,
@@ -39,7 +40,7 @@ impl PhysicsEnv {
         let timing = spec.timing();
         let def = walkers::definition(spec.walker);
         let task = spec.task.build();
-        let arena = task.arena();
+        let camera = spec.camera.as_ref().map(|c| EgocentricCamera::new(c, spec.walker));
         let (proprio, global) = (proprio_group(&def, timing.control_dt), global_group());
         let mut groups = vec![
             (ObsGroup::Proprio, observation::layout(&proprio)),
@@ -49,7 +50,13 @@ impl PhysicsEnv {
         if let Some(fields) = task.box_group() {
             groups.push((ObsGroup::Box, observation::layout(&fields)));
         }
-        let obs_spec = ObservationSpec::from_groups(groups);
+        if let Some(camera) = &camera {
+            groups.push((ObsGroup::EgocentricCamera, vec![("pixels".to_string(), camera.config().shape().len())]));
+        }
+        let mut obs_spec = ObservationSpec::from_groups(groups);
+        if let Some(camera) = &camera {
+            obs_spec = obs_spec.with_image(ObsGroup::EgocentricCamera, camera.config().shape());
+        }
         let action_spec = ActionSpec { names: def.actuators.iter().map(|a| a.name.to_string()).collect() };
         let (solver_iterations, pgs_iterations) = spec.physics.resolve(spec.walker);
         let settings = PhysicsSettings { dt: timing.physics_dt, solver_iterations, pgs_iterations };
@@ -60,7 +67,7 @@ impl PhysicsEnv {
             timing,
             def,
             task,
-            arena,
+            camera,
             world,
             walker,
             obs_spec,
@@ -90,6 +97,11 @@ impl PhysicsEnv {
     /// The walker instance.
     pub fn walker(&self) -> &Walker {
         &self.walker
+    }
+
+    /// The walker's camera, when the task has one.
+    pub fn camera(&self) -> Option<&EgocentricCamera> {
+        self.camera.as_ref()
     }
 
     /// The physics world.
@@ -135,11 +147,15 @@ impl PhysicsEnv {
         let (solver_iterations, pgs_iterations) = self.spec.physics.resolve(self.spec.walker);
         let settings = PhysicsSettings { dt: self.timing.physics_dt, solver_iterations, pgs_iterations };
         self.world = World::new(settings);
-        self.arena.build(&mut self.world);
+        self.task.arena().build(&mut self.world);
         let [x, y, yaw] = self.spawn;
         let pose = Pose::new(Vector::new(x, y, self.def.spawn_height), Vector::new(0.0, 0.0, yaw));
         self.walker = Walker::build(&self.def, &mut self.world, pose);
         self.task.build_props(&mut self.world);
+        if self.camera.is_some() {
+            // The camera's ray casts read the broad phase, which rapier fills at the first step.
+            self.world.refresh_queries();
+        }
         self.over = false;
         self.last_obs = self.observe();
         self.last_obs.clone()
@@ -162,6 +178,9 @@ impl PhysicsEnv {
             observation::write_group("box", &fields, &ctx, &mut out);
         }
         observation::write_group("global", &self.global, &ctx, &mut out);
+        if let Some(camera) = &self.camera {
+            camera.render(&self.world, &ctx.frame(), &mut out);
+        }
         assert_eq!(out.len(), self.obs_spec.dim(), "observation width against its layout {}", self.obs_spec.describe());
         self.walker.remember_velocity(&self.world);
         out
@@ -219,6 +238,7 @@ impl Env for PhysicsEnv {
             time_limit: self.timing.max_steps as f32 * self.timing.control_dt,
         };
         let outcome = self.task.after_step(&ctx, &mut self.rng);
+        self.task.sync_props(&mut self.world);
         let obs = self.observe();
         if obs.iter().any(|v| !v.is_finite()) {
             return Ok(self.failed());

@@ -9,6 +9,7 @@
 //! humanoid's zero-mass intermediate bodies freeze (see `../shared/notes/rust-stack.md`).
 
 pub mod arenas;
+pub mod camera;
 pub mod checks;
 pub mod environment;
 pub mod error;

@@ -2,7 +2,7 @@
 //! role (static geometry, walker, prop), and every collider's world pose. Read from rapier's
 //! collider set, so a new walker, arena or prop needs nothing here to be seen.
 
-use crate::world::{GROUP_PROP, GROUP_STATIC, GROUP_WALKER, World};
+use crate::world::{GROUP_PROP, GROUP_STATIC, GROUP_VISUAL, GROUP_WALKER, World};
 use serde::{Deserialize, Serialize};
 
 /// What a collider is part of (the viewer colours by it).
@@ -15,6 +15,8 @@ pub enum Role {
     Walker,
     /// A movable prop (the box).
     Prop,
+    /// A visual-only marker (an apple): seen, never collided with.
+    Marker,
 }
 
 /// A collider's shape in its own frame, metres.
@@ -51,6 +53,10 @@ pub struct SceneShape {
     pub shape: Shape,
     /// Its role.
     pub role: Role,
+    /// The colour the arena or prop painted it (the camera's), if any; viewers colour the rest
+    /// by role.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub colour: Option<[u8; 3]>,
 }
 
 /// Every collider's shape, in collider-set order.
@@ -77,11 +83,13 @@ pub fn shapes(world: &World) -> Vec<SceneShape> {
                 Role::Walker
             } else if groups.contains(GROUP_PROP) {
                 Role::Prop
+            } else if groups.contains(GROUP_VISUAL) {
+                Role::Marker
             } else {
                 debug_assert!(groups.contains(GROUP_STATIC) || groups.is_empty());
                 Role::Static
             };
-            SceneShape { shape, role }
+            SceneShape { shape, role, colour: crate::camera::painted(c) }
         })
         .collect()
 }

@@ -21,7 +21,10 @@
 
 use crate::EnvError;
 pub use crate::checks::Checks;
+pub use crate::camera::CameraConfig;
 pub use crate::tasks::TaskConfig;
+pub use crate::tasks::forage_in_maze::ForageInMaze;
+pub use crate::tasks::run_through_corridor::{CorridorReward, RunThroughCorridor};
 pub use crate::tasks::go_to_k_targets::GoToKTargets;
 pub use crate::tasks::go_to_target_shaped::GoToTargetShaped;
 pub use crate::tasks::move_box::{MoveBoxToKTargets, ProgressReward};
@@ -46,6 +49,10 @@ pub struct TaskSpec {
     /// Solver settings.
     #[serde(default)]
     pub physics: PhysicsConfig,
+    /// The egocentric camera, when the task file has a `[camera]` table: the observation then
+    /// has an `egocentric_camera` image group.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub camera: Option<CameraConfig>,
 }
 
 /// The file as written: the `[task]` table is kept raw so that errors inside it can name the
@@ -59,6 +66,8 @@ struct RawTaskSpec {
     timing: Timing,
     #[serde(default)]
     physics: PhysicsConfig,
+    #[serde(default)]
+    camera: Option<CameraConfig>,
 }
 
 impl TryFrom<RawTaskSpec> for TaskSpec {
@@ -69,6 +78,7 @@ impl TryFrom<RawTaskSpec> for TaskSpec {
             task: TaskConfig::from_table(raw.task)?,
             timing: raw.timing,
             physics: raw.physics,
+            camera: raw.camera,
         })
     }
 }
@@ -133,7 +143,7 @@ pub struct ResolvedTiming {
 impl TaskSpec {
     /// A spec with all defaults for `walker` and `task`.
     pub fn new(walker: WalkerKind, task: TaskConfig) -> Self {
-        TaskSpec { walker, task, timing: Timing::default(), physics: PhysicsConfig::default() }
+        TaskSpec { walker, task, timing: Timing::default(), physics: PhysicsConfig::default(), camera: None }
     }
 
     /// Reads and validates a task file; errors name the file and the field.
@@ -190,6 +200,9 @@ impl TaskSpec {
         }
         if sub == 0 || sub > 64 {
             return Err(check.invalid("physics.solver_iterations", format!("must be in 1..=64, got {sub}")));
+        }
+        if let Some(camera) = &self.camera {
+            camera.validate(&check)?;
         }
         self.task.validate(&check)
     }

@@ -12,6 +12,15 @@ pub const GROUP_STATIC: Group = Group::GROUP_1;
 pub const GROUP_WALKER: Group = Group::GROUP_2;
 /// Collision group of movable props (the box).
 pub const GROUP_PROP: Group = Group::GROUP_3;
+/// Membership of visual-only colliders (apples, markers): they collide with nothing, so the
+/// camera sees them and the physics does not; tasks test distances to them.
+pub const GROUP_VISUAL: Group = Group::GROUP_4;
+
+/// Interaction groups for a visual-only collider: a member of [`GROUP_VISUAL`], colliding with
+/// nothing.
+pub fn visual_groups() -> InteractionGroups {
+    InteractionGroups::new(GROUP_VISUAL, Group::NONE, InteractionTestMode::And)
+}
 
 /// Interaction groups for a walker collider: hits static geometry and props, not other walker parts.
 pub fn walker_groups() -> InteractionGroups {
@@ -69,10 +78,33 @@ impl World {
 
     /// Adds a fixed cuboid (half extents `half`) centred at `center`.
     pub fn add_static_box(&mut self, center: Vector, half: Vector, friction: f32) -> ColliderHandle {
-        let coll = ColliderBuilder::cuboid(half.x, half.y, half.z)
-            .translation(center)
-            .friction(friction)
-            .collision_groups(static_groups());
-        self.physics.colliders.insert(coll)
+        self.physics.colliders.insert(static_box(center, half, friction))
     }
+
+    /// Adds a fixed cuboid painted `rgb` for the camera (a wall of a given colour).
+    pub fn add_painted_box(&mut self, center: Vector, half: Vector, friction: f32, rgb: [u8; 3]) -> ColliderHandle {
+        self.physics.colliders.insert(crate::camera::paint(static_box(center, half, friction), rgb))
+    }
+
+    /// Adds the ground: a 200 m × 200 m slab with its top at z = 0, drawn as a checkerboard.
+    pub fn add_ground(&mut self, friction: f32) -> ColliderHandle {
+        let slab = static_box(Vector::new(0.0, 0.0, -0.5), Vector::new(100.0, 100.0, 0.5), friction);
+        self.physics.colliders.insert(crate::camera::ground(slab))
+    }
+
+    /// Adds a visual-only sphere painted `rgb` (see [`GROUP_VISUAL`]).
+    pub fn add_marker(&mut self, center: Vector, radius: f32, rgb: [u8; 3]) -> ColliderHandle {
+        let ball = ColliderBuilder::ball(radius).translation(center).sensor(true).collision_groups(visual_groups());
+        self.physics.colliders.insert(crate::camera::paint(ball, rgb))
+    }
+
+    /// Refreshes the broad phase without stepping, so that scene queries (the camera) see a
+    /// freshly built world.
+    pub fn refresh_queries(&mut self) {
+        self.physics.detect_collisions(&(), &());
+    }
+}
+
+fn static_box(center: Vector, half: Vector, friction: f32) -> ColliderBuilder {
+    ColliderBuilder::cuboid(half.x, half.y, half.z).translation(center).friction(friction).collision_groups(static_groups())
 }

@@ -5,13 +5,18 @@
 //! k < K transitions the sequence is padded and `mask` marks the real ones. Consecutive sequences
 //! of an episode share their boundary observation, like acme's sequence adder with period K.
 
+use crate::packing::ObsPacking;
 use infoasym_spec::EpisodeEnd;
 
 /// K transitions of one episode.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct Sequence {
-    /// Full observations, `[(K+1) × obs_dim]`.
+    /// The observations' vector values, `[(K+1) × vector_dim]` (the full observations when
+    /// there is no image group).
     pub obs: Vec<f32>,
+    /// The observations' image values as bytes, `[(K+1) × pixel_dim]` (empty without images;
+    /// see [`ObsPacking`]).
+    pub pixels: Vec<u8>,
     /// Actions as sampled (before clipping), `[K × A]`.
     pub actions: Vec<f32>,
     /// Rewards, `[K]`.
@@ -34,35 +39,48 @@ impl Sequence {
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
+
+    /// The full observation at time index `t` (0..=K) into `out`.
+    pub fn observation(&self, packing: &ObsPacking, t: usize, out: &mut Vec<f32>) {
+        let (v, p) = (packing.vector_dim(), packing.pixel_dim());
+        packing.join(&self.obs[t * v..(t + 1) * v], &self.pixels[t * p..(t + 1) * p], out);
+    }
 }
 
 /// Accumulates one actor's transitions.
 #[derive(Debug, Clone)]
 pub struct SequenceAdder {
     k: usize,
-    obs_dim: usize,
+    packing: ObsPacking,
     action_dim: usize,
     current: Option<Sequence>,
     steps: usize,
 }
 
 impl SequenceAdder {
-    /// An adder for sequences of `k` transitions.
+    /// An adder for sequences of `k` transitions of `obs_dim`-wide vector observations.
     pub fn new(k: usize, obs_dim: usize, action_dim: usize) -> Self {
-        SequenceAdder { k, obs_dim, action_dim, current: None, steps: 0 }
+        Self::packed(k, ObsPacking::plain(obs_dim), action_dim)
+    }
+
+    /// An adder storing observations as `packing` says (images as bytes).
+    pub fn packed(k: usize, packing: ObsPacking, action_dim: usize) -> Self {
+        SequenceAdder { k, packing, action_dim, current: None, steps: 0 }
     }
 
     fn start(&mut self, obs: &[f32]) {
-        let (k, d, a) = (self.k, self.obs_dim, self.action_dim);
+        let (k, a) = (self.k, self.action_dim);
+        let (v, p) = (self.packing.vector_dim(), self.packing.pixel_dim());
         let mut s = Sequence {
-            obs: vec![0.0; (k + 1) * d],
+            obs: vec![0.0; (k + 1) * v],
+            pixels: vec![0; (k + 1) * p],
             actions: vec![0.0; k * a],
             rewards: vec![0.0; k],
             bootstrap: vec![0.0; k],
             log_mu: vec![0.0; k],
             mask: vec![0.0; k],
         };
-        s.obs[..d].copy_from_slice(obs);
+        self.packing.split(obs, &mut s.obs[..v], &mut s.pixels[..p]);
         self.current = Some(s);
         self.steps = 0;
     }
@@ -81,14 +99,15 @@ impl SequenceAdder {
         if self.current.is_none() {
             self.start(obs);
         }
-        let (t, d, a) = (self.steps, self.obs_dim, self.action_dim);
+        let (t, a) = (self.steps, self.action_dim);
+        let (v, p) = (self.packing.vector_dim(), self.packing.pixel_dim());
         let s = self.current.as_mut()?;
         s.actions[t * a..(t + 1) * a].copy_from_slice(action);
         s.rewards[t] = reward;
         s.bootstrap[t] = end.bootstrap();
         s.log_mu[t] = log_mu;
         s.mask[t] = 1.0;
-        s.obs[(t + 1) * d..(t + 2) * d].copy_from_slice(next_obs);
+        self.packing.split(next_obs, &mut s.obs[(t + 1) * v..(t + 2) * v], &mut s.pixels[(t + 1) * p..(t + 2) * p]);
         self.steps += 1;
         if self.steps == self.k || end.is_end() {
             let done = self.current.take();

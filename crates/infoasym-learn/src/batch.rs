@@ -2,6 +2,7 @@
 
 use crate::adder::Sequence;
 use crate::normalization::NetworkInput;
+use crate::packing::ObsPacking;
 use infoasym_spec::SpecError;
 
 /// Row-major CPU arrays for one learner step.
@@ -48,6 +49,21 @@ impl Batch {
         policy: &NetworkInput,
         default: &NetworkInput,
     ) -> Result<Self, SpecError> {
+        Self::build_packed(seqs, &ObsPacking::plain(obs_dim), action_dim, discount, policy, default)
+    }
+
+    /// [`Batch::build`] for sequences stored as `packing` says (images as bytes, turned back
+    /// into their 0–255 values here).
+    pub fn build_packed(
+        seqs: &[&Sequence],
+        packing: &ObsPacking,
+        action_dim: usize,
+        discount: f32,
+        policy: &NetworkInput,
+        default: &NetworkInput,
+    ) -> Result<Self, SpecError> {
+        let obs_dim = packing.obs_dim();
+        let mut full = Vec::with_capacity(obs_dim);
         let b = seqs.len();
         let k = seqs.first().map_or(0, |s| s.mask.len());
         let (dp, dd) = (policy.dim(), default.dim());
@@ -69,7 +85,12 @@ impl Batch {
         };
         for s in seqs {
             for t in 0..=k {
-                let o = &s.obs[t * obs_dim..(t + 1) * obs_dim];
+                let o = if packing.is_plain() {
+                    &s.obs[t * obs_dim..(t + 1) * obs_dim]
+                } else {
+                    s.observation(packing, t, &mut full);
+                    full.as_slice()
+                };
                 policy.write(o, &mut out.policy_obs_all)?;
                 default.write(o, &mut out.default_obs_all)?;
                 if t < k {

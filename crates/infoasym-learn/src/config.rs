@@ -164,6 +164,22 @@ pub struct AgentConfig {
     /// grown into one that also sees the box). Omitted from serialisations when false.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub widen_default: bool,
+    /// The encoder of each image group a network reads, by group name
+    /// (`[agent.encoders.egocentric_camera]`, e.g. `channels = [8, 16, 16]`); an image group
+    /// without an entry gets the paper's ResNet (16, 32, 32; two blocks per stage; 256 features).
+    /// Every network reading the group (policy, critic, a learned default that reads it) has its
+    /// own. Omitted from serialisations when empty.
+    #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub encoders: std::collections::BTreeMap<infoasym_spec::ObsGroup, infoasym_spec::ImageEncoderArch>,
+}
+
+impl AgentConfig {
+    /// The image encoder for a network whose input layout is `layout` (`None` without an image
+    /// group).
+    pub fn image_encoder(&self, layout: &infoasym_spec::InfoLayout) -> Option<infoasym_spec::ImageEncoderArch> {
+        let group = layout.groups.iter().find(|g| g.image.is_some())?.group;
+        Some(self.encoders.get(&group).cloned().unwrap_or_default())
+    }
 }
 
 impl Default for AgentConfig {
@@ -199,6 +215,7 @@ impl Default for AgentConfig {
             alpha_lr: None,
             default_freeze_env_steps: 0,
             widen_default: false,
+            encoders: std::collections::BTreeMap::new(),
         }
     }
 }

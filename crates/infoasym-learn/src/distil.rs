@@ -85,8 +85,10 @@ pub fn distil(
         return Err(LearnError::Config("distil: batch_size and updates must be at least 1".into()));
     }
     let sel = cfg.info.resolve(obs_spec)?;
+    let layout = sel.layout();
     let arch = PolicyArchitecture {
-        layout: sel.layout(),
+        image_encoder: layout.images().first().map(|_| infoasym_spec::ImageEncoderArch::default()),
+        layout,
         action_dim,
         hidden: cfg.hidden.clone(),
         task_encoder: 0,

@@ -19,7 +19,9 @@ use crate::activation::elu_exact;
 use crate::networks::GaussianPolicy;
 use burn::module::Param;
 use burn::nn::Linear;
-use burn::tensor::Tensor;
+use crate::image_encoder::ImageTorso;
+use burn::module::Module;
+use burn::tensor::{Tensor, TensorData};
 
 /// Outputs kept in registers at once: 8 AVX2 vectors, enough independent FMA chains to hide the
 /// FMA latency.
@@ -129,6 +131,9 @@ fn sigmoid(x: f32) -> f32 {
 pub struct PolicyKernel {
     /// The task encoder and the slice `(offset, width)` of the input it replaces.
     encoder: Option<(Dense, usize, usize)>,
+    /// The image encoder (burn's convolutions on the plain device: a conv stack has no batch-1
+    /// overhead worth a hand-written kernel) and the slice `(offset, width)` it replaces.
+    image: Option<(ImageTorso, usize, usize)>,
     input_dim: usize,
     hidden: Vec<Dense>,
     head: Dense,
@@ -145,8 +150,13 @@ impl PolicyKernel {
             _ => None,
         };
         let (action_dim, sigma_min, sigma_max) = policy.head_parameters();
+        let image = match (&policy.encoder.image, policy.encoder.image_slice()) {
+            (Some(torso), Some((off, d))) => Some((torso.valid(), off, d)),
+            _ => None,
+        };
         PolicyKernel {
             encoder,
+            image,
             input_dim: policy.encoder.input_dim(),
             hidden: policy.mlp.layers.iter().map(Dense::of).collect(),
             head: Dense::of(&policy.head),
@@ -158,14 +168,46 @@ impl PolicyKernel {
 
     /// Mean and σ (`action_dim` each) for every `input_dim`-long row of `inputs`.
     pub fn forward(&self, inputs: &[f32]) -> (Vec<f32>, Vec<f32>) {
+        match &self.image {
+            Some(image) => self.forward_with_image(inputs, image),
+            None => self.forward_vectors(inputs, self.input_dim),
+        }
+    }
+
+    /// The image rows go through the torso in one batch; each row's image slice is then
+    /// replaced by its features and the rest of the network runs on the result.
+    fn forward_with_image(&self, inputs: &[f32], (torso, off, d): &(ImageTorso, usize, usize)) -> (Vec<f32>, Vec<f32>) {
         let rows = inputs.len().checked_div(self.input_dim).unwrap_or(0);
+        let (off, d) = (*off, *d);
+        let mut pixels = Vec::with_capacity(rows * d);
+        for x in inputs.chunks_exact(self.input_dim.max(1)).take(rows) {
+            pixels.extend_from_slice(&x[off..off + d]);
+        }
+        let device = crate::networks::plain_device();
+        let features = values(torso.forward(Tensor::from_data(TensorData::new(pixels, [rows, d]), &device)));
+        let f = features.len().checked_div(rows).unwrap_or(0);
+        let width = self.input_dim - d + f;
+        let mut replaced = Vec::with_capacity(rows * width);
+        for (x, feat) in inputs.chunks_exact(self.input_dim.max(1)).take(rows).zip(features.chunks_exact(f.max(1))) {
+            replaced.extend_from_slice(&x[..off]);
+            replaced.extend_from_slice(feat);
+            replaced.extend_from_slice(&x[off + d..]);
+        }
+        // The image group comes last in canonical order, so the task slice's offset is unchanged.
+        self.forward_vectors(&replaced, width)
+    }
+
+    /// The vector network on rows `input_dim` wide (the input, or the input with its image
+    /// slice already replaced by features).
+    fn forward_vectors(&self, inputs: &[f32], input_dim: usize) -> (Vec<f32>, Vec<f32>) {
+        let rows = inputs.len().checked_div(input_dim).unwrap_or(0);
         let a = self.action_dim;
         let (mut means, mut stds) = (Vec::with_capacity(rows * a), Vec::with_capacity(rows * a));
         let widest =
-            self.hidden.iter().map(|l| l.outputs).chain([self.input_dim, self.head.outputs]).max().unwrap_or(0);
-        let encoded = self.encoder.as_ref().map_or(self.input_dim, |(e, _, d)| self.input_dim - d + e.outputs);
+            self.hidden.iter().map(|l| l.outputs).chain([input_dim, self.head.outputs]).max().unwrap_or(0);
+        let encoded = self.encoder.as_ref().map_or(input_dim, |(e, _, d)| input_dim - d + e.outputs);
         let (mut h, mut next) = (vec![0.0f32; widest.max(encoded)], vec![0.0f32; widest.max(encoded)]);
-        for x in inputs.chunks_exact(self.input_dim.max(1)).take(rows) {
+        for x in inputs.chunks_exact(input_dim.max(1)).take(rows) {
             let mut width = match &self.encoder {
                 Some((enc, off, d)) => {
                     h[..*off].copy_from_slice(&x[..*off]);

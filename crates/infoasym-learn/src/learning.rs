@@ -240,8 +240,10 @@ fn build_default(
 
 /// The architecture of a Gaussian network (the policy, or a fresh default) reading `sel`.
 fn gaussian_arch(config: &AgentConfig, sel: &Selector, action_dim: usize, hidden: &[usize]) -> PolicyArchitecture {
+    let layout = sel.layout();
     PolicyArchitecture {
-        layout: sel.layout(),
+        image_encoder: config.image_encoder(&layout),
+        layout,
         action_dim,
         hidden: hidden.to_vec(),
         task_encoder: config.task_encoder,
@@ -375,6 +377,13 @@ impl Learner {
     /// the environment's layout first: a mismatch is an error listing the differences.
     pub fn new(config: AgentConfig, setup: LearnerSetup<'_>) -> Result<Self, LearnError> {
         config.validate().map_err(LearnError::Config)?;
+        if config.normalize_observations && !setup.obs_spec.images().is_empty() {
+            return Err(LearnError::Config(
+                "normalize_observations: the observation has an image group (its encoder scales pixels by 1/255); \
+                 running statistics over every pixel are not supported — turn it off"
+                    .into(),
+            ));
+        }
         let device = Device::flex().autodiff();
         let plain = Device::flex();
         // Every fresh network is drawn here, from one seeding of burn's process-wide RNG that no

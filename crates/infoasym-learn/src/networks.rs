@@ -10,6 +10,7 @@ use burn::module::{Module, ModuleMapper, Param, ParamId};
 use burn::nn::{Initializer, LayerNorm, LayerNormConfig, Linear, LinearConfig};
 use burn::tensor::activation::{sigmoid, tanh};
 use burn::tensor::{Device, Tensor};
+use crate::image_encoder::ImageTorso;
 use infoasym_spec::PolicyArchitecture;
 
 /// The device type of inference snapshots.
@@ -20,13 +21,18 @@ pub fn plain_device() -> Device {
     Device::flex()
 }
 
-/// Replaces the task slice of the input by its ELU encoding (or passes the input through).
+/// Replaces the task slice of the input by its ELU encoding and the image slice by its ResNet
+/// features (or passes the input through).
 #[derive(Module, Debug)]
 pub struct Encoder {
     /// The task encoder, when the input has a task group and the encoder is enabled.
     pub task: Option<Linear>,
+    /// The image encoder, when the input has an image group.
+    pub image: Option<ImageTorso>,
     #[module(skip)]
     slice: Option<(usize, usize)>,
+    #[module(skip)]
+    image_slice: Option<(usize, usize)>,
     #[module(skip)]
     input_dim: usize,
 }
@@ -70,7 +76,18 @@ impl Encoder {
     fn new(arch: &PolicyArchitecture, start: Start, device: &Device) -> Self {
         let slice = arch.task_slice();
         let task = slice.map(|(_, d)| start.linear(d, arch.task_encoder, device));
-        Encoder { task, slice, input_dim: arch.input_dim() }
+        let (image, image_slice) = match (arch.image(), &arch.image_encoder) {
+            (Some((off, shape)), Some(enc)) => {
+                (Some(ImageTorso::new(enc, shape, start == Start::Zero, device)), Some((off, shape.len())))
+            }
+            _ => (None, None),
+        };
+        Encoder { task, image, slice, image_slice, input_dim: arch.input_dim() }
+    }
+
+    /// The `(offset, width)` of the input slice the image encoder replaces, when it has one.
+    pub fn image_slice(&self) -> Option<(usize, usize)> {
+        self.image_slice
     }
 
     /// `[N, input_dim]` → `[N, encoded_dim]`.
@@ -90,21 +107,50 @@ impl Encoder {
 
     /// [`Encoder::forward`], naming the exponential a no-gradient ELU uses.
     pub fn forward_with(&self, x: Tensor<2>, exp: PlainExp) -> Tensor<2> {
-        match (&self.task, self.slice) {
-            (Some(enc), Some((off, d))) => {
-                let mut parts = Vec::with_capacity(3);
-                if off > 0 {
-                    parts.push(x.clone().narrow(1, 0, off));
+        if self.image.is_none() {
+            return match (&self.task, self.slice) {
+                (Some(enc), Some((off, d))) => {
+                    let mut parts = Vec::with_capacity(3);
+                    if off > 0 {
+                        parts.push(x.clone().narrow(1, 0, off));
+                    }
+                    parts.push(elu_with(enc.forward(x.clone().narrow(1, off, d)), exp));
+                    let rest = self.input_dim - off - d;
+                    if rest > 0 {
+                        parts.push(x.narrow(1, off + d, rest));
+                    }
+                    Tensor::cat(parts, 1)
                 }
-                parts.push(elu_with(enc.forward(x.clone().narrow(1, off, d)), exp));
-                let rest = self.input_dim - off - d;
-                if rest > 0 {
-                    parts.push(x.narrow(1, off + d, rest));
-                }
-                Tensor::cat(parts, 1)
-            }
-            _ => x,
+                _ => x,
+            };
         }
+        // With an image: every encoded slice in input order, the plain stretches between them.
+        let mut slices: Vec<(usize, usize, bool)> = Vec::with_capacity(2);
+        if let (Some(_), Some((off, d))) = (&self.task, self.slice) {
+            slices.push((off, d, false));
+        }
+        if let Some((off, d)) = self.image_slice {
+            slices.push((off, d, true));
+        }
+        slices.sort_by_key(|s| s.0);
+        let mut parts = Vec::with_capacity(5);
+        let mut at = 0;
+        for (off, d, is_image) in slices {
+            if off > at {
+                parts.push(x.clone().narrow(1, at, off - at));
+            }
+            let part = x.clone().narrow(1, off, d);
+            parts.push(match (is_image, &self.image, &self.task) {
+                (true, Some(torso), _) => torso.forward(part),
+                (false, _, Some(enc)) => elu_with(enc.forward(part), exp),
+                _ => part,
+            });
+            at = off + d;
+        }
+        if self.input_dim > at {
+            parts.push(x.narrow(1, at, self.input_dim - at));
+        }
+        Tensor::cat(parts, 1)
     }
 }
 

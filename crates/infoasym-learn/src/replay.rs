@@ -5,6 +5,9 @@ use rand::Rng;
 use std::collections::VecDeque;
 use std::io::{Read, Write};
 
+/// Marks the image section of a written replay.
+pub const PIXELS: &[u8; 8] = b"PIXELS01";
+
 /// The replay buffer.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Replay {
@@ -51,7 +54,21 @@ impl Replay {
         (0..n).map(|_| &self.sequences[rng.random_range(0..self.sequences.len())]).collect()
     }
 
-    /// Writes the replay in a little-endian binary layout (for checkpoints).
+    /// Bytes the stored sequences hold (observations, images, actions and the rest).
+    pub fn bytes(&self) -> usize {
+        self.sequences
+            .iter()
+            .map(|s| {
+                4 * (s.obs.len() + s.actions.len() + s.rewards.len() + s.bootstrap.len() + s.log_mu.len() + s.mask.len())
+                    + s.pixels.len()
+            })
+            .sum()
+    }
+
+    /// Writes the replay in a little-endian binary layout (for checkpoints): capacity, count,
+    /// each sequence's six `f32` fields, then — only when some sequence holds images — the
+    /// marker [`PIXELS`] and each sequence's bytes. A replay without images is written exactly
+    /// as before images existed.
     pub fn write_to(&self, w: &mut impl Write) -> std::io::Result<()> {
         w.write_all(&(self.capacity as u64).to_le_bytes())?;
         w.write_all(&(self.sequences.len() as u64).to_le_bytes())?;
@@ -61,6 +78,13 @@ impl Replay {
                 for x in v.iter() {
                     w.write_all(&x.to_le_bytes())?;
                 }
+            }
+        }
+        if self.sequences.iter().any(|s| !s.pixels.is_empty()) {
+            w.write_all(PIXELS)?;
+            for s in &self.sequences {
+                w.write_all(&(s.pixels.len() as u64).to_le_bytes())?;
+                w.write_all(&s.pixels)?;
             }
         }
         Ok(())
@@ -96,7 +120,27 @@ impl Replay {
             let rewards = fields.pop().unwrap_or_default();
             let actions = fields.pop().unwrap_or_default();
             let obs = fields.pop().unwrap_or_default();
-            replay.insert(Sequence { obs, actions, rewards, bootstrap, log_mu, mask });
+            replay.insert(Sequence { obs, pixels: Vec::new(), actions, rewards, bootstrap, log_mu, mask });
+        }
+        // The optional image section.
+        let mut marker = [0u8; 8];
+        match r.read_exact(&mut marker) {
+            Err(e) if e.kind() == std::io::ErrorKind::UnexpectedEof => return Ok(replay),
+            Err(e) => return Err(e),
+            Ok(()) if &marker != PIXELS => {
+                return Err(std::io::Error::new(std::io::ErrorKind::InvalidData, "unknown section after the replay"));
+            }
+            Ok(()) => {}
+        }
+        for s in replay.sequences.iter_mut() {
+            let mut u = [0u8; 8];
+            r.read_exact(&mut u)?;
+            let len = u64::from_le_bytes(u) as usize;
+            if len > (1 << 30) {
+                return Err(std::io::Error::new(std::io::ErrorKind::InvalidData, "implausible image section length"));
+            }
+            s.pixels = vec![0u8; len];
+            r.read_exact(&mut s.pixels)?;
         }
         Ok(replay)
     }
@@ -109,6 +153,7 @@ mod tests {
     fn seq(n: usize) -> Sequence {
         Sequence {
             obs: vec![n as f32; 4],
+            pixels: Vec::new(),
             actions: vec![0.5; 3],
             rewards: vec![1.0; 3],
             bootstrap: vec![1.0; 3],
@@ -129,5 +174,12 @@ mod tests {
         r.write_to(&mut bytes).unwrap();
         assert_eq!(Replay::read_from(&mut bytes.as_slice()).unwrap(), r);
         assert!(Replay::read_from(&mut &bytes[..bytes.len() - 3]).is_err(), "truncated checkpoint is an error");
+        // With images: the byte section follows, and reads back.
+        let mut with_pixels = Replay::new(5);
+        with_pixels.insert(Sequence { pixels: vec![7, 255, 0, 128], ..seq(2) });
+        let mut bytes = Vec::new();
+        with_pixels.write_to(&mut bytes).unwrap();
+        assert_eq!(Replay::read_from(&mut bytes.as_slice()).unwrap(), with_pixels);
+        assert!(Replay::read_from(&mut &bytes[..bytes.len() - 1]).is_err(), "truncated image section");
     }
 }

@@ -9,6 +9,7 @@
 //! stay in the loop: that state rides in the checkpoint beside the session's, saved and restored
 //! with it as one.
 
+use crate::packing::ObsPacking;
 use crate::LearnError;
 use crate::batch::Batch;
 use crate::config::{AgentConfig, RunConfig};
@@ -136,7 +137,7 @@ pub struct Session {
     pub agent: AgentConfig,
     /// Run config.
     pub run: RunConfig,
-    obs_dim: usize,
+    packing: ObsPacking,
     action_dim: usize,
     fingerprint: String,
     out: PathBuf,
@@ -163,14 +164,14 @@ impl Session {
         };
         // Opened once the counters are known: opening keeps only the rows a checkpoint covers.
         let log = MetricsLog::open(out, counts.metric_rows)?;
-        let obs_dim = obs_spec.dim();
+        let packing = ObsPacking::of(obs_spec);
         let session = Session {
             learner,
             replay,
             counts,
             agent,
             run,
-            obs_dim,
+            packing,
             action_dim,
             fingerprint,
             out: out.to_path_buf(),
@@ -199,7 +200,7 @@ impl Session {
     pub fn shape(&self) -> BatchShape {
         BatchShape {
             batch_size: self.agent.batch_size,
-            obs_dim: self.obs_dim,
+            packing: self.packing.clone(),
             action_dim: self.action_dim,
             discount: self.agent.discount,
         }
@@ -337,10 +338,10 @@ pub fn due_updates(pending: &mut usize, transitions: usize, run: &RunConfig) -> 
 }
 
 /// The shapes a batch is built with.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct BatchShape {
     batch_size: usize,
-    obs_dim: usize,
+    packing: ObsPacking,
     action_dim: usize,
     discount: f32,
 }
@@ -348,7 +349,12 @@ pub struct BatchShape {
 impl BatchShape {
     /// Observation width.
     pub fn obs_dim(&self) -> usize {
-        self.obs_dim
+        self.packing.obs_dim()
+    }
+
+    /// How observations are stored (images as bytes).
+    pub fn packing(&self) -> &ObsPacking {
+        &self.packing
     }
 
     /// Action width.
@@ -370,7 +376,7 @@ pub fn update_once(
     let batch = {
         let (policy_input, default_input) = (learner.policy_input()?, learner.default_input()?);
         let seqs = replay.sample(shape.batch_size, &mut learner.rng);
-        Batch::build(&seqs, shape.obs_dim, shape.action_dim, shape.discount, &policy_input, &default_input)?
+        Batch::build_packed(&seqs, &shape.packing, shape.action_dim, shape.discount, &policy_input, &default_input)?
     };
     let s = learner.update(&batch)?;
     tally.secs += t0.elapsed().as_secs_f64();

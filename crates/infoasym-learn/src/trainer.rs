@@ -22,6 +22,7 @@
 //! Deviation from the paper's distributed setup: actors and learner meet at fixed points instead of
 //! running freely asynchronously (the remote mode, `infoasym-remote`, does the latter).
 
+use crate::packing::ObsPacking;
 use crate::LearnError;
 use crate::acting::Actor;
 use crate::adder::SequenceAdder;
@@ -168,7 +169,7 @@ fn play_round<E: Env>(
         keep_observations: session.learner.obs_stats.is_some(),
     };
     let concurrent = run.snapshot_every_env_steps > 0;
-    let mut actors = RoundActors::reset(envs, round, agent.unroll, shape.obs_dim(), shape.action_dim());
+    let mut actors = RoundActors::reset(envs, round, agent.unroll, shape.packing(), shape.action_dim());
     for o in &actors.obs {
         session.learner.observe(o);
     }
@@ -296,13 +297,13 @@ struct RoundActors<'e, E: Env> {
 }
 
 impl<'e, E: Env> RoundActors<'e, E> {
-    fn reset(envs: &'e mut VecEnv<E>, round: u64, unroll: usize, obs_dim: usize, action_dim: usize) -> Self {
+    fn reset(envs: &'e mut VecEnv<E>, round: u64, unroll: usize, packing: &ObsPacking, action_dim: usize) -> Self {
         let n = envs.len();
         let obs = envs.reset_to_episode(round);
         RoundActors {
             envs,
             obs,
-            adders: (0..n).map(|_| SequenceAdder::new(unroll, obs_dim, action_dim)).collect(),
+            adders: (0..n).map(|_| SequenceAdder::packed(unroll, packing.clone(), action_dim)).collect(),
             active: vec![true; n],
             returns: vec![0.0; n],
             successes: vec![false; n],

@@ -112,6 +112,9 @@ pub fn run_actor(opts: &ActorOptions) -> Result<ActorReport, RemoteError> {
             desc.walker_sha256.chars().take(12).collect::<String>()
         )));
     }
+    if !env.observation_spec().images().is_empty() {
+        return Err(RemoteError::Config("task: remote actors do not carry image observations yet".into()));
+    }
     let (obs_dim, action_dim) = (env.observation_spec().dim(), env.action_spec().dim());
     if (obs_dim, action_dim) != (desc.obs_dim, desc.action_dim) {
         return Err(RemoteError::Config(format!(

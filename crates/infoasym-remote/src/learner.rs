@@ -109,6 +109,11 @@ pub fn train_remote(mut req: RemoteTrainRequest<'_>) -> Result<(RunInfo, StreamC
             "run.eval_every_env_steps: periodic evaluation runs in the local loop only; evaluate a remote run's policy with `infoasym eval`".into(),
         ));
     }
+    if !req.obs_spec.images().is_empty() {
+        return Err(RemoteError::Config(
+            "task: the observation has an image group (a `[camera]` table); remote actors do not carry images yet — train it with the local loop".into(),
+        ));
+    }
     let obs_dim = req.obs_spec.dim();
     let agent_json = serde_json::to_string(&agent).map_err(|e| RemoteError::encode("agent config", e))?;
     let stream_fingerprint =

@@ -210,6 +210,7 @@ fn decode_sequence(data: &[u8], k: usize, obs_dim: usize, action_dim: usize) -> 
     let mut values = body.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]));
     let mut take = |n: usize| -> Vec<f32> { values.by_ref().take(n).collect() };
     let s = Sequence {
+        pixels: Vec::new(),
         obs: take(lens[0]),
         actions: take(lens[1]),
         rewards: take(lens[2]),

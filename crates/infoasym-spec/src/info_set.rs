@@ -7,6 +7,7 @@
 //! layout ([`InfoLayout`]) is what a saved default policy records, and what is checked — by group
 //! name, width and field names, never by total size alone — when it is loaded for a new task.
 
+use crate::obs::ImageShape;
 use crate::{GroupLayout, ObsGroup, ObservationSpec, SpecError};
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -107,11 +108,15 @@ pub struct GroupSlice {
     pub dim: usize,
     /// Field names and widths, in order.
     pub fields: Vec<(String, usize)>,
+    /// For an image group, its shape; absent for vector groups (and in every manifest written
+    /// before images existed, which therefore read unchanged).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub image: Option<ImageShape>,
 }
 
 impl GroupSlice {
     fn from_layout(layout: &GroupLayout, offset: usize) -> Self {
-        GroupSlice { group: layout.group, offset, dim: layout.dim, fields: layout.fields.clone() }
+        GroupSlice { group: layout.group, offset, dim: layout.dim, fields: layout.fields.clone(), image: layout.image }
     }
 
     fn describe(&self) -> String {
@@ -145,6 +150,11 @@ impl InfoLayout {
             if fields != g.dim {
                 return Err(format!("groups[{i}].fields: widths sum to {fields}, the group is {} wide", g.dim));
             }
+            if let Some(shape) = g.image
+                && (shape.is_empty() || shape.len() != g.dim)
+            {
+                return Err(format!("groups[{i}].image: a {shape} image is not {} values", g.dim));
+            }
             offset += g.dim;
         }
         Ok(())
@@ -153,6 +163,11 @@ impl InfoLayout {
     /// Input width.
     pub fn dim(&self) -> usize {
         self.groups.iter().map(|g| g.dim).sum()
+    }
+
+    /// `(offset, shape)` of every image group in the input, in order.
+    pub fn images(&self) -> Vec<(usize, ImageShape)> {
+        self.groups.iter().filter_map(|g| g.image.map(|s| (g.offset, s))).collect()
     }
 
     /// The information set this layout reads.
@@ -172,6 +187,12 @@ impl InfoLayout {
                 Some(have) if have.dim != need.dim || have.fields != need.fields => diffs.push(format!(
                     "{} differs: needs {} values {:?}, the task provides {} values {:?}",
                     need.group, need.dim, need.fields, have.dim, have.fields
+                )),
+                Some(have) if have.image != need.image => diffs.push(format!(
+                    "{} differs: needs {}, the task provides {}",
+                    need.group,
+                    need.image.map_or("a vector".to_string(), |s| format!("a {s} image")),
+                    have.image.map_or("a vector".to_string(), |s| format!("a {s} image")),
                 )),
                 Some(_) => {}
             }

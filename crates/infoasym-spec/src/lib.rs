@@ -17,12 +17,12 @@ pub mod obs;
 pub mod timestep;
 
 pub use action::ActionSpec;
-pub use arch::PolicyArchitecture;
+pub use arch::{ImageEncoderArch, PolicyArchitecture};
 pub use env::Env;
 pub use error::SpecError;
 pub use info_set::{GroupSlice, InfoLayout, InfoSet, Selector};
 pub use normalization::Affine;
-pub use obs::{GroupLayout, ObsGroup, ObservationSpec};
+pub use obs::{GroupLayout, ImageShape, ObsGroup, ObservationSpec};
 pub use timestep::{EpisodeEnd, StepResult};
 
 /// Names of the walkers this build simulates: what a manifest's `walker.name` may say

@@ -21,11 +21,16 @@ pub enum ObsGroup {
     Box,
     /// Absolute position and orientation of the walker root (never given to networks by default).
     Global,
+    /// The image of the camera the walker carries (dm_control's `egocentric_camera`): pixels
+    /// `height × width × channels` row-major, each an integer 0–255 (RGB, then depth if enabled).
+    #[serde(rename = "egocentric_camera")]
+    EgocentricCamera,
 }
 
 impl ObsGroup {
     /// Every group, in the canonical concatenation order.
-    pub const ALL: [ObsGroup; 4] = [ObsGroup::Proprio, ObsGroup::Task, ObsGroup::Box, ObsGroup::Global];
+    pub const ALL: [ObsGroup; 5] =
+        [ObsGroup::Proprio, ObsGroup::Task, ObsGroup::Box, ObsGroup::Global, ObsGroup::EgocentricCamera];
 
     /// The group's name as written in specs and manifests.
     pub fn name(self) -> &'static str {
@@ -34,6 +39,7 @@ impl ObsGroup {
             ObsGroup::Task => "task",
             ObsGroup::Box => "box",
             ObsGroup::Global => "global",
+            ObsGroup::EgocentricCamera => "egocentric_camera",
         }
     }
 
@@ -52,6 +58,37 @@ impl fmt::Display for ObsGroup {
     }
 }
 
+/// The shape of an image group: `height × width × channels` values, row-major (HWC), each an
+/// integer 0–255 — which is why replay stores them as bytes and image encoders divide by 255.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ImageShape {
+    /// Rows.
+    pub height: usize,
+    /// Columns.
+    pub width: usize,
+    /// Values per pixel (3: RGB; 4: RGB and depth).
+    pub channels: usize,
+}
+
+impl ImageShape {
+    /// Values in one image.
+    pub fn len(&self) -> usize {
+        self.height * self.width * self.channels
+    }
+
+    /// True for a zero-sized image (never valid).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+impl fmt::Display for ImageShape {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}×{}×{}", self.height, self.width, self.channels)
+    }
+}
+
 /// One group's place in the full observation vector, with its documented fields.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct GroupLayout {
@@ -63,6 +100,9 @@ pub struct GroupLayout {
     pub dim: usize,
     /// `(field name, width)` in order; widths sum to `dim`. E.g. `("joints_pos", 8)`.
     pub fields: Vec<(String, usize)>,
+    /// For an image group, its shape (`dim` = its length); absent for vector groups.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub image: Option<ImageShape>,
 }
 
 /// The layout of an environment's observation vector.
@@ -81,12 +121,29 @@ impl ObservationSpec {
             .into_iter()
             .map(|(group, fields)| {
                 let dim = fields.iter().map(|(_, w)| w).sum();
-                let layout = GroupLayout { group, offset, dim, fields };
+                let layout = GroupLayout { group, offset, dim, fields, image: None };
                 offset += dim;
                 layout
             })
             .collect();
         ObservationSpec { groups }
+    }
+
+    /// Declares `group` an image of `shape` (its width must already be `shape.len()`).
+    ///
+    /// # Panics
+    /// When the group is missing or its width differs: a bug in an environment's declaration.
+    pub fn with_image(mut self, group: ObsGroup, shape: ImageShape) -> Self {
+        let layout = self.groups.iter_mut().find(|g| g.group == group);
+        let layout = layout.unwrap_or_else(|| panic!("image group {group} is not in the layout"));
+        assert_eq!(layout.dim, shape.len(), "image group {group}: {} values declared for a {shape} image", layout.dim);
+        layout.image = Some(shape);
+        self
+    }
+
+    /// `(offset, shape)` of every image group, in layout order.
+    pub fn images(&self) -> Vec<(usize, ImageShape)> {
+        self.groups.iter().filter_map(|g| g.image.map(|s| (g.offset, s))).collect()
     }
 
     /// Total number of values per observation.
@@ -136,12 +193,19 @@ mod tests {
     fn a_field_is_found_inside_its_group_and_nowhere_else() {
         let spec = ObservationSpec {
             groups: vec![
-                GroupLayout { group: ObsGroup::Proprio, offset: 0, dim: 2, fields: vec![("joints".into(), 2)] },
+                GroupLayout {
+                    group: ObsGroup::Proprio,
+                    offset: 0,
+                    dim: 2,
+                    fields: vec![("joints".into(), 2)],
+                    image: None,
+                },
                 GroupLayout {
                     group: ObsGroup::Task,
                     offset: 2,
                     dim: 5,
                     fields: vec![("target_positions".into(), 3), ("command".into(), 2)],
+                    image: None,
                 },
             ],
         };

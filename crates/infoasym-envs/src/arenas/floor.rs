@@ -2,7 +2,6 @@
 
 use super::Arena;
 use crate::world::World;
-use rapier3d::prelude::Vector;
 
 /// A 200 m × 200 m ground slab with its top at z = 0, and a square spawn area.
 #[derive(Debug, Clone, Copy)]
@@ -13,7 +12,7 @@ pub struct Floor {
 
 impl Arena for Floor {
     fn build(&self, world: &mut World) {
-        world.add_static_box(Vector::new(0.0, 0.0, -0.5), Vector::new(100.0, 100.0, 0.5), 1.0);
+        world.add_ground(1.0);
     }
 
     fn spawn_half_extent(&self) -> f32 {

@@ -15,7 +15,7 @@ pub struct WalledRoom {
 
 impl Arena for WalledRoom {
     fn build(&self, world: &mut World) {
-        world.add_static_box(Vector::new(0.0, 0.0, -0.5), Vector::new(100.0, 100.0, 0.5), 1.0);
+        world.add_ground(1.0);
         let h = self.size / 2.0;
         let (t, height) = (0.1, 0.5);
         for (c, half) in [

@@ -5,12 +5,14 @@
 //! in the registry below.
 
 mod common;
+pub(crate) mod forage_in_maze;
 pub(crate) mod go_to_k_targets;
 pub(crate) mod go_to_target_shaped;
 pub(crate) mod move_box;
 pub(crate) mod move_box_then_go;
 pub(crate) mod moving_target;
 pub mod observation;
+pub(crate) mod run_through_corridor;
 pub(crate) mod walking;
 
 pub use common::{Outcome, StepContext};
@@ -29,7 +31,8 @@ use serde::de::DeserializeOwned;
 
 /// A task's hooks (dm_control composer's `initialize_episode` / `after_step` / observables).
 pub trait Task: Send {
-    /// The arena this task runs in.
+    /// The arena of the current episode (a maze or a corridor is redrawn every episode; the
+    /// environment builds it at every reset).
     fn arena(&self) -> Box<dyn Arena>;
     /// The `task` group: each field's name, width and values, declared once.
     fn task_group(&self) -> Vec<ObsField<'_>>;
@@ -43,6 +46,8 @@ pub trait Task: Send {
     fn build_props(&mut self, _world: &mut World) {}
     /// Reward and termination after a control step.
     fn after_step(&mut self, ctx: &StepContext<'_>, rng: &mut ChaCha8Rng) -> Outcome;
+    /// Applies to the world what [`Task::after_step`] decided (hides eaten apples from the camera).
+    fn sync_props(&mut self, _world: &mut World) {}
     /// Target positions (world frame), for plots and tests.
     fn targets(&self) -> Vec<Vector>;
     /// Moves the box's spawn point (test and scripting helper; takes effect on the next rebuild).
@@ -144,6 +149,10 @@ task_registry! {
     Walking(walking::Walking),
     /// Dense go-to-target: r = exp(−d / length_scale) every step (20 s).
     GoToTargetShaped(go_to_target_shaped::GoToTargetShaped),
+    /// Vision, dense: run along a corridor of jutting walls at 3 m/s, r = exp(−|v − 3|²) (45 s).
+    RunThroughCorridor(run_through_corridor::RunThroughCorridor),
+    /// Vision, sparse: a maze redrawn every episode, 8 apples, r = 1 per apple; ends when all are eaten (90 s).
+    ForageInMaze(forage_in_maze::ForageInMaze),
 }
 
 #[cfg(test)]
