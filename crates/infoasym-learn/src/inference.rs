@@ -260,7 +260,15 @@ mod tests {
         let names: Vec<ObsGroup> = groups.iter().map(|g| g.0).collect();
         let spec = ObservationSpec::from_groups(groups);
         let sel = InfoSet::new(names).and_then(|s| s.resolve(&spec)).unwrap_or_else(|e| panic!("{e}"));
-        PolicyArchitecture { layout: sel.layout(), action_dim: 8, hidden, task_encoder, sigma_min: 0.3, sigma_max: 1.0 }
+        PolicyArchitecture {
+            layout: sel.layout(),
+            action_dim: 8,
+            hidden,
+            task_encoder,
+            sigma_min: 0.3,
+            sigma_max: 1.0,
+            image_encoder: None,
+        }
     }
 
     /// Random weights of a typical scale (the freshly initialised head is near zero).
@@ -309,6 +317,50 @@ mod tests {
                     "stds, hidden {:?}, {n} rows",
                     arch.hidden
                 );
+            }
+        }
+    }
+
+    #[test]
+    fn with_an_image_group_it_computes_burns_forward() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        let device = plain_device();
+        let image = infoasym_spec::ImageShape { height: 6, width: 5, channels: 3 };
+        let spec = ObservationSpec::from_groups(vec![
+            (ObsGroup::Proprio, vec![("proprio".to_string(), 4)]),
+            (ObsGroup::Task, vec![("task".to_string(), 3)]),
+            (ObsGroup::EgocentricCamera, vec![("pixels".to_string(), image.len())]),
+        ])
+        .with_image(ObsGroup::EgocentricCamera, image);
+        let sel = InfoSet::parse("proprio+task+egocentric_camera").unwrap().resolve(&spec).unwrap();
+        let arch = PolicyArchitecture {
+            layout: sel.layout(),
+            action_dim: 2,
+            hidden: vec![16],
+            task_encoder: 4,
+            sigma_min: 0.3,
+            sigma_max: 1.0,
+            image_encoder: Some(infoasym_spec::ImageEncoderArch { channels: vec![3, 4], blocks: 1, features: 8 }),
+        };
+        arch.validate().unwrap();
+        let policy = randomised(GaussianPolicy::blank(&arch, &device), &mut rng);
+        let kernel = PolicyKernel::of(&policy);
+        for n in [1usize, 3] {
+            let dim = arch.input_dim();
+            let x: Vec<f32> = (0..n * dim)
+                .map(|i| if i % dim < 7 { rng.random_range(-3.0f32..3.0) } else { rng.random_range(0..=255) as f32 })
+                .collect();
+            let (m, s) = policy.forward(Tensor::from_data(TensorData::new(x.clone(), [n, dim]), &device));
+            let (km, ks) = kernel.forward(&x);
+            for (a, b) in values(m).iter().chain(&values(s)).zip(km.iter().chain(&ks)) {
+                assert!((a - b).abs() < 1e-5, "{n} rows: burn {a} vs kernel {b}");
+            }
+            // And the manifest's reference forward pass (a third party's implementation).
+            let tensors: Vec<(String, Vec<f32>)> = crate::weights::named_tensors(&policy);
+            let lookup = |name: &str| -> &[f32] { &tensors.iter().find(|t| t.0 == name).unwrap().1 };
+            let (rm, rs) = arch.forward(&lookup, &x[..dim]);
+            for (a, b) in rm.iter().chain(&rs).zip(km[..2].iter().chain(&ks[..2])) {
+                assert!((a - b).abs() < 1e-4, "reference {a} vs kernel {b}");
             }
         }
     }

@@ -4,8 +4,12 @@
 //! Observation groups: `proprio` = [position, velocity], `task` = [goal − position, goal sign].
 //! Action: 1-D force in [-1, 1]. Reward: 1 − |goal − position| per step (dense). 20 steps, then
 //! a truncation. `nan_reward_after` injects a NaN reward for NaN-handling tests.
+//!
+//! [`PointGoal::seen`] is the vision variant: no `task` group; the goal's side is drawn only in
+//! an `egocentric_camera` image (6 × 6 RGB: the goal's half red, the other grey), so a network
+//! that does not read the image cannot know where to go.
 
-use infoasym_spec::{ActionSpec, Env, EpisodeEnd, ObsGroup, ObservationSpec, SpecError, StepResult};
+use infoasym_spec::{ActionSpec, Env, EpisodeEnd, ImageShape, ObsGroup, ObservationSpec, SpecError, StepResult};
 use rand::{Rng, SeedableRng};
 
 /// The fake environment.
@@ -22,7 +26,12 @@ pub struct PointGoal {
     /// After this many total steps, rewards are NaN.
     pub nan_reward_after: Option<u64>,
     total: u64,
+    /// The vision variant ([`PointGoal::seen`]).
+    vision: bool,
 }
+
+/// The image of the vision variant.
+pub const SEEN_IMAGE: ImageShape = ImageShape { height: 6, width: 6, channels: 3 };
 
 impl Default for PointGoal {
     fn default() -> Self {
@@ -39,6 +48,7 @@ impl Default for PointGoal {
             horizon: 20,
             nan_reward_after: None,
             total: 0,
+            vision: false,
         }
     }
 }
@@ -49,8 +59,29 @@ impl PointGoal {
         PointGoal { nan_reward_after: Some(steps), ..PointGoal::default() }
     }
 
+    /// The vision variant: where the goal is, is only in the image.
+    pub fn seen() -> Self {
+        let spec = ObservationSpec::from_groups(vec![
+            (ObsGroup::Proprio, vec![("position".into(), 1), ("velocity".into(), 1)]),
+            (ObsGroup::EgocentricCamera, vec![("pixels".into(), SEEN_IMAGE.len())]),
+        ])
+        .with_image(ObsGroup::EgocentricCamera, SEEN_IMAGE);
+        PointGoal { spec, vision: true, ..PointGoal::default() }
+    }
+
     fn obs(&self) -> Vec<f32> {
-        vec![self.x, self.v, self.goal - self.x, self.goal.signum()]
+        if !self.vision {
+            return vec![self.x, self.v, self.goal - self.x, self.goal.signum()];
+        }
+        let mut out = vec![self.x, self.v];
+        for _row in 0..SEEN_IMAGE.height {
+            for col in 0..SEEN_IMAGE.width {
+                let right = col >= SEEN_IMAGE.width / 2;
+                let lit = right == (self.goal > 0.0);
+                out.extend_from_slice(if lit { &[230.0, 40.0, 40.0] } else { &[90.0, 90.0, 90.0] });
+            }
+        }
+        out
     }
 }
 

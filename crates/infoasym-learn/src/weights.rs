@@ -66,6 +66,18 @@ pub fn load_critic(
     Ok(critic)
 }
 
+/// Every tensor of `module` by name, as f32 values (what a saved safetensors file holds).
+pub fn named_tensors<M: Module + ModuleSnapshot>(module: &M) -> Vec<(String, Vec<f32>)> {
+    let Ok(bytes) = module_bytes(module) else { return Vec::new() };
+    let Ok(st) = safetensors::SafeTensors::deserialize(&bytes) else { return Vec::new() };
+    st.tensors()
+        .into_iter()
+        .map(|(name, view)| {
+            (name, view.data().chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect())
+        })
+        .collect()
+}
+
 /// Returns the first non-finite f32 in safetensors `bytes`, if any.
 pub fn check_finite(bytes: &[u8]) -> Result<(), f32> {
     let Ok(st) = safetensors::SafeTensors::deserialize(bytes) else { return Ok(()) };
@@ -151,7 +163,7 @@ mod tests {
     use infoasym_spec::{GroupSlice, InfoLayout, ObsGroup};
 
     fn slice(group: ObsGroup, offset: usize, dim: usize) -> GroupSlice {
-        GroupSlice { group, offset, dim, fields: vec![(format!("{group}_values"), dim)] }
+        GroupSlice { group, offset, dim, fields: vec![(format!("{group}_values"), dim)], image: None }
     }
 
     fn proprio_default(device: &Device) -> LoadedDefault {
@@ -162,6 +174,7 @@ mod tests {
             task_encoder: 0,
             sigma_min: 0.1,
             sigma_max: 1.0,
+            image_encoder: None,
         };
         let net = seeded_init(device, 7, || GaussianPolicy::new(&arch, device));
         LoadedDefault { arch, weights: module_bytes(&net).unwrap(), normalization: None, source: "test@1".into() }

@@ -83,8 +83,15 @@ fn distilling_a_hidden_variable_gives_the_average_policy() {
     let spec = PointGoal::default();
     let layout =
         InfoSet::parse("proprio").unwrap().resolve(infoasym_spec::Env::observation_spec(&spec)).unwrap().layout();
-    let arch =
-        PolicyArchitecture { layout, action_dim: 1, hidden: vec![16], task_encoder: 0, sigma_min: 0.1, sigma_max: 1.0 };
+    let arch = PolicyArchitecture {
+        layout,
+        action_dim: 1,
+        hidden: vec![16],
+        task_encoder: 0,
+        sigma_min: 0.1,
+        sigma_max: 1.0,
+        image_encoder: None,
+    };
     let mut net = seeded_init(&dev, 1, || with_stable_ids(GaussianPolicy::new(&arch, &dev), 1));
     let mut opt = AdamConfig::new().init();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
@@ -108,6 +115,43 @@ fn distilling_a_hidden_variable_gives_the_average_policy() {
         assert!(mi.abs() < 0.05, "default mean {mi} should average the hidden goals to 0");
         assert!((si - 0.26f32.sqrt()).abs() < 0.05, "default std {si} should be sqrt(0.26) = 0.51");
     }
+}
+
+#[test]
+fn a_vision_policy_learns_what_only_its_camera_shows_and_a_blind_one_cannot() {
+    // The goal's side is only in the image. The policy reads proprio + the image through a small
+    // IMPALA ResNet; the default reads proprio only (the paper's "no vision" asymmetry). A
+    // policy that reads proprio only, trained the same way, can only hedge between the goals.
+    let vision_agent = AgentConfig {
+        policy_info: InfoSet::parse("proprio+egocentric_camera").unwrap(),
+        default_info: InfoSet::parse("proprio").unwrap(),
+        encoders: [(
+            infoasym_spec::ObsGroup::EgocentricCamera,
+            infoasym_spec::ImageEncoderArch { channels: vec![4, 8], blocks: 1, features: 16 },
+        )]
+        .into(),
+        // At 1e-3 (the vector tests' rate) the ResNet's features grow until the policy's head
+        // saturates (σ at σ_max, means at ±1) and it never recovers; IMPALA trains at 6e-4.
+        lr_actor: 3e-4,
+        lr_critic: 3e-4,
+        ..small_agent()
+    };
+    let blind_agent = AgentConfig { policy_info: InfoSet::parse("proprio").unwrap(), ..vision_agent.clone() };
+    let late_return = |agent: AgentConfig| {
+        let dir = tempfile::tempdir().unwrap();
+        train(request(agent, small_run(6000), dir.path(), vec![PointGoal::seen()])).unwrap();
+        let rows = MetricsLog::read(dir.path()).unwrap();
+        let early: f32 = rows[..20].iter().map(|r| r.episode_return).sum::<f32>() / 20.0;
+        let late: f32 = rows[rows.len() - 30..].iter().map(|r| r.episode_return).sum::<f32>() / 30.0;
+        // The replay kept the images as bytes: a checkpoint reads back with them.
+        let blob = std::fs::read(dir.path().join("checkpoint.bin")).unwrap();
+        assert!(blob.windows(8).any(|w| w == infoasym_learn::replay::PIXELS), "images stored as bytes");
+        (early, late)
+    };
+    let (early, seen) = late_return(vision_agent);
+    let (_, blind) = late_return(blind_agent);
+    assert!(seen > early + 4.0, "the vision policy improves clearly: early {early}, late {seen}");
+    assert!(seen > blind + 3.0, "seeing the goal beats hedging: vision {seen}, blind {blind}");
 }
 
 #[test]
@@ -665,3 +709,4 @@ fn a_fine_tuned_default_held_frozen_is_not_trained_until_its_freeze_ends() {
     assert_ne!(from_start, released);
     assert!(rows.iter().any(|r| r.env_steps <= 380 && r.default_loss > 0.0));
 }
+

@@ -3,7 +3,8 @@
 //! seen only through the egocentric camera. Dense reward for the velocity along the corridor:
 //! the paper's r = exp(−|v − v_t|²) (`reward = "paper"`, the default) or dm_control's
 //! r = max(0, 1 − |v − v_t| / v_t) (`reward = "dm_control"`), v_t = 3 m/s. Falling ends the
-//! episode (the walker's fall rule); nothing else does. The walls are redrawn every episode:
+//! episode (the walker's fall rule); nothing else does; a step counts as a success once the walker
+//! is past the corridor's end (dm_control defines none). The walls are redrawn every episode:
 //! each its own width (uniform in `wall_width`), colour and side (alternating).
 //!
 //! The `task` group is empty: velocity is proprioception, the walls are in the image (a task
@@ -153,7 +154,10 @@ impl Task for CorridorTask {
             CorridorReward::Paper => (-(v - vt).powi(2)).exp(),
             CorridorReward::DmControl => (1.0 - (v - vt).abs() / vt).max(0.0),
         };
-        Outcome { reward, terminal: false, success: false }
+        // dm_control defines no success; here it is having run through: past the last wall, at
+        // the corridor's end (the episode goes on).
+        let through = ctx.walker.position(ctx.world).x >= self.config.corridor_length;
+        Outcome { reward, terminal: false, success: through }
     }
 
     fn targets(&self) -> Vec<Vector> {
