@@ -2,11 +2,18 @@
 //! "thrpt" in env steps/s). The quadruped runs at dm_control's timesteps (control 0.025 s,
 //! physics 0.005 s) so the figure compares with the dm_control anchor
 //! (GoToTarget(Ant): 1355 steps/s/core incl. resets, `../shared/anchors/RESULTS.md`).
+//!
+//! `camera_steps`: the quadruped in the maze (11 × 11 cells, 8 apples) and in the walls corridor
+//! with its egocentric camera at 32 × 32 and 64 × 64, one thread, at dm_control's timesteps
+//! for those tasks (control 0.05 s, physics 0.005 s), beside `benches/anchors/vision_anchor.py`
+//! (dm_control's Ant there, rendered by MuJoCo through OSMesa).
 
 #![allow(clippy::unwrap_used)]
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use infoasym::envs::task_spec::{GoToKTargets, TaskConfig, TaskSpec, WalkerKind};
+use infoasym::envs::task_spec::{
+    CameraConfig, ForageInMaze, GoToKTargets, RunThroughCorridor, TaskConfig, TaskSpec, WalkerKind,
+};
 use infoasym::envs::{PhysicsEnv, VecEnv};
 use infoasym::spec::Env;
 use rand::{Rng, SeedableRng};
@@ -46,5 +53,34 @@ fn bench(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench);
+fn camera_bench(c: &mut Criterion) {
+    let mut group = c.benchmark_group("camera_steps");
+    group.sample_size(10);
+    for (name, task) in [
+        ("maze", TaskConfig::ForageInMaze(ForageInMaze::default())),
+        ("corridor", TaskConfig::RunThroughCorridor(RunThroughCorridor::default())),
+    ] {
+        for side in [32usize, 64] {
+            let mut spec = TaskSpec::new(WalkerKind::Quadruped, task.clone());
+            spec.camera = Some(CameraConfig { width: side, height: side, ..CameraConfig::default() });
+            let env = PhysicsEnv::new(&spec).expect("spec");
+            let n_act = env.action_spec().dim();
+            let mut venv = VecEnv::new(vec![env], 0, 1);
+            venv.reset();
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+            group.throughput(Throughput::Elements(STEPS as u64));
+            group.bench_function(format!("quadruped_{name}/{side}x{side}"), |b| {
+                b.iter(|| {
+                    for _ in 0..STEPS {
+                        let acts = vec![(0..n_act).map(|_| rng.random_range(-1.0..1.0)).collect::<Vec<f32>>()];
+                        black_box(venv.step(&acts).expect("valid actions"));
+                    }
+                })
+            });
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench, camera_bench);
 criterion_main!(benches);

@@ -97,6 +97,7 @@ fn sequences(size: &Size) -> Vec<Sequence> {
     (0..size.batch)
         .map(|_| Sequence {
             obs: (0..(K + 1) * obs).map(|_| rng.random_range(-1.0..1.0)).collect(),
+            pixels: Vec::new(),
             actions: (0..K * ACT).map(|_| rng.random_range(-1.0..1.0)).collect(),
             rewards: (0..K).map(|_| rng.random::<f32>()).collect(),
             bootstrap: vec![1.0; K],

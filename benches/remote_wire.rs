@@ -36,6 +36,7 @@ fn run() -> RunDescription {
             task_encoder: 0,
             sigma_min: 0.3,
             sigma_max: 1.0,
+            image_encoder: None,
         },
         unroll: K,
         obs_dim: OBS,
@@ -56,6 +57,7 @@ fn message(run: &RunDescription) -> SequenceMessage {
         end: Some(EpisodeSummary { episode_return: 12.5, success: false }),
         sequence: Sequence {
             obs: (0..(K + 1) * OBS).map(|i| (i as f32 * 0.01).sin()).collect(),
+            pixels: Vec::new(),
             actions: (0..K * ACT).map(|i| (i as f32 * 0.1).cos()).collect(),
             rewards: vec![0.5; K],
             bootstrap: vec![1.0; K],

@@ -327,9 +327,14 @@ pub enum ZooCommand {
     Infer {
         /// Reference.
         reference: String,
-        /// The selected observation (the manifest's input layout) as a JSON array.
+        /// The selected observation (the manifest's input layout) as a JSON array; with
+        /// `--image`, every group but the image.
         #[arg(long)]
         obs: String,
+        /// An RGB(A) PNG of the release's camera size, for a release that reads an image group
+        /// (it fills that group's slice).
+        #[arg(long)]
+        image: Option<PathBuf>,
         #[command(flatten)]
         zoo: RegistryArgs,
     },

@@ -272,7 +272,12 @@ pub fn run_task_spec(info: &infoasym_learn::run_folder::RunInfo) -> anyhow::Resu
 
 /// Writes the camera frames recorded in `records` (the first episode's) as a PNG strip, every
 /// `every`-th step; returns how many frames it holds.
-pub fn write_camera_strip(path: &std::path::Path, spec: &TaskSpec, records: &[StepRecord], every: usize) -> anyhow::Result<usize> {
+pub fn write_camera_strip(
+    path: &std::path::Path,
+    spec: &TaskSpec,
+    records: &[StepRecord],
+    every: usize,
+) -> anyhow::Result<usize> {
     let camera = spec.camera.as_ref().context("the task file has no [camera] table: there are no frames")?;
     let frames: Vec<Vec<u8>> = records.iter().filter_map(|r| r.frame.clone()).collect();
     crate::frames::write_strip(path, &frames, camera.shape(), every, 48)

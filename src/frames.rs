@@ -13,7 +13,13 @@ const GAP: usize = 2;
 
 /// Writes `frames` (each `shape` values 0–255, HWC; a depth channel is dropped) to `path` as a
 /// PNG grid, every `every`-th frame, at most `max` of them, each pixel drawn `scale` × `scale`.
-pub fn write_strip(path: &Path, frames: &[Vec<u8>], shape: ImageShape, every: usize, max: usize) -> anyhow::Result<usize> {
+pub fn write_strip(
+    path: &Path,
+    frames: &[Vec<u8>],
+    shape: ImageShape,
+    every: usize,
+    max: usize,
+) -> anyhow::Result<usize> {
     let picked: Vec<&Vec<u8>> = frames.iter().step_by(every.max(1)).take(max.max(1)).collect();
     if picked.is_empty() {
         bail!("no camera frames to write (does the task file have a [camera] table?)");
@@ -46,7 +52,9 @@ pub fn write_strip(path: &Path, frames: &[Vec<u8>], shape: ImageShape, every: us
 /// values (HWC, 0–255); a 4-channel shape takes its depth from the PNG's alpha (255 if none).
 pub fn read_image(path: &Path, shape: ImageShape) -> anyhow::Result<Vec<f32>> {
     let file = std::fs::File::open(path).with_context(|| format!("opening {}", path.display()))?;
-    let mut reader = png::Decoder::new(std::io::BufReader::new(file)).read_info().with_context(|| format!("{}: not a PNG", path.display()))?;
+    let mut reader = png::Decoder::new(std::io::BufReader::new(file))
+        .read_info()
+        .with_context(|| format!("{}: not a PNG", path.display()))?;
     let mut buf = vec![0u8; reader.output_buffer_size()];
     let info = reader.next_frame(&mut buf).with_context(|| format!("decoding {}", path.display()))?;
     if info.bit_depth != png::BitDepth::Eight {
@@ -58,7 +66,14 @@ pub fn read_image(path: &Path, shape: ImageShape) -> anyhow::Result<Vec<f32>> {
         other => bail!("{}: {other:?} PNG; give an RGB or RGBA image", path.display()),
     };
     if (info.height as usize, info.width as usize) != (shape.height, shape.width) {
-        bail!("{}: {}×{} pixels; the release's camera image is {}×{}", path.display(), info.height, info.width, shape.height, shape.width);
+        bail!(
+            "{}: {}×{} pixels; the release's camera image is {}×{}",
+            path.display(),
+            info.height,
+            info.width,
+            shape.height,
+            shape.width
+        );
     }
     let mut out = Vec::with_capacity(shape.len());
     for px in buf[..info.buffer_size()].chunks_exact(src_channels) {

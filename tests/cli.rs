@@ -12,7 +12,7 @@ fn env_list_reports_every_walker_task_and_group() {
     assert_eq!(code, 0);
     let list: serde_json::Value = serde_json::from_str(&out).unwrap();
     let rows = list.as_array().unwrap();
-    assert_eq!(rows.len(), 18, "3 walkers × 6 tasks");
+    assert_eq!(rows.len(), 24, "3 walkers × 8 tasks");
     let quad = rows.iter().find(|r| r["walker"] == "quadruped" && r["task"] == "move_box_to_k_targets").unwrap();
     let groups: Vec<&str> = quad["groups"].as_array().unwrap().iter().map(|g| g["group"].as_str().unwrap()).collect();
     assert_eq!(groups, ["proprio", "task", "box", "global"]);

@@ -100,6 +100,7 @@ fn train_publish_verify_infer_and_load_frozen() {
                     offset: g.offset,
                     dim: g.dim,
                     fields: g.fields.clone(),
+                    image: g.image,
                 })
                 .collect(),
         })

@@ -38,9 +38,19 @@ pub fn run(cmd: ZooCommand) -> anyhow::Result<ExitCode> {
             println!("pulled {}@{} (sha256 {}), verified", rel.release.name, rel.release.version, rel.release.sha256);
             Ok(ExitCode::SUCCESS)
         }
-        ZooCommand::Infer { reference, obs, zoo } => {
+        ZooCommand::Infer { reference, obs, image, zoo } => {
             let rel = Registry::open(&zoo.registry, &zoo.cache)?.load(&Reference::parse(&reference)?)?;
-            let obs: Vec<f32> = serde_json::from_str(&obs).context("--obs must be a JSON array of numbers")?;
+            let mut obs: Vec<f32> = serde_json::from_str(&obs).context("--obs must be a JSON array of numbers")?;
+            if let Some(png) = &image {
+                let Some((offset, shape)) = rel.manifest.architecture.policy.image() else {
+                    anyhow::bail!("--image: {reference} reads no image group");
+                };
+                let pixels = infoasym::frames::read_image(png, shape)?;
+                if offset > obs.len() {
+                    anyhow::bail!("--obs has {} values; the groups before the image need {offset}", obs.len());
+                }
+                obs.splice(offset..offset, pixels);
+            }
             let (mean, std) = infoasym_zoo::infer::infer(&rel.manifest, &rel.tensors, &obs)?;
             println!("{}", serde_json::json!({ "mean": mean, "std": std }));
             Ok(ExitCode::SUCCESS)

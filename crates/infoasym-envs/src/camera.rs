@@ -138,8 +138,8 @@ pub fn colour_of(collider: &Collider, p: Vector) -> [u8; 3] {
     if data & GROUND_BIT != 0 {
         return GROUND[((p.x.floor() as i64 + p.y.floor() as i64).rem_euclid(2)) as usize];
     }
-    if data & PAINTED != 0 {
-        return [(data >> 16) as u8, (data >> 8) as u8, data as u8];
+    if let Some(rgb) = painted(collider) {
+        return rgb;
     }
     let groups = collider.collision_groups().memberships;
     if groups.contains(GROUP_PROP) {
@@ -155,7 +155,7 @@ pub fn colour_of(collider: &Collider, p: Vector) -> [u8; 3] {
 /// The painted colour of a collider, if an arena or prop gave it one.
 pub fn painted(collider: &Collider) -> Option<[u8; 3]> {
     let data = collider.user_data;
-    (data & PAINTED != 0).then(|| [(data >> 16) as u8, (data >> 8) as u8, data as u8])
+    (data & PAINTED != 0).then_some([(data >> 16) as u8, (data >> 8) as u8, data as u8])
 }
 
 /// A camera mounted on a walker, with its per-pixel ray directions in the mount frame.
@@ -291,7 +291,13 @@ mod tests {
         assert_eq!(pixel(&image, 9, 4, 0, 4), &[150.0, 190.0, 230.0, 255.0]);
         // The bottom row's centre (27° down from 0.5 m high) meets the ground 1.1 m away.
         let ground = pixel(&image, 9, 4, 8, 4);
-        assert!(GROUND.iter().any(|g| g.iter().zip(&ground[..3]).all(|(&a, &b)| (f32::from(a) * (0.55 + 0.45 * LIGHT[2])).round() == b)), "{ground:?}");
+        assert!(
+            GROUND.iter().any(|g| g
+                .iter()
+                .zip(&ground[..3])
+                .all(|(&a, &b)| (f32::from(a) * (0.55 + 0.45 * LIGHT[2])).round() == b)),
+            "{ground:?}"
+        );
         let down = (8.5f32 / 9.0 * 2.0 - 1.0) * 30f32.to_radians().tan();
         let distance = 0.5 * (1.0 + down * down).sqrt() / down;
         assert_eq!(ground[3], (255.0 * distance / 20.0).round(), "ground depth at {distance} m");
@@ -307,7 +313,9 @@ mod tests {
             let frame = Pose::new(Vector::new(0.0, 0.0, 0.5), Vector::new(0.0, 0.0, yaw));
             let mut image = Vec::new();
             cam.render(&world, &frame, &mut image);
-            (0..33).filter(|&c| pixel(&image, 33, 3, 16, c)[1] < 40.0 && pixel(&image, 33, 3, 16, c)[0] > 100.0).collect()
+            (0..33)
+                .filter(|&c| pixel(&image, 33, 3, 16, c)[1] < 40.0 && pixel(&image, 33, 3, 16, c)[0] > 100.0)
+                .collect()
         };
         let ahead = red_columns(0.0);
         let turned_left = red_columns(0.2);

@@ -20,16 +20,16 @@
 //! ```
 
 use crate::EnvError;
-pub use crate::checks::Checks;
 pub use crate::camera::CameraConfig;
+pub use crate::checks::Checks;
 pub use crate::tasks::TaskConfig;
 pub use crate::tasks::forage_in_maze::ForageInMaze;
-pub use crate::tasks::run_through_corridor::{CorridorReward, RunThroughCorridor};
 pub use crate::tasks::go_to_k_targets::GoToKTargets;
 pub use crate::tasks::go_to_target_shaped::GoToTargetShaped;
 pub use crate::tasks::move_box::{MoveBoxToKTargets, ProgressReward};
 pub use crate::tasks::move_box_then_go::MoveBoxAndGoToAnother;
 pub use crate::tasks::moving_target::GoToMovingTarget;
+pub use crate::tasks::run_through_corridor::{CorridorReward, RunThroughCorridor};
 pub use crate::tasks::walking::Walking;
 pub use crate::walkers::WalkerKind;
 use serde::{Deserialize, Serialize};

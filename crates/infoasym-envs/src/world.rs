@@ -106,5 +106,8 @@ impl World {
 }
 
 fn static_box(center: Vector, half: Vector, friction: f32) -> ColliderBuilder {
-    ColliderBuilder::cuboid(half.x, half.y, half.z).translation(center).friction(friction).collision_groups(static_groups())
+    ColliderBuilder::cuboid(half.x, half.y, half.z)
+        .translation(center)
+        .friction(friction)
+        .collision_groups(static_groups())
 }

@@ -368,3 +368,97 @@ fn step_some_moves_only_the_given_environments_and_never_auto_resets() {
     assert!(ended, "the episode has a time limit");
     assert_eq!(v.step_some(&[Some(&[0.0, 0.0, 0.0]), None]).unwrap_err(), SpecError::EpisodeOver);
 }
+
+fn with_camera(walker: WalkerKind, task: TaskConfig, side: usize) -> PhysicsEnv {
+    let mut spec = TaskSpec::new(walker, task);
+    spec.camera = Some(CameraConfig { width: side, height: side, ..CameraConfig::default() });
+    PhysicsEnv::new(&spec).expect("valid spec")
+}
+
+#[test]
+fn the_corridor_rewards_velocity_along_it_and_succeeds_past_its_end() {
+    // No jutting walls, so a ball rolling straight ahead meets nothing.
+    let open = RunThroughCorridor { wall_width: [0.0, 0.0], ..RunThroughCorridor::default() };
+    let mut e = with_camera(WalkerKind::JumpingBall, TaskConfig::RunThroughCorridor(open.clone()), 8);
+    let s = e.observation_spec().clone();
+    assert_eq!(s.group(ObsGroup::Task).unwrap().dim, 0, "velocity is proprioception; the walls are in the image");
+    assert_eq!(s.group(ObsGroup::EgocentricCamera).unwrap().dim, 8 * 8 * 3);
+    assert_eq!(s.images().len(), 1);
+    e.reset(0);
+    let at_rest = e.step(&[0.0; 3]).unwrap().reward;
+    assert!(at_rest < 0.01, "r = exp(-|0 - 3|^2) at rest: {at_rest}");
+    let best = (0..80).map(|_| e.step(&[1.0, 0.0, 0.0]).unwrap().reward).fold(0.0f32, f32::max);
+    assert!(best > 0.9, "rolling forward passes 3 m/s: best reward {best}");
+    e.reset(0);
+    assert!(!e.step(&[0.0; 3]).unwrap().success);
+    e.place_walker(open.corridor_length + 0.5, 0.0);
+    assert!(e.step(&[0.0; 3]).unwrap().success, "past the corridor's end");
+    // dm_control's formula on request.
+    let dm = RunThroughCorridor { reward: CorridorReward::DmControl, ..open };
+    let mut e = env(WalkerKind::JumpingBall, TaskConfig::RunThroughCorridor(dm));
+    e.reset(0);
+    assert_eq!(e.step(&[0.0; 3]).unwrap().reward, 0.0, "max(0, 1 - |0 - 3| / 3) = 0 at rest");
+}
+
+#[test]
+fn corridors_and_mazes_are_redrawn_per_episode_and_follow_the_seed() {
+    for task in [
+        TaskConfig::RunThroughCorridor(RunThroughCorridor::default()),
+        TaskConfig::ForageInMaze(ForageInMaze::default()),
+    ] {
+        let mut e = with_camera(WalkerKind::Quadruped, task.clone(), 16);
+        let scene = |e: &mut PhysicsEnv, seed| {
+            let obs = e.reset(seed);
+            (infoasym_envs::scene::shapes(e.world()), group(e, &obs, ObsGroup::EgocentricCamera).to_vec())
+        };
+        let (a, image_a) = scene(&mut e, 1);
+        let (b, _) = scene(&mut e, 2);
+        let (a_again, image_again) = scene(&mut e, 1);
+        assert_ne!(a, b, "{}: a new episode, a new arena", task.kind());
+        assert_eq!(a, a_again, "{}: the seed decides the arena", task.kind());
+        assert_eq!(image_a, image_again, "{}: and what the camera sees", task.kind());
+    }
+}
+
+#[test]
+fn foraging_pays_per_apple_and_ends_when_all_are_eaten() {
+    let config = ForageInMaze { num_apples: 3, ..ForageInMaze::default() };
+    let mut e = with_camera(WalkerKind::JumpingBall, TaskConfig::ForageInMaze(config), 8);
+    assert_eq!(e.observation_spec().group(ObsGroup::Task).unwrap().dim, 0, "apples are seen, not told");
+    e.reset(4);
+    assert_eq!(e.targets().len(), 3);
+    let first = e.step(&[0.0; 3]).unwrap();
+    assert_eq!((first.reward, first.end), (0.0, EpisodeEnd::Running), "spawned on no apple");
+    let mut total = 0.0;
+    for k in 0..3 {
+        let apple = e.targets()[0];
+        e.place_walker(apple.x, apple.y);
+        let r = e.step(&[0.0; 3]).unwrap();
+        total += r.reward;
+        assert!(r.success && r.reward >= 1.0, "apple {k}: {r:?}");
+        assert_eq!(e.targets().len(), 2 - k, "an eaten apple is gone");
+        let expected = if k == 2 { EpisodeEnd::Terminated } else { EpisodeEnd::Running };
+        assert_eq!(r.end, expected, "apple {k}");
+    }
+    assert_eq!(total, 3.0, "r = 1 per apple, once each");
+}
+
+#[test]
+fn camera_and_maze_settings_are_checked_and_name_their_field() {
+    let p = std::path::Path::new("tasks/x.toml");
+    let base = "walker = \"quadruped\"\n[task]\nkind = \"forage_in_maze\"\n";
+    let bad = [
+        (format!("{base}[camera]\nwidth = 0\n"), "camera.width"),
+        (format!("{base}[camera]\nfov = 200.0\n"), "camera.fov"),
+        (format!("{base}[camera]\nlens = 3\n"), "lens"),
+        ("walker = \"quadruped\"\n[task]\nkind = \"forage_in_maze\"\nmaze_width = 10\n".to_string(), "task.maze_width"),
+        (
+            "walker = \"quadruped\"\n[task]\nkind = \"run_through_corridor\"\nwall_width = [3.0, 5.0]\n".to_string(),
+            "task.wall_width",
+        ),
+    ];
+    for (text, field) in bad {
+        let err = TaskSpec::parse(&text, Some(p)).unwrap_err().to_string();
+        assert!(err.contains(field) && err.contains("tasks/x.toml"), "{field}: {err}");
+    }
+}

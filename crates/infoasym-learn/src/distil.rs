@@ -154,7 +154,13 @@ mod tests {
     use infoasym_spec::{GroupLayout, ObsGroup};
 
     fn spec() -> ObservationSpec {
-        let group = |group, offset, name: &str| GroupLayout { group, offset, dim: 2, fields: vec![(name.into(), 2)], image: None };
+        let group = |group, offset, name: &str| GroupLayout {
+            group,
+            offset,
+            dim: 2,
+            fields: vec![(name.into(), 2)],
+            image: None,
+        };
         ObservationSpec { groups: vec![group(ObsGroup::Proprio, 0, "joints"), group(ObsGroup::Task, 2, "goal")] }
     }
 

@@ -71,8 +71,7 @@ impl ImageTorso {
             (h, w, input) = (ImageEncoderArch::pooled(h), ImageEncoderArch::pooled(w), c);
         }
         let config = LinearConfig::new(arch.flat_dim(image), arch.features);
-        let linear =
-            if zero { config.with_initializer(Initializer::Zeros).init(device) } else { config.init(device) };
+        let linear = if zero { config.with_initializer(Initializer::Zeros).init(device) } else { config.init(device) };
         ImageTorso { stages, linear, image }
     }
 
@@ -113,14 +112,21 @@ mod tests {
     fn the_burn_torso_computes_the_manifests_reference_forward_pass() {
         let device = plain_device();
         for (image, arch) in [
-            (ImageShape { height: 8, width: 8, channels: 3 }, ImageEncoderArch { channels: vec![4, 8], blocks: 1, features: 5 }),
-            (ImageShape { height: 7, width: 10, channels: 4 }, ImageEncoderArch { channels: vec![3, 4, 4], blocks: 2, features: 6 }),
+            (
+                ImageShape { height: 8, width: 8, channels: 3 },
+                ImageEncoderArch { channels: vec![4, 8], blocks: 1, features: 5 },
+            ),
+            (
+                ImageShape { height: 7, width: 10, channels: 4 },
+                ImageEncoderArch { channels: vec![3, 4, 4], blocks: 2, features: 6 },
+            ),
         ] {
             let torso = seeded_init(&device, 3, || ImageTorso::new(&arch, image, false, &device));
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
             let rows = 3;
             let pixels: Vec<f32> = (0..rows * image.len()).map(|_| rng.random_range(0..=255) as f32).collect();
-            let out = values(torso.forward(Tensor::from_data(TensorData::new(pixels.clone(), [rows, image.len()]), &device)));
+            let out =
+                values(torso.forward(Tensor::from_data(TensorData::new(pixels.clone(), [rows, image.len()]), &device)));
             // The named tensors, as a manifest's safetensors file would hold them.
             let mut tensors: Vec<(String, Vec<f32>)> = Vec::new();
             for (s, stage) in torso.stages.iter().enumerate() {
@@ -137,7 +143,10 @@ mod tests {
             tensors.push(("encoder.image.linear.weight".into(), values(torso.linear.weight.val())));
             tensors.push(("encoder.image.linear.bias".into(), values(torso.linear.bias.as_ref().unwrap().val())));
             let shapes = arch.tensor_shapes(image);
-            assert_eq!(shapes.iter().map(|s| &s.0).collect::<Vec<_>>(), tensors.iter().map(|t| &t.0).collect::<Vec<_>>());
+            assert_eq!(
+                shapes.iter().map(|s| &s.0).collect::<Vec<_>>(),
+                tensors.iter().map(|t| &t.0).collect::<Vec<_>>()
+            );
             for ((_, shape), (name, v)) in shapes.iter().zip(&tensors) {
                 assert_eq!(shape.iter().product::<usize>(), v.len(), "{name}");
             }

@@ -16,11 +16,11 @@
 //! actors use (`tests` below).
 
 use crate::activation::elu_exact;
+use crate::image_encoder::ImageTorso;
 use crate::networks::GaussianPolicy;
+use burn::module::Module;
 use burn::module::Param;
 use burn::nn::Linear;
-use crate::image_encoder::ImageTorso;
-use burn::module::Module;
 use burn::tensor::{Tensor, TensorData};
 
 /// Outputs kept in registers at once: 8 AVX2 vectors, enough independent FMA chains to hide the
@@ -203,8 +203,7 @@ impl PolicyKernel {
         let rows = inputs.len().checked_div(input_dim).unwrap_or(0);
         let a = self.action_dim;
         let (mut means, mut stds) = (Vec::with_capacity(rows * a), Vec::with_capacity(rows * a));
-        let widest =
-            self.hidden.iter().map(|l| l.outputs).chain([input_dim, self.head.outputs]).max().unwrap_or(0);
+        let widest = self.hidden.iter().map(|l| l.outputs).chain([input_dim, self.head.outputs]).max().unwrap_or(0);
         let encoded = self.encoder.as_ref().map_or(input_dim, |(e, _, d)| input_dim - d + e.outputs);
         let (mut h, mut next) = (vec![0.0f32; widest.max(encoded)], vec![0.0f32; widest.max(encoded)]);
         for x in inputs.chunks_exact(input_dim.max(1)).take(rows) {

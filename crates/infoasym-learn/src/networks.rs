@@ -6,11 +6,11 @@
 //! structure but reads only its information set; no parameters are shared. Tensor names match
 //! [`PolicyArchitecture::tensor_shapes`] so saved weights can be checked without burn.
 
+use crate::image_encoder::ImageTorso;
 use burn::module::{Module, ModuleMapper, Param, ParamId};
 use burn::nn::{Initializer, LayerNorm, LayerNormConfig, Linear, LinearConfig};
 use burn::tensor::activation::{sigmoid, tanh};
 use burn::tensor::{Device, Tensor};
-use crate::image_encoder::ImageTorso;
 use infoasym_spec::PolicyArchitecture;
 
 /// The device type of inference snapshots.

@@ -59,7 +59,12 @@ impl Replay {
         self.sequences
             .iter()
             .map(|s| {
-                4 * (s.obs.len() + s.actions.len() + s.rewards.len() + s.bootstrap.len() + s.log_mu.len() + s.mask.len())
+                4 * (s.obs.len()
+                    + s.actions.len()
+                    + s.rewards.len()
+                    + s.bootstrap.len()
+                    + s.log_mu.len()
+                    + s.mask.len())
                     + s.pixels.len()
             })
             .sum()

@@ -9,13 +9,13 @@
 //! stay in the loop: that state rides in the checkpoint beside the session's, saved and restored
 //! with it as one.
 
-use crate::packing::ObsPacking;
 use crate::LearnError;
 use crate::batch::Batch;
 use crate::config::{AgentConfig, RunConfig};
 use crate::learning::{Learner, LearnerSetup, StepStats};
 use crate::metrics::{MetricsLog, MetricsRow};
 use crate::normalization::RunningMeanStd;
+use crate::packing::ObsPacking;
 use crate::replay::Replay;
 use crate::run_folder::{RunInfo, RunTotals, finish_run, read_learner_checkpoint, save_learner_checkpoint};
 use crate::weights::LoadedDefault;

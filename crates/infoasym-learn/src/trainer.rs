@@ -22,7 +22,6 @@
 //! Deviation from the paper's distributed setup: actors and learner meet at fixed points instead of
 //! running freely asynchronously (the remote mode, `infoasym-remote`, does the latter).
 
-use crate::packing::ObsPacking;
 use crate::LearnError;
 use crate::acting::Actor;
 use crate::adder::SequenceAdder;
@@ -30,6 +29,7 @@ use crate::config::{AgentConfig, RunConfig};
 use crate::evaluation::{EvalLog, EvalRow, Evaluate, next_eval_at};
 use crate::learning::Learner;
 use crate::metrics::MetricsRow;
+use crate::packing::ObsPacking;
 use crate::run_folder::RunInfo;
 use crate::session::{RngState, RowEpisodes, Session, SessionSetup, UpdateTally, config_fingerprint, update_once};
 use crate::weights::LoadedDefault;

@@ -709,4 +709,3 @@ fn a_fine_tuned_default_held_frozen_is_not_trained_until_its_freeze_ends() {
     assert_ne!(from_start, released);
     assert!(rows.iter().any(|r| r.env_steps <= 380 && r.default_loss > 0.0));
 }
-

@@ -244,6 +244,7 @@ mod tests {
                 task_encoder: 0,
                 sigma_min: 0.1,
                 sigma_max: 1.0,
+                image_encoder: None,
             },
             unroll: 2,
             obs_dim: 3,
@@ -263,6 +264,7 @@ mod tests {
             fingerprint: run.fingerprint.clone(),
             end: Some(EpisodeSummary { episode_return: 1.5, success: true }),
             sequence: Sequence {
+                pixels: Vec::new(),
                 obs: (0..9).map(|i| i as f32 * 0.5).collect(),
                 actions: vec![0.1, -0.2],
                 rewards: vec![1.0, 0.5],

@@ -142,9 +142,23 @@ impl ImageEncoderArch {
             for b in 0..self.blocks {
                 let block = format!("{name}.blocks.{b}");
                 let r: Vec<f32> = x.iter().map(|v| v.max(0.0)).collect();
-                let r = conv3x3(&r, c, h, w, tensor(&format!("{block}.conv0.weight")), tensor(&format!("{block}.conv0.bias")));
+                let r = conv3x3(
+                    &r,
+                    c,
+                    h,
+                    w,
+                    tensor(&format!("{block}.conv0.weight")),
+                    tensor(&format!("{block}.conv0.bias")),
+                );
                 let r: Vec<f32> = r.iter().map(|v| v.max(0.0)).collect();
-                let r = conv3x3(&r, c, h, w, tensor(&format!("{block}.conv1.weight")), tensor(&format!("{block}.conv1.bias")));
+                let r = conv3x3(
+                    &r,
+                    c,
+                    h,
+                    w,
+                    tensor(&format!("{block}.conv1.weight")),
+                    tensor(&format!("{block}.conv1.bias")),
+                );
                 for (xi, ri) in x.iter_mut().zip(r) {
                     *xi += ri;
                 }
@@ -175,7 +189,8 @@ fn conv3x3(x: &[f32], cin: usize, h: usize, w: usize, weight: &[f32], bias: &[f3
                             if ii < 0 || jj < 0 || ii >= h as isize || jj >= w as isize {
                                 continue;
                             }
-                            acc += weight[((o * cin + ci) * 3 + di) * 3 + dj] * x[(ci * h + ii as usize) * w + jj as usize];
+                            acc += weight[((o * cin + ci) * 3 + di) * 3 + dj]
+                                * x[(ci * h + ii as usize) * w + jj as usize];
                         }
                     }
                 }

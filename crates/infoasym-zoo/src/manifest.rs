@@ -26,6 +26,16 @@ For each hidden layer i: h = elu(h . mlp.layers.i.weight + mlp.layers.i.bias). o
 mean = tanh(o[0..A]); std = sigma_min + (sigma_max - sigma_min) * sigmoid(o[A..2A]). \
 Weights are f32, stored [in, out] (y = x W + b); elu(x) = x if x > 0 else exp(x) - 1.";
 
+/// The image encoder's forward pass, in words; appended to [`FORWARD_DOC`] for a network whose
+/// layout has an image group (`policy.image_encoder` set).
+pub const IMAGE_FORWARD_DOC: &str = " If the layout has an image group (its `image` = H, W, C; values 0-255, row-major HWC), \
+replace that slice, before the hidden layers, by the image encoder's features: x = pixels / 255 laid out [C, H, W]; \
+for each stage s with image_encoder.channels[s] = C': x = conv3x3(x, encoder.image.stages.s.conv) (stride 1, zero padding 1, \
+weights [out, in, 3, 3], cross-correlation, plus bias); x = max-pool 3x3 stride 2 with TensorFlow SAME padding \
+(output ceil(H/2); total padding p = max((ceil(H/2) - 1) * 2 + 3 - H, 0), floor(p/2) before and the rest after, padded with -inf); \
+then image_encoder.blocks times: x = x + conv3x3(relu(conv3x3(relu(x), ...blocks.b.conv0)), ...blocks.b.conv1). \
+Then features = relu(relu(x) flattened in [C', H', W'] order . encoder.image.linear.weight + encoder.image.linear.bias).";
+
 /// A release manifest.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -70,7 +80,8 @@ pub struct WalkerRecord {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ArchitectureRecord {
-    /// Always `gaussian_mlp`.
+    /// Always `gaussian_mlp` (an image group's ResNet, when there is one, is part of
+    /// `policy.image_encoder`).
     pub kind: String,
     /// Always `elu`.
     pub activation: String,
@@ -83,12 +94,11 @@ pub struct ArchitectureRecord {
 impl ArchitectureRecord {
     /// The record for `policy`.
     pub fn new(policy: PolicyArchitecture) -> Self {
-        ArchitectureRecord {
-            kind: "gaussian_mlp".into(),
-            activation: "elu".into(),
-            forward: FORWARD_DOC.into(),
-            policy,
-        }
+        let forward = match policy.image_encoder {
+            Some(_) => format!("{FORWARD_DOC}{IMAGE_FORWARD_DOC}"),
+            None => FORWARD_DOC.into(),
+        };
+        ArchitectureRecord { kind: "gaussian_mlp".into(), activation: "elu".into(), forward, policy }
     }
 }
 

@@ -25,7 +25,11 @@ impl Maze {
     /// +x, rows towards −y, the grid centred on the origin).
     pub fn cell_center(&self, row: usize, col: usize) -> Vector {
         let (w, h) = (self.layout.width() as f32, self.layout.height() as f32);
-        Vector::new((col as f32 - (w - 1.0) / 2.0) * self.xy_scale, -(row as f32 - (h - 1.0) / 2.0) * self.xy_scale, 0.0)
+        Vector::new(
+            (col as f32 - (w - 1.0) / 2.0) * self.xy_scale,
+            -(row as f32 - (h - 1.0) / 2.0) * self.xy_scale,
+            0.0,
+        )
     }
 
     /// The cell containing world point `p`, if it is inside the grid.

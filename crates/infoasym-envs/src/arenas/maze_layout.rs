@@ -151,7 +151,8 @@ impl MazeLayout {
                     if !open[r][c] || room[r][c].is_some() {
                         continue;
                     }
-                    let exits = [(r - 1, c), (r + 1, c), (r, c - 1), (r, c + 1)].iter().filter(|&&(a, b)| open[a][b]).count();
+                    let exits =
+                        [(r - 1, c), (r + 1, c), (r, c - 1), (r, c + 1)].iter().filter(|&&(a, b)| open[a][b]).count();
                     if exits <= 1 && Self::open_count(&open) > 1 {
                         open[r][c] = false;
                         changed = true;

@@ -35,8 +35,8 @@ impl Apples {
     /// Adds the uneaten apples to a freshly built world.
     pub fn build(&mut self, world: &mut World) {
         for (i, p) in self.positions.iter().enumerate() {
-            self.handles[i] = (!self.eaten[i])
-                .then(|| world.add_marker(Vector::new(p.x, p.y, self.height), self.radius, APPLE_RGB));
+            self.handles[i] =
+                (!self.eaten[i]).then(|| world.add_marker(Vector::new(p.x, p.y, self.height), self.radius, APPLE_RGB));
         }
     }
 

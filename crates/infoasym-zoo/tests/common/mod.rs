@@ -12,7 +12,15 @@ pub fn arch() -> PolicyArchitecture {
         (ObsGroup::Task, vec![("target".into(), 2)]),
     ]);
     let layout = InfoSet::parse("proprio+task").unwrap().resolve(&spec).unwrap().layout();
-    PolicyArchitecture { layout, action_dim: 2, hidden: vec![4], task_encoder: 3, sigma_min: 0.1, sigma_max: 1.0 }
+    PolicyArchitecture {
+        layout,
+        action_dim: 2,
+        hidden: vec![4],
+        task_encoder: 3,
+        sigma_min: 0.1,
+        sigma_max: 1.0,
+        image_encoder: None,
+    }
 }
 
 /// safetensors bytes for `arch` with values `scale * sin(i)` (written by the safetensors crate,
