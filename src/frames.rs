@@ -84,3 +84,37 @@ pub fn read_image(path: &Path, shape: ImageShape) -> anyhow::Result<Vec<f32>> {
     }
     Ok(out)
 }
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    #[test]
+    fn a_strip_lays_frames_out_in_time_order_and_an_image_reads_back_exactly() {
+        let dir = tempfile::tempdir().unwrap();
+        let shape = ImageShape { height: 4, width: 4, channels: 4 };
+        let frames: Vec<Vec<u8>> = (0..20u8).map(|k| vec![k * 10; shape.len()]).collect();
+        let strip = dir.path().join("strip.png");
+        assert_eq!(write_strip(&strip, &frames, shape, 2, 48).unwrap(), 10, "every 2nd of 20");
+        let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&strip).unwrap()));
+        let info = decoder.read_info().unwrap().info().clone();
+        // 8 per row, 2 rows; 4 × 4 frames drawn 8× (the largest scale) with 2-pixel gaps.
+        assert_eq!((info.width, info.height), (8 * 32 + 9 * 2, 2 * 32 + 3 * 2));
+        assert!(write_strip(&strip, &[], shape, 1, 48).is_err(), "no frames is an error");
+
+        let rgb: Vec<u8> = (0..4 * 4 * 3).map(|i| (i * 5) as u8).collect();
+        let path = dir.path().join("frame.png");
+        let mut enc = png::Encoder::new(std::io::BufWriter::new(std::fs::File::create(&path).unwrap()), 4, 4);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        enc.write_header().unwrap().write_image_data(&rgb).unwrap();
+        let rgb_shape = ImageShape { channels: 3, ..shape };
+        let back = read_image(&path, rgb_shape).unwrap();
+        assert_eq!(back, rgb.iter().map(|&v| f32::from(v)).collect::<Vec<_>>());
+        let with_depth = read_image(&path, shape).unwrap();
+        assert_eq!((with_depth.len(), with_depth[3]), (64, 255.0), "no alpha: depth at full scale");
+        let err = read_image(&path, ImageShape { height: 8, ..rgb_shape }).unwrap_err().to_string();
+        assert!(err.contains("4×4") && err.contains("8×4"), "{err}");
+    }
+}

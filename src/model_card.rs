@@ -207,7 +207,24 @@ pub fn render_card(rel: &LoadedRelease, b: &Behaviour) -> String {
         "Rust:\n\n```rust\nlet rel = infoasym::zoo::LocalZoo::open(\"zoo\").load(&infoasym::zoo::Reference::parse(\"{reference}\")?)?;\n\
          let (mean, std) = infoasym::zoo::infer::infer(&rel.manifest, &rel.tensors, &obs)?; // obs: the groups above, in order\n```\n"
     );
-    let _ = writeln!(s, "Python (numpy + safetensors; reproduces `zoo infer`):\n\n```python\n{}```\n", PYTHON_INFER);
+    match arch.image() {
+        None => {
+            let _ = writeln!(
+                s,
+                "Python (numpy + safetensors; reproduces `zoo infer`):\n\n```python\n{}```\n",
+                PYTHON_INFER
+            );
+        }
+        Some((_, shape)) => {
+            let _ = writeln!(
+                s,
+                "This default reads a {shape} camera image through a ResNet: give the image as a PNG \
+                 (`zoo infer {reference} --image frame.png --obs '[the other groups]'`). The manifest's \
+                 `architecture.forward` describes the encoder for a re-implementation; the card's short numpy \
+                 snippet covers vector-only defaults and is left out here.\n"
+            );
+        }
+    }
     let _ = writeln!(s, "## Known limitations\n");
     let _ = writeln!(
         s,

@@ -314,3 +314,100 @@ fn a_default_distilled_from_a_run_publishes_verifies_and_records_how_it_was_made
     assert!(manifest.contains("[provenance.distillation]") && manifest.contains("infoasym distil "), "{manifest}");
     assert!(manifest.contains("group = \"box\""), "the distilled default reads the box:\n{manifest}");
 }
+
+#[test]
+fn a_default_that_reads_the_camera_publishes_verifies_and_infers_from_a_png() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (zoo, run) = (tmp.path().join("zoo"), tmp.path().join("vision"));
+    let task = tmp.path().join("corridor.toml");
+    std::fs::write(
+        &task,
+        "walker = \"jumping_ball\"\n[task]\nkind = \"run_through_corridor\"\ncorridor_length = 10.0\n[timing]\ntime_limit = 3.0\n[camera]\nwidth = 8\nheight = 8\n",
+    )
+    .unwrap();
+    let exp = tmp.path().join("vision.toml");
+    std::fs::write(
+        &exp,
+        format!(
+            "task = \"{}\"\nseeds = [0]\n[agent]\npolicy_info = [\"proprio\", \"egocentric_camera\"]\ndefault_info = [\"proprio\", \"egocentric_camera\"]\nactor_sizes = [16]\ncritic_sizes = [32]\ndefault_sizes = [16]\nbatch_size = 8\nunroll = 5\nlr_actor = 3e-4\nlr_critic = 3e-4\nlr_default = 3e-4\n[agent.encoders.egocentric_camera]\nchannels = [4, 4]\nblocks = 1\nfeatures = 8\n\n[run]\ntotal_env_steps = 600\nactors = 1\nenv_steps_per_update = 8\nmin_replay = 200\ncheckpoint_every = 100\n",
+            task.display()
+        ),
+    )
+    .unwrap();
+    let (c, _, e) = infoasym(&["train", exp.to_str().unwrap(), "--out", run.to_str().unwrap()]);
+    assert_eq!(c, 0, "{e}");
+    let (c, out, e) = publish(&run, "ball-vision-test", &zoo);
+    assert_eq!(c, 0, "{out}{e}");
+    let zoo_s = zoo.to_str().unwrap();
+    let (c, out, e) = infoasym(&["zoo", "verify", "ball-vision-test@^1", "--eval", "--registry", zoo_s]);
+    assert_eq!(c, 0, "{out}{e}");
+    let manifest = std::fs::read_to_string(zoo.join("ball-vision-test/1.0.0/manifest.toml")).unwrap();
+    assert!(manifest.contains("image_encoder") && manifest.contains("max-pool 3x3 stride 2"), "{manifest}");
+
+    // The image as a PNG, the rest as --obs; zoo infer (no burn) against the learner's actor.
+    let info = infoasym::learn::run_folder::read_run_info(&run).unwrap();
+    let arch = info.default_arch.unwrap();
+    let (offset, shape) = arch.image().unwrap();
+    assert_eq!((offset, shape.len()), (22, 8 * 8 * 3), "ball proprio, then the image");
+    let pixels: Vec<u8> = (0..shape.len()).map(|i| ((i * 37) % 256) as u8).collect();
+    let png_path = tmp.path().join("frame.png");
+    {
+        let file = std::fs::File::create(&png_path).unwrap();
+        let mut enc = png::Encoder::new(std::io::BufWriter::new(file), 8, 8);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        enc.write_header().unwrap().write_image_data(&pixels).unwrap();
+    }
+    let proprio: Vec<f32> = (0..22).map(|i| ((i as f32) * 0.37).sin()).collect();
+    let obs_json = serde_json::to_string(&proprio).unwrap();
+    let args = [
+        "zoo",
+        "infer",
+        "ball-vision-test",
+        "--obs",
+        &obs_json,
+        "--image",
+        png_path.to_str().unwrap(),
+        "--registry",
+        zoo_s,
+    ];
+    let (c, out, e) = infoasym(&args);
+    assert_eq!(c, 0, "{e}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let mean: Vec<f32> = serde_json::from_value(v["mean"].clone()).unwrap();
+    let weights = std::fs::read(run.join("default.safetensors")).unwrap();
+    let net =
+        infoasym::learn::weights::load_policy(&arch, &weights, &infoasym::learn::networks::plain_device()).unwrap();
+    let spec = infoasym::spec::ObservationSpec::from_groups(
+        arch.layout.groups.iter().map(|g| (g.group, g.fields.clone())).collect(),
+    )
+    .with_image(infoasym::spec::ObsGroup::EgocentricCamera, shape);
+    let actor = infoasym::learn::acting::Actor::new(&net, arch.layout.check_against(&spec).unwrap());
+    let full: Vec<f32> = proprio.iter().copied().chain(pixels.iter().map(|&p| f32::from(p))).collect();
+    let (m2, _) = actor.distribution(&[&full]).unwrap();
+    for (a, b) in mean.iter().zip(&m2[0]) {
+        assert!((a - b).abs() < 1e-4, "zoo infer {a} vs the learner's actor {b}");
+    }
+    // A PNG of the wrong size is refused, naming both sizes.
+    let small = tmp.path().join("small.png");
+    {
+        let file = std::fs::File::create(&small).unwrap();
+        let mut enc = png::Encoder::new(std::io::BufWriter::new(file), 4, 4);
+        enc.set_color(png::ColorType::Rgb);
+        enc.write_header().unwrap().write_image_data(&[0u8; 48]).unwrap();
+    }
+    let args = [
+        "zoo",
+        "infer",
+        "ball-vision-test",
+        "--obs",
+        &obs_json,
+        "--image",
+        small.to_str().unwrap(),
+        "--registry",
+        zoo_s,
+    ];
+    let (c, _, e) = infoasym(&args);
+    assert_eq!(c, 2, "{e}");
+    assert!(e.contains("4×4") && e.contains("8×8"), "{e}");
+}
