@@ -148,10 +148,12 @@ fn a_vision_policy_learns_what_only_its_camera_shows_and_a_blind_one_cannot() {
         assert!(blob.windows(8).any(|w| w == infoasym_learn::replay::PIXELS), "images stored as bytes");
         (early, late)
     };
-    let (early, seen) = late_return(vision_agent);
+    let (early, seen) = late_return(vision_agent.clone());
     let (_, blind) = late_return(blind_agent);
     assert!(seen > early + 4.0, "the vision policy improves clearly: early {early}, late {seen}");
     assert!(seen > blind + 3.0, "seeing the goal beats hedging: vision {seen}, blind {blind}");
+    // Killed and resumed (the images in the checkpoint's replay), it is the uninterrupted run.
+    killed_and_resumed_equals_uninterrupted_on(&vision_agent, &small_run(600), PointGoal::seen());
 }
 
 #[test]
@@ -188,13 +190,22 @@ fn killed_and_resumed_equals_uninterrupted(
     agent: &AgentConfig,
     run: &RunConfig,
 ) -> (tempfile::TempDir, tempfile::TempDir) {
+    killed_and_resumed_equals_uninterrupted_on(agent, run, PointGoal::default())
+}
+
+/// [`killed_and_resumed_equals_uninterrupted`] on `env` (e.g. the vision variant).
+fn killed_and_resumed_equals_uninterrupted_on(
+    agent: &AgentConfig,
+    run: &RunConfig,
+    env: PointGoal,
+) -> (tempfile::TempDir, tempfile::TempDir) {
     let whole = tempfile::tempdir().unwrap();
-    train(request(agent.clone(), run.clone(), whole.path(), vec![PointGoal::default()])).unwrap();
+    train(request(agent.clone(), run.clone(), whole.path(), vec![env.clone()])).unwrap();
     let split = tempfile::tempdir().unwrap();
-    let mut first = request(agent.clone(), run.clone(), split.path(), vec![PointGoal::default()]);
+    let mut first = request(agent.clone(), run.clone(), split.path(), vec![env.clone()]);
     first.stop_after_rounds = Some(13);
     assert!(matches!(train(first), Err(LearnError::Stopped { rounds: 13 })));
-    let mut second = request(agent.clone(), run.clone(), split.path(), vec![PointGoal::default()]);
+    let mut second = request(agent.clone(), run.clone(), split.path(), vec![env]);
     second.resume = true;
     train(second).unwrap();
     assert_eq!(
