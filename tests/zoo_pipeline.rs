@@ -351,13 +351,7 @@ fn a_default_that_reads_the_camera_publishes_verifies_and_infers_from_a_png() {
     assert_eq!((offset, shape.len()), (22, 8 * 8 * 3), "ball proprio, then the image");
     let pixels: Vec<u8> = (0..shape.len()).map(|i| ((i * 37) % 256) as u8).collect();
     let png_path = tmp.path().join("frame.png");
-    {
-        let file = std::fs::File::create(&png_path).unwrap();
-        let mut enc = png::Encoder::new(std::io::BufWriter::new(file), 8, 8);
-        enc.set_color(png::ColorType::Rgb);
-        enc.set_depth(png::BitDepth::Eight);
-        enc.write_header().unwrap().write_image_data(&pixels).unwrap();
-    }
+    write_rgb_png(&png_path, 8, &pixels);
     let proprio: Vec<f32> = (0..22).map(|i| ((i as f32) * 0.37).sin()).collect();
     let obs_json = serde_json::to_string(&proprio).unwrap();
     let args = [
@@ -390,12 +384,7 @@ fn a_default_that_reads_the_camera_publishes_verifies_and_infers_from_a_png() {
     }
     // A PNG of the wrong size is refused, naming both sizes.
     let small = tmp.path().join("small.png");
-    {
-        let file = std::fs::File::create(&small).unwrap();
-        let mut enc = png::Encoder::new(std::io::BufWriter::new(file), 4, 4);
-        enc.set_color(png::ColorType::Rgb);
-        enc.write_header().unwrap().write_image_data(&[0u8; 48]).unwrap();
-    }
+    write_rgb_png(&small, 4, &[0u8; 48]);
     let args = [
         "zoo",
         "infer",
@@ -410,4 +399,13 @@ fn a_default_that_reads_the_camera_publishes_verifies_and_infers_from_a_png() {
     let (c, _, e) = infoasym(&args);
     assert_eq!(c, 2, "{e}");
     assert!(e.contains("4×4") && e.contains("8×8"), "{e}");
+}
+
+/// Writes a square 8-bit RGB PNG of `side` pixels.
+fn write_rgb_png(path: &Path, side: u32, rgb: &[u8]) {
+    let file = std::fs::File::create(path).unwrap();
+    let mut enc = png::Encoder::new(std::io::BufWriter::new(file), side, side);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    enc.write_header().unwrap().write_image_data(rgb).unwrap();
 }
