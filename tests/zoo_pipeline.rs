@@ -354,18 +354,21 @@ fn a_default_that_reads_the_camera_publishes_verifies_and_infers_from_a_png() {
     write_rgb_png(&png_path, 8, &pixels);
     let proprio: Vec<f32> = (0..22).map(|i| ((i as f32) * 0.37).sin()).collect();
     let obs_json = serde_json::to_string(&proprio).unwrap();
-    let args = [
-        "zoo",
-        "infer",
-        "ball-vision-test",
-        "--obs",
-        &obs_json,
-        "--image",
-        png_path.to_str().unwrap(),
-        "--registry",
-        zoo_s,
-    ];
-    let (c, out, e) = infoasym(&args);
+    // `zoo infer` of the release on the proprio values and a PNG.
+    let infer_with = |png: &Path| {
+        infoasym(&[
+            "zoo",
+            "infer",
+            "ball-vision-test",
+            "--obs",
+            &obs_json,
+            "--image",
+            png.to_str().unwrap(),
+            "--registry",
+            zoo_s,
+        ])
+    };
+    let (c, out, e) = infer_with(&png_path);
     assert_eq!(c, 0, "{e}");
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     let mean: Vec<f32> = serde_json::from_value(v["mean"].clone()).unwrap();
@@ -385,18 +388,7 @@ fn a_default_that_reads_the_camera_publishes_verifies_and_infers_from_a_png() {
     // A PNG of the wrong size is refused, naming both sizes.
     let small = tmp.path().join("small.png");
     write_rgb_png(&small, 4, &[0u8; 48]);
-    let args = [
-        "zoo",
-        "infer",
-        "ball-vision-test",
-        "--obs",
-        &obs_json,
-        "--image",
-        small.to_str().unwrap(),
-        "--registry",
-        zoo_s,
-    ];
-    let (c, _, e) = infoasym(&args);
+    let (c, _, e) = infer_with(&small);
     assert_eq!(c, 2, "{e}");
     assert!(e.contains("4×4") && e.contains("8×8"), "{e}");
 }
