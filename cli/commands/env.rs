@@ -53,7 +53,84 @@ pub struct RolloutReport {
     pub env_steps_per_second: f64,
 }
 
+/// True for a first-person maze task file (a top-level `maze` table), which has discrete actions.
+fn is_first_person(path: &std::path::Path) -> bool {
+    std::fs::read_to_string(path)
+        .ok()
+        .and_then(|t| toml::from_str::<toml::Table>(&t).ok())
+        .is_some_and(|t| t.contains_key("maze"))
+}
+
+/// `env rollout` of a first-person maze: uniform random actions (`--policy random`) or
+/// standing still (`--policy zero`, action "nothing pressed").
+fn rollout_first_person(args: &RolloutArgs) -> anyhow::Result<ExitCode> {
+    use infoasym_envs::first_person::{FirstPersonMaze, MazeTaskSpec};
+    use infoasym_spec::DiscreteEnv;
+    let spec = MazeTaskSpec::load(&args.task)?;
+    let shape = spec.image();
+    let mut env = FirstPersonMaze::new(spec)?;
+    let n = env.num_actions();
+    let still = (0..n)
+        .find(|&i| env.spec().action_set.decode(i, 1) == infoasym_envs::first_person::LabAction::default())
+        .unwrap_or(0);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(args.seed);
+    let (mut returns, mut lengths, mut successes, mut terminations, mut truncations) = (vec![], vec![], 0, 0, 0);
+    let mut frames = Vec::new();
+    let start = Instant::now();
+    for episode in 0..args.episodes {
+        env.reset(args.seed.wrapping_add(episode as u64));
+        if episode == 0 {
+            frames.push(env.frame().to_vec());
+        }
+        let (mut ret, mut len, mut success) = (0.0, 0, false);
+        loop {
+            let a = match args.policy {
+                RolloutPolicy::Random => rng.random_range(0..n),
+                RolloutPolicy::Zero => still,
+            };
+            let out = env.step(a)?;
+            ret += out.reward;
+            len += 1;
+            success |= out.success;
+            if episode == 0 {
+                frames.push(env.frame().to_vec());
+            }
+            if out.end.is_end() {
+                terminations += usize::from(out.end == infoasym_spec::EpisodeEnd::Terminated);
+                truncations += usize::from(out.end == infoasym_spec::EpisodeEnd::Truncated);
+                break;
+            }
+        }
+        returns.push(ret);
+        lengths.push(len);
+        successes += usize::from(success);
+    }
+    let seconds = start.elapsed().as_secs_f64();
+    if let Some(path) = &args.frames {
+        let n = infoasym::frames::write_strip(path, &frames, shape, args.frame_every, 64)?;
+        eprintln!("wrote {} ({n} frames of episode 0)", path.display());
+    }
+    if args.html.is_some() {
+        anyhow::bail!("--html replays need a physics task; a first-person maze has --frames");
+    }
+    let steps: usize = lengths.iter().sum();
+    let report = RolloutReport {
+        task: args.task.display().to_string(),
+        returns,
+        lengths,
+        successes,
+        terminations,
+        truncations,
+        failures: 0,
+        env_steps_per_second: steps as f64 / seconds,
+    };
+    print_report(args, &report)
+}
+
 fn rollout(args: &RolloutArgs) -> anyhow::Result<ExitCode> {
+    if is_first_person(&args.task) {
+        return rollout_first_person(args);
+    }
     let spec = TaskSpec::load(&args.task)?;
     let n = PhysicsEnv::new(&spec)?.action_spec().dim();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(args.seed);
@@ -90,6 +167,10 @@ fn rollout(args: &RolloutArgs) -> anyhow::Result<ExitCode> {
         lengths: eval.lengths,
         env_steps_per_second: steps as f64 / start.elapsed().as_secs_f64(),
     };
+    print_report(args, &report)
+}
+
+fn print_report(args: &RolloutArgs, report: &RolloutReport) -> anyhow::Result<ExitCode> {
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {

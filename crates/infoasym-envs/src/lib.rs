@@ -13,6 +13,7 @@ pub mod camera;
 pub mod checks;
 pub mod environment;
 pub mod error;
+pub mod first_person;
 pub mod props;
 pub mod registry;
 pub mod scene;

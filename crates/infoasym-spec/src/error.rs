@@ -33,11 +33,21 @@ pub enum SpecError {
         /// Values expected.
         expected: usize,
     },
+    /// A discrete action index past the end of the action set.
+    #[error("action {index} is out of range: the action set has {actions} actions (0..{actions})")]
+    DiscreteActionOutOfRange {
+        /// The action index given.
+        index: usize,
+        /// The size of the action set.
+        actions: usize,
+    },
     /// `step` was called after the episode ended without a `reset`.
     #[error("the episode has ended; call reset before stepping again")]
     EpisodeOver,
     /// An information set names a group that is not a known observation group.
-    #[error("unknown observation group `{0}` (known: proprio, task, box, global)")]
+    #[error(
+        "unknown observation group `{0}` (known: proprio, task, box, global, egocentric_camera, previous_action, previous_reward)"
+    )]
     UnknownGroup(String),
     /// An information set lists the same group twice.
     #[error("observation group `{0}` appears twice in the information set")]

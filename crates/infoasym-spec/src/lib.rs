@@ -18,7 +18,7 @@ pub mod timestep;
 
 pub use action::ActionSpec;
 pub use arch::{ImageEncoderArch, PolicyArchitecture};
-pub use env::Env;
+pub use env::{DiscreteEnv, Env};
 pub use error::SpecError;
 pub use info_set::{GroupSlice, InfoLayout, InfoSet, Selector};
 pub use normalization::Affine;

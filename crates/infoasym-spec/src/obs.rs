@@ -25,12 +25,28 @@ pub enum ObsGroup {
     /// `height × width × channels` row-major, each an integer 0–255 (RGB, then depth if enabled).
     #[serde(rename = "egocentric_camera")]
     EgocentricCamera,
+    /// The action taken on the previous step, one-hot over a discrete action set (all zero at
+    /// an episode's first step): what IMPALA's agent and the paper's feed-forward and LSTM
+    /// defaults read besides (or instead of) the frame.
+    #[serde(rename = "previous_action")]
+    PreviousAction,
+    /// The reward of the previous step, clipped to [−1, 1] (IMPALA's agent input; 0 at an
+    /// episode's first step).
+    #[serde(rename = "previous_reward")]
+    PreviousReward,
 }
 
 impl ObsGroup {
     /// Every group, in the canonical concatenation order.
-    pub const ALL: [ObsGroup; 5] =
-        [ObsGroup::Proprio, ObsGroup::Task, ObsGroup::Box, ObsGroup::Global, ObsGroup::EgocentricCamera];
+    pub const ALL: [ObsGroup; 7] = [
+        ObsGroup::Proprio,
+        ObsGroup::Task,
+        ObsGroup::Box,
+        ObsGroup::Global,
+        ObsGroup::EgocentricCamera,
+        ObsGroup::PreviousAction,
+        ObsGroup::PreviousReward,
+    ];
 
     /// The group's name as written in specs and manifests.
     pub fn name(self) -> &'static str {
@@ -40,6 +56,8 @@ impl ObsGroup {
             ObsGroup::Box => "box",
             ObsGroup::Global => "global",
             ObsGroup::EgocentricCamera => "egocentric_camera",
+            ObsGroup::PreviousAction => "previous_action",
+            ObsGroup::PreviousReward => "previous_reward",
         }
     }
 
