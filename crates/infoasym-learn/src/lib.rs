@@ -19,6 +19,7 @@ pub mod distributions;
 pub mod error;
 pub mod evaluation;
 pub mod image_encoder;
+pub mod impala;
 pub mod inference;
 pub mod learning;
 pub mod losses;

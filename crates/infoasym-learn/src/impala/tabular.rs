@@ -20,8 +20,13 @@
 //!    log π0(c) ← (1 − η_d)·log π0(c) + η_d·log π̄_c, renormalised, π̄_c the occupancy-weighted
 //!    mean of π over class c (the loss's minimiser).
 //!
-//! At a fixed point μ = π (so ρ = 1 and v is the regularised value of π), π ∝ π0·exp(Q/α) and
-//! π0 is the occupancy-weighted mean of π on each class: the oracle's conditions.
+//! The regulariser reads a target copy of π0, refreshed every P_d iterations (the deep learner's
+//! default-target period): with P_d long enough for π to settle, this is the oracle's
+//! alternation "π optimal given π0, then π0 ← eq. 4", and it finds the same one of the
+//! objective's several fixed points (refreshing too often can settle on another, worse one: on
+//! the two-goal gridworld P_d = 10 ends at 4.5995, P_d = 20 at the oracle's 4.6062). At a fixed point μ = π (so ρ = 1 and v is
+//! the regularised value of π), π ∝ π0·exp(Q/α) and π0 is the occupancy-weighted mean of π on
+//! each class: the oracle's conditions.
 
 use super::losses::vtrace::VtraceParams;
 
@@ -62,6 +67,9 @@ pub struct TabularConfig {
     pub default_step: f64,
     /// V-trace's clipping.
     pub vtrace: VtraceParams,
+    /// P_d: the regulariser reads a target copy of π0, refreshed from the distilled one every
+    /// this many iterations (the deep learner's default-target period; 1 = no target).
+    pub default_target_period: usize,
 }
 
 /// What the learner ends with.
@@ -160,15 +168,19 @@ pub fn learn(problem: &TabularProblem<'_>, config: &TabularConfig) -> TabularSol
     let mut log_pi = vec![uniform; n * m];
     let mut log_mu = log_pi.clone();
     let mut log_d = vec![uniform; problem.n_classes * m];
+    let mut log_d_target = log_d.clone();
     let mut values = vec![0.0; n];
     let (alpha, gamma, vt) = (config.alpha, problem.gamma, config.vtrace);
     let mut last_change = f64::INFINITY;
-    for _ in 0..config.iterations {
+    for iteration in 0..config.iterations {
+        if iteration % config.default_target_period.max(1) == 0 {
+            log_d_target.clone_from(&log_d);
+        }
         let pi: Vec<f64> = log_pi.iter().map(|l| l.exp()).collect();
         let mu: Vec<f64> = log_mu.iter().map(|l| l.exp()).collect();
         let pi0 = |s: usize| -> &[f64] {
             let c = problem.classes[s];
-            &log_d[c * m..(c + 1) * m]
+            &log_d_target[c * m..(c + 1) * m]
         };
         // r̃(s) − r(s,a): the KL penalty of the state, the same for every action.
         let penalty: Vec<f64> = (0..n)
@@ -178,12 +190,15 @@ pub fn learn(problem: &TabularProblem<'_>, config: &TabularConfig) -> TabularSol
             })
             .collect();
         let one_step = |s: usize, a: usize, v: &[f64]| -> f64 {
-            problem.rewards[s * m + a] - penalty[s] + gamma * problem.p(s, a).iter().zip(v).map(|(p, x)| p * x).sum::<f64>()
+            problem.rewards[s * m + a] - penalty[s]
+                + gamma * problem.p(s, a).iter().zip(v).map(|(p, x)| p * x).sum::<f64>()
         };
         // 1. The critic's V-trace target in expectation over K-step behaviour trajectories.
         let rho = |s: usize, a: usize| (log_pi[s * m + a] - log_mu[s * m + a]).exp();
         let delta: Vec<f64> = (0..n)
-            .map(|s| (0..m).map(|a| mu[s * m + a] * rho(s, a).min(vt.clip_rho) * (one_step(s, a, &values) - values[s])).sum())
+            .map(|s| {
+                (0..m).map(|a| mu[s * m + a] * rho(s, a).min(vt.clip_rho) * (one_step(s, a, &values) - values[s])).sum()
+            })
             .collect();
         let mut term = delta.clone();
         let mut correction = delta;

@@ -99,7 +99,8 @@ pub fn vtrace_batch(
     p: &VtraceParams,
 ) -> VtraceOutput {
     let t_len = values.len() / batch.max(1);
-    let mut out = VtraceOutput { vs: Vec::with_capacity(values.len()), pg_advantages: Vec::with_capacity(values.len()) };
+    let mut out =
+        VtraceOutput { vs: Vec::with_capacity(values.len()), pg_advantages: Vec::with_capacity(values.len()) };
     for b in 0..batch {
         let r = b * t_len..(b + 1) * t_len;
         let one = vtrace(
