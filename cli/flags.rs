@@ -32,6 +32,10 @@ pub enum Command {
     /// The default-policy registry.
     #[command(subcommand)]
     Zoo(ZooCommand),
+    /// The V-trace actor-critic on the first-person maze (discrete actions, recurrent agent,
+    /// uniform / vector / feed-forward / LSTM defaults).
+    #[command(subcommand)]
+    Vtrace(VtraceCommand),
     /// An actor process for a remote run (`train … --redis URL`): pull parameters, act, push
     /// sequences through Redis.
     Actor(ActorArgs),
@@ -431,4 +435,55 @@ pub struct CompareArgs {
     /// Copy the figures here as <comparison>-<figure>.png/svg (e.g. docs/figures).
     #[arg(long)]
     pub figures: Option<PathBuf>,
+}
+
+/// `infoasym vtrace ...`
+#[derive(Debug, Subcommand)]
+pub enum VtraceCommand {
+    /// Train one arm × seed of a V-trace experiment.
+    Train(VtraceTrainArgs),
+    /// Run every arm × seed of a V-trace experiment that has not finished, then write the
+    /// comparison (tables, statistics, figures).
+    Compare(VtraceCompareArgs),
+}
+
+/// `infoasym vtrace train`
+#[derive(Debug, Args)]
+pub struct VtraceTrainArgs {
+    /// Experiment file (e.g. tasks/experiments/vtrace/explore_648.toml).
+    pub experiment: PathBuf,
+    /// The arm.
+    #[arg(long)]
+    pub arm: String,
+    /// Seed (default: the experiment's first).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Environment-step budget (default: the experiment's).
+    #[arg(long)]
+    pub steps: Option<u64>,
+    /// Run folder (default runs/<experiment>/<arm>-seed<S>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// `infoasym vtrace compare`
+#[derive(Debug, Args)]
+pub struct VtraceCompareArgs {
+    /// Experiment file.
+    pub experiment: PathBuf,
+    /// Folder of the run folders (default runs/<experiment>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Where the small result files go (per-run eval CSVs, summary, report).
+    #[arg(long)]
+    pub results: Option<PathBuf>,
+    /// Where the figures go (default: the results folder).
+    #[arg(long)]
+    pub figures: Option<PathBuf>,
+    /// Runs at once (each single-threaded).
+    #[arg(long, default_value_t = 1)]
+    pub jobs: usize,
+    /// Only write the report from finished runs; train nothing.
+    #[arg(long)]
+    pub report_only: bool,
 }

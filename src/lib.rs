@@ -31,6 +31,7 @@ pub mod publish;
 pub mod statistics;
 pub mod verification;
 pub mod viewer;
+pub mod vtrace_experiment;
 
 pub use infoasym_envs as envs;
 pub use infoasym_learn as learn;

@@ -7,6 +7,8 @@ mod env;
 pub mod eval;
 mod oracle;
 pub mod train;
+mod vtrace;
+mod vtrace_report;
 pub mod zoo;
 
 use crate::flags::{Cli, Command};
@@ -23,5 +25,6 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Distil(args) => distil::run(args),
         Command::Compare(args) => compare::run(args),
         Command::Actor(args) => actor::run(args),
+        Command::Vtrace(cmd) => vtrace::run(cmd),
     }
 }

@@ -120,3 +120,89 @@ impl Env for PointGoal {
         [self.x, 0.0, 0.0]
     }
 }
+
+/// A discrete test environment for the V-trace learner: a cue (the left or right half of a 6 × 6
+/// image lit) is shown on the first step of an episode and the frame is dark afterwards; the
+/// last of `len` steps pays +1 for the action matching the cue (0 left, 1 right) and −1 for the
+/// other; actions 2.. are "wait". Solving it needs the frame *and* memory (the agent's LSTM),
+/// and a learned default that reads nothing can only learn how often 0 and 1 are the answer.
+pub struct CueMemory {
+    len: usize,
+    t: usize,
+    cue: usize,
+    actions: usize,
+    spec: ObservationSpec,
+    rng: rand_chacha::ChaCha8Rng,
+    previous: Option<usize>,
+}
+
+impl CueMemory {
+    /// Episodes of `len` steps with `actions` actions (≥ 2).
+    pub fn new(len: usize, actions: usize) -> Self {
+        let spec = ObservationSpec::from_groups(vec![
+            (ObsGroup::EgocentricCamera, vec![("pixels".into(), SEEN_IMAGE.len())]),
+            (ObsGroup::PreviousAction, vec![("one_hot".into(), actions)]),
+        ])
+        .with_image(ObsGroup::EgocentricCamera, SEEN_IMAGE);
+        CueMemory { len, t: 0, cue: 0, actions, spec, rng: rand_chacha::ChaCha8Rng::seed_from_u64(0), previous: None }
+    }
+
+    fn obs(&self) -> Vec<f32> {
+        let mut o = vec![0.0; SEEN_IMAGE.len()];
+        if self.t == 0 {
+            for r in 0..SEEN_IMAGE.height {
+                for c in 0..SEEN_IMAGE.width {
+                    if (c < SEEN_IMAGE.width / 2) == (self.cue == 0) {
+                        for k in 0..3 {
+                            o[(r * SEEN_IMAGE.width + c) * 3 + k] = 255.0;
+                        }
+                    }
+                }
+            }
+        }
+        let mut prev = vec![0.0; self.actions];
+        if let Some(a) = self.previous {
+            prev[a] = 1.0;
+        }
+        o.extend(prev);
+        o
+    }
+}
+
+impl infoasym_spec::DiscreteEnv for CueMemory {
+    fn observation_spec(&self) -> &ObservationSpec {
+        &self.spec
+    }
+
+    fn num_actions(&self) -> usize {
+        self.actions
+    }
+
+    fn reset(&mut self, seed: u64) -> Vec<f32> {
+        self.rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        self.cue = self.rng.random_range(0..2);
+        self.t = 0;
+        self.previous = None;
+        self.obs()
+    }
+
+    fn step(&mut self, action: usize) -> Result<infoasym_spec::StepResult, infoasym_spec::SpecError> {
+        if action >= self.actions {
+            return Err(infoasym_spec::SpecError::DiscreteActionOutOfRange { index: action, actions: self.actions });
+        }
+        self.t += 1;
+        self.previous = Some(action);
+        let last = self.t == self.len;
+        let reward = match (last, action) {
+            (true, a) if a == self.cue => 1.0,
+            (true, a) if a < 2 => -1.0,
+            _ => 0.0,
+        };
+        Ok(infoasym_spec::StepResult {
+            obs: self.obs(),
+            reward,
+            end: if last { infoasym_spec::EpisodeEnd::Terminated } else { infoasym_spec::EpisodeEnd::Running },
+            success: reward > 0.0,
+        })
+    }
+}

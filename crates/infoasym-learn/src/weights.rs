@@ -32,7 +32,11 @@ pub fn module_bytes<M: Module + ModuleSnapshot>(module: &M) -> Result<Vec<u8>, L
     store.get_bytes().map_err(|e| LearnError::Weights(e.to_string()))
 }
 
-fn load_into<M: Module + ModuleSnapshot>(module: &mut M, bytes: &[u8], what: &str) -> Result<(), LearnError> {
+pub(crate) fn load_into<M: Module + ModuleSnapshot>(
+    module: &mut M,
+    bytes: &[u8],
+    what: &str,
+) -> Result<(), LearnError> {
     let mut store = SafetensorsStore::from_bytes(Some(bytes.to_vec()));
     let result = module.load_from(&mut store).map_err(|e| LearnError::Weights(format!("{what}: {e}")))?;
     if !result.missing.is_empty() || !result.unused.is_empty() || !result.errors.is_empty() {

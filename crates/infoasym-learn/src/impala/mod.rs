@@ -9,5 +9,10 @@
 //! `losses/categorical.rs`, and [`tabular`] is the same algorithm on a finite MDP, checked
 //! against the exact oracle.
 
+pub mod actor;
+pub mod config;
+pub mod learning;
 pub mod losses;
+pub mod networks;
 pub mod tabular;
+pub mod trainer;

@@ -1,0 +1,115 @@
+//! `infoasym vtrace train` and `infoasym vtrace compare`.
+
+use crate::flags::{VtraceCommand, VtraceCompareArgs, VtraceTrainArgs};
+use anyhow::Context;
+use indicatif::{ProgressBar, ProgressStyle};
+use infoasym::vtrace_experiment::{LoadedExperiment, finished, run_dir};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Runs a `vtrace` subcommand.
+pub fn run(cmd: VtraceCommand) -> anyhow::Result<ExitCode> {
+    match cmd {
+        VtraceCommand::Train(args) => train(&args),
+        VtraceCommand::Compare(args) => compare(&args),
+    }
+}
+
+fn bar(total: u64, label: String) -> ProgressBar {
+    let bar = ProgressBar::new(total);
+    bar.set_style(
+        ProgressStyle::with_template("{msg} {bar:30} {pos}/{len} env steps ({per_sec}, eta {eta})")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar.set_message(label);
+    bar
+}
+
+fn train(args: &VtraceTrainArgs) -> anyhow::Result<ExitCode> {
+    let exp = LoadedExperiment::load(&args.experiment)?;
+    let seed = args.seed.unwrap_or(exp.spec.seeds[0]);
+    let mut run = exp.run(&args.arm, seed)?;
+    if let Some(s) = args.steps {
+        run.env_steps = s;
+    }
+    let out = args.out.clone().unwrap_or_else(|| run_dir(&PathBuf::from("runs").join(&exp.name), &args.arm, seed));
+    let progress = bar(run.env_steps, format!("{} seed {seed}", args.arm));
+    let summary = exp.train(&run, &out, &mut |s| progress.set_position(s))?;
+    progress.finish_and_clear();
+    let last = summary.evals.last().map_or(f32::NAN, |e| e.mean_return);
+    println!(
+        "{}: {} updates in {:.0} s; final eval return {last:.2}, late training return {:.2}; wrote {}",
+        args.arm,
+        summary.updates,
+        summary.seconds,
+        summary.final_train_return,
+        out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Runs the missing arm × seed runs as `infoasym vtrace train` child processes, `jobs` at a
+/// time (each single-threaded, logging to `<run>.log`), then writes the report.
+fn compare(args: &VtraceCompareArgs) -> anyhow::Result<ExitCode> {
+    let exp = LoadedExperiment::load(&args.experiment)?;
+    let out = args.out.clone().unwrap_or_else(|| PathBuf::from("runs").join(&exp.name));
+    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    if !args.report_only {
+        let exe = std::env::current_exe().context("locating the infoasym binary")?;
+        let mut queue: Vec<(String, u64)> = Vec::new();
+        // Seed-major order: with a budget cut short, every arm has the same seeds done.
+        for &seed in &exp.spec.seeds {
+            for arm in exp.spec.arms.keys() {
+                if finished(&run_dir(&out, arm, seed)).is_none() {
+                    queue.push((arm.clone(), seed));
+                }
+            }
+        }
+        println!("{} of {} runs to train", queue.len(), exp.spec.seeds.len() * exp.spec.arms.len());
+        let mut queue = queue.into_iter();
+        let mut running: Vec<(String, std::process::Child)> = Vec::new();
+        let mut failed = Vec::new();
+        loop {
+            while running.len() < args.jobs.max(1) {
+                let Some((arm, seed)) = queue.next() else { break };
+                let dir = run_dir(&out, &arm, seed);
+                let log_path = out.join(format!("{arm}-seed{seed}.log"));
+                let log =
+                    std::fs::File::create(&log_path).with_context(|| format!("creating {}", log_path.display()))?;
+                let child = std::process::Command::new(&exe)
+                    .args(["vtrace", "train"])
+                    .arg(&args.experiment)
+                    .args(["--arm", &arm, "--seed", &seed.to_string(), "--out"])
+                    .arg(&dir)
+                    .env("RAYON_NUM_THREADS", "1")
+                    .stdout(log.try_clone()?)
+                    .stderr(log)
+                    .spawn()
+                    .with_context(|| format!("starting {}", exe.display()))?;
+                println!("== {arm} seed {seed} (log {})", log_path.display());
+                running.push((log_path.display().to_string(), child));
+            }
+            if running.is_empty() {
+                break;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(500));
+            let mut still = Vec::new();
+            for (log, mut child) in running {
+                match child.try_wait()? {
+                    Some(status) if !status.success() => failed.push(format!("{log} ({status})")),
+                    Some(_) => {}
+                    None => still.push((log, child)),
+                }
+            }
+            running = still;
+        }
+        if !failed.is_empty() {
+            anyhow::bail!("{} run(s) failed; see {}", failed.len(), failed.join(", "));
+        }
+    }
+    let results = args.results.clone().unwrap_or_else(|| out.join("report"));
+    let figures = args.figures.clone().unwrap_or_else(|| results.clone());
+    let report = super::vtrace_report::write(&exp, &out, &results, &figures)?;
+    println!("{report}");
+    Ok(ExitCode::SUCCESS)
+}

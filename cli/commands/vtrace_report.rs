@@ -1,0 +1,243 @@
+//! The report of a V-trace comparison: per-run result files kept under `results/`, a table of
+//! each arm's area under the evaluation curve (interquartile mean over seeds, 95 % bootstrap
+//! interval) and each arm against the uniform baseline (difference of means with its
+//! interval, Mann–Whitney U, exact p, probability of improvement), and two figures: the
+//! evaluation and training returns over env steps, and the vector default's marginal action
+//! probabilities (the paper's forward bias) with its entropy.
+
+use crate::plot::{ArmLines, Panel, panel_figure};
+use anyhow::Context;
+use infoasym::statistics::{Estimate, bootstrap, bootstrap_difference, iqm, mann_whitney_p, mann_whitney_u, mean};
+use infoasym::vtrace_experiment::{LoadedExperiment, finished, run_dir};
+use infoasym_learn::impala::trainer::ImpalaSummary;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// The baseline arm every other is compared with.
+const BASELINE: &str = "uniform";
+
+struct Run {
+    seed: u64,
+    summary: ImpalaSummary,
+    /// (env steps, training return) rows of `metrics.csv` with episodes.
+    train: Vec<(f64, f64)>,
+    /// (env steps, H(π0)) rows of `metrics.csv`.
+    default_entropy: Vec<(f64, f64)>,
+    /// (env steps, probabilities) of the `default` rows of `probs.csv`.
+    default_probs: Vec<(f64, Vec<f32>)>,
+}
+
+impl Run {
+    /// Area under the evaluation curve: the mean evaluation return over the run's evaluations.
+    fn auc(&self) -> f64 {
+        mean(&self.summary.evals.iter().map(|e| f64::from(e.mean_return)).collect::<Vec<_>>())
+    }
+
+    fn final_return(&self) -> f64 {
+        self.summary.evals.last().map_or(f64::NAN, |e| f64::from(e.mean_return))
+    }
+}
+
+fn read_run(dir: &Path, seed: u64) -> anyhow::Result<Option<Run>> {
+    let Some(summary) = finished(dir) else { return Ok(None) };
+    let metrics = std::fs::read_to_string(dir.join("metrics.csv")).with_context(|| format!("{}", dir.display()))?;
+    let (mut train, mut default_entropy) = (Vec::new(), Vec::new());
+    for line in metrics.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        let num = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(f64::NAN);
+        if num(2).is_finite() {
+            train.push((num(0), num(2)));
+        }
+        default_entropy.push((num(0), num(8)));
+    }
+    let probs = std::fs::read_to_string(dir.join("probs.csv")).unwrap_or_default();
+    let default_probs = probs
+        .lines()
+        .skip(1)
+        .filter_map(|line| {
+            let mut f = line.splitn(3, ',');
+            let steps = f.next()?.parse::<f64>().ok()?;
+            (f.next()? == "default").then_some(())?;
+            let p: Vec<f32> = f.next()?.split(' ').filter_map(|v| v.parse().ok()).collect();
+            Some((steps, p))
+        })
+        .collect();
+    Ok(Some(Run { seed, summary, train, default_entropy, default_probs }))
+}
+
+fn fmt(e: &Estimate) -> String {
+    if !e.point.is_finite() {
+        return "—".into();
+    }
+    if e.lo.is_finite() { format!("{:.2} [{:.2}, {:.2}]", e.point, e.lo, e.hi) } else { format!("{:.2}", e.point) }
+}
+
+/// A moving average over `k` points (training returns are noisy per 10 updates).
+fn smooth(points: &[(f64, f64)], k: usize) -> Vec<(f64, f64)> {
+    (0..points.len())
+        .map(|i| {
+            let lo = i.saturating_sub(k - 1);
+            let w = &points[lo..=i];
+            (points[i].0, w.iter().map(|p| p.1).sum::<f64>() / w.len() as f64)
+        })
+        .collect()
+}
+
+fn summary_line(lines: &[Vec<(f64, f64)>]) -> Vec<(f64, f64)> {
+    let n = lines.iter().map(Vec::len).min().unwrap_or(0);
+    (0..n)
+        .map(|i| {
+            let ys: Vec<f64> = lines.iter().map(|l| l[i].1).filter(|y| y.is_finite()).collect();
+            (lines[0][i].0, iqm(&ys))
+        })
+        .collect()
+}
+
+/// Writes results, figures and `report.md`; returns the report's text.
+pub fn write(exp: &LoadedExperiment, out: &Path, results: &Path, figures: &Path) -> anyhow::Result<String> {
+    std::fs::create_dir_all(results).with_context(|| format!("creating {}", results.display()))?;
+    std::fs::create_dir_all(figures).with_context(|| format!("creating {}", figures.display()))?;
+    let mut arms: Vec<(String, Vec<Run>)> = Vec::new();
+    for arm in exp.spec.arms.keys() {
+        let mut runs = Vec::new();
+        for &seed in &exp.spec.seeds {
+            let dir = run_dir(out, arm, seed);
+            if let Some(run) = read_run(&dir, seed)? {
+                let keep = results.join(format!("{arm}-seed{seed}"));
+                std::fs::create_dir_all(&keep)?;
+                for f in ["eval.csv", "metrics.csv", "probs.csv", "summary.json"] {
+                    if dir.join(f).exists() {
+                        std::fs::copy(dir.join(f), keep.join(f))
+                            .with_context(|| format!("copying {} to {}", dir.join(f).display(), keep.display()))?;
+                    }
+                }
+                runs.push(run);
+            }
+        }
+        arms.push((arm.clone(), runs));
+    }
+    // Baseline first.
+    arms.sort_by_key(|(name, _)| name != BASELINE);
+    let mut md = String::new();
+    let actions = exp.task.action_set;
+    writeln!(
+        md,
+        "# {} — V-trace, {} actions\n\nTask `{}`; {} env steps per run, evaluation every {} (one episode in each of {} held-out mazes, sampled actions). \
+         AUC = mean evaluation return over a run's evaluations. Statistics over seeds: interquartile mean with a 95 % percentile bootstrap interval; \
+         each arm against `{BASELINE}`: difference of mean AUC (independent bootstrap), Mann–Whitney U, exact two-sided p, P(arm > baseline).\n",
+        exp.name,
+        actions.len(),
+        exp.task_path.display(),
+        exp.spec.env_steps,
+        exp.spec.eval_every,
+        exp.spec.agent.batch
+    )?;
+    writeln!(
+        md,
+        "| arm | seeds | AUC (IQM) | final eval return (IQM) | vs {BASELINE}: ΔAUC | U | p | P(better) |\n|---|---|---|---|---|---|---|---|"
+    )?;
+    let baseline_auc: Vec<f64> = arms.first().map(|(_, r)| r.iter().map(Run::auc).collect()).unwrap_or_default();
+    for (i, (name, runs)) in arms.iter().enumerate() {
+        let auc: Vec<f64> = runs.iter().map(Run::auc).collect();
+        let fin: Vec<f64> = runs.iter().map(Run::final_return).collect();
+        let vs = if name == BASELINE || auc.is_empty() || baseline_auc.is_empty() {
+            "— | — | — | —".to_string()
+        } else {
+            let d = bootstrap_difference(&auc, &baseline_auc, mean, 28 + i as u64);
+            let u = mann_whitney_u(&auc, &baseline_auc);
+            let p = mann_whitney_p(&auc, &baseline_auc).map_or("—".into(), |p| format!("{p:.3}"));
+            format!("{} | {u} | {p} | {:.2}", fmt(&d), u / (auc.len() * baseline_auc.len()) as f64)
+        };
+        writeln!(
+            md,
+            "| {name} | {} | {} | {} | {vs} |",
+            runs.len(),
+            fmt(&bootstrap(&auc, iqm, 7 + i as u64)),
+            fmt(&bootstrap(&fin, iqm, 17 + i as u64))
+        )?;
+    }
+    writeln!(md, "\nPer seed (AUC / final eval return / late training return):\n")?;
+    for (name, runs) in &arms {
+        let cells: Vec<String> = runs
+            .iter()
+            .map(|r| {
+                format!("s{}: {:.1} / {:.1} / {:.1}", r.seed, r.auc(), r.final_return(), r.summary.final_train_return)
+            })
+            .collect();
+        writeln!(md, "- **{name}**: {}", cells.join("; "))?;
+    }
+    // Figure 1: evaluation and training returns.
+    let lines = |f: &dyn Fn(&Run) -> Vec<(f64, f64)>| -> Vec<ArmLines> {
+        arms.iter()
+            .map(|(name, runs)| {
+                let seeds: Vec<Vec<(f64, f64)>> = runs.iter().map(f).collect();
+                ArmLines { label: name.clone(), summary: summary_line(&seeds), seeds }
+            })
+            .collect()
+    };
+    let panels = vec![
+        Panel {
+            y_label: "evaluation return".into(),
+            arms: lines(&|r: &Run| {
+                r.summary.evals.iter().map(|e| (e.env_steps as f64, f64::from(e.mean_return))).collect()
+            }),
+        },
+        Panel { y_label: "training episode return".into(), arms: lines(&|r: &Run| smooth(&r.train, 5)) },
+    ];
+    let stem = format!("{}-returns", exp.name);
+    for ext in ["png", "svg"] {
+        panel_figure(
+            &figures.join(format!("{stem}.{ext}")),
+            &format!("{}: {} actions — thin = seeds, bold = interquartile mean", exp.name, actions.len()),
+            &panels,
+        )?;
+    }
+    writeln!(md, "\n![returns]({stem}.png)")?;
+    // Figure 2: the vector default's marginals and entropy.
+    if let Some((_, runs)) = arms.iter().find(|(n, _)| n == "vector")
+        && runs.iter().any(|r| !r.default_probs.is_empty())
+    {
+        let marginal = |axis: usize, value: usize| -> Vec<Vec<(f64, f64)>> {
+            runs.iter()
+                .map(|r| r.default_probs.iter().map(|(s, p)| (*s, actions.marginals(p)[axis][value])).collect())
+                .collect()
+        };
+        let picks = [("move forward", 3, 2), ("move backward", 3, 0), ("look level", 1, 1), ("no strafe", 2, 1)];
+        let arms_m: Vec<ArmLines> = picks
+            .iter()
+            .filter(|(_, axis, _)| actions.len() == 648 || *axis == 3)
+            .map(|(label, axis, value)| {
+                let seeds = marginal(*axis, *value);
+                ArmLines { label: (*label).into(), summary: summary_line(&seeds), seeds }
+            })
+            .collect();
+        let entropy: Vec<Vec<(f64, f64)>> = runs.iter().map(|r| r.default_entropy.clone()).collect();
+        let panels = vec![
+            Panel { y_label: "vector default: marginal probability".into(), arms: arms_m },
+            Panel {
+                y_label: "vector default: entropy (nats)".into(),
+                arms: vec![ArmLines { label: "H(π0)".into(), summary: summary_line(&entropy), seeds: entropy }],
+            },
+        ];
+        let stem = format!("{}-vector-default", exp.name);
+        for ext in ["png", "svg"] {
+            panel_figure(
+                &figures.join(format!("{stem}.{ext}")),
+                &format!("{}: the learned vector default over training (thin = seeds)", exp.name),
+                &panels,
+            )?;
+        }
+        let last: Vec<Vec<Vec<f64>>> =
+            runs.iter().filter_map(|r| r.default_probs.last()).map(|(_, p)| actions.marginals(p)).collect();
+        let avg = |axis: usize, v: usize| mean(&last.iter().map(|m| m[axis][v]).collect::<Vec<_>>());
+        writeln!(
+            md,
+            "\nVector default at the end (mean over seeds): P(forward) {:.3}, P(backward) {:.3}, P(no move) {:.3}; uniform: 0.333 each.\n\n![vector default]({stem}.png)",
+            avg(3, 2),
+            avg(3, 0),
+            avg(3, 1)
+        )?;
+    }
+    std::fs::write(results.join("report.md"), &md).with_context(|| format!("writing {}", results.display()))?;
+    Ok(md)
+}

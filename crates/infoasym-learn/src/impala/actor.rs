@@ -1,0 +1,219 @@
+//! Batched actors: B environments stepped in lockstep by one copy of the agent (plain device),
+//! sampling from the categorical policy, carrying the LSTM state across steps and unrolls and
+//! zeroing it at episode starts. Each call to [`Actors::unroll`] returns T steps of every
+//! environment plus the observation after them — T + 1 observations, the first being the last
+//! of the previous unroll (scalable_agent's alignment), and the recurrent states the unroll
+//! started from, so the learner can replay the core exactly.
+
+use super::losses::categorical::log_softmax_row;
+use super::networks::{AgentNet, DefaultNet, zero_state};
+use crate::LearnError;
+use crate::packing::ObsPacking;
+use burn::nn::LstmState;
+use burn::tensor::{Device, Tensor, TensorData};
+use infoasym_spec::{DiscreteEnv, Selector};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// T steps of B sequences, time-major (row t·B + b).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Unroll {
+    /// B.
+    pub batch: usize,
+    /// T.
+    pub len: usize,
+    /// Vector parts of the T + 1 observations, `[(T+1)·B, vector_dim]`.
+    pub floats: Vec<f32>,
+    /// Image parts as bytes, `[(T+1)·B, pixel_dim]`.
+    pub bytes: Vec<u8>,
+    /// 1 where observation t is the first of an episode, `[(T+1)·B]`.
+    pub starts: Vec<f32>,
+    /// Actions taken at t < T, `[T·B]`.
+    pub actions: Vec<u32>,
+    /// log μ(a_t | x_t) of the behaviour, `[T·B]`.
+    pub behaviour_log_probs: Vec<f32>,
+    /// Environment rewards r_t (unclipped), `[T·B]`.
+    pub rewards: Vec<f32>,
+    /// 1 where the episode ended at step t (any end: IMPALA cuts the bootstrap there), `[T·B]`.
+    pub ends: Vec<f32>,
+    /// The agent's LSTM state before step 0, `(cell, hidden)`, each `[B·H]`.
+    pub agent_state: (Vec<f32>, Vec<f32>),
+    /// A recurrent default's LSTM state before step 0.
+    pub default_state: Option<(Vec<f32>, Vec<f32>)>,
+}
+
+/// An episode an actor finished.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FinishedEpisode {
+    /// Which environment.
+    pub env: usize,
+    /// Undiscounted return.
+    pub episode_return: f32,
+    /// Agent steps.
+    pub length: usize,
+    /// Steps at which the task reported success (goals reached).
+    pub successes: usize,
+}
+
+/// The state-carrying actors.
+pub struct Actors<E: DiscreteEnv> {
+    envs: Vec<E>,
+    obs: Vec<Vec<f32>>,
+    starts: Vec<f32>,
+    agent_state: LstmState<2>,
+    default_state: Option<LstmState<2>>,
+    rng: ChaCha8Rng,
+    seed: u64,
+    episodes_started: Vec<u64>,
+    returns: Vec<(f32, usize, usize)>,
+    packing: ObsPacking,
+    policy_selector: Selector,
+    default_selector: Selector,
+    device: Device,
+}
+
+fn state_vecs(s: &LstmState<2>) -> (Vec<f32>, Vec<f32>) {
+    let v = |t: Tensor<2>| t.into_data().try_to_vec::<f32>().unwrap_or_default();
+    (v(s.cell.clone()), v(s.hidden.clone()))
+}
+
+/// Episode seed of environment `env`'s `k`-th episode in a run seeded `seed` (distinct per run,
+/// environment and episode; evaluation adds its own offset).
+pub fn episode_seed(seed: u64, env: usize, k: u64) -> u64 {
+    seed.wrapping_mul(0x9E37_79B9_7F4A_7C15).wrapping_add((env as u64) << 32).wrapping_add(k)
+}
+
+/// Rows of a time-major `[N, D]` buffer as a tensor.
+pub(crate) fn rows(data: Vec<f32>, n: usize, d: usize, device: &Device) -> Tensor<2> {
+    Tensor::from_data(TensorData::new(data, [n, d]), device)
+}
+
+/// Samples an index from log-probabilities with one uniform draw.
+fn sample(log_probs: &[f32], u: f32) -> usize {
+    let mut acc = 0.0;
+    for (i, lp) in log_probs.iter().enumerate() {
+        acc += lp.exp();
+        if u < acc {
+            return i;
+        }
+    }
+    log_probs.len() - 1
+}
+
+impl<E: DiscreteEnv> Actors<E> {
+    /// Actors over `envs` (all of one task), seeded by `seed`; each environment is reset.
+    pub fn new(
+        mut envs: Vec<E>,
+        seed: u64,
+        agent_hidden: usize,
+        default_hidden: Option<usize>,
+        policy_selector: Selector,
+        default_selector: Selector,
+    ) -> Self {
+        let device = Device::flex();
+        let b = envs.len();
+        let packing = ObsPacking::of(envs[0].observation_spec());
+        let obs = envs.iter_mut().enumerate().map(|(i, e)| e.reset(episode_seed(seed, i, 0))).collect();
+        Actors {
+            obs,
+            starts: vec![1.0; b],
+            agent_state: zero_state(b, agent_hidden, &device),
+            default_state: default_hidden.map(|h| zero_state(b, h, &device)),
+            rng: ChaCha8Rng::seed_from_u64(seed ^ 0xAC70_0000),
+            seed,
+            episodes_started: vec![1; b],
+            returns: vec![(0.0, 0, 0); b],
+            packing,
+            policy_selector,
+            default_selector,
+            device,
+            envs,
+        }
+    }
+
+    /// The environments.
+    pub fn envs(&self) -> &[E] {
+        &self.envs
+    }
+
+    fn select(&self, selector: &Selector) -> Result<Tensor<2>, LearnError> {
+        let mut x = Vec::with_capacity(self.obs.len() * selector.dim().max(1));
+        for o in &self.obs {
+            selector.select_into(o, &mut x)?;
+        }
+        Ok(rows(x, self.obs.len(), selector.dim(), &self.device))
+    }
+
+    fn record_obs(&self, u: &mut Unroll) {
+        let (fd, pd) = (self.packing.vector_dim(), self.packing.pixel_dim());
+        for o in &self.obs {
+            let (f0, b0) = (u.floats.len(), u.bytes.len());
+            u.floats.resize(f0 + fd, 0.0);
+            u.bytes.resize(b0 + pd, 0);
+            self.packing.split(o, &mut u.floats[f0..], &mut u.bytes[b0..]);
+        }
+        u.starts.extend_from_slice(&self.starts);
+    }
+
+    /// Acts T steps in every environment with `agent` (and steps a recurrent `default`'s state
+    /// alongside); returns the unroll and the episodes that finished in it.
+    pub fn unroll(
+        &mut self,
+        agent: &AgentNet,
+        default: Option<&DefaultNet>,
+        len: usize,
+    ) -> Result<(Unroll, Vec<FinishedEpisode>), LearnError> {
+        let b = self.envs.len();
+        let mut u = Unroll {
+            batch: b,
+            len,
+            floats: Vec::new(),
+            bytes: Vec::new(),
+            starts: Vec::with_capacity((len + 1) * b),
+            actions: Vec::with_capacity(len * b),
+            behaviour_log_probs: Vec::with_capacity(len * b),
+            rewards: Vec::with_capacity(len * b),
+            ends: Vec::with_capacity(len * b),
+            agent_state: state_vecs(&self.agent_state),
+            default_state: self.default_state.as_ref().map(state_vecs),
+        };
+        let mut finished = Vec::new();
+        for _ in 0..len {
+            self.record_obs(&mut u);
+            let x = self.select(&self.policy_selector)?;
+            let out = agent.forward(x, &self.starts, b, self.agent_state.clone());
+            self.agent_state = out.state;
+            if let (Some(d), Some(state)) = (default, self.default_state.clone()) {
+                let x = self.select(&self.default_selector)?;
+                self.default_state = d.forward(x, &self.starts, b, Some(state)).1;
+            }
+            let logits = out.logits.into_data().try_to_vec::<f32>().unwrap_or_default();
+            let a_dim = logits.len() / b;
+            for (i, env) in self.envs.iter_mut().enumerate() {
+                let lp = log_softmax_row(&logits[i * a_dim..(i + 1) * a_dim]);
+                let a = sample(&lp, self.rng.random::<f32>());
+                let step = env.step(a)?;
+                u.actions.push(a as u32);
+                u.behaviour_log_probs.push(lp[a]);
+                u.rewards.push(step.reward);
+                u.ends.push(if step.end.is_end() { 1.0 } else { 0.0 });
+                let r = &mut self.returns[i];
+                r.0 += step.reward;
+                r.1 += 1;
+                r.2 += usize::from(step.success);
+                if step.end.is_end() {
+                    finished.push(FinishedEpisode { env: i, episode_return: r.0, length: r.1, successes: r.2 });
+                    *r = (0.0, 0, 0);
+                    self.obs[i] = env.reset(episode_seed(self.seed, i, self.episodes_started[i]));
+                    self.episodes_started[i] += 1;
+                    self.starts[i] = 1.0;
+                } else {
+                    self.obs[i] = step.obs;
+                    self.starts[i] = 0.0;
+                }
+            }
+        }
+        self.record_obs(&mut u);
+        Ok((u, finished))
+    }
+}

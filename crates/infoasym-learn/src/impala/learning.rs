@@ -1,0 +1,266 @@
+//! One V-trace update (the paper's Algorithm 1 with IMPALA's off-policy correction), on a
+//! batch of B unrolls of T steps:
+//! 1. the agent's core is replayed from the unroll's stored state over all T + 1 observations
+//!    (its state zeroed at episode starts): logits, values V(x_t), bootstrap V(x_T);
+//! 2. the default's logits on its own information set (a vector default: one row; the uniform
+//!    default: the constant −ln|A|); KL_t = KL[π(·|x_t) ‖ π0(·|x^D_t)], analytic;
+//! 3. regularised rewards r̃_t = clip(r_t) − α·KL_t (stop-gradient), discounts γ·(1 − end_t),
+//!    log ρ_t = log π(a_t|x_t) − log μ(a_t|x_t); V-trace targets v_t and advantages A_t
+//!    (`losses/vtrace.rs`);
+//! 4. agent loss (time-mean, acme's): −log π(a_t)·A_t + baseline_cost·½(v_t − V(x_t))² +
+//!    α·KL[π ‖ sg(π0)]; default loss: KL[sg(π) ‖ π0] (distillation); one backward pass, each
+//!    network's gradients taken from it and applied by its own Adam.
+
+use super::actor::{Unroll, rows};
+use super::config::{DefaultKind, ImpalaConfig};
+use super::losses::categorical::{entropy, kl, log_probs, taken};
+use super::losses::vtrace::{VtraceParams, vtrace_batch};
+use super::networks::{AgentNet, DefaultNet, zero_state};
+use crate::LearnError;
+use crate::packing::ObsPacking;
+use burn::module::Module;
+use burn::nn::LstmState;
+use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer, grad_clipping::GradientClippingConfig};
+use burn::tensor::{Device, Tensor};
+use infoasym_spec::Selector;
+use serde::{Deserialize, Serialize};
+
+/// Losses and diagnostics of one update.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct ImpalaStats {
+    /// Policy-gradient loss.
+    pub pg_loss: f32,
+    /// Baseline (value) loss, before its weight.
+    pub value_loss: f32,
+    /// Mean KL[π ‖ π0] per step (nats).
+    pub mean_kl: f32,
+    /// Mean H(π).
+    pub policy_entropy: f32,
+    /// Mean H(π0) (ln|A| for the uniform default).
+    pub default_entropy: f32,
+    /// Fraction of steps whose importance weight ρ was clipped at ρ̄.
+    pub clipped_rho: f32,
+    /// Mean regularised V-trace target.
+    pub mean_target: f32,
+}
+
+/// The learner: agent and default networks with their optimisers.
+pub struct ImpalaLearner {
+    config: ImpalaConfig,
+    agent: AgentNet,
+    default: Option<DefaultNet>,
+    opt_agent: ModuleOptimizer,
+    opt_default: ModuleOptimizer,
+    actions: usize,
+    packing: ObsPacking,
+    policy_selector: Selector,
+    default_selector: Selector,
+    device: Device,
+    steps: u64,
+}
+
+fn adam(clip: f32) -> ModuleOptimizer {
+    let clipping = (clip > 0.0).then_some(GradientClippingConfig::Norm(clip));
+    AdamConfig::new().with_beta_1(0.0).with_beta_2(0.99).with_epsilon(1e-8).with_grad_clipping(clipping).init()
+}
+
+fn state_from(v: &(Vec<f32>, Vec<f32>), batch: usize, device: &Device) -> LstmState<2> {
+    let h = v.0.len() / batch.max(1);
+    LstmState::new(rows(v.0.clone(), batch, h, device), rows(v.1.clone(), batch, h, device))
+}
+
+fn values(t: Tensor<2>) -> Vec<f32> {
+    t.into_data().try_to_vec::<f32>().unwrap_or_default()
+}
+
+impl ImpalaLearner {
+    /// A learner around freshly built networks (see [`super::trainer`] for how they are built
+    /// from a seed). `agent` and `default` must live on the autodiff device.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        config: ImpalaConfig,
+        agent: AgentNet,
+        default: Option<DefaultNet>,
+        actions: usize,
+        packing: ObsPacking,
+        policy_selector: Selector,
+        default_selector: Selector,
+        device: Device,
+    ) -> Self {
+        ImpalaLearner {
+            opt_agent: adam(config.grad_clip),
+            opt_default: adam(config.grad_clip),
+            config,
+            agent,
+            default,
+            actions,
+            packing,
+            policy_selector,
+            default_selector,
+            device,
+            steps: 0,
+        }
+    }
+
+    /// Updates done.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// The agent, without autodiff (for actors and evaluation).
+    pub fn agent(&self) -> AgentNet {
+        self.agent.valid()
+    }
+
+    /// The learned default, without autodiff.
+    pub fn default_net(&self) -> Option<DefaultNet> {
+        self.default.as_ref().map(|d| d.valid())
+    }
+
+    /// The default's probabilities for a vector default (it reads nothing), else `None`.
+    pub fn vector_default_probs(&self) -> Option<Vec<f32>> {
+        match self.default.as_ref()?.valid() {
+            DefaultNet::Vector(v) => {
+                let lp = log_probs(v.logits.val());
+                Some(values(lp).iter().map(|l| l.exp()).collect())
+            }
+            _ => None,
+        }
+    }
+
+    /// The agent's logits on every observation of `u`, without gradients, flattened.
+    pub fn plain_logits(&self, u: &Unroll) -> Result<Vec<f32>, LearnError> {
+        let agent = self.agent.valid();
+        let plain = Device::flex();
+        let x = Tensor::from_data(self.inputs(u, &self.policy_selector)?.into_data(), &plain);
+        let out = agent.forward(x, &u.starts, u.batch, state_from(&u.agent_state, u.batch, &plain));
+        Ok(values(out.logits))
+    }
+
+    /// The inputs a selector picks from every observation of `u`, `[(T+1)·B, D]`.
+    fn inputs(&self, u: &Unroll, selector: &Selector) -> Result<Tensor<2>, LearnError> {
+        let n = (u.len + 1) * u.batch;
+        let (fd, pd) = (self.packing.vector_dim(), self.packing.pixel_dim());
+        let mut full = Vec::with_capacity(self.packing.obs_dim());
+        let mut x = Vec::with_capacity(n * selector.dim().max(1));
+        for i in 0..n {
+            self.packing.join(&u.floats[i * fd..(i + 1) * fd], &u.bytes[i * pd..(i + 1) * pd], &mut full);
+            selector.select_into(&full, &mut x)?;
+        }
+        Ok(rows(x, n, selector.dim(), &self.device))
+    }
+
+    /// One update on `u`.
+    pub fn update(&mut self, u: &Unroll) -> Result<ImpalaStats, LearnError> {
+        let (b, t_len, a_dim) = (u.batch, u.len, self.actions);
+        let (n, n_all) = (t_len * b, (t_len + 1) * b);
+        let dev = self.device.clone();
+        let cfg = self.config.clone();
+        // 1. The agent over all T + 1 observations.
+        let x = self.inputs(u, &self.policy_selector)?;
+        let out = self.agent.forward(x, &u.starts, b, state_from(&u.agent_state, b, &dev));
+        let lp_all = log_probs(out.logits);
+        let lp = lp_all.narrow(0, 0, n);
+        let v_all = out.values;
+        let v_now = v_all.clone().narrow(0, 0, n);
+        let bootstrap = values(v_all.narrow(0, n, b));
+        // 2. The default's log-probabilities at t < T.
+        let lp0: Tensor<2> = match (&self.default, cfg.default.kind) {
+            (_, DefaultKind::Uniform) | (None, _) => Tensor::full([1, a_dim], -(a_dim as f32).ln(), &dev),
+            (Some(d), _) => {
+                let x = if matches!(d, DefaultNet::Vector(_)) {
+                    Tensor::zeros([n_all, 0], &dev)
+                } else {
+                    self.inputs(u, &self.default_selector)?
+                };
+                let state = u.default_state.as_ref().map(|s| state_from(s, b, &dev));
+                let state = match (d.recurrent_hidden(), state) {
+                    (Some(h), None) => Some(zero_state(b, h, &dev)),
+                    (_, s) => s,
+                };
+                let (logits, _) = d.forward(x, &u.starts, b, state);
+                let lp0 = log_probs(logits);
+                if matches!(d, DefaultNet::Vector(_)) { lp0.narrow(0, 0, 1) } else { lp0.narrow(0, 0, n) }
+            }
+        };
+        let broadcast = |t: Tensor<2>| if t.dims()[0] == 1 { t.repeat_dim(0, n) } else { t };
+        let lp0 = broadcast(lp0);
+        // KL[π ‖ sg(π0)] for the agent, KL[sg(π) ‖ π0] for the default.
+        let kl_agent = kl(lp.clone(), lp0.clone().detach());
+        let kl_default = kl(lp.clone().detach(), lp0.clone());
+        // 3. V-trace on plain numbers.
+        let one_hot: Vec<f32> =
+            u.actions.iter().flat_map(|&a| (0..a_dim).map(move |j| if j == a as usize { 1.0 } else { 0.0 })).collect();
+        let one_hot = rows(one_hot, n, a_dim, &dev);
+        let lp_taken = taken(lp.clone(), one_hot);
+        let kl_vals = values(kl_agent.clone().detach());
+        let lp_taken_vals = values(lp_taken.clone().detach());
+        let v_vals = values(v_now.clone().detach());
+        // Time-major [T, B] → batch-major [B, T] for the per-trajectory recursion.
+        let to_bt = |v: &dyn Fn(usize) -> f64| -> Vec<f64> {
+            let mut out = Vec::with_capacity(n);
+            for s in 0..b {
+                for t in 0..t_len {
+                    out.push(v(t * b + s));
+                }
+            }
+            out
+        };
+        let alpha = f64::from(cfg.alpha);
+        let rewards = to_bt(&|i| f64::from(cfg.reward_clip.apply(u.rewards[i])) - alpha * f64::from(kl_vals[i]));
+        let discounts = to_bt(&|i| f64::from(cfg.discount) * (1.0 - f64::from(u.ends[i])));
+        let log_rhos = to_bt(&|i| f64::from(lp_taken_vals[i] - u.behaviour_log_probs[i]));
+        let vals = to_bt(&|i| f64::from(v_vals[i]));
+        let params = VtraceParams {
+            clip_rho: f64::from(cfg.clip_rho),
+            clip_pg_rho: f64::from(cfg.clip_pg_rho),
+            clip_c: f64::from(cfg.clip_c),
+            lambda: 1.0,
+        };
+        let boot: Vec<f64> = bootstrap.iter().map(|&v| f64::from(v)).collect();
+        let vt = vtrace_batch(b, &vals, &boot, &rewards, &discounts, &log_rhos, &params);
+        // Back to time-major.
+        let to_tb = |v: &[f64]| -> Vec<f32> {
+            let mut out = vec![0.0; n];
+            for s in 0..b {
+                for t in 0..t_len {
+                    out[t * b + s] = v[s * t_len + t] as f32;
+                }
+            }
+            out
+        };
+        let vs = rows(to_tb(&vt.vs), n, 1, &dev);
+        let adv = rows(to_tb(&vt.pg_advantages), n, 1, &dev);
+        // 4. Losses.
+        let pg_loss = (lp_taken * adv).mean().neg();
+        let value_loss = (vs - v_now).powi_scalar(2).mean() * 0.5;
+        let kl_loss = kl_agent.clone().mean() * cfg.alpha;
+        let agent_loss = pg_loss.clone() + value_loss.clone() * cfg.baseline_cost + kl_loss;
+        let learned = self.default.is_some() && cfg.default.kind.is_learned();
+        let default_loss = kl_default.mean();
+        let total = if learned { agent_loss.clone() + default_loss.clone() } else { agent_loss.clone() };
+        let scalar = |t: Tensor<1>| t.into_scalar::<f32>();
+        let total_value = scalar(total.clone().detach());
+        if !total_value.is_finite() {
+            return Err(LearnError::NonFinite { loss: "v-trace agent", value: total_value, step: self.steps });
+        }
+        let stats = ImpalaStats {
+            pg_loss: scalar(pg_loss.detach()),
+            value_loss: scalar(value_loss.detach()),
+            mean_kl: kl_vals.iter().sum::<f32>() / n as f32,
+            policy_entropy: scalar(entropy(lp).mean().detach()),
+            default_entropy: scalar(entropy(lp0).mean().detach()),
+            clipped_rho: log_rhos.iter().filter(|&&l| l.exp() > params.clip_rho).count() as f32 / n as f32,
+            mean_target: vt.vs.iter().sum::<f64>() as f32 / n as f32,
+        };
+        let mut grads = total.backward();
+        let g_agent = GradientsParams::from_module(&mut grads, &self.agent);
+        self.agent = self.opt_agent.step(cfg.lr, self.agent.clone(), g_agent);
+        if learned && let Some(d) = self.default.take() {
+            let g_default = GradientsParams::from_module(&mut grads, &d);
+            self.default = Some(self.opt_default.step(cfg.lr_default, d, g_default));
+        }
+        self.steps += 1;
+        Ok(stats)
+    }
+}

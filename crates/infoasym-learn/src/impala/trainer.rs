@@ -1,0 +1,295 @@
+//! The V-trace run loop: B actors unroll T steps with the latest agent, the learner updates on
+//! the batch (and on replayed batches when `updates_per_batch` > 1), and every `eval_every`
+//! environment steps the agent plays one episode in each of B held-out evaluation mazes.
+//! Writes `metrics.csv` (per logged update), `eval.csv` (per evaluation), `probs.csv`
+//! (the default's and the policy's action probabilities, for the marginal figure) and
+//! `summary.json` into the run folder; the summary is written last and atomically, so a run
+//! with a summary is finished (the experiment runner skips it when resuming).
+
+use super::actor::{Actors, FinishedEpisode, Unroll};
+use super::config::{DefaultKind, ImpalaConfig};
+use super::learning::{ImpalaLearner, ImpalaStats};
+use super::losses::categorical::log_softmax_row;
+use super::networks::{AgentNet, DefaultNet};
+use crate::LearnError;
+use crate::networks::{seeded_init, with_stable_ids};
+use crate::packing::ObsPacking;
+use burn::tensor::Device;
+use infoasym_spec::{DiscreteEnv, InfoSet, ObservationSpec};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::collections::VecDeque;
+use std::io::Write;
+use std::path::Path;
+
+/// Offset of evaluation episode seeds (held-out mazes: training never draws these).
+pub const EVAL_SEED_OFFSET: u64 = 1 << 40;
+
+/// One run's budget and schedule.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ImpalaRun {
+    /// The agent.
+    pub config: ImpalaConfig,
+    /// Seed of networks, actors and mazes.
+    pub seed: u64,
+    /// Environment steps (all actors together).
+    pub env_steps: u64,
+    /// Evaluate every this many environment steps (and at the start and the end).
+    pub eval_every: u64,
+}
+
+/// One evaluation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EvalRecord {
+    /// Environment steps when it ran.
+    pub env_steps: u64,
+    /// Mean return over the B evaluation episodes.
+    pub mean_return: f32,
+    /// Mean successes (goals reached) per episode.
+    pub mean_successes: f32,
+}
+
+/// What a finished run reports.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ImpalaSummary {
+    /// The run.
+    pub run: ImpalaRun,
+    /// Updates done.
+    pub updates: u64,
+    /// Every evaluation, in order.
+    pub evals: Vec<EvalRecord>,
+    /// Mean training-episode return over the last 10 % of the run's finished episodes.
+    pub final_train_return: f32,
+    /// Wall-clock seconds.
+    pub seconds: f64,
+}
+
+/// Builds the agent and default for `obs` (on `device`) from `seed`, as every run does.
+pub fn build_networks(
+    config: &ImpalaConfig,
+    obs: &ObservationSpec,
+    actions: usize,
+    seed: u64,
+    device: &Device,
+) -> Result<(AgentNet, Option<DefaultNet>), LearnError> {
+    let policy_layout = InfoSet::new(config.policy_info.iter().copied())?.resolve(obs)?.layout();
+    let default_layout = InfoSet::new(config.default.info.iter().copied())?.resolve(obs)?.layout();
+    let c = config.clone();
+    seeded_init(device, seed, move || {
+        let agent =
+            with_stable_ids(AgentNet::new(&policy_layout, &c.encoder, c.lstm_hidden, actions, device), 5_000_000);
+        let default = match c.default.kind {
+            DefaultKind::Uniform => None,
+            DefaultKind::Vector => Some(DefaultNet::vector(actions, device)),
+            DefaultKind::FeedForward => {
+                Some(DefaultNet::feed_forward(&default_layout, &c.encoder, c.default.hidden, actions, device))
+            }
+            DefaultKind::Lstm => Some(DefaultNet::lstm(&default_layout, &c.encoder, c.default.hidden, actions, device)),
+        }
+        .map(|d| with_stable_ids(d, 6_000_000));
+        Ok((agent, default))
+    })
+}
+
+fn csv(path: &Path, header: &str) -> Result<std::io::BufWriter<std::fs::File>, LearnError> {
+    let io = |source| LearnError::Io { path: path.into(), source };
+    let mut f = std::io::BufWriter::new(std::fs::File::create(path).map_err(io)?);
+    writeln!(f, "{header}").map_err(io)?;
+    Ok(f)
+}
+
+/// Plays one episode in each of `batch` evaluation environments (seeds past
+/// [`EVAL_SEED_OFFSET`], the same at every evaluation) and returns (mean return, mean successes).
+pub fn evaluate<E: DiscreteEnv>(
+    make_env: &dyn Fn() -> Result<E, LearnError>,
+    config: &ImpalaConfig,
+    agent: &AgentNet,
+    default: Option<&DefaultNet>,
+    policy_selector: &infoasym_spec::Selector,
+    default_selector: &infoasym_spec::Selector,
+    run_seed: u64,
+) -> Result<(f32, f32), LearnError> {
+    let envs = (0..config.batch).map(|_| make_env()).collect::<Result<Vec<_>, _>>()?;
+    let recurrent = default.and_then(DefaultNet::recurrent_hidden);
+    let mut actors = Actors::new(
+        envs,
+        EVAL_SEED_OFFSET + run_seed,
+        agent.hidden(),
+        recurrent,
+        policy_selector.clone(),
+        default_selector.clone(),
+    );
+    let mut first: Vec<Option<FinishedEpisode>> = vec![None; config.batch];
+    for _ in 0..100_000 {
+        let (_, done) = actors.unroll(agent, default, 50)?;
+        for e in done {
+            first[e.env].get_or_insert(e);
+        }
+        if first.iter().all(Option::is_some) {
+            break;
+        }
+    }
+    let done: Vec<FinishedEpisode> = first.into_iter().flatten().collect();
+    let k = done.len().max(1) as f32;
+    Ok((
+        done.iter().map(|e| e.episode_return).sum::<f32>() / k,
+        done.iter().map(|e| e.successes as f32).sum::<f32>() / k,
+    ))
+}
+
+/// The batch-mean action probabilities of `agent` (and of the default) on an unroll's
+/// observations: what the marginal figure reads for a state-dependent network.
+fn mean_probs(logits: &[f32], actions: usize) -> Vec<f32> {
+    let rows = logits.len() / actions.max(1);
+    let mut out = vec![0.0; actions];
+    for r in 0..rows {
+        for (o, lp) in out.iter_mut().zip(log_softmax_row(&logits[r * actions..(r + 1) * actions])) {
+            *o += lp.exp() / rows as f32;
+        }
+    }
+    out
+}
+
+/// Runs `run` with environments from `make_env`, writing into `out` (created). `progress` is
+/// called with the environment steps done after every update.
+pub fn train<E: DiscreteEnv>(
+    make_env: &dyn Fn() -> Result<E, LearnError>,
+    run: &ImpalaRun,
+    out: &Path,
+    progress: &mut dyn FnMut(u64),
+) -> Result<ImpalaSummary, LearnError> {
+    let start = std::time::Instant::now();
+    run.config.validate().map_err(LearnError::Config)?;
+    std::fs::create_dir_all(out).map_err(|source| LearnError::Io { path: out.into(), source })?;
+    let cfg = &run.config;
+    let probe = make_env()?;
+    let obs = probe.observation_spec().clone();
+    let actions = probe.num_actions();
+    let policy_selector = InfoSet::new(cfg.policy_info.iter().copied())?.resolve(&obs)?;
+    let default_selector = InfoSet::new(cfg.default.info.iter().copied())?.resolve(&obs)?;
+    let device = Device::flex().autodiff();
+    let (agent, default) = build_networks(cfg, &obs, actions, run.seed, &device)?;
+    let recurrent = default.as_ref().and_then(DefaultNet::recurrent_hidden);
+    let mut learner = ImpalaLearner::new(
+        cfg.clone(),
+        agent,
+        default,
+        actions,
+        ObsPacking::of(&obs),
+        policy_selector.clone(),
+        default_selector.clone(),
+        device,
+    );
+    let envs = (0..cfg.batch).map(|_| make_env()).collect::<Result<Vec<_>, _>>()?;
+    let mut actors =
+        Actors::new(envs, run.seed, cfg.lstm_hidden, recurrent, policy_selector.clone(), default_selector.clone());
+    let mut metrics = csv(
+        &out.join("metrics.csv"),
+        "env_steps,updates,train_return,train_episodes,pg_loss,value_loss,mean_kl,policy_entropy,default_entropy,clipped_rho,mean_target",
+    )?;
+    let mut eval_csv = csv(&out.join("eval.csv"), "env_steps,mean_return,mean_successes")?;
+    let mut probs_csv = csv(&out.join("probs.csv"), "env_steps,network,probs")?;
+    let io = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| LearnError::Io { path: path.clone(), source }
+    };
+    let mut replay: VecDeque<Unroll> = VecDeque::with_capacity(cfg.replay);
+    let mut rng = ChaCha8Rng::seed_from_u64(run.seed ^ 0x5EED_0F_4E91);
+    let mut env_steps = 0u64;
+    let mut next_eval = 0u64;
+    let mut evals = Vec::new();
+    let mut episodes: Vec<f32> = Vec::new();
+    let mut pending: Vec<f32> = Vec::new();
+    let per_batch = (cfg.unroll * cfg.batch) as u64;
+    loop {
+        if env_steps >= next_eval || env_steps >= run.env_steps {
+            let agent = learner.agent();
+            let default = learner.default_net();
+            let (mean_return, mean_successes) =
+                evaluate(make_env, cfg, &agent, default.as_ref(), &policy_selector, &default_selector, run.seed)?;
+            writeln!(eval_csv, "{env_steps},{mean_return},{mean_successes}").map_err(io(&out.join("eval.csv")))?;
+            eval_csv.flush().map_err(io(&out.join("eval.csv")))?;
+            evals.push(EvalRecord { env_steps, mean_return, mean_successes });
+            next_eval += run.eval_every.max(per_batch);
+            if let Some(p) = learner.vector_default_probs() {
+                let text: Vec<String> = p.iter().map(|v| format!("{v:.6}")).collect();
+                writeln!(probs_csv, "{env_steps},default,{}", text.join(" ")).map_err(io(&out.join("probs.csv")))?;
+            }
+            if env_steps >= run.env_steps {
+                break;
+            }
+        }
+        let agent = learner.agent();
+        let default = learner.default_net();
+        let (unroll, finished) = actors.unroll(&agent, default.as_ref(), cfg.unroll)?;
+        env_steps += per_batch;
+        for e in &finished {
+            episodes.push(e.episode_return);
+            pending.push(e.episode_return);
+        }
+        let mut stats: ImpalaStats = learner.update(&unroll)?;
+        if replay.len() == cfg.replay {
+            replay.pop_front();
+        }
+        replay.push_back(unroll);
+        for _ in 1..cfg.updates_per_batch {
+            let pick = rng.random_range(0..replay.len());
+            stats = learner.update(&replay[pick])?;
+        }
+        let updates = learner.steps();
+        if updates % 10 == 0 || env_steps >= run.env_steps {
+            let (ret, k) = if pending.is_empty() {
+                (f32::NAN, 0)
+            } else {
+                (pending.iter().sum::<f32>() / pending.len() as f32, pending.len())
+            };
+            pending.clear();
+            writeln!(
+                metrics,
+                "{env_steps},{updates},{ret},{k},{},{},{},{},{},{},{}",
+                stats.pg_loss,
+                stats.value_loss,
+                stats.mean_kl,
+                stats.policy_entropy,
+                stats.default_entropy,
+                stats.clipped_rho,
+                stats.mean_target
+            )
+            .map_err(io(&out.join("metrics.csv")))?;
+            if updates % 50 == 0 {
+                let last = &replay[replay.len() - 1];
+                let x = rows_of(&learner, last)?;
+                let text: Vec<String> = mean_probs(&x, actions).iter().map(|v| format!("{v:.6}")).collect();
+                writeln!(probs_csv, "{env_steps},policy,{}", text.join(" ")).map_err(io(&out.join("probs.csv")))?;
+            }
+        }
+        progress(env_steps);
+    }
+    for (f, name) in [(&mut metrics, "metrics.csv"), (&mut eval_csv, "eval.csv"), (&mut probs_csv, "probs.csv")] {
+        f.flush().map_err(io(&out.join(name)))?;
+    }
+    let tail = (episodes.len() / 10).max(1).min(episodes.len());
+    let final_train_return = if episodes.is_empty() {
+        f32::NAN
+    } else {
+        episodes[episodes.len() - tail..].iter().sum::<f32>() / tail as f32
+    };
+    let summary = ImpalaSummary {
+        run: run.clone(),
+        updates: learner.steps(),
+        evals,
+        final_train_return,
+        seconds: start.elapsed().as_secs_f64(),
+    };
+    let text = serde_json::to_string_pretty(&summary).map_err(|e| LearnError::Config(e.to_string()))?;
+    let tmp = out.join("summary.json.tmp");
+    std::fs::write(&tmp, text).map_err(io(&tmp))?;
+    std::fs::rename(&tmp, out.join("summary.json")).map_err(io(&out.join("summary.json")))?;
+    Ok(summary)
+}
+
+/// The agent's logits on an unroll's observations (plain device), `[(T+1)·B·A]`.
+fn rows_of(learner: &ImpalaLearner, u: &Unroll) -> Result<Vec<f32>, LearnError> {
+    learner.plain_logits(u)
+}

@@ -1,0 +1,144 @@
+//! V-trace experiments on the first-person maze (`tasks/experiments/vtrace/*.toml`): one task,
+//! one shared agent, and arms that differ in the default policy — the paper's DMLab comparison
+//! (uniform baseline vs vector, feed-forward and LSTM defaults). A run is one arm × one seed;
+//! [`run_all`] runs the missing ones (a run folder with `summary.json` is finished), so an
+//! interrupted comparison resumes where it stopped.
+//!
+//! ```toml
+//! task = "../../first_person/explore_goal_locations_small.toml"  # relative to this file
+//! seeds = [0, 1, 2, 3, 4]
+//! env_steps = 200000
+//! eval_every = 20000
+//! [agent]                       # infoasym_learn::impala::ImpalaConfig, shared by every arm
+//! alpha = 0.01
+//! [arms.uniform]                # each arm overrides the agent's default (and optionally α)
+//! default = { kind = "uniform" }
+//! [arms.vector]
+//! default = { kind = "vector" }
+//! ```
+
+use anyhow::{Context, bail};
+use infoasym_envs::first_person::{FirstPersonMaze, MazeTaskSpec};
+use infoasym_learn::LearnError;
+use infoasym_learn::impala::config::{DefaultConfig, ImpalaConfig};
+use infoasym_learn::impala::trainer::{ImpalaRun, ImpalaSummary, train};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// One arm: what differs from the shared agent.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArmSpec {
+    /// The default policy.
+    pub default: DefaultConfig,
+    /// α, when the arm has its own.
+    #[serde(default)]
+    pub alpha: Option<f32>,
+}
+
+/// A V-trace experiment file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VtraceExperiment {
+    /// The first-person task file, relative to the experiment file.
+    pub task: PathBuf,
+    /// Seeds.
+    pub seeds: Vec<u64>,
+    /// Environment steps per run.
+    pub env_steps: u64,
+    /// Evaluate every this many environment steps.
+    pub eval_every: u64,
+    /// The shared agent.
+    #[serde(default)]
+    pub agent: ImpalaConfig,
+    /// The arms, by name.
+    pub arms: BTreeMap<String, ArmSpec>,
+}
+
+/// A loaded experiment with its resolved task.
+#[derive(Debug, Clone)]
+pub struct LoadedExperiment {
+    /// The experiment's name (its file stem).
+    pub name: String,
+    /// The spec.
+    pub spec: VtraceExperiment,
+    /// The task.
+    pub task: MazeTaskSpec,
+    /// The task file.
+    pub task_path: PathBuf,
+}
+
+impl LoadedExperiment {
+    /// Reads an experiment file and its task; every error names the file and field.
+    pub fn load(path: &Path) -> anyhow::Result<Self> {
+        let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        let value: toml::Value =
+            toml::from_str(&text).with_context(|| format!("malformed experiment {}", path.display()))?;
+        let spec: VtraceExperiment = serde_path_to_error::deserialize(value)
+            .map_err(|e| anyhow::anyhow!("malformed experiment {}: {}: {}", path.display(), e.path(), e.inner()))?;
+        if spec.seeds.is_empty() {
+            bail!("experiment {}: field `seeds` is empty", path.display());
+        }
+        if spec.arms.is_empty() {
+            bail!("experiment {}: field `arms` has no arm", path.display());
+        }
+        if spec.env_steps == 0 || spec.eval_every == 0 {
+            bail!("experiment {}: `env_steps` and `eval_every` must be positive", path.display());
+        }
+        for (name, arm) in &spec.arms {
+            if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
+                bail!("experiment {}: arm name `{name}` must be letters, digits, `_` or `-`", path.display());
+            }
+            spec.arm_config(name, arm)
+                .validate()
+                .map_err(|e| anyhow::anyhow!("experiment {}: arm `{name}`: {e}", path.display()))?;
+        }
+        let task_path = path.parent().unwrap_or(Path::new(".")).join(&spec.task);
+        let task = MazeTaskSpec::load(&task_path)?;
+        let name = path.file_stem().map_or_else(|| "vtrace".into(), |s| s.to_string_lossy().into_owned());
+        Ok(LoadedExperiment { name, spec, task, task_path })
+    }
+
+    /// The run of `arm` with `seed`.
+    pub fn run(&self, arm: &str, seed: u64) -> anyhow::Result<ImpalaRun> {
+        let spec = self.spec.arms.get(arm).with_context(|| {
+            format!("no arm `{arm}` (arms: {})", self.spec.arms.keys().cloned().collect::<Vec<_>>().join(", "))
+        })?;
+        Ok(ImpalaRun {
+            config: self.spec.arm_config(arm, spec),
+            seed,
+            env_steps: self.spec.env_steps,
+            eval_every: self.spec.eval_every,
+        })
+    }
+
+    /// Trains one run into `out`.
+    pub fn train(&self, run: &ImpalaRun, out: &Path, progress: &mut dyn FnMut(u64)) -> anyhow::Result<ImpalaSummary> {
+        let task = self.task.clone();
+        let make = move || FirstPersonMaze::new(task.clone()).map_err(|e| LearnError::Config(e.to_string()));
+        Ok(train(&make, run, out, progress)?)
+    }
+}
+
+impl VtraceExperiment {
+    fn arm_config(&self, _name: &str, arm: &ArmSpec) -> ImpalaConfig {
+        let mut c = self.agent.clone();
+        c.default = arm.default.clone();
+        if let Some(a) = arm.alpha {
+            c.alpha = a;
+        }
+        c
+    }
+}
+
+/// The run folder of `arm` × `seed` under `root`.
+pub fn run_dir(root: &Path, arm: &str, seed: u64) -> PathBuf {
+    root.join(format!("{arm}-seed{seed}"))
+}
+
+/// A finished run's summary, if the folder has one.
+pub fn finished(dir: &Path) -> Option<ImpalaSummary> {
+    let text = std::fs::read_to_string(dir.join("summary.json")).ok()?;
+    serde_json::from_str(&text).ok()
+}
