@@ -49,11 +49,18 @@ pub struct VtraceExperiment {
     pub env_steps: u64,
     /// Evaluate every this many environment steps.
     pub eval_every: u64,
+    /// Episodes per evaluation (one in each of this many held-out mazes).
+    #[serde(default = "default_eval_episodes")]
+    pub eval_episodes: usize,
     /// The shared agent.
     #[serde(default)]
     pub agent: ImpalaConfig,
     /// The arms, by name.
     pub arms: BTreeMap<String, ArmSpec>,
+}
+
+fn default_eval_episodes() -> usize {
+    16
 }
 
 /// A loaded experiment with its resolved task.
@@ -110,6 +117,7 @@ impl LoadedExperiment {
             seed,
             env_steps: self.spec.env_steps,
             eval_every: self.spec.eval_every,
+            eval_episodes: self.spec.eval_episodes,
         })
     }
 

@@ -38,6 +38,9 @@ pub fn run(args: OracleArgs) -> anyhow::Result<ExitCode> {
         }
     }
     for ((mdp, pi, pi0), learned) in solved.iter().zip(&rep.learned) {
+        if !args.json {
+            vtrace_line(mdp, pi, pi0, &learned.info, spec.alpha, learned.history.len())?;
+        }
         if let Some(path) = draw(mdp, pi, pi0, &learned.info, &args.out)? {
             println!("wrote {}", path.display());
         }
@@ -74,4 +77,41 @@ fn draw(
         &panels,
     )?;
     Ok(Some(path))
+}
+
+/// The tabular V-trace learner (`infoasym_learn::impala::tabular`) on the same MDP and
+/// information set, beside the oracle's alternation: its objective and how far its π and π0 are
+/// from the oracle's.
+fn vtrace_line(mdp: &TabularMdp, pi: &[f64], pi0: &[f64], info: &str, alpha: f64, rounds: usize) -> anyhow::Result<()> {
+    use infoasym_learn::impala::losses::vtrace::VtraceParams;
+    use infoasym_learn::impala::tabular::{TabularConfig, TabularProblem, learn};
+    let problem = TabularProblem {
+        n_states: mdp.n_states,
+        n_actions: mdp.n_actions,
+        transitions: &mdp.transitions,
+        rewards: &mdp.rewards,
+        initial: &mdp.initial,
+        gamma: mdp.gamma,
+        classes: &mdp.classes,
+        n_classes: mdp.n_classes,
+    };
+    let config = TabularConfig {
+        alpha,
+        iterations: 40_000,
+        unroll: 10,
+        actor_step: 0.5 / alpha,
+        default_step: 0.5,
+        vtrace: VtraceParams::default(),
+        default_target_period: 20,
+    };
+    let got = learn(&problem, &config);
+    let got_pi0 = mdp.expand_default(&got.default_per_class);
+    let objective = infoasym_oracle::soft_vi::objective(mdp, &got.policy, &got_pi0, alpha)?;
+    let worst = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+    println!(
+        "  tabular V-trace learner (K = 10, P_d = 20, 40k iterations): objective {objective:.6}; max |pi - oracle| {:.2e}, max |pi0 - oracle| {:.2e} (oracle after {rounds} rounds; `{info}`)",
+        worst(&got.policy, pi),
+        worst(&got_pi0, pi0)
+    );
+    Ok(())
 }

@@ -130,7 +130,7 @@ pub fn write(exp: &LoadedExperiment, out: &Path, results: &Path, figures: &Path)
         exp.task_path.display(),
         exp.spec.env_steps,
         exp.spec.eval_every,
-        exp.spec.agent.batch
+        exp.spec.eval_episodes
     )?;
     writeln!(
         md,

@@ -150,3 +150,22 @@ fn malformed_files_name_the_field() {
     let err = FirstPersonMaze::new(even).err().expect("refused").to_string();
     assert!(err.contains("maze.width"), "{err}");
 }
+
+#[test]
+fn an_apple_trail_covers_corridors_and_never_the_spawn() {
+    let mut env = FirstPersonMaze::new(spec("collect_apples_trail_small.toml")).expect("env");
+    let mut in_corridor = 0;
+    for seed in 0..10 {
+        env.reset(seed);
+        let maze = env.maze().clone();
+        let (x, y, _) = env.pose();
+        let spawn = (y.floor() as usize, x.floor() as usize);
+        assert!(!env.apples().is_empty());
+        for &(r, c) in env.apples() {
+            assert!(maze.open[r][c], "apples lie on open cells");
+            assert_ne!((r, c), spawn, "no apple under the agent at the start");
+            in_corridor += usize::from(maze.room[r][c].is_none());
+        }
+    }
+    assert!(in_corridor > 0, "a trail reaches into the corridors");
+}

@@ -27,7 +27,7 @@ fn config(kind: DefaultKind, info: Vec<ObsGroup>) -> ImpalaConfig {
 fn run(cfg: ImpalaConfig, steps: u64, seed: u64) -> (ImpalaSummary, tempfile::TempDir) {
     let dir = tempfile::tempdir().expect("tempdir");
     let make = || Ok::<_, LearnError>(CueMemory::new(4, 3));
-    let spec = ImpalaRun { config: cfg, seed, env_steps: steps, eval_every: steps / 4 };
+    let spec = ImpalaRun { config: cfg, seed, env_steps: steps, eval_every: steps / 4, eval_episodes: 8 };
     let summary = train(&make, &spec, dir.path(), &mut |_| {}).expect("train");
     (summary, dir)
 }
@@ -49,8 +49,7 @@ fn a_vector_default_learns_the_agents_marginal_and_a_seed_repeats() {
     let probs = std::fs::read_to_string(dir.path().join("probs.csv")).expect("probs");
     let last: Vec<f32> = probs
         .lines()
-        .filter(|l| l.contains(",default,"))
-        .last()
+        .rfind(|l| l.contains(",default,"))
         .expect("default rows")
         .rsplit(',')
         .next()
@@ -101,7 +100,8 @@ fn bad_configurations_are_refused_by_name() {
         seed: 0,
         env_steps: 100,
         eval_every: 100,
+        eval_episodes: 2,
     };
-    let err = train(&make, &spec, dir.path(), &mut |_| {}).err().expect("refused").to_string();
+    let err = train(&make, &spec, dir.path(), &mut |_| {}).expect_err("refused").to_string();
     assert!(err.contains("proprio"), "{err}");
 }

@@ -112,7 +112,7 @@ impl ImageEncoderArch {
         out
     }
 
-    fn validate(&self) -> Result<(), String> {
+    pub(crate) fn validate(&self) -> Result<(), String> {
         if self.channels.is_empty() {
             return Err("image_encoder.channels: at least one stage".into());
         }
@@ -344,7 +344,7 @@ impl PolicyArchitecture {
 }
 
 /// y = x·W + b with W `[in, out]`, then ELU if `activate`.
-fn dense(x: &[f32], w: &[f32], b: &[f32], activate: bool) -> Vec<f32> {
+pub(crate) fn dense(x: &[f32], w: &[f32], b: &[f32], activate: bool) -> Vec<f32> {
     let out = b.len();
     let mut y = b.to_vec();
     for (i, xi) in x.iter().enumerate() {

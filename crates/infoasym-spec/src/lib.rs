@@ -8,6 +8,7 @@
 pub mod action;
 pub mod arch;
 pub mod atomic;
+pub mod categorical;
 pub mod env;
 pub mod error;
 pub mod info_set;
@@ -18,6 +19,7 @@ pub mod timestep;
 
 pub use action::ActionSpec;
 pub use arch::{ImageEncoderArch, PolicyArchitecture};
+pub use categorical::{CategoricalArchitecture, CategoricalKind};
 pub use env::{DiscreteEnv, Env};
 pub use error::SpecError;
 pub use info_set::{GroupSlice, InfoLayout, InfoSet, Selector};

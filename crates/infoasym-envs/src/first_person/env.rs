@@ -6,8 +6,9 @@
 //! - `explore_goal_locations`: one goal cell per episode, in a room; reaching it pays
 //!   `goal_reward` (Lab: 10) and respawns the agent at a random spawn cell with a random yaw;
 //!   the goal stays for the episode, so an agent that remembers where it was scores again faster;
-//! - `collect_apples`: `apples_per_room` apples per room, `apple_reward` each, the episode ends
-//!   (terminates) when the last is eaten.
+//! - `collect_apples`: `apples_per_room` apples per room and, with `apple_fraction`, apples
+//!   scattered over rooms and corridors, `apple_reward` each; the episode ends (terminates) when
+//!   the last is eaten.
 //!
 //! Episodes end at `episode_steps` (a time limit: the learner bootstraps). Motion: one agent
 //! step is Lab's 4 frames at 60 fps — forward/back and strafe move `move_speed` cells (Lab's
@@ -106,6 +107,10 @@ pub struct MazeTaskSpec {
     /// Reward per apple (Lab: 1).
     #[serde(default = "default_apple_reward")]
     pub apple_reward: f32,
+    /// Besides `apples_per_room`: the probability that any other open cell (rooms and
+    /// corridors, not the spawn cell) holds an apple — a trail that pays for moving on.
+    #[serde(default)]
+    pub apple_fraction: f64,
 }
 
 fn default_look() -> i32 {
@@ -158,11 +163,11 @@ impl MazeTaskSpec {
         let bad = |field: &str, message: String| Err(EnvError::Invalid { path: None, field: field.into(), message });
         let m = &self.maze;
         for (name, v) in [("maze.width", m.width), ("maze.height", m.height)] {
-            if v < 5 || v % 2 == 0 || v > 63 {
+            if v < 5 || v.is_multiple_of(2) || v > 63 {
                 return bad(name, format!("must be odd and in 5..=63, got {v}"));
             }
         }
-        if m.room_min_size < 3 || m.room_min_size % 2 == 0 || m.room_max_size < m.room_min_size {
+        if m.room_min_size < 3 || m.room_min_size.is_multiple_of(2) || m.room_max_size < m.room_min_size {
             return bad(
                 "maze.room_min_size",
                 format!("must be odd, ≥ 3 and ≤ room_max_size, got {} and {}", m.room_min_size, m.room_max_size),
@@ -198,8 +203,14 @@ impl MazeTaskSpec {
                 return bad(name, format!("must be finite, got {v}"));
             }
         }
-        if self.task == MazeTaskKind::CollectApples && self.apples_per_room == 0 {
-            return bad("apples_per_room", "collect_apples needs at least one apple per room".into());
+        if !(0.0..=1.0).contains(&self.apple_fraction) {
+            return bad("apple_fraction", format!("must be in [0, 1], got {}", self.apple_fraction));
+        }
+        if self.task == MazeTaskKind::CollectApples && self.apples_per_room == 0 && self.apple_fraction == 0.0 {
+            return bad(
+                "apples_per_room",
+                "collect_apples needs apples: apples_per_room ≥ 1 or apple_fraction > 0".into(),
+            );
         }
         Ok(())
     }
@@ -414,6 +425,31 @@ impl DiscreteEnv for FirstPersonMaze {
             }
         }
         self.spawn();
+        if self.spec.apple_fraction > 0.0 {
+            let here = self.cell();
+            for c in open {
+                if c != here
+                    && Some(c) != self.goal
+                    && !self.apples.contains(&c)
+                    && self.rng.random_bool(self.spec.apple_fraction)
+                {
+                    self.apples.push(c);
+                }
+            }
+        }
+        if self.spec.task == MazeTaskKind::CollectApples && self.apples.is_empty() {
+            // A draw with no apple at all would end nothing; put one in the farthest open cell.
+            let here = self.cell();
+            if let Some(&far) = self
+                .maze
+                .open_cells()
+                .iter()
+                .filter(|&&c| c != here)
+                .max_by_key(|&&(r, c)| r.abs_diff(here.0) + c.abs_diff(here.1))
+            {
+                self.apples.push(far);
+            }
+        }
         self.steps = 0;
         self.over = false;
         self.previous_action = None;

@@ -84,11 +84,11 @@ pub fn render(lens: &Lens, view: &View, wall: &dyn Fn(i64, i64) -> bool, sprites
         let i = (row * w + col) * 3;
         out[i..i + 3].copy_from_slice(&c);
     };
-    for col in 0..w {
+    for (col, column_depth) in depth.iter_mut().enumerate() {
         let cam = 2.0 * (col as f64 + 0.5) / w as f64 - 1.0;
         let (rx, ry) = (dir_x + plane_x * cam, dir_y + plane_y * cam);
         let (dist, side, along) = cast(view.x, view.y, rx, ry, wall);
-        depth[col] = dist;
+        *column_depth = dist;
         let top = horizon - (1.0 - view.eye) * focal / dist;
         let bottom = horizon + view.eye * focal / dist;
         // A dark band at each cell edge lets the agent see motion along a wall.
@@ -130,8 +130,8 @@ pub fn render(lens: &Lens, view: &View, wall: &dyn Fn(i64, i64) -> bool, sprites
         let colour = shade(s.colour, fog(forward));
         let (c0, c1) = ((cx - r).floor().max(0.0) as usize, ((cx + r).ceil().max(0.0) as usize).min(w));
         let (r0, r1) = ((cy - r).floor().max(0.0) as usize, ((cy + r).ceil().max(0.0) as usize).min(h));
-        for col in c0..c1 {
-            if forward >= depth[col] {
+        for (col, &wall_depth) in depth.iter().enumerate().take(c1).skip(c0) {
+            if forward >= wall_depth {
                 continue;
             }
             for row in r0..r1 {

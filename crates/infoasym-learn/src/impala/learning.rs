@@ -38,7 +38,8 @@ pub struct ImpalaStats {
     pub policy_entropy: f32,
     /// Mean H(π0) (ln|A| for the uniform default).
     pub default_entropy: f32,
-    /// Fraction of steps whose importance weight ρ was clipped at ρ̄.
+    /// Fraction of steps whose importance weight ρ was clipped at ρ̄ (by more than float noise:
+    /// ρ > 1.001·ρ̄).
     pub clipped_rho: f32,
     /// Mean regularised V-trace target.
     pub mean_target: f32,
@@ -250,7 +251,7 @@ impl ImpalaLearner {
             mean_kl: kl_vals.iter().sum::<f32>() / n as f32,
             policy_entropy: scalar(entropy(lp).mean().detach()),
             default_entropy: scalar(entropy(lp0).mean().detach()),
-            clipped_rho: log_rhos.iter().filter(|&&l| l.exp() > params.clip_rho).count() as f32 / n as f32,
+            clipped_rho: log_rhos.iter().filter(|&&l| l.exp() > 1.001 * params.clip_rho).count() as f32 / n as f32,
             mean_target: vt.vs.iter().sum::<f64>() as f32 / n as f32,
         };
         let mut grads = total.backward();

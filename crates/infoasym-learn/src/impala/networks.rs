@@ -188,8 +188,10 @@ pub struct LstmDefault {
     pub head: Linear,
 }
 
-/// The learned default π0.
+/// The learned default π0. One exists per learner (and per actor snapshot), so the variants'
+/// size difference costs nothing worth a box (which burn's `Module` derive does not take).
 #[derive(Module, Debug)]
+#[allow(clippy::large_enum_variant)]
 pub enum DefaultNet {
     /// Reads nothing.
     Vector(VectorDefault),
@@ -268,6 +270,123 @@ impl DefaultNet {
                 let state = state.unwrap_or_else(|| zero_state(batch, d.core.d_hidden, &device));
                 let (h, state) = run_core(&d.core, d.torso.forward(x), starts, batch, state);
                 (d.head.forward(h), Some(state))
+            }
+        }
+    }
+}
+
+/// The manifest-level description of a learned default built by [`DefaultNet`]'s constructors
+/// from `layout`, `encoder` and `hidden` (`None` for the uniform default, which has no network).
+pub fn default_architecture(
+    kind: super::config::DefaultKind,
+    layout: &InfoLayout,
+    encoder: &ImageEncoderArch,
+    hidden: usize,
+    actions: usize,
+) -> Option<infoasym_spec::CategoricalArchitecture> {
+    use super::config::DefaultKind;
+    use infoasym_spec::{CategoricalArchitecture, CategoricalKind};
+    let kind = match kind {
+        DefaultKind::Uniform => return None,
+        DefaultKind::Vector => CategoricalKind::Vector,
+        DefaultKind::FeedForward => CategoricalKind::FeedForward,
+        DefaultKind::Lstm => CategoricalKind::Lstm,
+    };
+    let vector = kind == CategoricalKind::Vector;
+    Some(CategoricalArchitecture {
+        kind,
+        layout: if vector { InfoLayout { groups: vec![] } } else { layout.clone() },
+        actions,
+        hidden: if vector { 0 } else { hidden },
+        image_encoder: (!vector && !layout.images().is_empty()).then(|| encoder.clone()),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::impala::config::DefaultKind;
+    use crate::networks::seeded_init;
+    use infoasym_spec::{ImageShape, InfoSet, ObsGroup, ObservationSpec};
+    use rand::{Rng, SeedableRng};
+
+    /// The burn networks compute exactly what the manifest's reference forward pass describes,
+    /// for every kind (an LSTM over a whole episode, a feed-forward default through the ResNet).
+    #[test]
+    fn defaults_match_the_reference_forward_pass() {
+        let image = ImageShape { height: 5, width: 4, channels: 3 };
+        let spec = ObservationSpec::from_groups(vec![
+            (ObsGroup::EgocentricCamera, vec![("pixels".into(), image.len())]),
+            (ObsGroup::PreviousAction, vec![("one_hot".into(), 6)]),
+        ])
+        .with_image(ObsGroup::EgocentricCamera, image);
+        let enc = ImageEncoderArch { channels: vec![3, 2], blocks: 1, features: 5 };
+        let device = Device::flex();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        for (kind, groups) in [
+            (DefaultKind::Vector, vec![]),
+            (DefaultKind::FeedForward, vec![ObsGroup::EgocentricCamera, ObsGroup::PreviousAction]),
+            (DefaultKind::Lstm, vec![ObsGroup::PreviousAction]),
+            (DefaultKind::Lstm, vec![ObsGroup::EgocentricCamera, ObsGroup::PreviousAction]),
+        ] {
+            let layout = InfoSet::new(groups).expect("set").resolve(&spec).expect("resolve").layout();
+            let net = seeded_init(&device, 1, || match kind {
+                DefaultKind::Vector => {
+                    // A non-uniform vector, so the check is not trivially zeros.
+                    let mut n = DefaultNet::vector(6, &device);
+                    if let DefaultNet::Vector(v) = &mut n {
+                        v.logits = Param::from_tensor(Tensor::from_data(
+                            TensorData::new(vec![0.3, -1.0, 0.2, 0.0, 1.5, -0.4], [1, 6]),
+                            &device,
+                        ));
+                    }
+                    n
+                }
+                DefaultKind::FeedForward => DefaultNet::feed_forward(&layout, &enc, 7, 6, &device),
+                _ => DefaultNet::lstm(&layout, &enc, 7, 6, &device),
+            });
+            let arch = default_architecture(kind, &layout, &enc, 7, 6).expect("learned");
+            arch.validate().expect("valid");
+            let bytes = crate::weights::module_bytes(&net).expect("bytes");
+            let st = safetensors::SafeTensors::deserialize(&bytes).expect("safetensors");
+            let mut stored: Vec<(String, Vec<usize>)> =
+                st.tensors().into_iter().map(|(n, v)| (n, v.shape().to_vec())).collect();
+            stored.sort();
+            let mut described = arch.tensor_shapes();
+            described.sort();
+            assert_eq!(stored, described, "{kind:?}: tensor names and shapes");
+            let tensors: std::collections::BTreeMap<String, Vec<f32>> = st
+                .tensors()
+                .into_iter()
+                .map(|(n, v)| {
+                    (n, v.data().chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect())
+                })
+                .collect();
+            let steps = 4;
+            let inputs: Vec<Vec<f32>> = (0..steps)
+                .map(|_| {
+                    let mut x: Vec<f32> = Vec::new();
+                    if !layout.images().is_empty() {
+                        x.extend((0..image.len()).map(|_| rng.random_range(0..=255) as f32));
+                    }
+                    if layout.dim() > 0 {
+                        let mut one_hot = vec![0.0; 6];
+                        one_hot[rng.random_range(0..6)] = 1.0;
+                        x.extend(one_hot);
+                    }
+                    x
+                })
+                .collect();
+            let lookup = |name: &str| tensors.get(name).map(Vec::as_slice).unwrap_or(&[]);
+            let reference = arch.forward_sequence(&lookup, &inputs);
+            let x = Tensor::<2>::from_data(TensorData::new(inputs.concat(), [steps, layout.dim()]), &device);
+            let (logits, _) = net.forward(x, &[1.0, 0.0, 0.0, 0.0], 1, None);
+            let got: Vec<f32> = logits.into_data().try_to_vec::<f32>().expect("f32");
+            for (t, row) in reference.iter().enumerate() {
+                for (a, r) in row.iter().enumerate() {
+                    let g = got[t * 6 + a];
+                    assert!((g - r).abs() < 1e-4, "{kind:?} step {t} action {a}: burn {g} vs reference {r}");
+                }
             }
         }
     }

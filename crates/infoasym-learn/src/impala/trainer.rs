@@ -2,15 +2,17 @@
 //! the batch (and on replayed batches when `updates_per_batch` > 1), and every `eval_every`
 //! environment steps the agent plays one episode in each of B held-out evaluation mazes.
 //! Writes `metrics.csv` (per logged update), `eval.csv` (per evaluation), `probs.csv`
-//! (the default's and the policy's action probabilities, for the marginal figure) and
-//! `summary.json` into the run folder; the summary is written last and atomically, so a run
+//! (the default's and the policy's action probabilities, for the marginal figure), the trained
+//! `agent.safetensors`, a learned default's `default.safetensors` with its
+//! `default_architecture.json` (`infoasym_spec::CategoricalArchitecture`) and `summary.json`
+//! into the run folder; the summary is written last and atomically, so a run
 //! with a summary is finished (the experiment runner skips it when resuming).
 
 use super::actor::{Actors, FinishedEpisode, Unroll};
 use super::config::{DefaultKind, ImpalaConfig};
 use super::learning::{ImpalaLearner, ImpalaStats};
 use super::losses::categorical::log_softmax_row;
-use super::networks::{AgentNet, DefaultNet};
+use super::networks::{AgentNet, DefaultNet, default_architecture};
 use crate::LearnError;
 use crate::networks::{seeded_init, with_stable_ids};
 use crate::packing::ObsPacking;
@@ -37,6 +39,13 @@ pub struct ImpalaRun {
     pub env_steps: u64,
     /// Evaluate every this many environment steps (and at the start and the end).
     pub eval_every: u64,
+    /// Episodes per evaluation (one in each of this many held-out mazes).
+    #[serde(default = "default_eval_episodes")]
+    pub eval_episodes: usize,
+}
+
+fn default_eval_episodes() -> usize {
+    16
 }
 
 /// One evaluation.
@@ -44,7 +53,7 @@ pub struct ImpalaRun {
 pub struct EvalRecord {
     /// Environment steps when it ran.
     pub env_steps: u64,
-    /// Mean return over the B evaluation episodes.
+    /// Mean return over the evaluation episodes.
     pub mean_return: f32,
     /// Mean successes (goals reached) per episode.
     pub mean_successes: f32,
@@ -99,18 +108,18 @@ fn csv(path: &Path, header: &str) -> Result<std::io::BufWriter<std::fs::File>, L
     Ok(f)
 }
 
-/// Plays one episode in each of `batch` evaluation environments (seeds past
+/// Plays one episode in each of `episodes` evaluation environments (seeds past
 /// [`EVAL_SEED_OFFSET`], the same at every evaluation) and returns (mean return, mean successes).
 pub fn evaluate<E: DiscreteEnv>(
     make_env: &dyn Fn() -> Result<E, LearnError>,
-    config: &ImpalaConfig,
+    episodes: usize,
     agent: &AgentNet,
     default: Option<&DefaultNet>,
     policy_selector: &infoasym_spec::Selector,
     default_selector: &infoasym_spec::Selector,
     run_seed: u64,
 ) -> Result<(f32, f32), LearnError> {
-    let envs = (0..config.batch).map(|_| make_env()).collect::<Result<Vec<_>, _>>()?;
+    let envs = (0..episodes.max(1)).map(|_| make_env()).collect::<Result<Vec<_>, _>>()?;
     let recurrent = default.and_then(DefaultNet::recurrent_hidden);
     let mut actors = Actors::new(
         envs,
@@ -120,7 +129,7 @@ pub fn evaluate<E: DiscreteEnv>(
         policy_selector.clone(),
         default_selector.clone(),
     );
-    let mut first: Vec<Option<FinishedEpisode>> = vec![None; config.batch];
+    let mut first: Vec<Option<FinishedEpisode>> = vec![None; episodes.max(1)];
     for _ in 0..100_000 {
         let (_, done) = actors.unroll(agent, default, 50)?;
         for e in done {
@@ -195,7 +204,7 @@ pub fn train<E: DiscreteEnv>(
         move |source| LearnError::Io { path: path.clone(), source }
     };
     let mut replay: VecDeque<Unroll> = VecDeque::with_capacity(cfg.replay);
-    let mut rng = ChaCha8Rng::seed_from_u64(run.seed ^ 0x5EED_0F_4E91);
+    let mut rng = ChaCha8Rng::seed_from_u64(run.seed ^ 0x005E_ED0F_4E91);
     let mut env_steps = 0u64;
     let mut next_eval = 0u64;
     let mut evals = Vec::new();
@@ -206,8 +215,15 @@ pub fn train<E: DiscreteEnv>(
         if env_steps >= next_eval || env_steps >= run.env_steps {
             let agent = learner.agent();
             let default = learner.default_net();
-            let (mean_return, mean_successes) =
-                evaluate(make_env, cfg, &agent, default.as_ref(), &policy_selector, &default_selector, run.seed)?;
+            let (mean_return, mean_successes) = evaluate(
+                make_env,
+                run.eval_episodes,
+                &agent,
+                default.as_ref(),
+                &policy_selector,
+                &default_selector,
+                run.seed,
+            )?;
             writeln!(eval_csv, "{env_steps},{mean_return},{mean_successes}").map_err(io(&out.join("eval.csv")))?;
             eval_csv.flush().map_err(io(&out.join("eval.csv")))?;
             evals.push(EvalRecord { env_steps, mean_return, mean_successes });
@@ -238,7 +254,7 @@ pub fn train<E: DiscreteEnv>(
             stats = learner.update(&replay[pick])?;
         }
         let updates = learner.steps();
-        if updates % 10 == 0 || env_steps >= run.env_steps {
+        if updates.is_multiple_of(10) || env_steps >= run.env_steps {
             let (ret, k) = if pending.is_empty() {
                 (f32::NAN, 0)
             } else {
@@ -257,7 +273,7 @@ pub fn train<E: DiscreteEnv>(
                 stats.mean_target
             )
             .map_err(io(&out.join("metrics.csv")))?;
-            if updates % 50 == 0 {
+            if updates.is_multiple_of(50) {
                 let last = &replay[replay.len() - 1];
                 let x = rows_of(&learner, last)?;
                 let text: Vec<String> = mean_probs(&x, actions).iter().map(|v| format!("{v:.6}")).collect();
@@ -268,6 +284,22 @@ pub fn train<E: DiscreteEnv>(
     }
     for (f, name) in [(&mut metrics, "metrics.csv"), (&mut eval_csv, "eval.csv"), (&mut probs_csv, "probs.csv")] {
         f.flush().map_err(io(&out.join(name)))?;
+    }
+    // The trained networks, for evaluation and for publishing the default: weights written
+    // atomically, and the default's description (what a third party re-implements).
+    let save = |name: &str, bytes: Vec<u8>| -> Result<(), LearnError> {
+        let tmp = out.join(format!("{name}.tmp"));
+        std::fs::write(&tmp, bytes).map_err(io(&tmp))?;
+        std::fs::rename(&tmp, out.join(name)).map_err(io(&out.join(name)))
+    };
+    save("agent.safetensors", crate::weights::module_bytes(&learner.agent())?)?;
+    if let Some(d) = learner.default_net() {
+        save("default.safetensors", crate::weights::module_bytes(&d)?)?;
+        let layout = default_selector.layout();
+        if let Some(arch) = default_architecture(cfg.default.kind, &layout, &cfg.encoder, cfg.default.hidden, actions) {
+            let text = serde_json::to_string_pretty(&arch).map_err(|e| LearnError::Config(e.to_string()))?;
+            save("default_architecture.json", text.into_bytes())?;
+        }
     }
     let tail = (episodes.len() / 10).max(1).min(episodes.len());
     let final_train_return = if episodes.is_empty() {

@@ -44,7 +44,7 @@ mod tests {
     }
 
     fn vals(x: Tensor<2>) -> Vec<f32> {
-        x.into_data().to_vec().expect("f32")
+        x.into_data().try_to_vec::<f32>().expect("f32")
     }
 
     #[test]

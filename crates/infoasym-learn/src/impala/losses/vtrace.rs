@@ -101,12 +101,12 @@ pub fn vtrace_batch(
     let t_len = values.len() / batch.max(1);
     let mut out =
         VtraceOutput { vs: Vec::with_capacity(values.len()), pg_advantages: Vec::with_capacity(values.len()) };
-    for b in 0..batch {
+    for (b, &boot) in bootstrap.iter().enumerate().take(batch) {
         let r = b * t_len..(b + 1) * t_len;
         let one = vtrace(
             &Trajectory {
                 values: &values[r.clone()],
-                bootstrap: bootstrap[b],
+                bootstrap: boot,
                 rewards: &rewards[r.clone()],
                 discounts: &discounts[r.clone()],
                 log_rhos: &log_rhos[r],
@@ -155,7 +155,7 @@ mod tests {
     fn no_traces_is_one_step_td() {
         let p = VtraceParams { clip_c: 0.0, ..VtraceParams::default() };
         let out = vtrace(&traj(&[0.0; 4]), &p);
-        close(&out.vs, &[1.0 + 0.9 * -1.0, 0.0 + 0.9 * 2.0, -2.0, 3.0 + 0.9 * 4.0]);
+        close(&out.vs, &[1.0 - 0.9, 0.0 + 0.9 * 2.0, -2.0, 3.0 + 0.9 * 4.0]);
     }
 
     #[test]
