@@ -327,14 +327,20 @@ pub enum ZooCommand {
         #[arg(long)]
         cache: Option<PathBuf>,
     },
-    /// Forward pass from manifest + weights: prints {"mean": [...], "std": [...]}.
+    /// Forward pass from manifest + weights: prints {"mean": [...], "std": [...]} for a
+    /// Gaussian default, {"probs": [...], "marginals": {...}} for a categorical one.
     Infer {
         /// Reference.
         reference: String,
-        /// The selected observation (the manifest's input layout) as a JSON array; with
-        /// `--image`, every group but the image.
+        /// Gaussian defaults: the selected observation (the manifest's input layout) as a JSON
+        /// array; with `--image`, every group but the image.
+        #[arg(long, required_unless_present = "previous_actions")]
+        obs: Option<String>,
+        /// Categorical defaults: the actions taken so far this episode, comma-separated (empty
+        /// for the first step); an LSTM default reads them all in order, a feed-forward one the
+        /// last.
         #[arg(long)]
-        obs: String,
+        previous_actions: Option<String>,
         /// An RGB(A) PNG of the release's camera size, for a release that reads an image group
         /// (it fills that group's slice).
         #[arg(long)]

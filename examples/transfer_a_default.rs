@@ -14,7 +14,7 @@ fn main() -> anyhow::Result<()> {
     // Refused here, with the reason, if the release does not fit the task (walker, physics,
     // observation groups): try "ball-gtt-proprio@^2".
     let (release, default) = load_default(&format!("{root}/zoo"), &None, "quadruped-mb-box@^1", &task)?;
-    println!("loaded {} ({} inputs)", default.source, release.manifest.architecture.policy.input_dim());
+    println!("loaded {} ({} inputs)", default.source, release.manifest.gaussian()?.input_dim());
 
     let agent = AgentConfig {
         default_mode: DefaultMode::Frozen,

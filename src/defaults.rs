@@ -8,7 +8,7 @@
 //! use infoasym::defaults::load_default;
 //! let task = infoasym::envs::TaskSpec::load("tasks/quadruped/move_box_and_go_small.toml".as_ref())?;
 //! let (release, default) = load_default("zoo", &None, "quadruped-mb-box@^1", &task)?;
-//! println!("{} reads {:?}", default.source, release.manifest.architecture.policy.layout);
+//! println!("{} reads {:?}", default.source, release.manifest.gaussian()?.layout);
 //! # Ok::<(), anyhow::Error>(())
 //! ```
 
@@ -35,7 +35,7 @@ pub fn load_default(
     check_fits(&rel, task)?;
     let source = format!("{}@{}", rel.release.name, rel.release.version);
     let default = LoadedDefault {
-        arch: rel.manifest.architecture.policy.clone(),
+        arch: rel.manifest.gaussian()?.clone(),
         weights: rel.weights.clone(),
         normalization: rel.manifest.normalization.affine(),
         source,
@@ -84,11 +84,12 @@ pub fn check_fits(rel: &LoadedRelease, task: &TaskSpec) -> anyhow::Result<()> {
     let env = PhysicsEnv::new(task)?;
     let m = &rel.manifest;
     let who = format!("{}@{}", m.name, m.version);
-    if m.walker.name != task.walker.name() {
-        bail!("{who} was trained on walker `{}`; this task uses `{}`", m.walker.name, task.walker.name());
+    let walker = m.walker_record()?;
+    if walker.name != task.walker.name() {
+        bail!("{who} was trained on walker `{}`; this task uses `{}`", walker.name, task.walker.name());
     }
     check_walker_definition(rel, env.walker_def())?;
-    m.architecture.policy.layout.check_against(env.observation_spec()).map_err(|e| anyhow::anyhow!("{who}: {e}"))?;
+    m.gaussian()?.layout.check_against(env.observation_spec()).map_err(|e| anyhow::anyhow!("{who}: {e}"))?;
     Ok(())
 }
 
@@ -96,16 +97,17 @@ pub fn check_fits(rel: &LoadedRelease, task: &TaskSpec) -> anyhow::Result<()> {
 /// hash must be this build's.
 pub fn check_walker_definition(rel: &LoadedRelease, def: &infoasym_envs::walkers::WalkerDef) -> anyhow::Result<()> {
     let m = &rel.manifest;
+    let w = m.walker_record()?;
     let here = def.definition_sha256();
-    if m.walker.definition_sha256 != here {
+    if w.definition_sha256 != here {
         bail!(
             "{}@{} was trained on {} spec version {} (definition {}); this build's {} is spec version {} ({}): physics or layout changed — use a release trained on spec version {} (see `infoasym zoo list`) or retrain",
             m.name,
             m.version,
-            m.walker.name,
-            m.walker.spec_version,
-            m.walker.definition_sha256,
-            m.walker.name,
+            w.name,
+            w.spec_version,
+            w.definition_sha256,
+            w.name,
             def.spec_version,
             here,
             def.spec_version

@@ -32,6 +32,7 @@ pub mod statistics;
 pub mod verification;
 pub mod viewer;
 pub mod vtrace_experiment;
+pub mod vtrace_publish;
 
 pub use infoasym_envs as envs;
 pub use infoasym_learn as learn;

@@ -36,8 +36,7 @@ pub fn measure_behaviour(rel: &LoadedRelease) -> anyhow::Result<Behaviour> {
     let same_walker = check_walker_definition(rel, PhysicsEnv::new(&task)?.walker_def()).is_ok();
     let actor = default_actor(rel, &task)?;
     let alone = evaluate(&task, &actor, None, BEHAVIOUR_EPISODES, BEHAVIOUR_SEED, None)?;
-    let random =
-        evaluate_random(&task, rel.manifest.architecture.policy.action_dim, BEHAVIOUR_EPISODES, BEHAVIOUR_SEED)?;
+    let random = evaluate_random(&task, rel.manifest.gaussian()?.action_dim, BEHAVIOUR_EPISODES, BEHAVIOUR_SEED)?;
     Ok(Behaviour { alone, random, same_walker })
 }
 
@@ -79,11 +78,13 @@ fn reproduce(m: &Manifest) -> String {
     }
 }
 
-/// The card's text.
-pub fn render_card(rel: &LoadedRelease, b: &Behaviour) -> String {
+/// The card's text of a Gaussian (walker) default; `None` for another kind of release (see
+/// [`crate::vtrace_publish::render_categorical_card`]).
+pub fn render_card(rel: &LoadedRelease, b: &Behaviour) -> Option<String> {
     let m = &rel.manifest;
     let r = &rel.release;
-    let arch = &m.architecture.policy;
+    let arch = m.architecture.policy.as_ref()?;
+    let walker = m.walker.as_ref()?;
     let info = arch.layout.info_set().map(|s| s.to_string()).unwrap_or_else(|_| r.info_set.clone());
     let kind = task_kind(m);
     let e = &m.evaluation;
@@ -100,7 +101,7 @@ pub fn render_card(rel: &LoadedRelease, b: &Behaviour) -> String {
     let _ = writeln!(
         s,
         "tags: [reinforcement-learning, default-policy, kl-regularized-rl, \"walker:{}\", \"info-set:{info}\", \"source-task:{kind}\"]",
-        m.walker.name
+        walker.name
     );
     let _ = writeln!(s, "manifest_sha256: {}", r.manifest_sha256);
     let _ = writeln!(s, "weights_sha256: {}", r.sha256);
@@ -126,7 +127,7 @@ pub fn render_card(rel: &LoadedRelease, b: &Behaviour) -> String {
          fine-tuned — to carry the behaviour it learned on `{kind}` (its gait, and what the groups it reads let it \
          learn) into that task. It is not a policy for the new task: it does not read the task's goal, so acting \
          alone it succeeds only by chance.\n",
-        walker = m.walker.name
+        walker = walker.name
     );
     let _ = writeln!(s, "## How it was made\n");
     let _ = writeln!(
@@ -134,9 +135,9 @@ pub fn render_card(rel: &LoadedRelease, b: &Behaviour) -> String {
         "Walker `{}` (spec version {}, definition sha256 `{}`); source task `{kind}` (embedded in `manifest.toml` \
          as `[source_task]`); seed {}, {} env steps, {} learner updates; code at commit `{}`{}. \
          The full resolved experiment is `[provenance.experiment]` in the manifest.\n",
-        m.walker.name,
-        m.walker.spec_version,
-        m.walker.definition_sha256,
+        walker.name,
+        walker.spec_version,
+        walker.definition_sha256,
         m.provenance.seed,
         m.provenance.env_steps,
         m.provenance.learner_steps,
@@ -235,7 +236,7 @@ pub fn render_card(rel: &LoadedRelease, b: &Behaviour) -> String {
          replay and training refuse it.",
         arch.hidden, arch.sigma_min
     );
-    s
+    Some(s)
 }
 
 /// The Python forward pass printed in every card (the manifest's `forward` in code).

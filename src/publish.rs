@@ -66,11 +66,12 @@ pub fn manifest_for_run(run_dir: &Path, request: &ReleaseRequest<'_>) -> anyhow:
         name: request.name.into(),
         version: infoasym_zoo::reference::parse_version(request.version)?,
         description: request.description.into(),
-        walker: infoasym_zoo::manifest::WalkerRecord {
+        walker: Some(infoasym_zoo::manifest::WalkerRecord {
             name: def.name.into(),
             spec_version: def.spec_version,
             definition_sha256: def.definition_sha256(),
-        },
+        }),
+        environment: None,
         architecture: ArchitectureRecord::new(arch),
         normalization: Normalization::of(info.default_normalization.as_ref()),
         source_task: table(prov.get("task_spec")),

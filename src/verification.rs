@@ -12,6 +12,7 @@ use infoasym_zoo::store::LoadedRelease;
 
 /// The task a release was pretrained on, from its manifest's embedded copy.
 pub fn source_task(manifest: &Manifest) -> anyhow::Result<TaskSpec> {
+    manifest.gaussian()?;
     let text = toml::to_string(&manifest.source_task)?;
     Ok(TaskSpec::parse(&text, None)?)
 }
@@ -20,7 +21,7 @@ pub fn source_task(manifest: &Manifest) -> anyhow::Result<TaskSpec> {
 /// observations, its recorded input normalisation applied).
 pub fn default_actor(rel: &LoadedRelease, task: &TaskSpec) -> anyhow::Result<Actor> {
     let env = PhysicsEnv::new(task)?;
-    let arch = &rel.manifest.architecture.policy;
+    let arch = rel.manifest.gaussian()?;
     let selector = arch.layout.check_against(env.observation_spec())?;
     Ok(Actor::from_weights(arch, &rel.weights, selector, rel.manifest.normalization.affine())?)
 }
@@ -60,6 +61,9 @@ impl EvaluationReplay {
 /// mean actions) and returns it beside the recorded figure.
 pub fn replay_evaluation(rel: &LoadedRelease) -> anyhow::Result<EvaluationReplay> {
     let m = &rel.manifest;
+    if m.architecture.categorical.is_some() {
+        return crate::vtrace_publish::replay_categorical(rel);
+    }
     let task = source_task(m)?;
     if let Err(e) = check_walker_definition(rel, PhysicsEnv::new(&task)?.walker_def()) {
         return Ok(EvaluationReplay::Superseded(format!("{e:#}")));

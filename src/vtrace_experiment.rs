@@ -74,6 +74,8 @@ pub struct LoadedExperiment {
     pub task: MazeTaskSpec,
     /// The task file.
     pub task_path: PathBuf,
+    /// The experiment file.
+    pub source: PathBuf,
 }
 
 impl LoadedExperiment {
@@ -104,7 +106,7 @@ impl LoadedExperiment {
         let task_path = path.parent().unwrap_or(Path::new(".")).join(&spec.task);
         let task = MazeTaskSpec::load(&task_path)?;
         let name = path.file_stem().map_or_else(|| "vtrace".into(), |s| s.to_string_lossy().into_owned());
-        Ok(LoadedExperiment { name, spec, task, task_path })
+        Ok(LoadedExperiment { name, spec, task, task_path, source: path.to_path_buf() })
     }
 
     /// The run of `arm` with `seed`.
@@ -121,8 +123,24 @@ impl LoadedExperiment {
         })
     }
 
-    /// Trains one run into `out`.
+    /// Trains one run into `out`, first recording how it is made (`provenance.json`: the
+    /// experiment and task as tables, the arm, the build's commit) for a later `vtrace publish`.
     pub fn train(&self, run: &ImpalaRun, out: &Path, progress: &mut dyn FnMut(u64)) -> anyhow::Result<ImpalaSummary> {
+        std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+        let provenance = serde_json::json!({
+            "experiment": self.spec,
+            "experiment_source": self.source.display().to_string(),
+            "task_spec": self.task,
+            "run": run,
+            "git_commit": crate::provenance::BUILD_COMMIT,
+            "git_dirty": match crate::provenance::BUILD_DIRTY { "true" => Some(true), "false" => Some(false), _ => None },
+            "commit_date": crate::provenance::BUILD_COMMIT_DATE,
+        });
+        infoasym_spec::atomic::atomic_write(
+            &out.join("provenance.json"),
+            serde_json::to_string_pretty(&provenance)?.as_bytes(),
+        )
+        .with_context(|| format!("writing {}/provenance.json", out.display()))?;
         let task = self.task.clone();
         let make = move || FirstPersonMaze::new(task.clone()).map_err(|e| LearnError::Config(e.to_string()));
         Ok(train(&make, run, out, progress)?)

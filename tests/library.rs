@@ -156,7 +156,7 @@ fn a_widened_fine_tuned_default_reads_the_box_and_acts_as_released_until_it_is_t
         .unwrap();
     let mut env = PhysicsEnv::new(&spec).unwrap();
     let obs_spec = env.observation_spec().clone();
-    let arch = &rel.manifest.architecture.policy;
+    let arch = rel.manifest.architecture.policy.as_ref().unwrap();
     let released =
         Actor::from_weights(arch, &rel.weights, arch.layout.check_against(&obs_spec).unwrap(), None).unwrap();
     let (_, _, held_default) = infoasym::learn::run_folder::load_run(&held_run, &obs_spec).unwrap();

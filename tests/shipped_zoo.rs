@@ -82,7 +82,7 @@ fn shipped_default(reference: &str) -> (TaskSpec, Actor, infoasym::spec::PolicyA
     let rel = zoo.load(&Reference::parse(reference).unwrap()).unwrap();
     let spec: TaskSpec = TaskSpec::parse(&toml::to_string(&rel.manifest.source_task).unwrap(), None).unwrap();
     let env = PhysicsEnv::new(&spec).unwrap();
-    let arch = rel.manifest.architecture.policy.clone();
+    let arch = rel.manifest.architecture.policy.clone().unwrap();
     let sel = arch.layout.check_against(env.observation_spec()).unwrap();
     let dev = plain_device();
     let actor = Actor::new(&infoasym::learn::weights::load_policy(&arch, &rel.weights, &dev).unwrap(), sel)
@@ -204,4 +204,31 @@ fn zoo_behaviour_lets_the_walking_default_act_sampled_and_blind_on_a_transfer_ta
         "tasks/jumping_ball/go_to_target_small.toml",
     ]);
     assert_eq!(code, 2, "{err}");
+}
+
+/// The manifest schema grew optional fields for categorical defaults (`environment`,
+/// `architecture.categorical`); every shipped manifest still reads, and writes back to exactly
+/// its own bytes, so its recorded sha256 (the index's, the card's) is unchanged.
+#[test]
+fn shipped_manifests_round_trip_byte_for_byte() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("zoo");
+    let mut seen = 0;
+    for name in std::fs::read_dir(&root).unwrap() {
+        let name = name.unwrap().path();
+        if !name.is_dir() {
+            continue;
+        }
+        for version in std::fs::read_dir(&name).unwrap() {
+            let path = version.unwrap().path().join("manifest.toml");
+            if !path.exists() {
+                continue;
+            }
+            let text = std::fs::read_to_string(&path).unwrap();
+            let m = infoasym::zoo::manifest::Manifest::parse(&text, "shipped").unwrap();
+            assert!(m.walker.is_some() && m.environment.is_none() && m.architecture.categorical.is_none());
+            assert_eq!(m.to_toml().unwrap(), text, "{}", path.display());
+            seen += 1;
+        }
+    }
+    assert!(seen >= 3, "the shipped zoo has its releases");
 }

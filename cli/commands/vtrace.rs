@@ -38,11 +38,11 @@ fn train(args: &VtraceTrainArgs) -> anyhow::Result<ExitCode> {
     progress.finish_and_clear();
     let last = summary.evals.last().map_or(f32::NAN, |e| e.mean_return);
     println!(
-        "{}: {} updates in {:.0} s; final eval return {last:.2}, late training return {:.2}; wrote {}",
+        "{}: {} updates in {:.0} s; final eval return {last:.2}, late training return {}; wrote {}",
         args.arm,
         summary.updates,
         summary.seconds,
-        summary.final_train_return,
+        summary.final_train_return.map_or("—".into(), |v| format!("{v:.2}")),
         out.display()
     );
     Ok(ExitCode::SUCCESS)

@@ -161,7 +161,13 @@ pub fn write(exp: &LoadedExperiment, out: &Path, results: &Path, figures: &Path)
         let cells: Vec<String> = runs
             .iter()
             .map(|r| {
-                format!("s{}: {:.1} / {:.1} / {:.1}", r.seed, r.auc(), r.final_return(), r.summary.final_train_return)
+                format!(
+                    "s{}: {:.1} / {:.1} / {}",
+                    r.seed,
+                    r.auc(),
+                    r.final_return(),
+                    r.summary.final_train_return.map_or("—".into(), |v| format!("{v:.1}"))
+                )
             })
             .collect();
         writeln!(md, "- **{name}**: {}", cells.join("; "))?;

@@ -38,11 +38,43 @@ pub fn run(cmd: ZooCommand) -> anyhow::Result<ExitCode> {
             println!("pulled {}@{} (sha256 {}), verified", rel.release.name, rel.release.version, rel.release.sha256);
             Ok(ExitCode::SUCCESS)
         }
-        ZooCommand::Infer { reference, obs, image, zoo } => {
+        ZooCommand::Infer { reference, obs, previous_actions, image, zoo } => {
             let rel = Registry::open(&zoo.registry, &zoo.cache)?.load(&Reference::parse(&reference)?)?;
+            if let Some(arch) = &rel.manifest.architecture.categorical {
+                let actions: Vec<usize> = match previous_actions.as_deref().map(str::trim) {
+                    None | Some("") => vec![],
+                    Some(text) => text
+                        .split(',')
+                        .map(|a| a.trim().parse::<usize>())
+                        .collect::<Result<_, _>>()
+                        .context("--previous-actions must be comma-separated action indices")?,
+                };
+                let pixels = match (&image, arch.layout.images().first()) {
+                    (Some(png), Some(&(_, shape))) => Some(infoasym::frames::read_image(png, shape)?),
+                    (Some(_), None) => anyhow::bail!("--image: {reference} reads no image group"),
+                    (None, _) => None,
+                };
+                let inputs = infoasym::vtrace_publish::inputs_for(arch, &actions, pixels.as_deref())?;
+                let probs = infoasym_zoo::infer::infer_categorical(&rel.manifest, &rel.tensors, &inputs)?;
+                let set = rel.manifest.environment.as_ref().map(|e| e.action_set.clone()).unwrap_or_default();
+                let marginals =
+                    serde_json::from_value::<infoasym_envs::first_person::ActionSet>(serde_json::json!(set)).ok().map(
+                        |s| {
+                            let m = s.marginals(&probs);
+                            infoasym_envs::first_person::actions::AXES
+                                .iter()
+                                .zip(m)
+                                .map(|(axis, v)| ((*axis).to_string(), serde_json::json!(v)))
+                                .collect::<serde_json::Map<_, _>>()
+                        },
+                    );
+                println!("{}", serde_json::json!({ "probs": probs, "marginals": marginals }));
+                return Ok(ExitCode::SUCCESS);
+            }
+            let obs = obs.context("--obs: this is a Gaussian default; give its selected observation")?;
             let mut obs: Vec<f32> = serde_json::from_str(&obs).context("--obs must be a JSON array of numbers")?;
             if let Some(png) = &image {
-                let Some((offset, shape)) = rel.manifest.architecture.policy.image() else {
+                let Some((offset, shape)) = rel.manifest.gaussian()?.image() else {
                     anyhow::bail!("--image: {reference} reads no image group");
                 };
                 let pixels = infoasym::frames::read_image(png, shape)?;
@@ -118,8 +150,11 @@ fn write_cards(reference: Option<String>, all: bool, to: &str) -> anyhow::Result
 }
 
 fn write_card(zoo: &LocalZoo, rel: &infoasym_zoo::store::LoadedRelease) -> anyhow::Result<()> {
-    let behaviour = measure_behaviour(rel)?;
-    zoo.write_card(&rel.release, &render_card(rel, &behaviour))?;
+    let card = match infoasym::vtrace_publish::render_categorical_card(rel) {
+        Some(card) => card,
+        None => render_card(rel, &measure_behaviour(rel)?).context("a Gaussian release renders a card")?,
+    };
+    zoo.write_card(&rel.release, &card)?;
     println!(
         "wrote the card of {}@{} ({}/{}/{}/README.md)",
         rel.release.name,
@@ -167,7 +202,7 @@ fn behaviour(
         infoasym::viewer::write_replay(page, &task, &steps, &title)?;
         eprintln!("wrote {}", page.display());
     }
-    let action_dim = rel.manifest.architecture.policy.action_dim;
+    let action_dim = rel.manifest.gaussian()?.action_dim;
     let random = evaluate_random(&task, action_dim, episodes, seed)?;
     let name = format!("{}@{}", rel.release.name, rel.release.version);
     let actions = if protocol.sampled { "sampled" } else { "mean" };
@@ -274,7 +309,12 @@ fn publish(args: crate::flags::PublishArgs) -> anyhow::Result<ExitCode> {
         description: &args.description,
         evaluation_episodes: args.eval_episodes,
     };
-    let (manifest, weights) = manifest_for_run(&args.run_dir, &request)?;
+    // A V-trace run (`infoasym vtrace train`) holds a categorical default and its description.
+    let (manifest, weights) = if args.run_dir.join("default_architecture.json").exists() {
+        infoasym::vtrace_publish::manifest_for_vtrace_run(&args.run_dir, &request)?
+    } else {
+        manifest_for_run(&args.run_dir, &request)?
+    };
     let registry = Registry::open(&args.to, &args.cache)?;
     let outcome = match &registry {
         Registry::Local(z) => z.publish(&manifest, &weights)?,

@@ -64,7 +64,7 @@ fn a_vector_default_learns_the_agents_marginal_and_a_seed_repeats() {
     assert!(last[0] + last[1] > 0.7, "the vector default did not follow the agent: {last:?}");
     let (b, _) = run(config(DefaultKind::Vector, vec![]), 6_000, 3);
     assert_eq!(a.evals, b.evals, "same seed, same run");
-    assert_eq!(a.final_train_return.to_bits(), b.final_train_return.to_bits());
+    assert_eq!(a.final_train_return.map(f32::to_bits), b.final_train_return.map(f32::to_bits));
 }
 
 #[test]

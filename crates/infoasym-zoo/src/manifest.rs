@@ -2,7 +2,7 @@
 //! default policy, with no code from us.
 
 use crate::ZooError;
-use infoasym_spec::PolicyArchitecture;
+use infoasym_spec::{CategoricalArchitecture, InfoLayout, PolicyArchitecture};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -48,8 +48,12 @@ pub struct Manifest {
     pub version: semver::Version,
     /// What it is.
     pub description: String,
-    /// The walker it was trained on.
-    pub walker: WalkerRecord,
+    /// The walker it was trained on (physics defaults; absent for a first-person maze default).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub walker: Option<WalkerRecord>,
+    /// The discrete-action environment it was trained on (absent for a walker's default).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub environment: Option<EnvironmentRecord>,
     /// The network.
     pub architecture: ArchitectureRecord,
     /// Observation normalisation applied before the network.
@@ -76,29 +80,84 @@ pub struct WalkerRecord {
     pub definition_sha256: String,
 }
 
+/// A discrete-action environment (the first-person maze of the V-trace experiments): what a
+/// categorical default's actions mean.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EnvironmentRecord {
+    /// Always `first_person_maze`.
+    pub kind: String,
+    /// The action set (`lab648` or `human9`).
+    pub action_set: String,
+    /// Number of actions.
+    pub actions: usize,
+}
+
+/// The categorical default's forward pass, in words (see `infoasym_spec::categorical`).
+pub const CATEGORICAL_FORWARD_DOC: &str = "pi0 = softmax(logits). kind vector: logits = Vector.logits[0] (the input is ignored). Otherwise x = the selected observation (layout order); if the layout has an image group, replace its slice by the image encoder's features (as below, tensors <Kind>.torso.image.* in place of encoder.image.*). kind feed_forward: h = relu(x . FeedForward.hidden.weight + bias); logits = h . FeedForward.head.weight + bias. kind lstm, per step of an episode from c = h = 0 at its first step: for g in input, forget, output, cell: z_g = x . Lstm.core.<g>_gate.input_transform.weight + its bias + h . Lstm.core.<g>_gate.hidden_transform.weight + its bias; c = sigmoid(z_forget) * c + sigmoid(z_input) * tanh(z_cell); h = sigmoid(z_output) * tanh(c); logits = h . Lstm.head.weight + bias. Weights are f32, stored [in, out] (y = x W + b). The previous_action group is one-hot over the action set, all zero at an episode's first step.";
+
 /// The network description.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ArchitectureRecord {
-    /// Always `gaussian_mlp` (an image group's ResNet, when there is one, is part of
-    /// `policy.image_encoder`).
+    /// `gaussian_mlp` (an image group's ResNet, when there is one, is part of
+    /// `policy.image_encoder`) or `categorical` (`categorical`).
     pub kind: String,
-    /// Always `elu`.
+    /// `elu` (Gaussian) or `relu` (categorical).
     pub activation: String,
     /// The forward pass in words.
     pub forward: String,
-    /// Sizes, σ bounds and the exact input layout.
-    pub policy: PolicyArchitecture,
+    /// A Gaussian default: sizes, σ bounds and the exact input layout.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub policy: Option<PolicyArchitecture>,
+    /// A categorical default: kind (vector, feed-forward, LSTM), layout, actions, hidden width.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub categorical: Option<CategoricalArchitecture>,
 }
 
 impl ArchitectureRecord {
-    /// The record for `policy`.
+    /// The record for a Gaussian `policy`.
     pub fn new(policy: PolicyArchitecture) -> Self {
         let forward = match policy.image_encoder {
             Some(_) => format!("{FORWARD_DOC}{IMAGE_FORWARD_DOC}"),
             None => FORWARD_DOC.into(),
         };
-        ArchitectureRecord { kind: "gaussian_mlp".into(), activation: "elu".into(), forward, policy }
+        ArchitectureRecord {
+            kind: "gaussian_mlp".into(),
+            activation: "elu".into(),
+            forward,
+            policy: Some(policy),
+            categorical: None,
+        }
+    }
+
+    /// The record for a categorical default.
+    pub fn categorical(arch: CategoricalArchitecture) -> Self {
+        let forward = match arch.image_encoder {
+            Some(_) => format!("{CATEGORICAL_FORWARD_DOC}{IMAGE_FORWARD_DOC}"),
+            None => CATEGORICAL_FORWARD_DOC.into(),
+        };
+        ArchitectureRecord {
+            kind: "categorical".into(),
+            activation: "relu".into(),
+            forward,
+            policy: None,
+            categorical: Some(arch),
+        }
+    }
+
+    /// Every tensor the weights file must hold, with its shape.
+    pub fn tensor_shapes(&self) -> Vec<(String, Vec<usize>)> {
+        match (&self.policy, &self.categorical) {
+            (Some(p), _) => p.tensor_shapes(),
+            (None, Some(c)) => c.tensor_shapes(),
+            (None, None) => Vec::new(),
+        }
+    }
+
+    /// The input layout the network reads.
+    pub fn layout(&self) -> Option<&InfoLayout> {
+        self.policy.as_ref().map(|p| &p.layout).or(self.categorical.as_ref().map(|c| &c.layout))
     }
 }
 
@@ -226,6 +285,34 @@ pub struct WeightsRecord {
 }
 
 impl Manifest {
+    /// The Gaussian policy architecture, or an error naming this release for a categorical one.
+    pub fn gaussian(&self) -> Result<&PolicyArchitecture, ZooError> {
+        self.architecture.policy.as_ref().ok_or_else(|| ZooError::Incompatible {
+            reference: format!("{}@{}", self.name, self.version),
+            why: format!(
+                "it is a {} default (discrete actions); walkers' tasks take gaussian_mlp defaults — use it with `infoasym vtrace`",
+                self.architecture.kind
+            ),
+        })
+    }
+
+    /// The walker record, or an error naming this release for a non-walker default.
+    pub fn walker_record(&self) -> Result<&WalkerRecord, ZooError> {
+        self.walker.as_ref().ok_or_else(|| ZooError::Incompatible {
+            reference: format!("{}@{}", self.name, self.version),
+            why: "it was trained on a first-person maze, not on a walker".into(),
+        })
+    }
+
+    /// What the default acts in: the walker's name or the environment's kind.
+    pub fn subject(&self) -> String {
+        match (&self.walker, &self.environment) {
+            (Some(w), _) => w.name.clone(),
+            (None, Some(e)) => format!("{}/{}", e.kind, e.action_set),
+            (None, None) => String::new(),
+        }
+    }
+
     /// Parses a manifest, refusing unknown schema versions with a clear message.
     pub fn parse(text: &str, file: &str) -> Result<Self, ZooError> {
         let bad = |why: String| ZooError::BadManifest { file: file.into(), why };
@@ -249,33 +336,88 @@ impl Manifest {
     /// range or that must agree with another); the error names the field. Run on every parse,
     /// so on every load, pull and verify.
     pub fn validate(&self) -> Result<(), String> {
-        let w = &self.walker;
-        if !infoasym_spec::WALKER_NAMES.contains(&w.name.as_str()) {
-            return Err(format!(
-                "walker.name: unknown walker `{}` (this build has {})",
-                w.name.escape_default(),
-                infoasym_spec::WALKER_NAMES.join(", ")
-            ));
-        }
-        if w.spec_version == 0 {
-            return Err("walker.spec_version: must be at least 1".into());
-        }
-        check_sha256("walker.definition_sha256", &w.definition_sha256)?;
         let a = &self.architecture;
-        if a.kind != "gaussian_mlp" {
-            return Err(format!(
-                "architecture.kind: `{}` is not supported (only `gaussian_mlp`)",
-                a.kind.escape_default()
-            ));
+        match (&self.walker, &self.environment, a.kind.as_str()) {
+            (Some(w), None, "gaussian_mlp") => {
+                if !infoasym_spec::WALKER_NAMES.contains(&w.name.as_str()) {
+                    return Err(format!(
+                        "walker.name: unknown walker `{}` (this build has {})",
+                        w.name.escape_default(),
+                        infoasym_spec::WALKER_NAMES.join(", ")
+                    ));
+                }
+                if w.spec_version == 0 {
+                    return Err("walker.spec_version: must be at least 1".into());
+                }
+                check_sha256("walker.definition_sha256", &w.definition_sha256)?;
+                if a.activation != "elu" {
+                    return Err(format!(
+                        "architecture.activation: `{}` is not supported for gaussian_mlp (only `elu`)",
+                        a.activation.escape_default()
+                    ));
+                }
+                let (Some(p), None) = (&a.policy, &a.categorical) else {
+                    return Err("architecture: a gaussian_mlp release has a `policy` table and no `categorical`".into());
+                };
+                p.validate().map_err(|e| format!("architecture.policy.{e}"))?;
+                self.normalization.validate(p.layout.dim())?;
+            }
+            (None, Some(env), "categorical") => {
+                if env.kind != "first_person_maze" {
+                    return Err(format!(
+                        "environment.kind: `{}` is not supported (only `first_person_maze`)",
+                        env.kind.escape_default()
+                    ));
+                }
+                let expected = match env.action_set.as_str() {
+                    "lab648" => 648,
+                    "human9" => 9,
+                    other => {
+                        return Err(format!(
+                            "environment.action_set: `{}` is not supported (lab648 or human9)",
+                            other.escape_default()
+                        ));
+                    }
+                };
+                if env.actions != expected {
+                    return Err(format!(
+                        "environment.actions: {} for action set {} (it has {expected})",
+                        env.actions, env.action_set
+                    ));
+                }
+                if a.activation != "relu" {
+                    return Err(format!(
+                        "architecture.activation: `{}` is not supported for categorical (only `relu`)",
+                        a.activation.escape_default()
+                    ));
+                }
+                let (None, Some(c)) = (&a.policy, &a.categorical) else {
+                    return Err("architecture: a categorical release has a `categorical` table and no `policy`".into());
+                };
+                c.validate().map_err(|e| format!("architecture.categorical.{e}"))?;
+                if c.actions != env.actions {
+                    return Err(format!(
+                        "architecture.categorical.actions: {} but the environment has {} actions",
+                        c.actions, env.actions
+                    ));
+                }
+                if self.normalization.kind != "none" {
+                    return Err("normalization.kind: a categorical default reads raw inputs (`none`)".into());
+                }
+                self.normalization.validate(c.layout.dim())?;
+            }
+            (_, _, kind) if kind != "gaussian_mlp" && kind != "categorical" => {
+                return Err(format!(
+                    "architecture.kind: `{}` is not supported (gaussian_mlp or categorical)",
+                    kind.escape_default()
+                ));
+            }
+            (_, _, kind) => {
+                return Err(format!(
+                    "a {kind} release names exactly one of `walker` (gaussian_mlp) or `environment` (categorical)"
+                ));
+            }
         }
-        if a.activation != "elu" {
-            return Err(format!(
-                "architecture.activation: `{}` is not supported (only `elu`)",
-                a.activation.escape_default()
-            ));
-        }
-        a.policy.validate().map_err(|e| format!("architecture.policy.{e}"))?;
-        self.normalization.validate(a.policy.layout.dim())?;
         let e = &self.evaluation;
         if e.episodes == 0 {
             return Err("evaluation.episodes: must be at least 1".into());

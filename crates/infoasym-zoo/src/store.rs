@@ -192,7 +192,7 @@ pub fn verify_release(
             why: format!("{} bytes, manifest says {}", weights.len(), manifest.weights.bytes),
         });
     }
-    let tensors = strict::load(&weights, &manifest.architecture.policy.tensor_shapes(), &format!("{label}/{WEIGHTS}"))?;
+    let tensors = strict::load(&weights, &manifest.architecture.tensor_shapes(), &format!("{label}/{WEIGHTS}"))?;
     Ok(LoadedRelease { release: release.clone(), manifest, weights, tensors })
 }
 
@@ -316,7 +316,7 @@ impl LocalZoo {
                 actual: sha,
             });
         }
-        strict::load(weights, &manifest.architecture.policy.tensor_shapes(), "weights to publish")?;
+        strict::load(weights, &manifest.architecture.tensor_shapes(), "weights to publish")?;
         let manifest_text = manifest.to_toml()?;
         let mut index = self.index_or_empty()?;
         if let Some(existing) = index.releases.iter().find(|r| r.name == name && r.version == version) {
@@ -355,8 +355,13 @@ impl LocalZoo {
             version,
             sha256: sha,
             manifest_sha256: sha256_hex(manifest_text.as_bytes()),
-            walker: manifest.walker.name.clone(),
-            info_set: manifest.architecture.policy.layout.info_set().map(|s| s.to_string()).unwrap_or_default(),
+            walker: manifest.subject(),
+            info_set: manifest
+                .architecture
+                .layout()
+                .and_then(|l| l.info_set().ok())
+                .map(|s| s.to_string())
+                .unwrap_or_default(),
         });
         index.releases.sort_by(|a, b| {
             (a.name.as_str(), semver::Version::parse(&a.version).ok())

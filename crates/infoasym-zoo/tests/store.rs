@@ -98,7 +98,7 @@ fn weights_not_matching_the_architecture_are_refused() {
     let zoo = LocalZoo::open(dir.path());
     let w = weights(1.0);
     let mut m = manifest("ok", "1.0.0", &w);
-    m.architecture.policy.hidden = vec![5];
+    m.architecture.policy.as_mut().unwrap().hidden = vec![5];
     let err = zoo.publish(&m, &w).unwrap_err().to_string();
     assert!(err.contains("shape"), "{err}");
 }
@@ -158,7 +158,7 @@ fn an_unwritable_zoo_is_a_clear_error_and_is_left_as_it_was() {
 fn infer_matches_a_hand_computed_forward_pass() {
     let w = weights(0.3);
     let m = manifest("inf", "1.0.0", &w);
-    let t = infoasym_zoo::strict::load(&w, &m.architecture.policy.tensor_shapes(), "w").unwrap();
+    let t = infoasym_zoo::strict::load(&w, &m.architecture.tensor_shapes(), "w").unwrap();
     let obs = [0.1f32, -0.2, 0.3, 1.0, -1.0];
     let (mean, std) = infoasym_zoo::infer::infer(&m, &t, &obs).unwrap();
     // Hand-rolled: encoder on obs[3..5], then the hidden layer, then the head.
@@ -180,7 +180,7 @@ fn infer_matches_a_hand_computed_forward_pass() {
 fn infer_applies_the_manifests_normalization_before_the_network() {
     let w = weights(0.3);
     let mut m = manifest("inf", "1.0.0", &w);
-    let t = infoasym_zoo::strict::load(&w, &m.architecture.policy.tensor_shapes(), "w").unwrap();
+    let t = infoasym_zoo::strict::load(&w, &m.architecture.tensor_shapes(), "w").unwrap();
     let raw = [1.1f32, -0.2, 0.3, 1.0, 40.0];
     let shift = [1.0f32, 0.0, -0.3, 0.5, 0.0];
     let scale = [2.0f32, 1.0, 0.5, 4.0, 1.0];
@@ -220,21 +220,21 @@ fn load_with_manifest(edit: impl Fn(&mut infoasym_zoo::Manifest)) -> String {
 fn manifests_that_parse_but_cannot_be_right_are_refused_naming_the_field() {
     type Edit = Box<dyn Fn(&mut infoasym_zoo::Manifest)>;
     let cases: Vec<(&str, Edit)> = vec![
-        ("architecture.policy.sigma_max", Box::new(|m| m.architecture.policy.sigma_min = 2.0)),
-        ("architecture.policy.sigma_min", Box::new(|m| m.architecture.policy.sigma_min = -0.1)),
-        ("architecture.policy.hidden[0]", Box::new(|m| m.architecture.policy.hidden = vec![0])),
-        ("architecture.policy.action_dim", Box::new(|m| m.architecture.policy.action_dim = 0)),
+        ("architecture.policy.sigma_max", Box::new(|m| m.architecture.policy.as_mut().unwrap().sigma_min = 2.0)),
+        ("architecture.policy.sigma_min", Box::new(|m| m.architecture.policy.as_mut().unwrap().sigma_min = -0.1)),
+        ("architecture.policy.hidden[0]", Box::new(|m| m.architecture.policy.as_mut().unwrap().hidden = vec![0])),
+        ("architecture.policy.action_dim", Box::new(|m| m.architecture.policy.as_mut().unwrap().action_dim = 0)),
         (
             "architecture.policy.layout.groups[1].offset",
-            Box::new(|m| m.architecture.policy.layout.groups[1].offset = 7),
+            Box::new(|m| m.architecture.policy.as_mut().unwrap().layout.groups[1].offset = 7),
         ),
         (
             "architecture.policy.layout.groups[0].fields",
-            Box::new(|m| m.architecture.policy.layout.groups[0].fields[0].1 = 9),
+            Box::new(|m| m.architecture.policy.as_mut().unwrap().layout.groups[0].fields[0].1 = 9),
         ),
         ("architecture.activation", Box::new(|m| m.architecture.activation = "relu".into())),
-        ("walker.name", Box::new(|m| m.walker.name = "dragon".into())),
-        ("walker.definition_sha256", Box::new(|m| m.walker.definition_sha256 = "xyz".into())),
+        ("walker.name", Box::new(|m| m.walker.as_mut().unwrap().name = "dragon".into())),
+        ("walker.definition_sha256", Box::new(|m| m.walker.as_mut().unwrap().definition_sha256 = "xyz".into())),
         ("weights.file", Box::new(|m| m.weights.file = "../../etc/passwd".into())),
         ("weights.sha256", Box::new(|m| m.weights.sha256 = "AB".repeat(32))),
         ("evaluation.episodes", Box::new(|m| m.evaluation.episodes = 0)),
@@ -256,7 +256,7 @@ fn manifests_that_parse_but_cannot_be_right_are_refused_naming_the_field() {
         (
             "normalization: scale[",
             Box::new(|m| {
-                let d = m.architecture.policy.layout.dim();
+                let d = m.architecture.policy.as_ref().unwrap().layout.dim();
                 m.normalization = infoasym_zoo::manifest::Normalization {
                     kind: "affine".into(),
                     shift: vec![0.0; d],

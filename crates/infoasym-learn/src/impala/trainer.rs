@@ -68,8 +68,9 @@ pub struct ImpalaSummary {
     pub updates: u64,
     /// Every evaluation, in order.
     pub evals: Vec<EvalRecord>,
-    /// Mean training-episode return over the last 10 % of the run's finished episodes.
-    pub final_train_return: f32,
+    /// Mean training-episode return over the last 10 % of the run's finished episodes (none
+    /// when no training episode finished).
+    pub final_train_return: Option<f32>,
     /// Wall-clock seconds.
     pub seconds: f64,
 }
@@ -302,11 +303,8 @@ pub fn train<E: DiscreteEnv>(
         }
     }
     let tail = (episodes.len() / 10).max(1).min(episodes.len());
-    let final_train_return = if episodes.is_empty() {
-        f32::NAN
-    } else {
-        episodes[episodes.len() - tail..].iter().sum::<f32>() / tail as f32
-    };
+    let final_train_return =
+        (!episodes.is_empty()).then(|| episodes[episodes.len() - tail..].iter().sum::<f32>() / tail as f32);
     let summary = ImpalaSummary {
         run: run.clone(),
         updates: learner.steps(),

@@ -1,0 +1,306 @@
+//! Publishing a V-trace run's learned default (vector, feed-forward or LSTM) to the zoo, and
+//! evaluating a categorical release the way `zoo verify --eval` replays it: the default acting
+//! alone on its source maze, actions sampled from π0 with a seeded generator, computed from the
+//! manifest and weights alone (the reference forward pass of `infoasym_spec::categorical`, no
+//! burn), so what is verified is what a third party would compute.
+
+use crate::provenance::CRATE_VERSIONS;
+use crate::publish::{EVALUATION_SEED, evaluation_tolerance};
+use crate::verification::EvaluationReplay;
+use anyhow::{Context, bail};
+use infoasym_envs::first_person::{FirstPersonMaze, MazeTaskSpec};
+use infoasym_learn::impala::trainer::ImpalaSummary;
+use infoasym_spec::{CategoricalArchitecture, CategoricalKind, DiscreteEnv, InfoSet};
+use infoasym_zoo::manifest::{
+    ArchitectureRecord, EnvironmentRecord, Evaluation, Manifest, Normalization, Provenance, SCHEMA_VERSION,
+    WeightsRecord, json_to_toml,
+};
+use infoasym_zoo::sha256_hex;
+use infoasym_zoo::store::LoadedRelease;
+use rand::{Rng, SeedableRng};
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// What acting alone gave.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CategoricalEval {
+    /// Episodes.
+    pub episodes: usize,
+    /// Mean return.
+    pub mean_return: f32,
+    /// Fraction of episodes with a success (a goal reached, all apples eaten).
+    pub success_rate: f32,
+}
+
+/// Plays `episodes` episodes of `task` (seeds `seed`, `seed + 1`, …) with actions sampled from
+/// the categorical default `arch` with weights `tensors`; a recurrent default's state is reset
+/// at every episode start.
+pub fn evaluate_categorical(
+    task: &MazeTaskSpec,
+    arch: &CategoricalArchitecture,
+    tensors: &BTreeMap<String, Vec<f32>>,
+    episodes: usize,
+    seed: u64,
+) -> anyhow::Result<CategoricalEval> {
+    let mut env = FirstPersonMaze::new(task.clone())?;
+    if env.num_actions() != arch.actions {
+        bail!("the default has {} actions; this maze task has {}", arch.actions, env.num_actions());
+    }
+    let selector = arch.layout.check_against(env.observation_spec())?;
+    let empty: &[f32] = &[];
+    let lookup = |name: &str| tensors.get(name).map_or(empty, Vec::as_slice);
+    let (mut total, mut successes) = (0.0f32, 0usize);
+    for e in 0..episodes {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed.wrapping_add(e as u64) ^ 0xD15C_0000);
+        let mut obs = env.reset(seed.wrapping_add(e as u64));
+        let mut inputs: Vec<Vec<f32>> = Vec::new();
+        let mut success = false;
+        loop {
+            let x = selector.select(&obs)?;
+            // The reference pass is stateless: an LSTM re-reads the episode so far (short
+            // episodes), the others read only this step.
+            let logits = if arch.kind == CategoricalKind::Lstm {
+                inputs.push(x);
+                arch.forward_sequence(&lookup, &inputs).pop().unwrap_or_default()
+            } else {
+                arch.forward_sequence(&lookup, &[x]).pop().unwrap_or_default()
+            };
+            let max = logits.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+            let z: f32 = logits.iter().map(|l| (l - max).exp()).sum();
+            let u: f32 = rng.random::<f32>() * z;
+            let (mut acc, mut a) = (0.0, logits.len() - 1);
+            for (i, l) in logits.iter().enumerate() {
+                acc += (l - max).exp();
+                if u < acc {
+                    a = i;
+                    break;
+                }
+            }
+            let step = env.step(a)?;
+            total += step.reward;
+            success |= step.success;
+            obs = step.obs;
+            if step.end.is_end() {
+                break;
+            }
+        }
+        successes += usize::from(success);
+    }
+    let n = episodes.max(1) as f32;
+    Ok(CategoricalEval { episodes, mean_return: total / n, success_rate: successes as f32 / n })
+}
+
+/// f32 tensors by name from a safetensors file's bytes.
+pub fn tensors_of(bytes: &[u8]) -> anyhow::Result<BTreeMap<String, Vec<f32>>> {
+    let st = safetensors::SafeTensors::deserialize(bytes).context("reading the default's weights")?;
+    Ok(st
+        .tensors()
+        .into_iter()
+        .map(|(n, v)| (n, v.data().chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect()))
+        .collect())
+}
+
+/// The manifest (and weights) of a finished V-trace run's learned default, its evaluation run.
+pub fn manifest_for_vtrace_run(
+    run_dir: &Path,
+    request: &crate::publish::ReleaseRequest<'_>,
+) -> anyhow::Result<(Manifest, Vec<u8>)> {
+    let read = |f: &str| std::fs::read(run_dir.join(f)).with_context(|| format!("reading {}/{f}", run_dir.display()));
+    let summary: ImpalaSummary = serde_json::from_slice(&read("summary.json")?)
+        .with_context(|| format!("{} is not a finished V-trace run (summary.json)", run_dir.display()))?;
+    let arch: CategoricalArchitecture = serde_json::from_slice(
+        &read("default_architecture.json").context("this run has no learned default (the uniform arm trains none)")?,
+    )
+    .context("default_architecture.json")?;
+    let weights = read("default.safetensors")?;
+    let provenance: serde_json::Value = serde_json::from_slice(&read("provenance.json")?).context("provenance.json")?;
+    let task: MazeTaskSpec =
+        serde_json::from_value(provenance["task_spec"].clone()).context("provenance.json: task_spec")?;
+    let tensors = tensors_of(&weights)?;
+    let eval = evaluate_categorical(&task, &arch, &tensors, request.evaluation_episodes, EVALUATION_SEED)?;
+    let table = |v: &serde_json::Value| match json_to_toml(v) {
+        Some(toml::Value::Table(t)) => t,
+        _ => toml::Table::new(),
+    };
+    let get_str = |k: &str| provenance[k].as_str().unwrap_or("unknown").to_string();
+    let action_set = serde_json::to_value(task.action_set)?.as_str().unwrap_or("lab648").to_string();
+    let manifest = Manifest {
+        schema_version: SCHEMA_VERSION,
+        name: request.name.into(),
+        version: infoasym_zoo::reference::parse_version(request.version)?,
+        description: request.description.into(),
+        walker: None,
+        environment: Some(EnvironmentRecord { kind: "first_person_maze".into(), action_set, actions: arch.actions }),
+        architecture: ArchitectureRecord::categorical(arch),
+        normalization: Normalization::of(None),
+        source_task: table(&provenance["task_spec"]),
+        provenance: Provenance {
+            experiment: table(&provenance["experiment"]),
+            seed: summary.run.seed,
+            learner_steps: summary.updates,
+            env_steps: summary.run.env_steps,
+            git_commit: get_str("git_commit"),
+            git_dirty: provenance["git_dirty"].as_bool().unwrap_or(true),
+            crate_versions: CRATE_VERSIONS.iter().map(|(a, b)| (a.to_string(), b.to_string())).collect(),
+            date: get_str("commit_date"),
+            distillation: None,
+            experiment_source: provenance["experiment_source"].as_str().map(str::to_string),
+        },
+        evaluation: Evaluation {
+            protocol:
+                "default policy acting alone on the source maze, actions sampled from pi0 (ChaCha8, seed per episode); \
+                       episode seeds from `seed`"
+                    .into(),
+            episodes: eval.episodes,
+            seed: EVALUATION_SEED,
+            mean_return: eval.mean_return,
+            success_rate: eval.success_rate,
+            tolerance: evaluation_tolerance(eval.mean_return),
+        },
+        weights: WeightsRecord {
+            file: "weights.safetensors".into(),
+            bytes: weights.len() as u64,
+            sha256: sha256_hex(&weights),
+        },
+    };
+    manifest.validate().map_err(|e| anyhow::anyhow!("the manifest built from {}: {e}", run_dir.display()))?;
+    Ok((manifest, weights))
+}
+
+/// The source maze of a categorical release.
+pub fn source_maze(m: &Manifest) -> anyhow::Result<MazeTaskSpec> {
+    let text = toml::to_string(&m.source_task)?;
+    MazeTaskSpec::parse(&text).map_err(|e| anyhow::anyhow!("{}@{}: source_task: {e}", m.name, m.version))
+}
+
+/// Re-runs a categorical release's recorded evaluation.
+pub fn replay_categorical(rel: &LoadedRelease) -> anyhow::Result<EvaluationReplay> {
+    let m = &rel.manifest;
+    let arch = m.architecture.categorical.as_ref().context("not a categorical release")?;
+    let tensors: BTreeMap<String, Vec<f32>> = rel.tensors.iter().map(|(k, t)| (k.clone(), t.data.clone())).collect();
+    let eval = evaluate_categorical(&source_maze(m)?, arch, &tensors, m.evaluation.episodes, m.evaluation.seed)?;
+    Ok(EvaluationReplay::Replayed {
+        replayed: eval.mean_return,
+        recorded: m.evaluation.mean_return,
+        tolerance: m.evaluation.tolerance,
+    })
+}
+
+/// The inputs `zoo infer` builds for a categorical default from previous actions (and an image
+/// for a default that reads the frame): one row per step of the episode so far, the first with
+/// no previous action.
+pub fn inputs_for(
+    arch: &CategoricalArchitecture,
+    previous_actions: &[usize],
+    image: Option<&[f32]>,
+) -> anyhow::Result<Vec<Vec<f32>>> {
+    use infoasym_spec::ObsGroup;
+    if let Some(&a) = previous_actions.iter().find(|&&a| a >= arch.actions) {
+        bail!("previous action {a} is out of range: the action set has {} actions", arch.actions);
+    }
+    let history: Vec<Option<usize>> = std::iter::once(None).chain(previous_actions.iter().copied().map(Some)).collect();
+    let rows =
+        if arch.kind == CategoricalKind::Lstm { history.clone() } else { vec![*history.last().unwrap_or(&None)] };
+    let mut out = Vec::new();
+    for prev in rows {
+        let mut x = Vec::with_capacity(arch.layout.dim());
+        for g in &arch.layout.groups {
+            match g.group {
+                ObsGroup::PreviousAction => {
+                    let mut one_hot = vec![0.0; g.dim];
+                    if let Some(a) = prev {
+                        one_hot[a] = 1.0;
+                    }
+                    x.extend(one_hot);
+                }
+                ObsGroup::EgocentricCamera => match image {
+                    Some(px) if px.len() == g.dim => x.extend_from_slice(px),
+                    Some(px) => bail!("the image has {} values; the default reads {}", px.len(), g.dim),
+                    None => bail!("this default reads the camera: pass --image frame.png"),
+                },
+                ObsGroup::PreviousReward => x.push(0.0),
+                other => bail!("a categorical default reading `{other}` is not supported by zoo infer"),
+            }
+        }
+        out.push(x);
+    }
+    Ok(out)
+}
+
+/// The model card of a categorical release.
+pub fn render_categorical_card(rel: &LoadedRelease) -> Option<String> {
+    let m = &rel.manifest;
+    let r = &rel.release;
+    let arch = m.architecture.categorical.as_ref()?;
+    let env = m.environment.as_ref()?;
+    let info = InfoSet::new(arch.layout.groups.iter().map(|g| g.group)).map(|s| s.to_string()).unwrap_or_default();
+    let e = &m.evaluation;
+    let kind = serde_json::to_value(arch.kind).ok()?.as_str()?.to_string();
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "---\nname: {}\nversion: {}\nlicense: MIT OR Apache-2.0\nlibrary_name: infoasym",
+        r.name, r.version
+    );
+    let _ = writeln!(
+        s,
+        "tags: [reinforcement-learning, default-policy, kl-regularized-rl, v-trace, \"environment:{}\", \"actions:{}\", \"default:{kind}\"]",
+        env.kind, env.action_set
+    );
+    let _ = writeln!(s, "manifest_sha256: {}\nweights_sha256: {}", r.manifest_sha256, r.sha256);
+    let _ = writeln!(
+        s,
+        "metrics:\n  - name: evaluation mean return (acting alone, sampled actions, {} episodes)\n    value: {}",
+        e.episodes, e.mean_return
+    );
+    let _ = writeln!(s, "---\n\n# {}@{}\n\n{}\n", r.name, r.version, m.description);
+    let _ = writeln!(
+        s,
+        "## What it is\n\nA learned *default policy* π0 over the first-person maze's {} actions (`{}`): a {kind} default \
+         reading `{}`, trained alongside a V-trace agent as the regulariser KL[π ‖ π0] (Galashov et al. 2019, the DMLab \
+         experiment). It is behaviour without the task: loaded as the regulariser of a new maze task it carries which \
+         actions are worth taking.\n",
+        env.actions,
+        env.action_set,
+        if info.is_empty() { "nothing".to_string() } else { info }
+    );
+    let _ = writeln!(
+        s,
+        "## How it was made\n\nSeed {}, {} env steps, {} learner updates, code at commit `{}`; the experiment is \
+         `[provenance.experiment]` and the maze `[source_task]` in the manifest.\n",
+        m.provenance.seed, m.provenance.env_steps, m.provenance.learner_steps, m.provenance.git_commit
+    );
+    let _ = writeln!(
+        s,
+        "## Evaluation\n\nProtocol: {} ({} episodes from seed {}). Mean return {:.3}, success rate {:.2}; `zoo verify \
+         --eval` replays them from the manifest and weights alone and accepts a mean return within {}.\n",
+        e.protocol, e.episodes, e.seed, e.mean_return, e.success_rate, e.tolerance
+    );
+    if arch.kind == CategoricalKind::Vector
+        && let Some(t) = rel.tensors.get("Vector.logits")
+    {
+        let max = t.data.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+        let z: f32 = t.data.iter().map(|l| (l - max).exp()).sum();
+        let p: Vec<f32> = t.data.iter().map(|l| (l - max).exp() / z).collect();
+        if let Ok(set) =
+            serde_json::from_value::<infoasym_envs::first_person::ActionSet>(serde_json::json!(env.action_set))
+        {
+            let m = set.marginals(&p);
+            let _ = writeln!(
+                s,
+                "Marginals of π0 over Lab's axes: move back / none / forward {:.3} / {:.3} / {:.3}; strafe {:.3} / {:.3} / {:.3}; \
+                 look left / none / right {:.3} / {:.3} / {:.3} (uniform: 0.333 each).\n",
+                m[3][0], m[3][1], m[3][2], m[2][0], m[2][1], m[2][2], m[0][0], m[0][1], m[0][2]
+            );
+        }
+    }
+    let reference = format!("{}@{}", r.name, r.version);
+    let _ = writeln!(
+        s,
+        "## How to load it\n\n```sh\ninfoasym zoo infer {reference} --previous-actions 12,12,40   # pi0 after those actions{}\n```\n\n\
+         `architecture.forward` in the manifest describes the forward pass for a re-implementation (the LSTM included).\n",
+        if arch.image_encoder.is_some() { " (and --image frame.png)" } else { "" }
+    );
+    Some(s)
+}
