@@ -14,12 +14,12 @@ static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 use burn::tensor::Device;
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use infoasym::envs::first_person::{ActionSet, FirstPersonMaze, MazeTaskSpec};
-use infoasym::learn::impala::actor::Actors;
+use infoasym::learn::impala::actor::{Actors, Discrete, VtraceEnv};
 use infoasym::learn::impala::config::{DefaultConfig, DefaultKind, ImpalaConfig};
 use infoasym::learn::impala::learning::ImpalaLearner;
-use infoasym::learn::impala::trainer::build_networks;
+use infoasym::learn::impala::trainer::{build_networks, head_for};
 use infoasym::learn::packing::ObsPacking;
-use infoasym::spec::{DiscreteEnv, InfoSet};
+use infoasym::spec::InfoSet;
 use std::hint::black_box;
 use std::path::Path;
 use std::time::Duration;
@@ -35,10 +35,11 @@ fn bench(c: &mut Criterion) {
             default: DefaultConfig { kind: DefaultKind::Vector, info: vec![], hidden: 64 },
             ..ImpalaConfig::default()
         };
-        let envs: Vec<FirstPersonMaze> =
-            (0..config.batch).map(|_| FirstPersonMaze::new(task.clone()).unwrap()).collect();
+        let envs: Vec<Discrete<FirstPersonMaze>> =
+            (0..config.batch).map(|_| Discrete(FirstPersonMaze::new(task.clone()).unwrap())).collect();
         let obs = envs[0].observation_spec().clone();
-        let actions = envs[0].num_actions();
+        let head = head_for(envs[0].action_space(), &config);
+        let actions = head.outputs();
         let ps = InfoSet::new(config.policy_info.iter().copied()).unwrap().resolve(&obs).unwrap();
         let ds = InfoSet::empty().resolve(&obs).unwrap();
         let device = Device::flex().autodiff();
@@ -47,13 +48,13 @@ fn bench(c: &mut Criterion) {
             config.clone(),
             agent,
             default,
-            actions,
+            head,
             ObsPacking::of(&obs),
             ps.clone(),
             ds.clone(),
             device,
         );
-        let mut actors = Actors::new(envs, 0, config.lstm_hidden, None, ps, ds);
+        let mut actors = Actors::new(envs, head, 0, config.lstm_hidden, None, ps, ds);
         let (unroll, _) = actors.unroll(&learner.agent(), learner.default_net().as_ref(), config.unroll).unwrap();
         group.throughput(Throughput::Elements((config.unroll * config.batch) as u64));
         group.bench_function(format!("update/{actions}_actions"), |b| {

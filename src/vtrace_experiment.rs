@@ -142,7 +142,11 @@ impl LoadedExperiment {
         )
         .with_context(|| format!("writing {}/provenance.json", out.display()))?;
         let task = self.task.clone();
-        let make = move || FirstPersonMaze::new(task.clone()).map_err(|e| LearnError::Config(e.to_string()));
+        let make = move || {
+            FirstPersonMaze::new(task.clone())
+                .map(infoasym_learn::impala::actor::Discrete)
+                .map_err(|e| LearnError::Config(e.to_string()))
+        };
         Ok(train(&make, run, out, progress)?)
     }
 }

@@ -3,9 +3,10 @@
 //! actions; a seed gives the same run twice; bad configurations are refused by name.
 
 use infoasym_learn::LearnError;
+use infoasym_learn::impala::actor::{Continuous, Discrete};
 use infoasym_learn::impala::config::{DefaultConfig, DefaultKind, ImpalaConfig};
 use infoasym_learn::impala::trainer::{ImpalaRun, ImpalaSummary, train};
-use infoasym_learn::testing::CueMemory;
+use infoasym_learn::testing::{CueMemory, PointGoal};
 use infoasym_spec::{ImageEncoderArch, ObsGroup};
 
 fn config(kind: DefaultKind, info: Vec<ObsGroup>) -> ImpalaConfig {
@@ -26,7 +27,7 @@ fn config(kind: DefaultKind, info: Vec<ObsGroup>) -> ImpalaConfig {
 
 fn run(cfg: ImpalaConfig, steps: u64, seed: u64) -> (ImpalaSummary, tempfile::TempDir) {
     let dir = tempfile::tempdir().expect("tempdir");
-    let make = || Ok::<_, LearnError>(CueMemory::new(4, 3));
+    let make = || Ok::<_, LearnError>(Discrete(CueMemory::new(4, 3)));
     let spec = ImpalaRun { config: cfg, seed, env_steps: steps, eval_every: steps / 4, eval_episodes: 8 };
     let summary = train(&make, &spec, dir.path(), &mut |_| {}).expect("train");
     (summary, dir)
@@ -94,7 +95,7 @@ fn bad_configurations_are_refused_by_name() {
     assert!(c.validate().unwrap_err().contains("agent.unroll"));
     // A group the environment does not have is refused when the run starts.
     let dir = tempfile::tempdir().expect("tempdir");
-    let make = || Ok::<_, LearnError>(CueMemory::new(4, 3));
+    let make = || Ok::<_, LearnError>(Discrete(CueMemory::new(4, 3)));
     let spec = ImpalaRun {
         config: config(DefaultKind::FeedForward, vec![ObsGroup::Proprio]),
         seed: 0,
@@ -104,4 +105,36 @@ fn bad_configurations_are_refused_by_name() {
     };
     let err = train(&make, &spec, dir.path(), &mut |_| {}).expect_err("refused").to_string();
     assert!(err.contains("proprio"), "{err}");
+}
+
+/// The Gaussian head: the same learner on a continuous task (the point mass that must reach the
+/// goal the `task` group names), with an entropy bonus (the "uniform" default of a Gaussian
+/// head) and with a learned vector default (a Gaussian that reads nothing).
+#[test]
+fn the_gaussian_head_learns_a_continuous_task() {
+    for kind in [DefaultKind::Uniform, DefaultKind::Vector] {
+        let cfg = ImpalaConfig {
+            unroll: 10,
+            batch: 8,
+            discount: 0.95,
+            alpha: 0.01,
+            lr: 1e-3,
+            lr_default: 1e-3,
+            reward_clip: infoasym_learn::impala::config::RewardClip::None,
+            policy_info: vec![ObsGroup::Proprio, ObsGroup::Task],
+            lstm_hidden: 32,
+            default: DefaultConfig { kind, info: vec![], hidden: 16 },
+            sigma_min: 0.1,
+            sigma_max: 1.0,
+            ..ImpalaConfig::default()
+        };
+        let dir = tempfile::tempdir().expect("tempdir");
+        let make = || Ok::<_, LearnError>(Continuous(PointGoal::default()));
+        let spec = ImpalaRun { config: cfg, seed: 2, env_steps: 24_000, eval_every: 6_000, eval_episodes: 8 };
+        let s = train(&make, &spec, dir.path(), &mut |_| {}).expect("train");
+        let evals: Vec<f32> = s.evals.iter().map(|e| e.mean_return).collect();
+        eprintln!("{kind:?}: {evals:?}");
+        let (first, last) = (evals[0], *evals.last().expect("evals"));
+        assert!(last > first + 3.0, "{kind:?}: no improvement on the continuous task: {evals:?}");
+    }
 }

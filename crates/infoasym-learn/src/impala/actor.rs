@@ -5,15 +5,74 @@
 //! of the previous unroll (scalable_agent's alignment), and the recurrent states the unroll
 //! started from, so the learner can replay the core exactly.
 
-use super::losses::categorical::log_softmax_row;
+use super::losses::policy_head::PolicyHead;
 use super::networks::{AgentNet, DefaultNet, zero_state};
 use crate::LearnError;
 use crate::packing::ObsPacking;
 use burn::nn::LstmState;
 use burn::tensor::{Device, Tensor, TensorData};
-use infoasym_spec::{DiscreteEnv, Selector};
-use rand::{Rng, SeedableRng};
+use infoasym_spec::{DiscreteEnv, Env, ObservationSpec, Selector, SpecError, StepResult};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+
+/// An environment's actions: a finite set or a box [−1, 1]^A.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ActionSpace {
+    /// Indices `0..n`.
+    Discrete(usize),
+    /// A real vector of this many dimensions.
+    Continuous(usize),
+}
+
+/// What the V-trace actors step: a discrete environment ([`Discrete`]) or a continuous one
+/// ([`Continuous`]), behind one interface so the actor, learner and loop serve both heads.
+pub trait VtraceEnv: Send {
+    /// Layout of the observation vector.
+    fn observation_spec(&self) -> &ObservationSpec;
+    /// The actions.
+    fn action_space(&self) -> ActionSpace;
+    /// Starts an episode from `seed`.
+    fn reset(&mut self, seed: u64) -> Vec<f32>;
+    /// One step with a stored action (an index as one f32, or the action's values).
+    fn act(&mut self, action: &[f32]) -> Result<StepResult, SpecError>;
+}
+
+/// A [`DiscreteEnv`] for the V-trace actors.
+pub struct Discrete<E>(pub E);
+
+impl<E: DiscreteEnv> VtraceEnv for Discrete<E> {
+    fn observation_spec(&self) -> &ObservationSpec {
+        self.0.observation_spec()
+    }
+    fn action_space(&self) -> ActionSpace {
+        ActionSpace::Discrete(self.0.num_actions())
+    }
+    fn reset(&mut self, seed: u64) -> Vec<f32> {
+        self.0.reset(seed)
+    }
+    fn act(&mut self, action: &[f32]) -> Result<StepResult, SpecError> {
+        self.0.step(action.first().map_or(0, |&a| a as usize))
+    }
+}
+
+/// A continuous [`Env`] (a walker's task) for the V-trace actors; samples are clipped to
+/// [−1, 1] by the environment, as for SVG(0).
+pub struct Continuous<E>(pub E);
+
+impl<E: Env> VtraceEnv for Continuous<E> {
+    fn observation_spec(&self) -> &ObservationSpec {
+        self.0.observation_spec()
+    }
+    fn action_space(&self) -> ActionSpace {
+        ActionSpace::Continuous(self.0.action_spec().dim())
+    }
+    fn reset(&mut self, seed: u64) -> Vec<f32> {
+        self.0.reset(seed)
+    }
+    fn act(&mut self, action: &[f32]) -> Result<StepResult, SpecError> {
+        self.0.step(action)
+    }
+}
 
 /// T steps of B sequences, time-major (row t·B + b).
 #[derive(Debug, Clone, PartialEq)]
@@ -28,8 +87,8 @@ pub struct Unroll {
     pub bytes: Vec<u8>,
     /// 1 where observation t is the first of an episode, `[(T+1)·B]`.
     pub starts: Vec<f32>,
-    /// Actions taken at t < T, `[T·B]`.
-    pub actions: Vec<u32>,
+    /// Actions taken at t < T, `[T·B, W]` (W = 1: the index; W = A: a Gaussian sample).
+    pub actions: Vec<f32>,
     /// log μ(a_t | x_t) of the behaviour, `[T·B]`.
     pub behaviour_log_probs: Vec<f32>,
     /// Environment rewards r_t (unclipped), `[T·B]`.
@@ -56,8 +115,9 @@ pub struct FinishedEpisode {
 }
 
 /// The state-carrying actors.
-pub struct Actors<E: DiscreteEnv> {
+pub struct Actors<E: VtraceEnv> {
     envs: Vec<E>,
+    head: PolicyHead,
     obs: Vec<Vec<f32>>,
     starts: Vec<f32>,
     agent_state: LstmState<2>,
@@ -88,22 +148,13 @@ pub(crate) fn rows(data: Vec<f32>, n: usize, d: usize, device: &Device) -> Tenso
     Tensor::from_data(TensorData::new(data, [n, d]), device)
 }
 
-/// Samples an index from log-probabilities with one uniform draw.
-fn sample(log_probs: &[f32], u: f32) -> usize {
-    let mut acc = 0.0;
-    for (i, lp) in log_probs.iter().enumerate() {
-        acc += lp.exp();
-        if u < acc {
-            return i;
-        }
-    }
-    log_probs.len() - 1
-}
-
-impl<E: DiscreteEnv> Actors<E> {
-    /// Actors over `envs` (all of one task), seeded by `seed`; each environment is reset.
+impl<E: VtraceEnv> Actors<E> {
+    /// Actors over `envs` (all of one task) acting through `head`, seeded by `seed`; each
+    /// environment is reset.
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
         mut envs: Vec<E>,
+        head: PolicyHead,
         seed: u64,
         agent_hidden: usize,
         default_hidden: Option<usize>,
@@ -115,6 +166,7 @@ impl<E: DiscreteEnv> Actors<E> {
         let packing = ObsPacking::of(envs[0].observation_spec());
         let obs = envs.iter_mut().enumerate().map(|(i, e)| e.reset(episode_seed(seed, i, 0))).collect();
         Actors {
+            head,
             obs,
             starts: vec![1.0; b],
             agent_state: zero_state(b, agent_hidden, &device),
@@ -187,14 +239,13 @@ impl<E: DiscreteEnv> Actors<E> {
                 let x = self.select(&self.default_selector)?;
                 self.default_state = d.forward(x, &self.starts, b, Some(state)).1;
             }
-            let logits = out.logits.into_data().try_to_vec::<f32>().unwrap_or_default();
-            let a_dim = logits.len() / b;
+            let outputs = out.logits.into_data().try_to_vec::<f32>().unwrap_or_default();
+            let width = outputs.len() / b;
             for (i, env) in self.envs.iter_mut().enumerate() {
-                let lp = log_softmax_row(&logits[i * a_dim..(i + 1) * a_dim]);
-                let a = sample(&lp, self.rng.random::<f32>());
-                let step = env.step(a)?;
-                u.actions.push(a as u32);
-                u.behaviour_log_probs.push(lp[a]);
+                let (a, lp) = self.head.sample(&outputs[i * width..(i + 1) * width], &mut self.rng);
+                let step = env.act(&a)?;
+                u.actions.extend_from_slice(&a);
+                u.behaviour_log_probs.push(lp);
                 u.rewards.push(step.reward);
                 u.ends.push(if step.end.is_end() { 1.0 } else { 0.0 });
                 let r = &mut self.returns[i];

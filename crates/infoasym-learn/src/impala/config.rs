@@ -115,6 +115,10 @@ pub struct ImpalaConfig {
     pub lstm_hidden: usize,
     /// The default policy.
     pub default: DefaultConfig,
+    /// σ_min of a Gaussian head (continuous actions; unused for discrete ones).
+    pub sigma_min: f32,
+    /// σ_max of a Gaussian head.
+    pub sigma_max: f32,
 }
 
 impl Default for ImpalaConfig {
@@ -138,6 +142,8 @@ impl Default for ImpalaConfig {
             encoder: ImageEncoderArch { channels: vec![8, 16, 16], blocks: 1, features: 128 },
             lstm_hidden: 128,
             default: DefaultConfig { kind: DefaultKind::Uniform, info: vec![], hidden: 64 },
+            sigma_min: 0.1,
+            sigma_max: 1.0,
         }
     }
 }
@@ -186,6 +192,12 @@ impl ImpalaConfig {
         }
         if matches!(self.default.kind, DefaultKind::FeedForward | DefaultKind::Lstm) && self.default.info.is_empty() {
             return Err("agent.default.info: a feed_forward or lstm default needs at least one group".into());
+        }
+        if !(self.sigma_min > 0.0 && self.sigma_max > self.sigma_min && self.sigma_max.is_finite()) {
+            return Err(format!(
+                "agent.sigma_min / agent.sigma_max must satisfy 0 < sigma_min < sigma_max, got {} and {}",
+                self.sigma_min, self.sigma_max
+            ));
         }
         if self.policy_info.is_empty() {
             return Err("agent.policy_info: the agent needs at least one group".into());

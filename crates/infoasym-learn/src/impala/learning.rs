@@ -13,7 +13,8 @@
 
 use super::actor::{Unroll, rows};
 use super::config::{DefaultKind, ImpalaConfig};
-use super::losses::categorical::{entropy, kl, log_probs, taken};
+use super::losses::categorical::log_probs;
+use super::losses::policy_head::PolicyHead;
 use super::losses::vtrace::{VtraceParams, vtrace_batch};
 use super::networks::{AgentNet, DefaultNet, zero_state};
 use crate::LearnError;
@@ -52,7 +53,7 @@ pub struct ImpalaLearner {
     default: Option<DefaultNet>,
     opt_agent: ModuleOptimizer,
     opt_default: ModuleOptimizer,
-    actions: usize,
+    head: PolicyHead,
     packing: ObsPacking,
     policy_selector: Selector,
     default_selector: Selector,
@@ -82,7 +83,7 @@ impl ImpalaLearner {
         config: ImpalaConfig,
         agent: AgentNet,
         default: Option<DefaultNet>,
-        actions: usize,
+        head: PolicyHead,
         packing: ObsPacking,
         policy_selector: Selector,
         default_selector: Selector,
@@ -94,7 +95,7 @@ impl ImpalaLearner {
             config,
             agent,
             default,
-            actions,
+            head,
             packing,
             policy_selector,
             default_selector,
@@ -118,8 +119,17 @@ impl ImpalaLearner {
         self.default.as_ref().map(|d| d.valid())
     }
 
-    /// The default's probabilities for a vector default (it reads nothing), else `None`.
+    /// The head.
+    pub fn head(&self) -> PolicyHead {
+        self.head
+    }
+
+    /// The default's probabilities for a categorical vector default (it reads nothing), else
+    /// `None`.
     pub fn vector_default_probs(&self) -> Option<Vec<f32>> {
+        if !self.head.is_categorical() {
+            return None;
+        }
         match self.default.as_ref()?.valid() {
             DefaultNet::Vector(v) => {
                 let lp = log_probs(v.logits.val());
@@ -153,47 +163,52 @@ impl ImpalaLearner {
 
     /// One update on `u`.
     pub fn update(&mut self, u: &Unroll) -> Result<ImpalaStats, LearnError> {
-        let (b, t_len, a_dim) = (u.batch, u.len, self.actions);
+        let (b, t_len, head) = (u.batch, u.len, self.head);
         let (n, n_all) = (t_len * b, (t_len + 1) * b);
         let dev = self.device.clone();
         let cfg = self.config.clone();
         // 1. The agent over all T + 1 observations.
         let x = self.inputs(u, &self.policy_selector)?;
         let out = self.agent.forward(x, &u.starts, b, state_from(&u.agent_state, b, &dev));
-        let lp_all = log_probs(out.logits);
-        let lp = lp_all.narrow(0, 0, n);
+        let o = out.logits.narrow(0, 0, n);
         let v_all = out.values;
         let v_now = v_all.clone().narrow(0, 0, n);
         let bootstrap = values(v_all.narrow(0, n, b));
-        // 2. The default's log-probabilities at t < T.
-        let lp0: Tensor<2> = match (&self.default, cfg.default.kind) {
-            (_, DefaultKind::Uniform) | (None, _) => Tensor::full([1, a_dim], -(a_dim as f32).ln(), &dev),
+        // 2. The default's raw outputs at t < T (one row for a vector default); none for the
+        // uniform default.
+        let o0: Option<Tensor<2>> = match (&self.default, cfg.default.kind) {
+            (_, DefaultKind::Uniform) | (None, _) => None,
             (Some(d), _) => {
-                let x = if matches!(d, DefaultNet::Vector(_)) {
-                    Tensor::zeros([n_all, 0], &dev)
-                } else {
-                    self.inputs(u, &self.default_selector)?
-                };
+                let vector = matches!(d, DefaultNet::Vector(_));
+                let x = if vector { Tensor::zeros([n_all, 0], &dev) } else { self.inputs(u, &self.default_selector)? };
                 let state = u.default_state.as_ref().map(|s| state_from(s, b, &dev));
                 let state = match (d.recurrent_hidden(), state) {
                     (Some(h), None) => Some(zero_state(b, h, &dev)),
                     (_, s) => s,
                 };
-                let (logits, _) = d.forward(x, &u.starts, b, state);
-                let lp0 = log_probs(logits);
-                if matches!(d, DefaultNet::Vector(_)) { lp0.narrow(0, 0, 1) } else { lp0.narrow(0, 0, n) }
+                let (raw, _) = d.forward(x, &u.starts, b, state);
+                Some(if vector { raw.narrow(0, 0, 1) } else { raw.narrow(0, 0, n) })
             }
         };
-        let broadcast = |t: Tensor<2>| if t.dims()[0] == 1 { t.repeat_dim(0, n) } else { t };
-        let lp0 = broadcast(lp0);
-        // KL[π ‖ sg(π0)] for the agent, KL[sg(π) ‖ π0] for the default.
-        let kl_agent = kl(lp.clone(), lp0.clone().detach());
-        let kl_default = kl(lp.clone().detach(), lp0.clone());
+        // KL[π ‖ sg(π0)] for the agent, KL[sg(π) ‖ π0] for the default. The uniform default:
+        // zero logits (KL = ln|A| − H) for the categorical head; for the Gaussian head, whose
+        // "uniform" is improper, −H(π) (the same up to a constant: an entropy bonus).
+        let (kl_agent, kl_default, default_entropy) = match (&o0, head) {
+            (Some(o0), _) => (
+                head.kl(o.clone(), o0.clone().detach()),
+                Some(head.kl(o.clone().detach(), o0.clone())),
+                head.entropy(o0.clone()).mean(),
+            ),
+            (None, PolicyHead::Categorical { actions }) => {
+                let zeros: Tensor<2> = Tensor::zeros([1, actions], &dev);
+                (head.kl(o.clone(), zeros), None, Tensor::full([1], (actions as f32).ln(), &dev))
+            }
+            (None, PolicyHead::Gaussian { .. }) => {
+                (head.entropy(o.clone()).neg(), None, Tensor::full([1], f32::NAN, &dev))
+            }
+        };
+        let lp_taken = head.log_prob(o.clone(), &u.actions);
         // 3. V-trace on plain numbers.
-        let one_hot: Vec<f32> =
-            u.actions.iter().flat_map(|&a| (0..a_dim).map(move |j| if j == a as usize { 1.0 } else { 0.0 })).collect();
-        let one_hot = rows(one_hot, n, a_dim, &dev);
-        let lp_taken = taken(lp.clone(), one_hot);
         let kl_vals = values(kl_agent.clone().detach());
         let lp_taken_vals = values(lp_taken.clone().detach());
         let v_vals = values(v_now.clone().detach());
@@ -238,8 +253,10 @@ impl ImpalaLearner {
         let kl_loss = kl_agent.clone().mean() * cfg.alpha;
         let agent_loss = pg_loss.clone() + value_loss.clone() * cfg.baseline_cost + kl_loss;
         let learned = self.default.is_some() && cfg.default.kind.is_learned();
-        let default_loss = kl_default.mean();
-        let total = if learned { agent_loss.clone() + default_loss.clone() } else { agent_loss.clone() };
+        let total = match kl_default {
+            Some(kl_default) if learned => agent_loss.clone() + kl_default.mean(),
+            _ => agent_loss.clone(),
+        };
         let scalar = |t: Tensor<1>| t.into_scalar::<f32>();
         let total_value = scalar(total.clone().detach());
         if !total_value.is_finite() {
@@ -249,8 +266,8 @@ impl ImpalaLearner {
             pg_loss: scalar(pg_loss.detach()),
             value_loss: scalar(value_loss.detach()),
             mean_kl: kl_vals.iter().sum::<f32>() / n as f32,
-            policy_entropy: scalar(entropy(lp).mean().detach()),
-            default_entropy: scalar(entropy(lp0).mean().detach()),
+            policy_entropy: scalar(head.entropy(o).mean().detach()),
+            default_entropy: scalar(default_entropy.detach()),
             clipped_rho: log_rhos.iter().filter(|&&l| l.exp() > 1.001 * params.clip_rho).count() as f32 / n as f32,
             mean_target: vt.vs.iter().sum::<f64>() as f32 / n as f32,
         };

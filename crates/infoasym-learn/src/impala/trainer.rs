@@ -8,16 +8,18 @@
 //! into the run folder; the summary is written last and atomically, so a run
 //! with a summary is finished (the experiment runner skips it when resuming).
 
+use super::actor::{ActionSpace, VtraceEnv};
 use super::actor::{Actors, FinishedEpisode, Unroll};
 use super::config::{DefaultKind, ImpalaConfig};
 use super::learning::{ImpalaLearner, ImpalaStats};
 use super::losses::categorical::log_softmax_row;
+use super::losses::policy_head::PolicyHead;
 use super::networks::{AgentNet, DefaultNet, default_architecture};
 use crate::LearnError;
 use crate::networks::{seeded_init, with_stable_ids};
 use crate::packing::ObsPacking;
 use burn::tensor::Device;
-use infoasym_spec::{DiscreteEnv, InfoSet, ObservationSpec};
+use infoasym_spec::{InfoSet, ObservationSpec};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -75,11 +77,22 @@ pub struct ImpalaSummary {
     pub seconds: f64,
 }
 
-/// Builds the agent and default for `obs` (on `device`) from `seed`, as every run does.
+/// The policy head for an environment's actions.
+pub fn head_for(space: ActionSpace, config: &ImpalaConfig) -> PolicyHead {
+    match space {
+        ActionSpace::Discrete(actions) => PolicyHead::Categorical { actions },
+        ActionSpace::Continuous(dim) => {
+            PolicyHead::Gaussian { dim, sigma_min: config.sigma_min, sigma_max: config.sigma_max }
+        }
+    }
+}
+
+/// Builds the agent and default for `obs` (on `device`) from `seed`, as every run does; both
+/// networks have `outputs` raw outputs per row ([`PolicyHead::outputs`]).
 pub fn build_networks(
     config: &ImpalaConfig,
     obs: &ObservationSpec,
-    actions: usize,
+    outputs: usize,
     seed: u64,
     device: &Device,
 ) -> Result<(AgentNet, Option<DefaultNet>), LearnError> {
@@ -88,14 +101,14 @@ pub fn build_networks(
     let c = config.clone();
     seeded_init(device, seed, move || {
         let agent =
-            with_stable_ids(AgentNet::new(&policy_layout, &c.encoder, c.lstm_hidden, actions, device), 5_000_000);
+            with_stable_ids(AgentNet::new(&policy_layout, &c.encoder, c.lstm_hidden, outputs, device), 5_000_000);
         let default = match c.default.kind {
             DefaultKind::Uniform => None,
-            DefaultKind::Vector => Some(DefaultNet::vector(actions, device)),
+            DefaultKind::Vector => Some(DefaultNet::vector(outputs, device)),
             DefaultKind::FeedForward => {
-                Some(DefaultNet::feed_forward(&default_layout, &c.encoder, c.default.hidden, actions, device))
+                Some(DefaultNet::feed_forward(&default_layout, &c.encoder, c.default.hidden, outputs, device))
             }
-            DefaultKind::Lstm => Some(DefaultNet::lstm(&default_layout, &c.encoder, c.default.hidden, actions, device)),
+            DefaultKind::Lstm => Some(DefaultNet::lstm(&default_layout, &c.encoder, c.default.hidden, outputs, device)),
         }
         .map(|d| with_stable_ids(d, 6_000_000));
         Ok((agent, default))
@@ -111,8 +124,10 @@ fn csv(path: &Path, header: &str) -> Result<std::io::BufWriter<std::fs::File>, L
 
 /// Plays one episode in each of `episodes` evaluation environments (seeds past
 /// [`EVAL_SEED_OFFSET`], the same at every evaluation) and returns (mean return, mean successes).
-pub fn evaluate<E: DiscreteEnv>(
+#[allow(clippy::too_many_arguments)]
+pub fn evaluate<E: VtraceEnv>(
     make_env: &dyn Fn() -> Result<E, LearnError>,
+    head: PolicyHead,
     episodes: usize,
     agent: &AgentNet,
     default: Option<&DefaultNet>,
@@ -124,6 +139,7 @@ pub fn evaluate<E: DiscreteEnv>(
     let recurrent = default.and_then(DefaultNet::recurrent_hidden);
     let mut actors = Actors::new(
         envs,
+        head,
         EVAL_SEED_OFFSET + run_seed,
         agent.hidden(),
         recurrent,
@@ -163,7 +179,7 @@ fn mean_probs(logits: &[f32], actions: usize) -> Vec<f32> {
 
 /// Runs `run` with environments from `make_env`, writing into `out` (created). `progress` is
 /// called with the environment steps done after every update.
-pub fn train<E: DiscreteEnv>(
+pub fn train<E: VtraceEnv>(
     make_env: &dyn Fn() -> Result<E, LearnError>,
     run: &ImpalaRun,
     out: &Path,
@@ -175,25 +191,33 @@ pub fn train<E: DiscreteEnv>(
     let cfg = &run.config;
     let probe = make_env()?;
     let obs = probe.observation_spec().clone();
-    let actions = probe.num_actions();
+    let head = head_for(probe.action_space(), cfg);
+    let actions = head.outputs();
     let policy_selector = InfoSet::new(cfg.policy_info.iter().copied())?.resolve(&obs)?;
     let default_selector = InfoSet::new(cfg.default.info.iter().copied())?.resolve(&obs)?;
     let device = Device::flex().autodiff();
-    let (agent, default) = build_networks(cfg, &obs, actions, run.seed, &device)?;
+    let (agent, default) = build_networks(cfg, &obs, head.outputs(), run.seed, &device)?;
     let recurrent = default.as_ref().and_then(DefaultNet::recurrent_hidden);
     let mut learner = ImpalaLearner::new(
         cfg.clone(),
         agent,
         default,
-        actions,
+        head,
         ObsPacking::of(&obs),
         policy_selector.clone(),
         default_selector.clone(),
         device,
     );
     let envs = (0..cfg.batch).map(|_| make_env()).collect::<Result<Vec<_>, _>>()?;
-    let mut actors =
-        Actors::new(envs, run.seed, cfg.lstm_hidden, recurrent, policy_selector.clone(), default_selector.clone());
+    let mut actors = Actors::new(
+        envs,
+        head,
+        run.seed,
+        cfg.lstm_hidden,
+        recurrent,
+        policy_selector.clone(),
+        default_selector.clone(),
+    );
     let mut metrics = csv(
         &out.join("metrics.csv"),
         "env_steps,updates,train_return,train_episodes,pg_loss,value_loss,mean_kl,policy_entropy,default_entropy,clipped_rho,mean_target",
@@ -218,6 +242,7 @@ pub fn train<E: DiscreteEnv>(
             let default = learner.default_net();
             let (mean_return, mean_successes) = evaluate(
                 make_env,
+                head,
                 run.eval_episodes,
                 &agent,
                 default.as_ref(),
@@ -274,7 +299,7 @@ pub fn train<E: DiscreteEnv>(
                 stats.mean_target
             )
             .map_err(io(&out.join("metrics.csv")))?;
-            if updates.is_multiple_of(50) {
+            if updates.is_multiple_of(50) && head.is_categorical() {
                 let last = &replay[replay.len() - 1];
                 let x = rows_of(&learner, last)?;
                 let text: Vec<String> = mean_probs(&x, actions).iter().map(|v| format!("{v:.6}")).collect();
@@ -297,7 +322,11 @@ pub fn train<E: DiscreteEnv>(
     if let Some(d) = learner.default_net() {
         save("default.safetensors", crate::weights::module_bytes(&d)?)?;
         let layout = default_selector.layout();
-        if let Some(arch) = default_architecture(cfg.default.kind, &layout, &cfg.encoder, cfg.default.hidden, actions) {
+        // Only categorical defaults have a manifest description (a Gaussian V-trace default's
+        // weights are kept, not yet publishable).
+        let arch = default_architecture(cfg.default.kind, &layout, &cfg.encoder, cfg.default.hidden, actions)
+            .filter(|_| head.is_categorical());
+        if let Some(arch) = arch {
             let text = serde_json::to_string_pretty(&arch).map_err(|e| LearnError::Config(e.to_string()))?;
             save("default_architecture.json", text.into_bytes())?;
         }
