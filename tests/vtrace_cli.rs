@@ -166,6 +166,12 @@ fn vector_and_lstm_defaults_publish_verify_and_infer() {
         assert_eq!(code, 2);
         assert!(err.contains("out of range"), "{err}");
     }
+    let (code, out, err) = infoasym(&["zoo", "list", "--registry", zoo.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        out.contains("maze-lstm") && out.contains("first_person_maze/lab648") && out.contains("collect_apples"),
+        "{out}"
+    );
     // A categorical default is not a walker's default: the walker commands refuse it by name.
     let (code, _, err) = infoasym(&["zoo", "behaviour", "maze-vector@1.0.0", "--registry", zoo.to_str().unwrap()]);
     assert_eq!(code, 2);

@@ -112,13 +112,18 @@ fn list(registry: &str, cache: &Option<PathBuf>) -> anyhow::Result<ExitCode> {
         let (task, alone) = match &registry {
             Registry::Local(z) => {
                 let rel = z.load_release(r)?;
-                let kind = rel.manifest.source_task.get("task").and_then(|t| t.get("kind")).and_then(|k| k.as_str());
-                let card = z.card(r)?.filter(|c| check_card(c, &rel).is_ok());
-                let walked = card
-                    .as_deref()
-                    .and_then(card_distance)
-                    .map_or("no card".to_string(), |d| format!("walks {d} m per episode"));
-                (kind.unwrap_or("?").to_string(), walked)
+                let t = &rel.manifest.source_task;
+                // A walker's task file names `task.kind`; a maze task file names `task` itself.
+                let kind = t.get("task").and_then(|t| t.get("kind").or(Some(t))).and_then(|k| k.as_str());
+                let alone = if rel.manifest.architecture.categorical.is_some() {
+                    format!("return {:.2} (sampled actions)", rel.manifest.evaluation.mean_return)
+                } else {
+                    let card = z.card(r)?.filter(|c| check_card(c, &rel).is_ok());
+                    card.as_deref()
+                        .and_then(card_distance)
+                        .map_or("no card".to_string(), |d| format!("walks {d} m per episode"))
+                };
+                (kind.unwrap_or("?").to_string(), alone)
             }
             Registry::Remote(_) => ("—".into(), "—".into()),
         };
