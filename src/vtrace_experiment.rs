@@ -21,7 +21,7 @@ use anyhow::{Context, bail};
 use infoasym_envs::first_person::{FirstPersonMaze, MazeTaskSpec};
 use infoasym_learn::LearnError;
 use infoasym_learn::impala::config::{DefaultConfig, ImpalaConfig};
-use infoasym_learn::impala::trainer::{ImpalaRun, ImpalaSummary, train};
+use infoasym_learn::impala::trainer::{ImpalaRun, ImpalaSummary, LoadedCategoricalDefault, train};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -35,6 +35,23 @@ pub struct ArmSpec {
     /// α, when the arm has its own.
     #[serde(default)]
     pub alpha: Option<f32>,
+    /// A categorical default from the zoo (`name@version`) to start the arm's default from;
+    /// the arm's `default` must describe the same network.
+    #[serde(default)]
+    pub from: Option<String>,
+    /// With `from`: `frozen` (held fixed) or `finetune` (trained on).
+    #[serde(default)]
+    pub mode: Option<LoadMode>,
+}
+
+/// How a loaded default is used.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LoadMode {
+    /// Held fixed.
+    Frozen,
+    /// Trained on.
+    Finetune,
 }
 
 /// A V-trace experiment file.
@@ -57,6 +74,13 @@ pub struct VtraceExperiment {
     pub agent: ImpalaConfig,
     /// The arms, by name.
     pub arms: BTreeMap<String, ArmSpec>,
+    /// The registry arms' `from` defaults come from (a zoo folder or an http(s) URL).
+    #[serde(default = "default_registry")]
+    pub registry: String,
+}
+
+fn default_registry() -> String {
+    "zoo".into()
 }
 
 fn default_eval_episodes() -> usize {
@@ -114,12 +138,33 @@ impl LoadedExperiment {
         let spec = self.spec.arms.get(arm).with_context(|| {
             format!("no arm `{arm}` (arms: {})", self.spec.arms.keys().cloned().collect::<Vec<_>>().join(", "))
         })?;
+        let loaded_default = match (&spec.from, spec.mode) {
+            (None, None) => None,
+            (None, Some(_)) => bail!("arm `{arm}`: `mode` needs `from` (the zoo default to load)"),
+            (Some(reference), mode) => {
+                let rel = crate::defaults::Registry::open(&self.spec.registry, &None)?
+                    .load(&infoasym_zoo::Reference::parse(reference)?)?;
+                let arch = rel.manifest.architecture.categorical.clone().with_context(|| {
+                    format!(
+                        "arm `{arm}`: {reference} is a {} default, not a categorical one",
+                        rel.manifest.architecture.kind
+                    )
+                })?;
+                Some(LoadedCategoricalDefault {
+                    source: format!("{}@{}", rel.release.name, rel.release.version),
+                    arch,
+                    frozen: mode.unwrap_or(LoadMode::Frozen) == LoadMode::Frozen,
+                    weights: rel.weights.clone(),
+                })
+            }
+        };
         Ok(ImpalaRun {
             config: self.spec.arm_config(arm, spec),
             seed,
             env_steps: self.spec.env_steps,
             eval_every: self.spec.eval_every,
             eval_episodes: self.spec.eval_episodes,
+            loaded_default,
         })
     }
 

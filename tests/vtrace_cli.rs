@@ -166,6 +166,35 @@ fn vector_and_lstm_defaults_publish_verify_and_infer() {
         assert_eq!(code, 2);
         assert!(err.contains("out of range"), "{err}");
     }
+    // The published vector default as the regulariser of new runs: frozen it stays bit for bit
+    // what the zoo holds; fine-tuned it moves.
+    let logits = |path: &std::path::Path| -> Vec<u8> {
+        let bytes = std::fs::read(path).unwrap();
+        let st = safetensors::SafeTensors::deserialize(&bytes).unwrap();
+        st.tensor("Vector.logits").unwrap().data().to_vec()
+    };
+    let published = logits(&zoo.join("maze-vector/1.0.0/weights.safetensors"));
+    let base = std::fs::read_to_string(&exp).unwrap();
+    let with_arms = format!(
+        "registry = \"{}\"\n{base}[arms.frozen]\ndefault = {{ kind = \"vector\" }}\nfrom = \"maze-vector@1.0.0\"\nmode = \"frozen\"\n\
+         [arms.tuned]\ndefault = {{ kind = \"vector\" }}\nfrom = \"maze-vector@1.0.0\"\nmode = \"finetune\"\n",
+        zoo.display()
+    );
+    std::fs::write(&exp, with_arms).unwrap();
+    for (arm, same) in [("frozen", true), ("tuned", false)] {
+        let run = dir.path().join(arm);
+        let (code, _, err) =
+            infoasym(&["vtrace", "train", exp.to_str().unwrap(), "--arm", arm, "--out", run.to_str().unwrap()]);
+        assert_eq!(code, 0, "{err}");
+        assert_eq!(logits(&run.join("default.safetensors")) == published, same, "{arm}");
+    }
+    // A release that is not the arm's network is refused, naming both.
+    let text = std::fs::read_to_string(&exp).unwrap()
+        + "[arms.mismatch]\ndefault = { kind = \"vector\" }\nfrom = \"maze-lstm@1.0.0\"\n";
+    std::fs::write(&exp, text).unwrap();
+    let (code, _, err) = infoasym(&["vtrace", "train", exp.to_str().unwrap(), "--arm", "mismatch"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("maze-lstm@1.0.0") && err.contains("not the release's architecture"), "{err}");
     let (code, out, err) = infoasym(&["zoo", "list", "--registry", zoo.to_str().unwrap()]);
     assert_eq!(code, 0, "{err}");
     assert!(

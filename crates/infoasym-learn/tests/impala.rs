@@ -28,7 +28,14 @@ fn config(kind: DefaultKind, info: Vec<ObsGroup>) -> ImpalaConfig {
 fn run(cfg: ImpalaConfig, steps: u64, seed: u64) -> (ImpalaSummary, tempfile::TempDir) {
     let dir = tempfile::tempdir().expect("tempdir");
     let make = || Ok::<_, LearnError>(Discrete(CueMemory::new(4, 3)));
-    let spec = ImpalaRun { config: cfg, seed, env_steps: steps, eval_every: steps / 4, eval_episodes: 8 };
+    let spec = ImpalaRun {
+        config: cfg,
+        seed,
+        env_steps: steps,
+        eval_every: steps / 4,
+        eval_episodes: 8,
+        loaded_default: None,
+    };
     let summary = train(&make, &spec, dir.path(), &mut |_| {}).expect("train");
     (summary, dir)
 }
@@ -102,6 +109,7 @@ fn bad_configurations_are_refused_by_name() {
         env_steps: 100,
         eval_every: 100,
         eval_episodes: 2,
+        loaded_default: None,
     };
     let err = train(&make, &spec, dir.path(), &mut |_| {}).expect_err("refused").to_string();
     assert!(err.contains("proprio"), "{err}");
@@ -130,7 +138,14 @@ fn the_gaussian_head_learns_a_continuous_task() {
         };
         let dir = tempfile::tempdir().expect("tempdir");
         let make = || Ok::<_, LearnError>(Continuous(PointGoal::default()));
-        let spec = ImpalaRun { config: cfg, seed: 2, env_steps: 24_000, eval_every: 6_000, eval_episodes: 8 };
+        let spec = ImpalaRun {
+            config: cfg,
+            seed: 2,
+            env_steps: 24_000,
+            eval_every: 6_000,
+            eval_episodes: 8,
+            loaded_default: None,
+        };
         let s = train(&make, &spec, dir.path(), &mut |_| {}).expect("train");
         let evals: Vec<f32> = s.evals.iter().map(|e| e.mean_return).collect();
         eprintln!("{kind:?}: {evals:?}");

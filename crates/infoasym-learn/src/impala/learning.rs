@@ -59,6 +59,7 @@ pub struct ImpalaLearner {
     default_selector: Selector,
     device: Device,
     steps: u64,
+    frozen_default: bool,
 }
 
 fn adam(clip: f32) -> ModuleOptimizer {
@@ -101,7 +102,14 @@ impl ImpalaLearner {
             default_selector,
             device,
             steps: 0,
+            frozen_default: false,
         }
+    }
+
+    /// Holds the default fixed (a loaded default used frozen): no distillation step.
+    pub fn with_frozen_default(mut self, frozen: bool) -> Self {
+        self.frozen_default = frozen;
+        self
     }
 
     /// Updates done.
@@ -252,7 +260,7 @@ impl ImpalaLearner {
         let value_loss = (vs - v_now).powi_scalar(2).mean() * 0.5;
         let kl_loss = kl_agent.clone().mean() * cfg.alpha;
         let agent_loss = pg_loss.clone() + value_loss.clone() * cfg.baseline_cost + kl_loss;
-        let learned = self.default.is_some() && cfg.default.kind.is_learned();
+        let learned = self.default.is_some() && cfg.default.kind.is_learned() && !self.frozen_default;
         let total = match kl_default {
             Some(kl_default) if learned => agent_loss.clone() + kl_default.mean(),
             _ => agent_loss.clone(),

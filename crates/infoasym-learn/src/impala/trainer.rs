@@ -44,6 +44,23 @@ pub struct ImpalaRun {
     /// Episodes per evaluation (one in each of this many held-out mazes).
     #[serde(default = "default_eval_episodes")]
     pub eval_episodes: usize,
+    /// A default loaded from the zoo instead of a fresh one (its kind must be the config's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub loaded_default: Option<LoadedCategoricalDefault>,
+}
+
+/// A categorical default from the zoo, as the regulariser of a new run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LoadedCategoricalDefault {
+    /// Where it came from (`name@version`).
+    pub source: String,
+    /// Its architecture (from the manifest).
+    pub arch: infoasym_spec::CategoricalArchitecture,
+    /// Held fixed (`true`) or trained on (`false`: fine-tuned).
+    pub frozen: bool,
+    /// The safetensors bytes (not written into summaries).
+    #[serde(skip)]
+    pub weights: Vec<u8>,
 }
 
 fn default_eval_episodes() -> usize {
@@ -85,6 +102,39 @@ pub fn head_for(space: ActionSpace, config: &ImpalaConfig) -> PolicyHead {
             PolicyHead::Gaussian { dim, sigma_min: config.sigma_min, sigma_max: config.sigma_max }
         }
     }
+}
+
+/// Puts a zoo default's weights into the freshly built `fresh` default after checking that it
+/// is the kind the config asks for, reads groups the environment has with the same fields, and
+/// has the head's outputs.
+fn load_default(
+    loaded: &LoadedCategoricalDefault,
+    cfg: &ImpalaConfig,
+    obs: &ObservationSpec,
+    head: PolicyHead,
+    fresh: Option<DefaultNet>,
+) -> Result<DefaultNet, LearnError> {
+    let who = &loaded.source;
+    let refuse = |why: String| LearnError::Config(format!("default {who}: {why}"));
+    if !head.is_categorical() || loaded.arch.actions != head.outputs() {
+        return Err(refuse(format!(
+            "it has {} actions; this environment's head has {} outputs",
+            loaded.arch.actions,
+            head.outputs()
+        )));
+    }
+    let want =
+        default_architecture(cfg.default.kind, &loaded.arch.layout, &cfg.encoder, cfg.default.hidden, head.outputs());
+    if want.as_ref() != Some(&loaded.arch) {
+        return Err(refuse(format!(
+            "the arm's default ({:?}, info {:?}, hidden {}) is not the release's architecture ({:?}, {} hidden) — set the arm's default to match",
+            cfg.default.kind, cfg.default.info, cfg.default.hidden, loaded.arch.kind, loaded.arch.hidden
+        )));
+    }
+    loaded.arch.layout.check_against(obs).map_err(|e| refuse(e.to_string()))?;
+    let mut net = fresh.ok_or_else(|| refuse("the arm has no learned default to load it into".into()))?;
+    crate::weights::load_into(&mut net, &loaded.weights, "default")?;
+    Ok(net)
 }
 
 /// Builds the agent and default for `obs` (on `device`) from `seed`, as every run does; both
@@ -196,7 +246,11 @@ pub fn train<E: VtraceEnv>(
     let policy_selector = InfoSet::new(cfg.policy_info.iter().copied())?.resolve(&obs)?;
     let default_selector = InfoSet::new(cfg.default.info.iter().copied())?.resolve(&obs)?;
     let device = Device::flex().autodiff();
-    let (agent, default) = build_networks(cfg, &obs, head.outputs(), run.seed, &device)?;
+    let (agent, mut default) = build_networks(cfg, &obs, head.outputs(), run.seed, &device)?;
+    if let Some(loaded) = &run.loaded_default {
+        default = Some(load_default(loaded, cfg, &obs, head, default)?);
+    }
+    let frozen = run.loaded_default.as_ref().is_some_and(|l| l.frozen);
     let recurrent = default.as_ref().and_then(DefaultNet::recurrent_hidden);
     let mut learner = ImpalaLearner::new(
         cfg.clone(),
@@ -207,7 +261,8 @@ pub fn train<E: VtraceEnv>(
         policy_selector.clone(),
         default_selector.clone(),
         device,
-    );
+    )
+    .with_frozen_default(frozen);
     let envs = (0..cfg.batch).map(|_| make_env()).collect::<Result<Vec<_>, _>>()?;
     let mut actors = Actors::new(
         envs,
