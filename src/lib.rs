@@ -29,6 +29,7 @@ pub mod pipeline;
 pub mod provenance;
 pub mod publish;
 pub mod statistics;
+pub mod tabular_check;
 pub mod verification;
 pub mod viewer;
 pub mod vtrace_experiment;

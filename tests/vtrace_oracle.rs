@@ -3,8 +3,6 @@
 //! specs (the gridworld whose goal the `position` default cannot see, and the random MDP), and
 //! with the default seeing nothing (`none`).
 
-use infoasym::learn::impala::losses::vtrace::VtraceParams;
-use infoasym::learn::impala::tabular::{TabularConfig, TabularProblem, learn};
 use infoasym::oracle::OracleSpec;
 use infoasym::oracle::default_policy::learn_default;
 use infoasym::oracle::mdp::GridInfo;
@@ -18,28 +16,7 @@ fn check(spec_file: &str, info: GridInfo) {
     // The oracle's alternation, run to convergence: it has long plateaus (the gridworld's
     // objective is 4.5985 after 40 rounds, 4.6037 after 200, 4.6062245 from about 1000 on).
     let oracle = learn_default(&mdp, spec.alpha, 1000).expect("oracle");
-    let problem = TabularProblem {
-        n_states: mdp.n_states,
-        n_actions: mdp.n_actions,
-        transitions: &mdp.transitions,
-        rewards: &mdp.rewards,
-        initial: &mdp.initial,
-        gamma: mdp.gamma,
-        classes: &mdp.classes,
-        n_classes: mdp.n_classes,
-    };
-    let config = TabularConfig {
-        alpha: spec.alpha,
-        iterations: 40_000,
-        unroll: 10,
-        actor_step: 0.5 / spec.alpha,
-        default_step: 0.5,
-        vtrace: VtraceParams::default(),
-        // P_d = 20 lets π settle between default copies; at P_d = 10 the gridworld learner
-        // settles on another fixed point of the objective (4.5995; see `tabular.rs`).
-        default_target_period: 20,
-    };
-    let got = learn(&problem, &config);
+    let got = infoasym::tabular_check::learn_on(&mdp, spec.alpha);
     let pi0 = mdp.expand_default(&got.default_per_class);
     let ours = objective(&mdp, &got.policy, &pi0, spec.alpha).expect("objective");
     let best = oracle.history.last().expect("iterations").objective_after_default;

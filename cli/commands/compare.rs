@@ -68,28 +68,57 @@ pub fn run(args: CompareArgs) -> anyhow::Result<ExitCode> {
 /// `<run folder>.log`. A run that fails stops the comparison once the others have finished
 /// (their checkpoints make a rerun resume them).
 fn train_in_processes(runs: Vec<TrainJob>, jobs: usize) -> anyhow::Result<()> {
+    let mut children = Vec::with_capacity(runs.len());
+    for run in runs {
+        let dir = run.out.clone().context("a comparison run has a folder")?;
+        // Appended, not `with_extension`: a variant named `alpha-0.01` has a dot in its name.
+        let mut log_name = dir.clone().into_os_string();
+        log_name.push(".log");
+        children.push(ChildRun {
+            label: dir.display().to_string(),
+            log: PathBuf::from(log_name),
+            args: run.to_args()?,
+            single_threaded: false,
+        });
+    }
+    run_children(children, jobs)
+}
+
+/// One child `infoasym` process of a comparison: what to print, where it logs, its arguments.
+pub struct ChildRun {
+    /// Printed when it starts.
+    pub label: String,
+    /// Its stdout and stderr.
+    pub log: PathBuf,
+    /// The arguments after the binary.
+    pub args: Vec<std::ffi::OsString>,
+    /// Run with `RAYON_NUM_THREADS=1` (unless the caller's environment sets it).
+    pub single_threaded: bool,
+}
+
+/// Runs `children` as this binary's child processes, `jobs` at a time; fails, once all have
+/// finished, naming every log of a failed one.
+pub fn run_children(children: Vec<ChildRun>, jobs: usize) -> anyhow::Result<()> {
     let exe = std::env::current_exe().context("locating the infoasym binary")?;
-    let mut queue = runs.into_iter();
+    let mut queue = children.into_iter();
     let mut running: Vec<(PathBuf, std::process::Child)> = Vec::new();
     let mut failed = Vec::new();
     loop {
-        while running.len() < jobs {
-            let Some(run) = queue.next() else { break };
-            let dir = run.out.clone().context("a comparison run has a folder")?;
-            // Appended, not `with_extension`: a variant named `alpha-0.01` has a dot in its name.
-            let mut log_name = dir.clone().into_os_string();
-            log_name.push(".log");
-            let log_path = PathBuf::from(log_name);
-            let log = std::fs::File::create(&log_path).with_context(|| format!("creating {}", log_path.display()))?;
+        while running.len() < jobs.max(1) {
+            let Some(child) = queue.next() else { break };
+            let log = std::fs::File::create(&child.log).with_context(|| format!("creating {}", child.log.display()))?;
             let mut cmd = std::process::Command::new(&exe);
-            cmd.args(run.to_args()?);
-            println!("== {} (log {})", dir.display(), log_path.display());
-            let child = cmd
+            cmd.args(&child.args);
+            if child.single_threaded && std::env::var_os("RAYON_NUM_THREADS").is_none() {
+                cmd.env("RAYON_NUM_THREADS", "1");
+            }
+            println!("== {} (log {})", child.label, child.log.display());
+            let process = cmd
                 .stdout(log.try_clone()?)
                 .stderr(log)
                 .spawn()
                 .with_context(|| format!("starting {}", exe.display()))?;
-            running.push((log_path, child));
+            running.push((child.log, process));
         }
         if running.is_empty() {
             break;

@@ -1,7 +1,7 @@
 //! One file per subcommand.
 
 mod actor;
-mod compare;
+pub mod compare;
 mod distil;
 mod env;
 pub mod eval;

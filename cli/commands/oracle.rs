@@ -83,28 +83,7 @@ fn draw(
 /// information set, beside the oracle's alternation: its objective and how far its π and π0 are
 /// from the oracle's.
 fn vtrace_line(mdp: &TabularMdp, pi: &[f64], pi0: &[f64], info: &str, alpha: f64, rounds: usize) -> anyhow::Result<()> {
-    use infoasym_learn::impala::losses::vtrace::VtraceParams;
-    use infoasym_learn::impala::tabular::{TabularConfig, TabularProblem, learn};
-    let problem = TabularProblem {
-        n_states: mdp.n_states,
-        n_actions: mdp.n_actions,
-        transitions: &mdp.transitions,
-        rewards: &mdp.rewards,
-        initial: &mdp.initial,
-        gamma: mdp.gamma,
-        classes: &mdp.classes,
-        n_classes: mdp.n_classes,
-    };
-    let config = TabularConfig {
-        alpha,
-        iterations: 40_000,
-        unroll: 10,
-        actor_step: 0.5 / alpha,
-        default_step: 0.5,
-        vtrace: VtraceParams::default(),
-        default_target_period: 20,
-    };
-    let got = learn(&problem, &config);
+    let got = infoasym::tabular_check::learn_on(mdp, alpha);
     let got_pi0 = mdp.expand_default(&got.default_per_class);
     let objective = infoasym_oracle::soft_vi::objective(mdp, &got.policy, &got_pi0, alpha)?;
     let worst = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);

@@ -55,7 +55,6 @@ fn compare(args: &VtraceCompareArgs) -> anyhow::Result<ExitCode> {
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from("runs").join(&exp.name));
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     if !args.report_only {
-        let exe = std::env::current_exe().context("locating the infoasym binary")?;
         let mut queue: Vec<(String, u64)> = Vec::new();
         // Seed-major order: with a budget cut short, every arm has the same seeds done.
         for &seed in &exp.spec.seeds {
@@ -66,46 +65,28 @@ fn compare(args: &VtraceCompareArgs) -> anyhow::Result<ExitCode> {
             }
         }
         println!("{} of {} runs to train", queue.len(), exp.spec.seeds.len() * exp.spec.arms.len());
-        let mut queue = queue.into_iter();
-        let mut running: Vec<(String, std::process::Child)> = Vec::new();
-        let mut failed = Vec::new();
-        loop {
-            while running.len() < args.jobs.max(1) {
-                let Some((arm, seed)) = queue.next() else { break };
-                let dir = run_dir(&out, &arm, seed);
-                let log_path = out.join(format!("{arm}-seed{seed}.log"));
-                let log =
-                    std::fs::File::create(&log_path).with_context(|| format!("creating {}", log_path.display()))?;
-                let child = std::process::Command::new(&exe)
-                    .args(["vtrace", "train"])
-                    .arg(&args.experiment)
-                    .args(["--arm", &arm, "--seed", &seed.to_string(), "--out"])
-                    .arg(&dir)
-                    .env("RAYON_NUM_THREADS", "1")
-                    .stdout(log.try_clone()?)
-                    .stderr(log)
-                    .spawn()
-                    .with_context(|| format!("starting {}", exe.display()))?;
-                println!("== {arm} seed {seed} (log {})", log_path.display());
-                running.push((log_path.display().to_string(), child));
-            }
-            if running.is_empty() {
-                break;
-            }
-            std::thread::sleep(std::time::Duration::from_millis(500));
-            let mut still = Vec::new();
-            for (log, mut child) in running {
-                match child.try_wait()? {
-                    Some(status) if !status.success() => failed.push(format!("{log} ({status})")),
-                    Some(_) => {}
-                    None => still.push((log, child)),
+        let children = queue
+            .into_iter()
+            .map(|(arm, seed)| {
+                let mut a: Vec<std::ffi::OsString> =
+                    vec!["vtrace".into(), "train".into(), args.experiment.clone().into()];
+                a.extend([
+                    "--arm".into(),
+                    arm.clone().into(),
+                    "--seed".into(),
+                    seed.to_string().into(),
+                    "--out".into(),
+                ]);
+                a.push(run_dir(&out, &arm, seed).into());
+                super::compare::ChildRun {
+                    label: format!("{arm} seed {seed}"),
+                    log: out.join(format!("{arm}-seed{seed}.log")),
+                    args: a,
+                    single_threaded: true,
                 }
-            }
-            running = still;
-        }
-        if !failed.is_empty() {
-            anyhow::bail!("{} run(s) failed; see {}", failed.len(), failed.join(", "));
-        }
+            })
+            .collect();
+        super::compare::run_children(children, args.jobs)?;
     }
     let results = args.results.clone().unwrap_or_else(|| out.join("report"));
     let figures = args.figures.clone().unwrap_or_else(|| results.clone());
