@@ -9,6 +9,7 @@ use crate::publish::{EVALUATION_SEED, evaluation_tolerance};
 use crate::verification::EvaluationReplay;
 use anyhow::{Context, bail};
 use infoasym_envs::first_person::{FirstPersonMaze, MazeTaskSpec};
+use infoasym_learn::impala::losses::policy_head::PolicyHead;
 use infoasym_learn::impala::trainer::ImpalaSummary;
 use infoasym_spec::{CategoricalArchitecture, CategoricalKind, DiscreteEnv, InfoSet};
 use infoasym_zoo::manifest::{
@@ -17,7 +18,7 @@ use infoasym_zoo::manifest::{
 };
 use infoasym_zoo::sha256_hex;
 use infoasym_zoo::store::LoadedRelease;
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -66,17 +67,8 @@ pub fn evaluate_categorical(
             } else {
                 arch.forward_sequence(&lookup, &[x]).pop().unwrap_or_default()
             };
-            let max = logits.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-            let z: f32 = logits.iter().map(|l| (l - max).exp()).sum();
-            let u: f32 = rng.random::<f32>() * z;
-            let (mut acc, mut a) = (0.0, logits.len() - 1);
-            for (i, l) in logits.iter().enumerate() {
-                acc += (l - max).exp();
-                if u < acc {
-                    a = i;
-                    break;
-                }
-            }
+            let (a, _) = PolicyHead::Categorical { actions: arch.actions }.sample(&logits, &mut rng);
+            let a = a[0] as usize;
             let step = env.step(a)?;
             total += step.reward;
             success |= step.success;
