@@ -492,4 +492,8 @@ pub struct VtraceCompareArgs {
     /// Only write the report from finished runs; train nothing.
     #[arg(long)]
     pub report_only: bool,
+    /// Train only these of the experiment's seeds now (comma-separated); the report still
+    /// covers every finished run.
+    #[arg(long, value_delimiter = ',')]
+    pub seeds: Option<Vec<u64>>,
 }

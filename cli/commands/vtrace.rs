@@ -57,7 +57,11 @@ fn compare(args: &VtraceCompareArgs) -> anyhow::Result<ExitCode> {
     if !args.report_only {
         let mut queue: Vec<(String, u64)> = Vec::new();
         // Seed-major order: with a budget cut short, every arm has the same seeds done.
-        for &seed in &exp.spec.seeds {
+        if let Some(bad) = args.seeds.iter().flatten().find(|s| !exp.spec.seeds.contains(s)) {
+            anyhow::bail!("--seeds: {bad} is not one of the experiment's seeds {:?}", exp.spec.seeds);
+        }
+        let wanted = |s: &u64| args.seeds.as_ref().is_none_or(|w| w.contains(s));
+        for &seed in exp.spec.seeds.iter().filter(|s| wanted(s)) {
             for arm in exp.spec.arms.keys() {
                 if finished(&run_dir(&out, arm, seed)).is_none() {
                     queue.push((arm.clone(), seed));
