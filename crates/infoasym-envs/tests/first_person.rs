@@ -146,7 +146,7 @@ fn malformed_files_name_the_field() {
     assert!(err.contains("action_set"), "{err}");
     let err = MazeTaskSpec::parse(&good.replace("episode_steps = 300", "episode_steps = 300\nspeed = 2")).unwrap_err();
     assert!(err.contains("speed"), "{err}");
-    let even = MazeTaskSpec::parse(&good.replace("width = 7", "width = 8")).expect("parses");
+    let even = MazeTaskSpec::parse(&good.replace("width = 11", "width = 12")).expect("parses");
     let err = FirstPersonMaze::new(even).err().expect("refused").to_string();
     assert!(err.contains("maze.width"), "{err}");
 }
