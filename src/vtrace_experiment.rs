@@ -1,7 +1,7 @@
 //! V-trace experiments on the first-person maze (`tasks/experiments/vtrace/*.toml`): one task,
 //! one shared agent, and arms that differ in the default policy — the paper's DMLab comparison
 //! (uniform baseline vs vector, feed-forward and LSTM defaults). A run is one arm × one seed;
-//! [`run_all`] runs the missing ones (a run folder with `summary.json` is finished), so an
+//! `infoasym vtrace compare` runs the missing ones (a run folder with `summary.json` is finished), so an
 //! interrupted comparison resumes where it stopped.
 //!
 //! ```toml
