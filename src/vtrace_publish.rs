@@ -55,18 +55,10 @@ pub fn evaluate_categorical(
     for e in 0..episodes {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed.wrapping_add(e as u64) ^ 0xD15C_0000);
         let mut obs = env.reset(seed.wrapping_add(e as u64));
-        let mut inputs: Vec<Vec<f32>> = Vec::new();
+        let mut state = arch.initial_state();
         let mut success = false;
         loop {
-            let x = selector.select(&obs)?;
-            // The reference pass is stateless: an LSTM re-reads the episode so far (short
-            // episodes), the others read only this step.
-            let logits = if arch.kind == CategoricalKind::Lstm {
-                inputs.push(x);
-                arch.forward_sequence(&lookup, &inputs).pop().unwrap_or_default()
-            } else {
-                arch.forward_sequence(&lookup, &[x]).pop().unwrap_or_default()
-            };
+            let logits = arch.step(&lookup, &mut state, &selector.select(&obs)?);
             let (a, _) = PolicyHead::Categorical { actions: arch.actions }.sample(&logits, &mut rng);
             let a = a[0] as usize;
             let step = env.step(a)?;
@@ -83,14 +75,11 @@ pub fn evaluate_categorical(
     Ok(CategoricalEval { episodes, mean_return: total / n, success_rate: successes as f32 / n })
 }
 
-/// f32 tensors by name from a safetensors file's bytes.
-pub fn tensors_of(bytes: &[u8]) -> anyhow::Result<BTreeMap<String, Vec<f32>>> {
-    let st = safetensors::SafeTensors::deserialize(bytes).context("reading the default's weights")?;
-    Ok(st
-        .tensors()
-        .into_iter()
-        .map(|(n, v)| (n, v.data().chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect()))
-        .collect())
+/// f32 tensors by name from a default's weights, through the zoo's strict loader (names,
+/// shapes, finiteness checked against `arch`).
+fn tensors_of(bytes: &[u8], arch: &CategoricalArchitecture) -> anyhow::Result<BTreeMap<String, Vec<f32>>> {
+    let tensors = infoasym_zoo::strict::load(bytes, &arch.tensor_shapes(), "default.safetensors")?;
+    Ok(tensors.into_iter().map(|(k, t)| (k, t.data)).collect())
 }
 
 /// The manifest (and weights) of a finished V-trace run's learned default, its evaluation run.
@@ -109,7 +98,7 @@ pub fn manifest_for_vtrace_run(
     let provenance: serde_json::Value = serde_json::from_slice(&read("provenance.json")?).context("provenance.json")?;
     let task: MazeTaskSpec =
         serde_json::from_value(provenance["task_spec"].clone()).context("provenance.json: task_spec")?;
-    let tensors = tensors_of(&weights)?;
+    let tensors = tensors_of(&weights, &arch)?;
     let eval = evaluate_categorical(&task, &arch, &tensors, request.evaluation_episodes, EVALUATION_SEED)?;
     let table = |v: &serde_json::Value| match json_to_toml(v) {
         Some(toml::Value::Table(t)) => t,

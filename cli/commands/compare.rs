@@ -428,7 +428,7 @@ fn eval_figures(out: &Path, cmp: &ComparisonSpec, table: &[(String, Vec<SeedStat
 /// The interquartile mean over seeds at each evaluation index all seeds have, at the seeds'
 /// median env steps there (evaluations fall at the first round end past each multiple, so the
 /// seeds' x differ by less than a round).
-fn iqm_line(lines: &[Vec<(f64, f64)>]) -> Vec<(f64, f64)> {
+pub(crate) fn iqm_line(lines: &[Vec<(f64, f64)>]) -> Vec<(f64, f64)> {
     let n = lines.iter().map(Vec::len).min().unwrap_or(0);
     (0..n)
         .map(|i| {

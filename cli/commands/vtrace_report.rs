@@ -5,6 +5,7 @@
 //! evaluation and training returns over env steps, and the vector default's marginal action
 //! probabilities (the paper's forward bias) with its entropy.
 
+use super::compare::iqm_line;
 use crate::plot::{ArmLines, Panel, panel_figure};
 use anyhow::Context;
 use infoasym::statistics::{Estimate, bootstrap, bootstrap_difference, iqm, mann_whitney_p, mann_whitney_u, mean};
@@ -79,16 +80,6 @@ fn smooth(points: &[(f64, f64)], k: usize) -> Vec<(f64, f64)> {
             let lo = i.saturating_sub(k - 1);
             let w = &points[lo..=i];
             (points[i].0, w.iter().map(|p| p.1).sum::<f64>() / w.len() as f64)
-        })
-        .collect()
-}
-
-fn summary_line(lines: &[Vec<(f64, f64)>]) -> Vec<(f64, f64)> {
-    let n = lines.iter().map(Vec::len).min().unwrap_or(0);
-    (0..n)
-        .map(|i| {
-            let ys: Vec<f64> = lines.iter().map(|l| l[i].1).filter(|y| y.is_finite()).collect();
-            (lines[0][i].0, iqm(&ys))
         })
         .collect()
 }
@@ -177,7 +168,7 @@ pub fn write(exp: &LoadedExperiment, out: &Path, results: &Path, figures: &Path)
         arms.iter()
             .map(|(name, runs)| {
                 let seeds: Vec<Vec<(f64, f64)>> = runs.iter().map(f).collect();
-                ArmLines { label: name.clone(), summary: summary_line(&seeds), seeds }
+                ArmLines { label: name.clone(), summary: iqm_line(&seeds), seeds }
             })
             .collect()
     };
@@ -214,7 +205,7 @@ pub fn write(exp: &LoadedExperiment, out: &Path, results: &Path, figures: &Path)
             .filter(|(_, axis, _)| actions.len() == 648 || *axis == 3)
             .map(|(label, axis, value)| {
                 let seeds = marginal(*axis, *value);
-                ArmLines { label: (*label).into(), summary: summary_line(&seeds), seeds }
+                ArmLines { label: (*label).into(), summary: iqm_line(&seeds), seeds }
             })
             .collect();
         let entropy: Vec<Vec<(f64, f64)>> = runs.iter().map(|r| r.default_entropy.clone()).collect();
@@ -222,7 +213,7 @@ pub fn write(exp: &LoadedExperiment, out: &Path, results: &Path, figures: &Path)
             Panel { y_label: "vector default: marginal probability".into(), arms: arms_m },
             Panel {
                 y_label: "vector default: entropy (nats)".into(),
-                arms: vec![ArmLines { label: "H(π0)".into(), summary: summary_line(&entropy), seeds: entropy }],
+                arms: vec![ArmLines { label: "H(π0)".into(), summary: iqm_line(&entropy), seeds: entropy }],
             },
         ];
         let stem = format!("{}-vector-default", exp.name);

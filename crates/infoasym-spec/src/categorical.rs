@@ -144,63 +144,76 @@ impl CategoricalArchitecture {
         out
     }
 
-    /// Reference logits for an episode's inputs `inputs[t]` (each `layout.dim()` values), one
-    /// row per step; a recurrent default starts from a zero state at step 0.
-    pub fn forward_sequence<'a>(&self, tensor: &dyn Fn(&str) -> &'a [f32], inputs: &[Vec<f32>]) -> Vec<Vec<f32>> {
+    /// The state a recurrent default starts an episode from (`(c, h)`, zeros; empty for the
+    /// others).
+    pub fn initial_state(&self) -> (Vec<f32>, Vec<f32>) {
+        match self.kind {
+            CategoricalKind::Lstm => (vec![0.0; self.hidden], vec![0.0; self.hidden]),
+            _ => (Vec::new(), Vec::new()),
+        }
+    }
+
+    /// Reference logits of one step with input `x` (`layout.dim()` values), advancing a
+    /// recurrent default's `state` (from [`CategoricalArchitecture::initial_state`]).
+    pub fn step<'a>(
+        &self,
+        tensor: &dyn Fn(&str) -> &'a [f32],
+        state: &mut (Vec<f32>, Vec<f32>),
+        x: &[f32],
+    ) -> Vec<f32> {
         let p = self.kind.prefix();
         let t = |name: String| tensor(&name);
         match self.kind {
-            CategoricalKind::Vector => inputs.iter().map(|_| t(format!("{p}.logits")).to_vec()).collect(),
-            CategoricalKind::FeedForward => inputs
-                .iter()
-                .map(|x| {
-                    let mut h = dense(
-                        &self.torso(tensor, x),
-                        t(format!("{p}.hidden.weight")),
-                        t(format!("{p}.hidden.bias")),
-                        false,
-                    );
-                    for v in &mut h {
-                        *v = v.max(0.0);
-                    }
-                    dense(&h, t(format!("{p}.head.weight")), t(format!("{p}.head.bias")), false)
-                })
-                .collect(),
+            CategoricalKind::Vector => t(format!("{p}.logits")).to_vec(),
+            CategoricalKind::FeedForward => {
+                let mut h = dense(
+                    &self.torso(tensor, x),
+                    t(format!("{p}.hidden.weight")),
+                    t(format!("{p}.hidden.bias")),
+                    false,
+                );
+                for v in &mut h {
+                    *v = v.max(0.0);
+                }
+                dense(&h, t(format!("{p}.head.weight")), t(format!("{p}.head.bias")), false)
+            }
             CategoricalKind::Lstm => {
-                let (mut c, mut h) = (vec![0.0f32; self.hidden], vec![0.0f32; self.hidden]);
                 let sigmoid = |v: f32| 1.0 / (1.0 + (-v).exp());
-                inputs
+                let x = self.torso(tensor, x);
+                let (c, h) = state;
+                let z: Vec<Vec<f32>> = GATES
                     .iter()
-                    .map(|x| {
-                        let x = self.torso(tensor, x);
-                        let z: Vec<Vec<f32>> = GATES
-                            .iter()
-                            .map(|g| {
-                                let gate = format!("{p}.core.{g}_gate");
-                                let a = dense(
-                                    &x,
-                                    t(format!("{gate}.input_transform.weight")),
-                                    t(format!("{gate}.input_transform.bias")),
-                                    false,
-                                );
-                                let b = dense(
-                                    &h,
-                                    t(format!("{gate}.hidden_transform.weight")),
-                                    t(format!("{gate}.hidden_transform.bias")),
-                                    false,
-                                );
-                                a.iter().zip(b).map(|(u, v)| u + v).collect()
-                            })
-                            .collect();
-                        for k in 0..self.hidden {
-                            let (i, f, o, u) = (sigmoid(z[0][k]), sigmoid(z[1][k]), sigmoid(z[2][k]), z[3][k].tanh());
-                            c[k] = f * c[k] + i * u;
-                            h[k] = o * c[k].tanh();
-                        }
-                        dense(&h, t(format!("{p}.head.weight")), t(format!("{p}.head.bias")), false)
+                    .map(|g| {
+                        let gate = format!("{p}.core.{g}_gate");
+                        let a = dense(
+                            &x,
+                            t(format!("{gate}.input_transform.weight")),
+                            t(format!("{gate}.input_transform.bias")),
+                            false,
+                        );
+                        let b = dense(
+                            h,
+                            t(format!("{gate}.hidden_transform.weight")),
+                            t(format!("{gate}.hidden_transform.bias")),
+                            false,
+                        );
+                        a.iter().zip(b).map(|(u, v)| u + v).collect()
                     })
-                    .collect()
+                    .collect();
+                for k in 0..self.hidden {
+                    let (i, f, o, u) = (sigmoid(z[0][k]), sigmoid(z[1][k]), sigmoid(z[2][k]), z[3][k].tanh());
+                    c[k] = f * c[k] + i * u;
+                    h[k] = o * c[k].tanh();
+                }
+                dense(h, t(format!("{p}.head.weight")), t(format!("{p}.head.bias")), false)
             }
         }
+    }
+
+    /// Reference logits for an episode's inputs `inputs[t]` (each `layout.dim()` values), one
+    /// row per step; a recurrent default starts from a zero state at step 0.
+    pub fn forward_sequence<'a>(&self, tensor: &dyn Fn(&str) -> &'a [f32], inputs: &[Vec<f32>]) -> Vec<Vec<f32>> {
+        let mut state = self.initial_state();
+        inputs.iter().map(|x| self.step(tensor, &mut state, x)).collect()
     }
 }
