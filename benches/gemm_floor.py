@@ -4,8 +4,12 @@ weight gradients), timed one by one with numpy (OpenBLAS) on one core. Their sum
 updates/s of any implementation of this update on this core.
 
     OPENBLAS_NUM_THREADS=1 taskset -c 0 target/anchors-venv/bin/python benches/gemm_floor.py small medium paper
+
+With GEMM_PER_SHAPE=1 it also prints every distinct shape alone, in the format the learner bench
+prints burn's gemm with the same variable.
 """
-import numpy as np, time, sys
+import numpy as np, os, time, sys
+from collections import Counter
 K, ACT, TASK = 10, 8, 3
 TES = {"small": 16, "medium": 16, "paper": 50}
 SIZES = {"small": (32, 41, (64, 64), (128, 128), (64, 64)), "medium": (32, 41, (256, 256), (256, 256), (256, 256)),
@@ -40,6 +44,11 @@ for name in sys.argv[1:]:
     work += fwd(pol(nk)) + bwd(pol(nk)) + fwd(cri(nk)) + bwd(cri(nk), weights=False)  # actor step
     work += fwd(pri(nk)) + bwd(pri(nk))                      # default step
     reps = 200 if name != "paper" else 5
+    if os.environ.get("GEMM_PER_SHAPE") == "1":
+        for (m, k, n), count in sorted(Counter(work).items()):
+            r = int(min(2000, max(3, 2e8 / (2 * m * k * n))))
+            best = t(m, k, n, r)
+            print(f"gemm shape [{name}] {m}x{k}x{n} (x{count}): {best*1e6:.1f} us, {2*m*k*n/best/1e9:.1f} GFLOP/s (OpenBLAS)")
     secs = sum(t(m, k, n, reps) for m, k, n in work)
     flop = sum(2 * m * k * n for m, k, n in work) / 1e9
     print(f"gemm floor [{name}]: {len(work)} matmuls, {flop:.3f} GFLOP, {secs*1e3:.2f} ms/update (OpenBLAS, 1 core) "

@@ -15,6 +15,9 @@
 //! through burn's gemm on the plain device, one after the other — the floor of this update in
 //! burn; `benches/gemm_floor.py` times the same shapes with OpenBLAS.
 //!
+//! Each update is also timed with the composed graph of earlier builds (`set_fusion(false)`),
+//! alternating with the fused layers in the same sitting.
+//!
 //! Threads follow rayon: `RAYON_NUM_THREADS=1 taskset -c 0 cargo bench --bench learner` and
 //! `RAYON_NUM_THREADS=2`. `LEARNER_SIZES=small,medium` restricts the sizes.
 
@@ -27,97 +30,15 @@ static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 use criterion::{Criterion, criterion_group, criterion_main};
 use infoasym::learn::adder::Sequence;
 use infoasym::learn::batch::Batch;
-use infoasym::learn::config::AgentConfig;
+use infoasym::learn::fused_dense::set_fusion;
 use infoasym::learn::learning::{Learner, LearnerSetup};
-use infoasym::spec::{ObsGroup, ObservationSpec};
 use rand::{Rng, SeedableRng};
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
-const K: usize = 10;
-const TASK: usize = 3;
-const ACT: usize = 8;
-
-/// One of the anchor's sizes.
-struct Size {
-    name: &'static str,
-    batch: usize,
-    proprio: usize,
-    actor: [usize; 2],
-    critic: [usize; 2],
-    default: [usize; 2],
-    task_encoder: usize,
-    /// Updates per timed repetition.
-    updates: usize,
-}
-
-const SIZES: [Size; 3] = [
-    Size {
-        name: "small",
-        batch: 32,
-        proprio: 41,
-        actor: [64, 64],
-        critic: [128, 128],
-        default: [64, 64],
-        task_encoder: 16,
-        updates: 200,
-    },
-    Size {
-        name: "medium",
-        batch: 32,
-        proprio: 41,
-        actor: [256, 256],
-        critic: [256, 256],
-        default: [256, 256],
-        task_encoder: 16,
-        updates: 100,
-    },
-    Size {
-        name: "paper",
-        batch: 512,
-        proprio: 153,
-        actor: [300, 200],
-        critic: [400, 300],
-        default: [300, 200],
-        task_encoder: 50,
-        updates: 5,
-    },
-];
-
-fn spec(size: &Size) -> ObservationSpec {
-    ObservationSpec::from_groups(vec![
-        (ObsGroup::Proprio, vec![("proprio".into(), size.proprio)]),
-        (ObsGroup::Task, vec![("task".into(), TASK)]),
-    ])
-}
-
-fn sequences(size: &Size) -> Vec<Sequence> {
-    let obs = size.proprio + TASK;
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
-    (0..size.batch)
-        .map(|_| Sequence {
-            obs: (0..(K + 1) * obs).map(|_| rng.random_range(-1.0..1.0)).collect(),
-            pixels: Vec::new(),
-            actions: (0..K * ACT).map(|_| rng.random_range(-1.0..1.0)).collect(),
-            rewards: (0..K).map(|_| rng.random::<f32>()).collect(),
-            bootstrap: vec![1.0; K],
-            log_mu: vec![-5.0; K],
-            mask: vec![1.0; K],
-        })
-        .collect()
-}
-
-fn agent(size: &Size, value_samples: usize) -> AgentConfig {
-    AgentConfig {
-        value_samples,
-        actor_sizes: size.actor.to_vec(),
-        critic_sizes: size.critic.to_vec(),
-        default_sizes: size.default.to_vec(),
-        task_encoder: size.task_encoder,
-        batch_size: size.batch,
-        ..AgentConfig::default()
-    }
-}
+#[path = "common/learner_sizes.rs"]
+mod learner_sizes;
+use learner_sizes::{ACT, K, SIZES, Size, TASK, agent, sequences, spec};
 
 /// Every matmul of one update as the learner runs it, `(rows, inner, cols)`: forward passes, and
 /// for trained networks the input gradients `[n, o]·[o, i]` and weight gradients `[i, n]·[n, o]`
@@ -158,6 +79,47 @@ fn matmul_shapes(size: &Size, value_samples: usize) -> Vec<(usize, usize, usize)
 }
 
 /// Seconds per update of [`matmul_shapes`] through burn's gemm (plain device, best of 3).
+/// With `GEMM_PER_SHAPE=1`: every distinct matmul shape of the `anchor` update, timed alone in
+/// burn's gemm (best of three), in the format `benches/gemm_floor.py` prints for OpenBLAS with the
+/// same variable, so that the two can be set side by side shape by shape.
+fn matmuls_per_shape(size: &Size) {
+    use burn::tensor::{Device, Tensor, TensorData};
+    let device = Device::flex();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    let mut shapes = matmul_shapes(size, 1);
+    shapes.sort_unstable();
+    let mut counted: Vec<((usize, usize, usize), usize)> = Vec::new();
+    for s in shapes {
+        match counted.last_mut() {
+            Some((last, n)) if *last == s => *n += 1,
+            _ => counted.push((s, 1)),
+        }
+    }
+    for ((m, k, n), count) in counted {
+        let mut random = |r: usize, c: usize| {
+            let v: Vec<f32> = (0..r * c).map(|_| rng.random_range(-1.0..1.0)).collect();
+            Tensor::<2>::from_data(TensorData::new(v, [r, c]), &device)
+        };
+        let (a, b) = (random(m, k), random(k, n));
+        let reps = (2e8 / (2 * m * k * n) as f64).clamp(3.0, 2000.0) as usize;
+        let best = (0..3)
+            .map(|_| {
+                let t0 = Instant::now();
+                for _ in 0..reps {
+                    black_box(a.clone().matmul(b.clone()).into_data());
+                }
+                t0.elapsed().as_secs_f64() / reps as f64
+            })
+            .fold(f64::INFINITY, f64::min);
+        println!(
+            "gemm shape [{}] {m}x{k}x{n} (x{count}): {:.1} us, {:.1} GFLOP/s (burn)",
+            size.name,
+            best * 1e6,
+            2.0 * (m * k * n) as f64 / best / 1e9
+        );
+    }
+}
+
 fn matmuls_alone(size: &Size, value_samples: usize) -> f64 {
     use burn::tensor::{Device, Tensor, TensorData};
     let device = Device::flex();
@@ -194,6 +156,9 @@ fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group(format!("learner_{threads}threads"));
     group.sample_size(10).warm_up_time(Duration::from_millis(500)).measurement_time(Duration::from_secs(3));
     for size in SIZES.iter().filter(|s| wanted.split(',').any(|w| w == s.name)) {
+        if std::env::var("GEMM_PER_SHAPE").is_ok_and(|v| v == "1") {
+            matmuls_per_shape(size);
+        }
         let seqs = sequences(size);
         let refs: Vec<&Sequence> = seqs.iter().collect();
         let obs = size.proprio + TASK;
@@ -205,16 +170,26 @@ fn bench(c: &mut Criterion) {
             for _ in 0..3 {
                 learner.update(&batch).expect("warm-up update");
             }
-            // Best of three repetitions, as the anchor reports.
-            let per = (0..3)
-                .map(|_| {
+            // Best of three repetitions, as the anchor reports; each beside the same updates with
+            // the composed graph of earlier builds (`fused_dense::set_fusion(false)`), alternating,
+            // so that both see the same machine.
+            let (mut per, mut per_composed) = (f64::INFINITY, f64::INFINITY);
+            for _ in 0..3 {
+                for fused in [true, false] {
+                    set_fusion(fused);
                     let t0 = Instant::now();
                     for _ in 0..size.updates {
                         black_box(learner.update(&batch).expect("update"));
                     }
-                    t0.elapsed().as_secs_f64() / size.updates as f64
-                })
-                .fold(f64::INFINITY, f64::min);
+                    let t = t0.elapsed().as_secs_f64() / size.updates as f64;
+                    if fused {
+                        per = per.min(t);
+                    } else {
+                        per_composed = per_composed.min(t);
+                    }
+                }
+            }
+            set_fusion(true);
             let g = gflop(size, samples);
             println!(
                 "learner[{}, {config}, {threads} thread(s)]: {:.2} updates/s, {:.0} transitions/s, {g:.3} GFLOP/update, {:.1} GFLOP/s",
@@ -222,6 +197,12 @@ fn bench(c: &mut Criterion) {
                 1.0 / per,
                 (size.batch * K) as f64 / per,
                 g / per,
+            );
+            println!(
+                "learner[{}, {config}, composed graph]: {:.2} updates/s (the fused layers {:.2}x as fast)",
+                size.name,
+                1.0 / per_composed,
+                per_composed / per,
             );
             let alone = matmuls_alone(size, samples);
             println!(

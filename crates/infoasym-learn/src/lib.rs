@@ -18,6 +18,7 @@ pub mod distil;
 pub mod distributions;
 pub mod error;
 pub mod evaluation;
+pub mod fused_dense;
 pub mod image_encoder;
 pub mod impala;
 pub mod inference;

@@ -114,7 +114,7 @@ impl Encoder {
                     if off > 0 {
                         parts.push(x.clone().narrow(1, 0, off));
                     }
-                    parts.push(elu_with(enc.forward(x.clone().narrow(1, off, d)), exp));
+                    parts.push(dense(x.clone().narrow(1, off, d), enc, Activation::Elu, exp));
                     let rest = self.input_dim - off - d;
                     if rest > 0 {
                         parts.push(x.narrow(1, off + d, rest));
@@ -142,7 +142,7 @@ impl Encoder {
             let part = x.clone().narrow(1, off, d);
             parts.push(match (is_image, &self.image, &self.task) {
                 (true, Some(torso), _) => torso.forward(part),
-                (false, _, Some(enc)) => elu_with(enc.forward(part), exp),
+                (false, _, Some(enc)) => dense(part, enc, Activation::Elu, exp),
                 _ => part,
             });
             at = off + d;
@@ -155,7 +155,7 @@ impl Encoder {
 }
 
 pub use crate::activation::{PlainExp, elu, elu_with};
-use crate::activation::{linearised, pointwise, sigmoid_polynomial, tanh_polynomial};
+use crate::fused_dense::{Activation, dense};
 
 /// A stack of ELU-activated linear layers, optionally with a LayerNorm between each linear
 /// layer and its ELU (the critic's `critic_layer_norm` option).
@@ -191,6 +191,13 @@ impl Mlp {
 
     /// [`Mlp::forward`], naming the exponential a no-gradient ELU uses.
     pub fn forward_with(&self, mut x: Tensor<2>, exp: PlainExp) -> Tensor<2> {
+        if self.norms.is_empty() {
+            // One fused node per layer (`fused_dense.rs`).
+            for l in &self.layers {
+                x = dense(x, l, Activation::Elu, exp);
+            }
+            return x;
+        }
         for (i, l) in self.layers.iter().enumerate() {
             x = l.forward(x);
             if let Some(norm) = self.norms.get(i) {
@@ -269,35 +276,21 @@ impl GaussianPolicy {
 
     /// [`GaussianPolicy::forward`], naming the exponential a no-gradient ELU uses.
     pub fn forward_with(&self, x: Tensor<2>, exp: PlainExp) -> (Tensor<2>, Tensor<2>) {
-        let o = self.head.forward(self.mlp.forward_with(self.encoder.forward_with(x, exp), exp));
+        let h = self.mlp.forward_with(self.encoder.forward_with(x, exp), exp);
         let a = self.action_dim;
-        if !o.is_autodiff() && exp == PlainExp::Libm {
+        if !h.is_autodiff() && exp == PlainExp::Libm {
             // Acting and evaluation: burn's (libm's) tanh and sigmoid, as recorded evaluations were.
+            let o = self.head.forward(h);
             let mean = tanh(o.clone().narrow(1, 0, a));
             let std = sigmoid(o.narrow(1, a, a)) * (self.sigma_max - self.sigma_min) + self.sigma_min;
             return (mean, std);
         }
-        let o = self.head_activation(o);
+        // Training graph and target passes: the readout and both halves of the head (tanh on the
+        // means, σ_min + (σ_max − σ_min)·sigmoid on the σs, the vectorised polynomials) as one
+        // fused node (`fused_dense.rs`).
+        let f = Activation::GaussianHead { means: a, sigma_min: self.sigma_min, span: self.sigma_max - self.sigma_min };
+        let o = dense(h, &self.head, f, exp);
         (o.clone().narrow(1, 0, a), o.narrow(1, a, a))
-    }
-
-    /// Both halves of the head's `[N, 2A]` output in one element-wise pass: tanh on the means,
-    /// σ_min + (σ_max − σ_min)·sigmoid on the σs, with the vectorised polynomials; on the autodiff
-    /// device as one [`linearised`] multiply-add (value and exact derivative) instead of six ops.
-    fn head_activation(&self, o: Tensor<2>) -> Tensor<2> {
-        let (a, lo, span) = (self.action_dim, self.sigma_min, self.sigma_max - self.sigma_min);
-        if !o.is_autodiff() {
-            return pointwise(o, |j, v| if j < a { tanh_polynomial(v) } else { lo + span * sigmoid_polynomial(v) });
-        }
-        linearised(o, |j, v| {
-            if j < a {
-                let t = tanh_polynomial(v);
-                (t, 1.0 - t * t)
-            } else {
-                let s = sigmoid_polynomial(v);
-                (lo + span * s, span * s * (1.0 - s))
-            }
-        })
     }
 }
 
@@ -341,7 +334,7 @@ impl Critic {
     /// [`Critic::forward`], naming the exponential a no-gradient ELU uses.
     pub fn forward_with(&self, x: Tensor<2>, action: Tensor<2>, exp: PlainExp) -> Tensor<2> {
         let h = Tensor::cat(vec![self.encoder.forward_with(x, exp), action.clamp(-1.0, 1.0)], 1);
-        self.head.forward(self.mlp.forward_with(h, exp))
+        dense(self.mlp.forward_with(h, exp), &self.head, Activation::Identity, exp)
     }
 }
 

@@ -1,0 +1,78 @@
+//! The fused dense layers (`fused_dense.rs`) change speed, not training: a run with them is the
+//! run with the composed graph of earlier builds, metrics and weights byte for byte.
+//!
+//! Its own test binary, because `set_fusion` is process-wide and the other tests must not see
+//! it switched off.
+
+#![allow(clippy::unwrap_used)]
+
+use infoasym_learn::config::{AgentConfig, RunConfig};
+use infoasym_learn::fused_dense::set_fusion;
+use infoasym_learn::metrics::{MetricsLog, MetricsRow};
+use infoasym_learn::testing::PointGoal;
+use infoasym_learn::trainer::{TrainRequest, train};
+
+fn run(fused: bool, dir: &std::path::Path) -> Vec<MetricsRow> {
+    set_fusion(fused);
+    let agent = AgentConfig {
+        actor_sizes: vec![32, 32],
+        critic_sizes: vec![64, 64],
+        default_sizes: vec![32, 32],
+        task_encoder: 8,
+        batch_size: 16,
+        unroll: 5,
+        value_samples: 2,
+        alpha: 0.01,
+        ..AgentConfig::default()
+    };
+    let run = RunConfig {
+        total_env_steps: 800,
+        actors: 1,
+        env_steps_per_update: 2,
+        min_replay: 100,
+        replay_capacity: 100_000,
+        checkpoint_every: 5,
+        seed: 3,
+        warmup_env_steps: 0,
+        snapshot_every_env_steps: 0,
+        eval_every_env_steps: 0,
+        eval_episodes: None,
+        eval_seed: None,
+    };
+    let request = TrainRequest {
+        agent,
+        run,
+        envs: vec![PointGoal::default()],
+        out: dir.to_path_buf(),
+        resume: false,
+        loaded_default: None,
+        provenance: serde_json::json!({"test": true}),
+        stop_after_rounds: None,
+        on_round: None,
+        evaluator: None,
+    };
+    let info = train(request).unwrap();
+    set_fusion(true);
+    assert!(info.learner_steps > 300, "{} learner steps", info.learner_steps);
+    let rows = MetricsLog::read(dir).unwrap();
+    rows.into_iter().map(|r| MetricsRow { env_steps_per_second: 0.0, updates_per_second: 0.0, ..r }).collect()
+}
+
+#[test]
+fn a_run_with_fused_layers_is_the_composed_graphs_run_byte_for_byte() {
+    let (fused_dir, composed_dir) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let fused = run(true, fused_dir.path());
+    let composed = run(false, composed_dir.path());
+    assert!(fused.len() > 10);
+    if let Some((i, (a, b))) = fused.iter().zip(&composed).enumerate().find(|(_, (a, b))| a != b) {
+        panic!("metrics differ first at row {i}:\n fused    {a:?}\n composed {b:?}");
+    }
+    assert_eq!(fused.len(), composed.len());
+    for weights in ["policy.safetensors", "default.safetensors"] {
+        assert_eq!(
+            std::fs::read(fused_dir.path().join(weights)).unwrap(),
+            std::fs::read(composed_dir.path().join(weights)).unwrap(),
+            "{weights} differs"
+        );
+    }
+}
