@@ -6,51 +6,19 @@
 
 #![allow(clippy::unwrap_used)]
 
-use infoasym_learn::config::{AgentConfig, RunConfig};
+use infoasym_learn::config::AgentConfig;
 use infoasym_learn::fused_dense::set_fusion;
 use infoasym_learn::metrics::{MetricsLog, MetricsRow};
 use infoasym_learn::testing::PointGoal;
-use infoasym_learn::trainer::{TrainRequest, train};
+
+mod common;
+use common::{request, small_agent, small_run};
+use infoasym_learn::trainer::train;
 
 fn run(fused: bool, dir: &std::path::Path) -> Vec<MetricsRow> {
     set_fusion(fused);
-    let agent = AgentConfig {
-        actor_sizes: vec![32, 32],
-        critic_sizes: vec![64, 64],
-        default_sizes: vec![32, 32],
-        task_encoder: 8,
-        batch_size: 16,
-        unroll: 5,
-        value_samples: 2,
-        alpha: 0.01,
-        ..AgentConfig::default()
-    };
-    let run = RunConfig {
-        total_env_steps: 800,
-        actors: 1,
-        env_steps_per_update: 2,
-        min_replay: 100,
-        replay_capacity: 100_000,
-        checkpoint_every: 5,
-        seed: 3,
-        warmup_env_steps: 0,
-        snapshot_every_env_steps: 0,
-        eval_every_env_steps: 0,
-        eval_episodes: None,
-        eval_seed: None,
-    };
-    let request = TrainRequest {
-        agent,
-        run,
-        envs: vec![PointGoal::default()],
-        out: dir.to_path_buf(),
-        resume: false,
-        loaded_default: None,
-        provenance: serde_json::json!({"test": true}),
-        stop_after_rounds: None,
-        on_round: None,
-        evaluator: None,
-    };
+    let (agent, run) = (small_agent(), small_run(800));
+    let request = request(agent, run, dir, vec![PointGoal::default()]);
     let info = train(request).unwrap();
     set_fusion(true);
     assert!(info.learner_steps > 300, "{} learner steps", info.learner_steps);
@@ -93,17 +61,7 @@ fn updates_on_random_batches_are_the_composed_graphs_bit_for_bit() {
         (ObsGroup::Proprio, vec![("proprio".into(), proprio)]),
         (ObsGroup::Task, vec![("task".into(), task)]),
     ]);
-    let agent = AgentConfig {
-        actor_sizes: vec![32, 32],
-        critic_sizes: vec![64, 64],
-        default_sizes: vec![32, 32],
-        task_encoder: 8,
-        batch_size: b,
-        unroll: k,
-        value_samples: 2,
-        alpha: 0.01,
-        ..AgentConfig::default()
-    };
+    let agent = AgentConfig { batch_size: b, unroll: k, ..small_agent() };
     let learner = || {
         let setup = LearnerSetup { obs_spec: &spec, action_dim: act, loaded_default: None, seed: 0 };
         Learner::new(agent.clone(), setup).unwrap()

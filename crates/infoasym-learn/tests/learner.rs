@@ -12,67 +12,13 @@ use infoasym_learn::distributions::kl;
 use infoasym_learn::metrics::{MetricsLog, MetricsRow};
 use infoasym_learn::networks::{GaussianPolicy, seeded_init, with_stable_ids};
 use infoasym_learn::testing::PointGoal;
-use infoasym_learn::trainer::{TrainRequest, train};
+use infoasym_learn::trainer::train;
 use infoasym_learn::{LearnError, LoadedDefault};
 use infoasym_spec::{InfoSet, PolicyArchitecture};
 use rand::{Rng, SeedableRng};
 
-fn small_agent() -> AgentConfig {
-    AgentConfig {
-        actor_sizes: vec![32, 32],
-        critic_sizes: vec![64, 64],
-        default_sizes: vec![32, 32],
-        task_encoder: 8,
-        batch_size: 16,
-        unroll: 5,
-        discount: 0.9,
-        lr_actor: 1e-3,
-        lr_critic: 1e-3,
-        lr_default: 1e-3,
-        target_period: 20,
-        default_target_period: 20,
-        value_samples: 2,
-        alpha: 0.01,
-        ..AgentConfig::default()
-    }
-}
-
-fn small_run(total: u64) -> RunConfig {
-    RunConfig {
-        total_env_steps: total,
-        actors: 1,
-        env_steps_per_update: 2,
-        min_replay: 100,
-        replay_capacity: 100_000,
-        checkpoint_every: 5,
-        seed: 3,
-        warmup_env_steps: 0,
-        snapshot_every_env_steps: 0,
-        eval_every_env_steps: 0,
-        eval_episodes: None,
-        eval_seed: None,
-    }
-}
-
-fn request<'a>(
-    agent: AgentConfig,
-    run: RunConfig,
-    out: &std::path::Path,
-    envs: Vec<PointGoal>,
-) -> TrainRequest<'a, PointGoal> {
-    TrainRequest {
-        agent,
-        run,
-        envs,
-        out: out.to_path_buf(),
-        resume: false,
-        loaded_default: None,
-        provenance: serde_json::json!({"test": true}),
-        stop_after_rounds: None,
-        on_round: None,
-        evaluator: None,
-    }
-}
+mod common;
+use common::{request, small_agent, small_run};
 
 #[test]
 fn distilling_a_hidden_variable_gives_the_average_policy() {
