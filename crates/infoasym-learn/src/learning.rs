@@ -372,6 +372,21 @@ fn default_step(
     Ok(out)
 }
 
+/// `rayon::join` when rayon has more than one thread, else `a` then `b` on the calling thread.
+/// Called from outside rayon's pool (the learner bench, the alternating loop), a join hands both
+/// closures to the pool's worker and blocks; with one thread pinned to one core that is two
+/// context switches per join for nothing. Same results either way: the two sides share no
+/// mutable state.
+fn join<A, B, RA, RB>(a: A, b: B) -> (RA, RB)
+where
+    A: FnOnce() -> RA + Send,
+    B: FnOnce() -> RB + Send,
+    RA: Send,
+    RB: Send,
+{
+    if rayon::current_num_threads() > 1 { rayon::join(a, b) } else { (a(), b()) }
+}
+
 impl Learner {
     /// Builds networks and optimisers for an environment. Loaded defaults are checked against
     /// the environment's layout first: a mismatch is an error listing the differences.
@@ -524,12 +539,12 @@ impl Learner {
         // On rayon's persistent threads (one after the other with one thread): a thread spawned
         // per update made the two passes slower than running them in turn (fresh stacks and
         // allocator arenas every time; 2.0 against 1.5 ms on the small update).
-        let (values, priors) = rayon::join(|| passes.values(&value_noise), || passes.priors());
+        let (values, priors) = join(|| passes.values(&value_noise), || passes.priors());
         let (targets, q_target) = retrace(batch, &shapes, &self.config, alpha, &values, &priors);
-        let (critic, (actor, distilled)) = rayon::join(
+        let (critic, (actor, distilled)) = join(
             || critic_step(&inputs, &targets, critic, opt_critic),
             || {
-                rayon::join(
+                join(
                     || {
                         actor_step(
                             &inputs,
