@@ -2,22 +2,27 @@
 //! own backward, for the element-wise f the networks use (ELU, the Gaussian head's tanh /
 //! scaled sigmoid, or none).
 //!
-//! Why: composed from burn's ops, one hidden layer is a matmul node, a broadcast bias add (a
-//! reshape forward, a `sum_dim` backward) and the linearised activation's multiply and add
-//! (`activation.rs`) — four autodiff nodes, seven to nine tensor ops with their allocations and a
-//! pass over the data each. On the small learner bench those per-op costs were half the update
-//! (issue 29's profile). Here the forward is burn's matmul followed by one in-place pass that adds
-//! the bias and applies f while it records f′; the backward is one pass (dz = dy ⊙ f′, the bias
-//! gradient summed in the same sweep) and the two matmuls dX = dz·Wᵀ and dW = Xᵀ·dz — strided
-//! views, no copies. It is burn's backend-extension mechanism at its lowest level: a
-//! [`Backward`] step registered on `Autodiff<Flex>`, the parameters and optimiser staying burn's.
+//! Why: composed from burn's ops, one hidden layer is burn's linear node (matmul, then a
+//! broadcast bias add; a `sum_dim` for the bias gradient) and the linearised activation's
+//! multiply and add (`activation.rs`) — three autodiff nodes and five to seven tensor ops, each
+//! with its allocation and its pass over the data. On the small learner bench those per-op costs
+//! were half the update (issue 29's profile). Here the forward is burn's matmul followed by one
+//! in-place pass that adds the bias and applies f while it records f′; the backward is one pass
+//! (dz = dy ⊙ f′, the bias gradient summed in the same sweep) and burn's own linear backward
+//! kernels for dX = dz·Wᵀ and dW = Xᵀ·dz. It is burn's backend-extension mechanism at its lowest
+//! level: a [`Backward`] step registered on `Autodiff<Flex>` (reached through
+//! `Tensor::try_into_primitive`), the parameters and optimiser staying burn's.
 //!
 //! Numerics: bit for bit the composed graph's. The value is evaluated as the composed path's
-//! linearisation z ⊙ f′ + (f(z) − z ⊙ f′) (`activation::linearised`), the bias gradient is summed
-//! over rows in row order as burn-flex's `sum_dim` does, and the matmuls are burn's with the same
-//! operands and transposed views; so training runs, the learning tests and resumed checkpoints
-//! are unchanged (a test compares values and every gradient exactly). Tensors on any other
-//! backend, a checkpointing autodiff or without a bias take the composed path.
+//! linearisation z ⊙ f′ + (f(z) − z ⊙ f′) (`activation::linearised`) — on the autodiff device
+//! also when nothing is tracked, as the composed path does —, the bias gradient is summed over
+//! rows in row order as burn-flex's `sum_dim` does, and the matmuls are burn's with the same
+//! operands (its linear backward makes a strided input contiguous before transposing it; gemm on
+//! the strided view would sum in another order). So training runs, the learning tests and resumed
+//! checkpoints are unchanged (unit tests compare values and every gradient exactly,
+//! `tests/fused_layers.rs` 500 updates and a whole run). Tensors on any other backend, a
+//! checkpointing autodiff, layers without a bias or [`set_fusion`]`(false)` take the composed
+//! path.
 
 use crate::activation::{PlainExp, elu, elu_with, exp_nonpositive, sigmoid_polynomial, tanh_polynomial};
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
@@ -379,6 +384,8 @@ impl Backward<Flex, 3> for DenseBackward {
     }
 }
 
+/// Registers one fused layer on the autodiff graph: tracked when any of x, W, b takes a gradient
+/// (f′ kept for the backward), untracked otherwise (the value only, in the graph's form).
 fn dense_autodiff(
     x: <Autodiff<Flex> as burn::backend::BackendTypes>::FloatTensorPrimitive,
     w: <Autodiff<Flex> as burn::backend::BackendTypes>::FloatTensorPrimitive,
