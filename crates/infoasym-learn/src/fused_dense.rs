@@ -82,13 +82,7 @@ impl Activation {
             Activation::Identity => (z, 1.0),
             Activation::Elu => elu_value_and_slope(z),
             Activation::GaussianHead { means, sigma_min, span } => {
-                if j < means {
-                    let t = tanh_polynomial(z);
-                    (t, 1.0 - t * t)
-                } else {
-                    let s = sigmoid_polynomial(z);
-                    (sigma_min + span * s, span * s * (1.0 - s))
-                }
+                HeadFn { means, sigma_min, span }.value_and_slope(j, z)
             }
         }
     }
@@ -206,7 +200,12 @@ trait Elementwise {
 
 struct IdentityFn;
 struct EluFn;
-struct HeadFn(Activation);
+/// The Gaussian head's f: tanh on the first `means` columns, σ_min + span·sigmoid after.
+struct HeadFn {
+    means: usize,
+    sigma_min: f32,
+    span: f32,
+}
 
 impl Elementwise for IdentityFn {
     #[inline(always)]
@@ -225,7 +224,13 @@ impl Elementwise for EluFn {
 impl Elementwise for HeadFn {
     #[inline(always)]
     fn value_and_slope(&self, j: usize, z: f32) -> (f32, f32) {
-        self.0.value_and_slope(j, z)
+        if j < self.means {
+            let t = tanh_polynomial(z);
+            (t, 1.0 - t * t)
+        } else {
+            let s = sigmoid_polynomial(z);
+            (self.sigma_min + self.span * s, self.span * s * (1.0 - s))
+        }
     }
 }
 
@@ -293,8 +298,8 @@ fn bias_activate(
     match f {
         Activation::Identity => arch.dispatch(BiasActivate { z, bias, slopes, linearised, cols, f: IdentityFn }),
         Activation::Elu => arch.dispatch(BiasActivate { z, bias, slopes, linearised, cols, f: EluFn }),
-        Activation::GaussianHead { .. } => {
-            arch.dispatch(BiasActivate { z, bias, slopes, linearised, cols, f: HeadFn(f) })
+        Activation::GaussianHead { means, sigma_min, span } => {
+            arch.dispatch(BiasActivate { z, bias, slopes, linearised, cols, f: HeadFn { means, sigma_min, span } })
         }
     }
 }

@@ -55,3 +55,18 @@ impl Shapes {
         Shapes { b, k, a: batch.action_dim, n: b * k, n_all: b * (k + 1), count: batch.count() }
     }
 }
+
+/// Test helpers: a `[rows, len / rows]` tensor on the plain device, and its values.
+#[cfg(test)]
+pub(crate) mod test_support {
+    use burn::tensor::{Device, Tensor, TensorData};
+
+    pub(crate) fn t(rows: usize, v: Vec<f32>) -> Tensor<2> {
+        let cols = v.len() / rows;
+        Tensor::from_data(TensorData::new(v, [rows, cols]), &Device::flex())
+    }
+
+    pub(crate) fn vals(x: Tensor<2>) -> Vec<f32> {
+        x.into_data().try_to_vec::<f32>().expect("f32")
+    }
+}

@@ -36,16 +36,8 @@ pub fn log_softmax_row(logits: &[f32]) -> Vec<f32> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use burn::tensor::{Device, TensorData};
 
-    fn t(rows: usize, v: Vec<f32>) -> Tensor<2> {
-        let cols = v.len() / rows;
-        Tensor::from_data(TensorData::new(v, [rows, cols]), &Device::flex())
-    }
-
-    fn vals(x: Tensor<2>) -> Vec<f32> {
-        x.into_data().try_to_vec::<f32>().expect("f32")
-    }
+    use crate::tensors::test_support::{t, vals};
 
     #[test]
     fn kl_to_uniform_is_log_a_minus_entropy() {

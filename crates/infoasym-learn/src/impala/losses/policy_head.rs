@@ -147,17 +147,9 @@ impl PolicyHead {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use burn::tensor::{Device, TensorData};
     use rand::SeedableRng;
 
-    fn t(rows: usize, v: Vec<f32>) -> Tensor<2> {
-        let cols = v.len() / rows;
-        Tensor::from_data(TensorData::new(v, [rows, cols]), &Device::flex())
-    }
-
-    fn vals(x: Tensor<2>) -> Vec<f32> {
-        x.into_data().try_to_vec::<f32>().expect("f32")
-    }
+    use crate::tensors::test_support::{t, vals};
 
     #[test]
     fn sampled_log_probs_match_the_tensor_log_probs() {
