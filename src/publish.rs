@@ -11,7 +11,6 @@ use infoasym_spec::Env;
 use infoasym_zoo::manifest::{
     ArchitectureRecord, Evaluation, Manifest, Normalization, Provenance, SCHEMA_VERSION, WeightsRecord, json_to_toml,
 };
-use infoasym_zoo::sha256_hex;
 use std::path::Path;
 
 /// Base seed of a published default's evaluation episodes. It is recorded in the manifest, and
@@ -95,11 +94,7 @@ pub fn manifest_for_run(run_dir: &Path, request: &ReleaseRequest<'_>) -> anyhow:
             success_rate: rep.success_rate,
             tolerance: evaluation_tolerance(rep.mean_return),
         },
-        weights: WeightsRecord {
-            file: "weights.safetensors".into(),
-            bytes: weights.len() as u64,
-            sha256: sha256_hex(&weights),
-        },
+        weights: WeightsRecord::for_weights(&weights),
     };
     Ok((manifest, weights))
 }

@@ -16,7 +16,6 @@ use infoasym_zoo::manifest::{
     ArchitectureRecord, EnvironmentRecord, Evaluation, Manifest, Normalization, Provenance, SCHEMA_VERSION,
     WeightsRecord, json_to_toml,
 };
-use infoasym_zoo::sha256_hex;
 use infoasym_zoo::store::LoadedRelease;
 use rand::SeedableRng;
 use std::collections::BTreeMap;
@@ -139,11 +138,7 @@ pub fn manifest_for_vtrace_run(
             success_rate: eval.success_rate,
             tolerance: evaluation_tolerance(eval.mean_return),
         },
-        weights: WeightsRecord {
-            file: "weights.safetensors".into(),
-            bytes: weights.len() as u64,
-            sha256: sha256_hex(&weights),
-        },
+        weights: WeightsRecord::for_weights(&weights),
     };
     manifest.validate().map_err(|e| anyhow::anyhow!("the manifest built from {}: {e}", run_dir.display()))?;
     Ok((manifest, weights))

@@ -284,6 +284,17 @@ pub struct WeightsRecord {
     pub sha256: String,
 }
 
+impl WeightsRecord {
+    /// The record of `bytes` stored as the release's `weights.safetensors`.
+    pub fn for_weights(bytes: &[u8]) -> Self {
+        WeightsRecord {
+            file: "weights.safetensors".into(),
+            bytes: bytes.len() as u64,
+            sha256: crate::sha256_hex(bytes),
+        }
+    }
+}
+
 impl Manifest {
     /// The Gaussian policy architecture, or an error naming this release for a categorical one.
     pub fn gaussian(&self) -> Result<&PolicyArchitecture, ZooError> {

@@ -4,7 +4,6 @@
 
 use infoasym_spec::{InfoSet, ObsGroup, ObservationSpec, PolicyArchitecture};
 use infoasym_zoo::manifest::*;
-use infoasym_zoo::sha256_hex;
 
 pub fn arch() -> PolicyArchitecture {
     let spec = ObservationSpec::from_groups(vec![
@@ -81,6 +80,6 @@ pub fn manifest(name: &str, version: &str, w: &[u8]) -> Manifest {
             success_rate: 0.0,
             tolerance: 0.5,
         },
-        weights: WeightsRecord { file: "weights.safetensors".into(), bytes: w.len() as u64, sha256: sha256_hex(w) },
+        weights: WeightsRecord::for_weights(w),
     }
 }
