@@ -42,6 +42,13 @@ pub struct ComparisonSpec {
     /// The decision rule, stated before the runs (copied into `summary.md`).
     #[serde(default)]
     pub decision: Option<String>,
+    /// Chance lines: zoo defaults (`name@version`) that act alone, mean actions, with no
+    /// training, on the very episode list every run is evaluated on (the base experiment's
+    /// `run.eval_seed` and `run.eval_episodes`). What a default scores by itself is what a
+    /// frozen arm starts from; each is drawn as a flat line in the figures and is a row of the
+    /// summary, so an arm's gain is read against it rather than against zero.
+    #[serde(default)]
+    pub chance: Vec<String>,
     /// Variants.
     #[serde(rename = "variant")]
     pub variants: Vec<Variant>,
@@ -138,10 +145,12 @@ impl ComparisonSpec {
             if spec.variants[..i].iter().any(|w| w.name == v.name) {
                 bail!("{}: variant name {:?} is used twice", path.display(), v.name);
             }
+            // A variant's own reference needs a mode that loads it; a loading mode without a
+            // reference may take the base experiment's (checked when the plan resolves it).
             let loads = matches!(v.default_mode, Some(DefaultMode::Frozen | DefaultMode::Finetune));
-            if loads != v.default.is_some() {
+            if v.default.is_some() && !loads {
                 bail!(
-                    "{}: variant {}: `default` (a zoo reference) and `default_mode = \"frozen\"|\"finetune\"` go together",
+                    "{}: variant {}: `default` (a zoo reference) needs `default_mode = \"frozen\"|\"finetune\"`",
                     path.display(),
                     v.name
                 );
@@ -183,7 +192,22 @@ impl ComparisonSpec {
         if let Some(mode) = v.default_mode {
             e.agent.default_mode = mode;
         }
-        e.default = v.default.clone();
+        // The variant's own reference, else the base experiment's when the variant's mode loads
+        // one (a top-level `default = …` is every loading variant's default); a variant whose
+        // mode loads none (a baseline, a learned default) runs without it.
+        let loads = matches!(e.agent.default_mode, DefaultMode::Frozen | DefaultMode::Finetune)
+            && e.agent.regularization.uses_default();
+        e.default = match (&v.default, loads) {
+            (Some(own), _) => Some(own.clone()),
+            (None, true) => exp.default.clone(),
+            (None, false) => None,
+        };
+        if loads && e.default.is_none() {
+            bail!(
+                "default_mode {:?} needs a pretrained default: set `default = \"name@version\"` in the variant or in the base experiment",
+                e.agent.default_mode
+            );
+        }
         e.validate().map_err(|err| anyhow::anyhow!("{err}"))?;
         Ok(e)
     }

@@ -35,6 +35,15 @@ pub struct EvalReport {
     /// from its spawn, on tasks with a box (does it reach the box at all?).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub box_touched_rate: Option<f32>,
+    /// Mean over episodes of how much closer the box ended to the commanded target than it
+    /// started (xy, metres), on tasks with a box and targets: what a box-pushing default does
+    /// that a walker bumping into the box by chance does not (touching discriminates nothing in
+    /// a 3 × 3 m room, where every walker touches the box).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mean_box_target_reduction: Option<f32>,
+    /// The per-episode values behind [`Self::mean_box_target_reduction`] (for intervals).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub box_target_reductions: Vec<f32>,
     /// Per-episode lengths in control steps.
     #[serde(default)]
     pub lengths: Vec<usize>,
@@ -190,10 +199,12 @@ pub fn run_episode_range(
     let mut env = PhysicsEnv::new(spec)?;
     let (mut returns, mut lengths, mut successes, mut ends) = (Vec::new(), Vec::new(), 0usize, EndCounts::default());
     let (mut distance, mut box_moved, mut touched) = (0.0f32, None::<f32>, 0usize);
+    let mut reductions = Vec::new();
     let xy = |a: [f32; 3], b: [f32; 3]| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
     for ep in range {
         let mut obs = env.reset(infoasym_envs::vec_env::episode_seed(seed, 0, ep as u64));
         let (box_start, mut at) = (env.box_position(), env.position());
+        let goal = commanded_target(&env, &obs);
         let (mut ret, mut success, mut t, mut reached) = (0.0f32, false, 0usize, false);
         loop {
             let (action, kl) = act(&obs)?;
@@ -241,6 +252,9 @@ pub fn run_episode_range(
         }
         if let (Some(start), Some(end)) = (box_start, env.box_position()) {
             *box_moved.get_or_insert(0.0) += xy(end, start);
+            if let Some(goal) = goal {
+                reductions.push(xy(start, goal) - xy(end, goal));
+            }
         }
         returns.push(ret);
         lengths.push(t);
@@ -257,9 +271,23 @@ pub fn run_episode_range(
         mean_distance: distance / n,
         box_touched_rate: box_moved.map(|_| touched as f32 / n),
         mean_box_displacement: box_moved.map(|d| d / n),
+        mean_box_target_reduction: (!reductions.is_empty()).then(|| reductions.iter().sum::<f32>() / n),
+        box_target_reductions: reductions,
         lengths,
         ends,
     })
+}
+
+/// The commanded target's position `[x, y, z]` at an episode's start: the one the `command`
+/// one-hot picks, or the only target of a task without one; `None` on tasks without targets.
+fn commanded_target(env: &PhysicsEnv, obs: &[f32]) -> Option<[f32; 3]> {
+    let targets = env.targets();
+    let index = match env.observation_spec().field(obs, infoasym_spec::ObsGroup::Task, "command") {
+        Some(hot) => hot.iter().position(|&v| v == 1.0)?,
+        None if targets.len() == 1 => 0,
+        None => return None,
+    };
+    targets.get(index).map(|p| [p.x, p.y, p.z])
 }
 
 /// The task spec embedded in a run's provenance.

@@ -171,6 +171,11 @@ impl LoadedExperiment {
     /// Trains one run into `out`, first recording how it is made (`provenance.json`: the
     /// experiment and task as tables, the arm, the build's commit) for a later `vtrace publish`.
     pub fn train(&self, run: &ImpalaRun, out: &Path, progress: &mut dyn FnMut(u64)) -> anyhow::Result<ImpalaSummary> {
+        // Refused before anything is written, as `train` refuses it: a budget of 0 would run no
+        // update and leave a run folder that reads as finished.
+        if run.env_steps == 0 {
+            anyhow::bail!("the environment-step budget (`--steps` or run.env_steps) must be at least 1, got 0");
+        }
         std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
         let provenance = serde_json::json!({
             "experiment": self.spec,

@@ -225,10 +225,30 @@ fn behaviour(
                 "mean_distance": rep.mean_distance,
                 "mean_box_displacement": rep.mean_box_displacement,
                 "box_touched_rate": rep.box_touched_rate,
+                "mean_box_target_reduction": rep.mean_box_target_reduction,
+                "box_target_reduction_95": interval_95(&rep.box_target_reductions),
+                "box_target_reductions": rep.box_target_reductions,
+                "success_rate_95": interval_95(&episode_successes(rep)),
             })
         );
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The 95 % percentile-bootstrap interval of the mean of per-episode values, `[lo, hi]`
+/// (`null` for fewer than two episodes): the width a default's chance line is read with.
+fn interval_95(values: &[f32]) -> Option<[f64; 2]> {
+    let v: Vec<f64> = values.iter().map(|&x| f64::from(x)).collect();
+    let e = infoasym::statistics::bootstrap(&v, infoasym::statistics::mean, 95);
+    (e.lo.is_finite() && e.hi.is_finite()).then_some([e.lo, e.hi])
+}
+
+/// 1 for each episode that succeeded, 0 otherwise, in episode order. An episode counts as a
+/// success when its report's success rate says so: rebuilt from the count, which is all the
+/// report keeps (the order does not matter to the interval).
+fn episode_successes(rep: &infoasym::evaluation::EvalReport) -> Vec<f32> {
+    let hits = (rep.success_rate * rep.episodes as f32).round() as usize;
+    (0..rep.episodes).map(|i| if i < hits { 1.0 } else { 0.0 }).collect()
 }
 
 fn now() -> String {
@@ -266,7 +286,12 @@ fn verify(
                             print!("; CARD MISMATCH: {why}");
                             failed += 1;
                         }
-                        None => print!("; no card"),
+                        None => {
+                            // `zoo publish` writes the card with every release: a folder
+                            // without one has lost a file of the release.
+                            print!("; CARD MISSING: the release folder has lost its README.md");
+                            failed += 1;
+                        }
                     }
                 }
                 if eval {

@@ -149,9 +149,20 @@ pub struct AgentConfig {
     /// `alpha_schedule` say. See [`crate::alpha_dual`]. Omitted from serialisations when off.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub target_kl: Option<f32>,
-    /// Adam step size of the dual update of log α (`target_kl`; SPiRL's 3e-4 when omitted).
+    /// Adam step size of the dual update of log α (`target_kl`) or log λ (`target_entropy`;
+    /// SPiRL's 3e-4 when omitted).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub alpha_lr: Option<f64>,
+    /// The entropy bonus by a target entropy (nats per state, summed over action dimensions;
+    /// `regularization = "entropy_bonus"` only): λ becomes exp(log λ), with log λ learned by the
+    /// same dual step as `target_kl` (SAC's automatic temperature), raising λ while the batch's
+    /// mean policy entropy is below this target and lowering it above; `entropy_bonus` is then
+    /// log λ's starting point. Why: a fixed λ that is large enough to keep exploring pins σ at
+    /// `sigma_max` for a whole run (the mean-action evaluations of such baselines repeat bit for
+    /// bit), one that is small lets σ collapse; a target holds σ where it is set. `None` (the
+    /// default) keeps λ constant. Omitted from serialisations when off.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub target_entropy: Option<f32>,
     /// A fine-tuned default (`default_mode = "finetune"`) is held frozen for the first this many
     /// env steps, so the policy learns to follow the pretrained behaviour before the default
     /// starts to follow the policy. 0 (the default) trains it from the first update. Omitted
@@ -212,6 +223,7 @@ impl Default for AgentConfig {
             critic_layer_norm: false,
             normalize_observations: false,
             target_kl: None,
+            target_entropy: None,
             alpha_lr: None,
             default_freeze_env_steps: 0,
             widen_default: false,
@@ -288,10 +300,24 @@ impl AgentConfig {
                 return Err("alpha_schedule: target_kl sets α itself; leave alpha_schedule out".into());
             }
         }
+        if let Some(t) = self.target_entropy {
+            if !t.is_finite() {
+                return Err(format!("target_entropy: must be a finite number of nats per state, got {t}"));
+            }
+            if self.regularization != Regularization::EntropyBonus {
+                return Err(format!(
+                    "target_entropy: sets the entropy bonus; it needs regularization = \"entropy_bonus\", not {:?}",
+                    self.regularization
+                ));
+            }
+            if self.entropy_bonus <= 0.0 {
+                return Err("entropy_bonus: must be above 0 with target_entropy (it is log λ's starting point)".into());
+            }
+        }
         if let Some(lr) = self.alpha_lr {
             positive("alpha_lr", lr)?;
-            if self.target_kl.is_none() {
-                return Err("alpha_lr: only applies with target_kl".into());
+            if self.target_kl.is_none() && self.target_entropy.is_none() {
+                return Err("alpha_lr: only applies with target_kl or target_entropy".into());
             }
         }
         if self.default_freeze_env_steps > 0 && self.default_mode != DefaultMode::Finetune {

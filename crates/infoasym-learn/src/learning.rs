@@ -60,7 +60,8 @@ pub struct StepStats {
     pub policy_entropy: f32,
     /// Mean Q^ret target.
     pub q_target: f32,
-    /// The α this step used (the schedule's, or the dual variable's with `target_kl`).
+    /// The α this step used (the schedule's, or the dual variable's with `target_kl`); with
+    /// `target_entropy`, the entropy bonus λ it used.
     pub alpha: f32,
 }
 
@@ -117,6 +118,9 @@ pub struct Learner {
     pub obs_stats: Option<RunningMeanStd>,
     /// The dual variable log α (`target_kl`), else `None`.
     pub alpha_dual: Option<AlphaDual>,
+    /// The dual variable log λ of the entropy bonus (`target_entropy`), else `None`: the same
+    /// step as `alpha_dual` with the penalty −H\[π\] in place of the KL and −target as its target.
+    pub entropy_dual: Option<AlphaDual>,
     /// Hold a fine-tuned default frozen (`default_freeze_env_steps`: the trainer sets this
     /// while the run is younger than that); a trained default is then only measured.
     pub hold_default: bool,
@@ -310,6 +314,7 @@ fn actor_step(
     critic_target: &Critic,
     noise: Vec<f32>,
     alpha: f32,
+    entropy_bonus: f32,
 ) -> Result<(GaussianPolicy, f32), LearnError> {
     let (batch, sh, dev, cfg) = (inp.batch, inp.sh, inp.device, inp.config);
     let scheme = cfg.regularization;
@@ -319,7 +324,7 @@ fn actor_step(
     let sample = m.clone() + s.clone() * tensor(noise, sh.n, sh.a, dev);
     let q_pi = critic_target.clone().no_grad().forward(xa, sample);
     let prior = prior_now.map(|(m0, s0)| (on_device(m0.clone(), dev), on_device(s0.clone(), dev)));
-    let weight = if scheme == Regularization::EntropyBonus { cfg.entropy_bonus } else { alpha };
+    let weight = if scheme == Regularization::EntropyBonus { entropy_bonus } else { alpha };
     let loss = actor_loss(q_pi, regularizer(scheme, m, s, prior), weight, mask, sh.count);
     let value = scalar(loss.clone().inner());
     if !value.is_finite() {
@@ -439,6 +444,9 @@ impl Learner {
                 alpha_dual: config
                     .target_kl
                     .map(|t| AlphaDual::new(config.alpha, t, config.alpha_lr.unwrap_or(DEFAULT_ALPHA_LR))),
+                entropy_dual: config
+                    .target_entropy
+                    .map(|h| AlphaDual::new(config.entropy_bonus, -h, config.alpha_lr.unwrap_or(DEFAULT_ALPHA_LR))),
                 hold_default: false,
                 config,
             })
@@ -511,6 +519,7 @@ impl Learner {
             Some(dual) => dual.alpha(),
             None => self.config.alpha_at(self.step),
         };
+        let entropy_bonus = self.entropy_dual.as_ref().map_or(self.config.entropy_bonus, AlphaDual::alpha);
         let shapes = Shapes::of(batch);
         let value_noise: Vec<Vec<f32>> =
             (0..self.config.value_samples).map(|_| self.noise(shapes.n * shapes.a)).collect();
@@ -554,6 +563,7 @@ impl Learner {
                             critic_target,
                             actor_noise,
                             alpha,
+                            entropy_bonus,
                         )
                     },
                     || default_step(&inputs, &priors, default, train_default, opt_default),
@@ -575,8 +585,12 @@ impl Learner {
         if let Some(dual) = self.alpha_dual.as_mut() {
             dual.update(distilled.mean_kl);
         }
+        // The dual step on log λ, from this batch's mean entropy (penalty −H against −target).
+        if let Some(dual) = self.entropy_dual.as_mut() {
+            dual.update(-priors.policy_entropy);
+        }
         Ok(StepStats {
-            alpha,
+            alpha: if self.entropy_dual.is_some() { entropy_bonus } else { alpha },
             critic_loss,
             policy_loss,
             default_loss: if train_default { distilled.loss } else { 0.0 },
@@ -643,8 +657,10 @@ impl Learner {
             ("opt_critic".into(), enc(&self.opt_critic)?),
             ("opt_default".into(), enc(&self.opt_default)?),
         ];
-        if let Some(dual) = &self.alpha_dual {
-            out.push(("alpha_dual".into(), serde_json::to_vec(dual).map_err(|e| LearnError::Weights(e.to_string()))?));
+        for (key, dual) in [("alpha_dual", &self.alpha_dual), ("entropy_dual", &self.entropy_dual)] {
+            if let Some(dual) = dual {
+                out.push((key.into(), serde_json::to_vec(dual).map_err(|e| LearnError::Weights(e.to_string()))?));
+            }
         }
         Ok(out)
     }
@@ -675,10 +691,14 @@ impl Learner {
         self.opt_policy = dec(adam(), "opt_policy")?;
         self.opt_critic = dec(adam(), "opt_critic")?;
         self.opt_default = dec(adam(), "opt_default")?;
+        let dual = |k: &str| -> Result<AlphaDual, LearnError> {
+            serde_json::from_slice(get(k)?).map_err(|e| LearnError::Weights(format!("{k}: {e}")))
+        };
         if self.alpha_dual.is_some() {
-            let bytes = get("alpha_dual")?;
-            self.alpha_dual =
-                Some(serde_json::from_slice(bytes).map_err(|e| LearnError::Weights(format!("alpha_dual: {e}")))?);
+            self.alpha_dual = Some(dual("alpha_dual")?);
+        }
+        if self.entropy_dual.is_some() {
+            self.entropy_dual = Some(dual("entropy_dual")?);
         }
         Ok(())
     }

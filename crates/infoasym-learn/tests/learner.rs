@@ -533,6 +533,39 @@ fn a_target_kl_moves_alpha_until_the_measured_kl_sits_near_it_and_resumes_exactl
     );
 }
 
+#[test]
+fn a_target_entropy_moves_the_bonus_until_the_policy_entropy_sits_near_it_and_resumes_exactly() {
+    let bonus = AgentConfig { regularization: Regularization::EntropyBonus, entropy_bonus: 1e-2, ..small_agent() };
+    let train_with = |agent: &AgentConfig| {
+        let dir = tempfile::tempdir().unwrap();
+        train(request(agent.clone(), small_run(4000), dir.path(), vec![PointGoal::default()])).unwrap();
+        MetricsLog::read(dir.path()).unwrap()
+    };
+    // The entropy of a diagonal Gaussian policy with σ in every action dimension.
+    let dims = infoasym_spec::Env::action_spec(&PointGoal::default()).dim() as f32;
+    let h = |sigma: f32| dims * (0.5 * (2.0 * std::f32::consts::PI * std::f32::consts::E).ln() + sigma.ln());
+    let constant = train_with(&bonus);
+    let free = late_mean(&constant, |r| r.policy_entropy);
+    // A target well below where the fixed bonus leaves the entropy: the dual step lowers λ until
+    // the entropy comes down to it.
+    let target = h(0.45);
+    assert!(free > target + 0.5 * dims, "the fixed bonus should leave the entropy well above {target}: {free}");
+    let held = AgentConfig { target_entropy: Some(target), alpha_lr: Some(1e-2), ..bonus.clone() };
+    let rows = train_with(&held);
+    let held_h = late_mean(&rows, |r| r.policy_entropy);
+    let lambda = late_mean(&rows, |r| r.alpha);
+    eprintln!("late entropy: fixed λ {free:.3}, target {target:.3} -> {held_h:.3} at λ {lambda:.5}");
+    assert!(lambda < bonus.entropy_bonus / 3.0, "λ should have fallen from {}: {lambda}", bonus.entropy_bonus);
+    assert!((held_h - target).abs() < 0.25 * dims, "entropy {held_h} should sit near the target {target}");
+    // A target above what σ_max allows raises λ instead.
+    let high = AgentConfig { target_entropy: Some(h(1.5)), alpha_lr: Some(1e-2), ..bonus.clone() };
+    assert!(late_mean(&train_with(&high), |r| r.alpha) > 3.0 * bonus.entropy_bonus, "λ should rise above its start");
+    // Without the option the α column is untouched (the constant α, not λ).
+    assert!(constant.iter().filter(|r| r.learner_steps > 0).all(|r| (r.alpha - bonus.alpha).abs() < 1e-9));
+    // The dual variable is checkpointed with the learner.
+    killed_and_resumed_equals_uninterrupted(&held, &small_run(600));
+}
+
 /// Mean-action evaluation on the fake env's episodes `seed + i` (what the CLI's evaluator does
 /// on physics tasks), counting its calls.
 struct FakeEvaluator {

@@ -22,8 +22,8 @@ use serde::{Deserialize, Serialize};
 pub struct MoveBoxToKTargets {
     /// K (paper: 1–3).
     pub num_targets: usize,
-    /// Interior side of the walled room, metres: the paper's 3 × 3 cells at box_arrangement's
-    /// 2 m per cell.
+    /// Interior side of the walled room, metres: the paper's appendix ("a finite floor of size
+    /// 3x3 padded with walls"), 3 m. Other sizes are labelled variants in their task files.
     pub room_size: f32,
     /// Half side of the box, metres.
     pub box_half: f32,
@@ -77,7 +77,7 @@ impl Default for MoveBoxToKTargets {
     fn default() -> Self {
         MoveBoxToKTargets {
             num_targets: 3,
-            room_size: 6.0,
+            room_size: 3.0,
             box_half: 0.25,
             box_mass: 1.5,
             on_target_radius: 0.5,

@@ -22,7 +22,8 @@ use serde::{Deserialize, Serialize};
 pub struct MoveBoxAndGoToAnother {
     /// K ≥ 2 (paper: 2).
     pub num_targets: usize,
-    /// Interior side of the walled room, metres.
+    /// Interior side of the walled room, metres: the paper's 3 × 3 m floor padded with walls
+    /// (the same room as `move_box_to_k_targets`).
     pub room_size: f32,
     /// Half side of the box, metres.
     pub box_half: f32,
@@ -42,7 +43,7 @@ impl Default for MoveBoxAndGoToAnother {
     fn default() -> Self {
         MoveBoxAndGoToAnother {
             num_targets: 2,
-            room_size: 6.0,
+            room_size: 3.0,
             box_half: 0.25,
             box_mass: 1.5,
             on_target_radius: 0.5,
