@@ -341,6 +341,11 @@ pub enum ZooCommand {
         /// last.
         #[arg(long)]
         previous_actions: Option<String>,
+        /// Categorical defaults that read `previous_reward`: the reward after each of those
+        /// actions, comma-separated, one per previous action (required for such a default once
+        /// an action was taken; the first step's previous reward is 0).
+        #[arg(long)]
+        previous_rewards: Option<String>,
         /// An RGB(A) PNG of the release's camera size, for a release that reads an image group
         /// (it fills that group's slice).
         #[arg(long)]

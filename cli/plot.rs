@@ -234,6 +234,8 @@ pub struct ArmLines {
     pub seeds: Vec<Vec<(f64, f64)>>,
     /// The bold line (the interquartile mean over seeds).
     pub summary: Vec<(f64, f64)>,
+    /// Draw the bold line dashed: a reference, not an arm (a default's chance line).
+    pub dashed: bool,
 }
 
 /// One panel of [`panel_figure`]: its y label and every arm's lines, in the same arm order.
@@ -349,21 +351,31 @@ where
                 chart.draw_series(LineSeries::new(pts, c.mix(0.35).stroke_width(1))).map_err(err)?;
             }
             let pts = arm.summary.iter().copied().filter(|p| p.1.is_finite());
-            chart.draw_series(LineSeries::new(pts, c.stroke_width(3))).map_err(err)?;
+            if arm.dashed {
+                chart.draw_series(DashedLineSeries::new(pts, 10, 6, c.stroke_width(3))).map_err(err)?;
+            } else {
+                chart.draw_series(LineSeries::new(pts, c.stroke_width(3))).map_err(err)?;
+            }
         }
     }
     if text {
-        let labels: Vec<String> =
-            panels.first().map(|p| p.arms.iter().map(|a| a.label.clone()).collect()).unwrap_or_default();
+        let labels: Vec<(String, bool)> = panels
+            .iter()
+            .max_by_key(|p| p.arms.len())
+            .map(|p| p.arms.iter().map(|a| (a.label.clone(), a.dashed)).collect())
+            .unwrap_or_default();
         let style = ("sans-serif", 15).into_text_style(&legend);
         if panels.iter().any(|p| p.arms.iter().any(|a| !a.seeds.is_empty())) {
             legend.draw_text("thin: seeds; bold: IQM", &style, (10, 40)).map_err(err)?;
         }
-        for (i, label) in labels.iter().enumerate() {
+        for (i, (label, dashed)) in labels.iter().enumerate() {
             let y = 75 + 26 * i as i32;
-            legend
-                .draw(&PathElement::new(vec![(10, y + 8), (40, y + 8)], arm_colour(i).stroke_width(3)))
-                .map_err(err)?;
+            let segments: &[(i32, i32)] = if *dashed { &[(10, 20), (28, 40)] } else { &[(10, 40)] };
+            for &(a, b) in segments {
+                legend
+                    .draw(&PathElement::new(vec![(a, y + 8), (b, y + 8)], arm_colour(i).stroke_width(3)))
+                    .map_err(err)?;
+            }
             legend.draw_text(label, &style, (48, y)).map_err(err)?;
         }
     }

@@ -164,6 +164,10 @@ impl ComparisonSpec {
         if let Some(o) = spec.ordering.iter().find(|o| !spec.variants.iter().any(|v| &v.name == *o)) {
             bail!("{}: ordering names {o:?}, which is not one of the variants", path.display());
         }
+        for reference in &spec.chance {
+            infoasym_zoo::Reference::parse(reference)
+                .map_err(|e| anyhow::anyhow!("{}: chance line {reference:?}: {e}", path.display()))?;
+        }
         if spec.ordering.len() == 1 {
             bail!("{}: ordering needs at least two arms (best first)", path.display());
         }
@@ -492,5 +496,58 @@ mod tests {
         assert_eq!(trailing_mean(&[0.0, 3.0, 6.0], 10), vec![0.0, 1.5, 3.0]);
         assert_eq!(trailing_mean(&[1.0, 5.0], 1), vec![1.0, 5.0]);
         assert!(trailing_mean(&[], 3).is_empty());
+    }
+}
+
+/// What a zoo default scores acting alone on a comparison's evaluation episodes: the chance
+/// line its frozen arm starts from.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ChanceLine {
+    /// The default, `name@version` as resolved.
+    pub reference: String,
+    /// Episodes (the base experiment's `run.eval_episodes`).
+    pub episodes: usize,
+    /// Their base seed (`run.eval_seed`).
+    pub seed: u64,
+    /// Success rate with mean actions.
+    pub success_rate: f32,
+    /// Mean return.
+    pub mean_return: f32,
+    /// Distance walked per episode, metres.
+    pub mean_distance: f32,
+}
+
+impl ComparisonSpec {
+    /// Evaluates every default of `chance` alone (mean actions, no training) on the base
+    /// experiment's task and evaluation episodes, through the same evaluator as every run's
+    /// `eval.csv`; resolved in `registry`. Empty when the spec names none.
+    pub fn chance_lines(&self, registry: &str) -> anyhow::Result<Vec<ChanceLine>> {
+        use infoasym_learn::evaluation::Evaluate;
+        if self.chance.is_empty() {
+            return Ok(Vec::new());
+        }
+        let exp = self.base_experiment()?;
+        let task = infoasym_envs::TaskSpec::load(&exp.task)?;
+        let reg = crate::defaults::Registry::open(registry, &None)?;
+        let (episodes, seed) = (exp.run.eval_episodes(), exp.run.eval_seed());
+        let mut out = Vec::new();
+        for reference in &self.chance {
+            let rel = reg
+                .load(&infoasym_zoo::Reference::parse(reference)?)
+                .with_context(|| format!("chance line {reference}"))?;
+            let actor = crate::verification::default_actor(&rel, &task)
+                .with_context(|| format!("chance line {reference} on {}", exp.task.display()))?;
+            let mut evaluator = crate::evaluation::TaskEvaluator { spec: task.clone(), episodes, seed };
+            let o = evaluator.evaluate(&actor, None).map_err(|e| anyhow::anyhow!("chance line {reference}: {e}"))?;
+            out.push(ChanceLine {
+                reference: format!("{}@{}", rel.release.name, rel.release.version),
+                episodes,
+                seed,
+                success_rate: o.success_rate,
+                mean_return: o.mean_return,
+                mean_distance: o.mean_distance,
+            });
+        }
+        Ok(out)
     }
 }

@@ -44,6 +44,16 @@ pub struct DistilReport {
 
 /// Distils a default from the policy of the run in `teacher` into the run folder `out`.
 pub fn distil_run(teacher: &Path, out: &Path, req: &DistilRequest) -> anyhow::Result<DistilReport> {
+    // Named by the flag a user sets, before the teacher is read: with no episodes there are no
+    // states to distil on, and with no updates nothing is learned.
+    if req.episodes == 0 {
+        anyhow::bail!(
+            "--episodes must be at least 1: the teacher plays those episodes to give the states to distil on"
+        );
+    }
+    if req.updates == 0 || req.batch_size == 0 {
+        anyhow::bail!("--updates and --batch-size must be at least 1 (got {} and {})", req.updates, req.batch_size);
+    }
     let task = run_task_spec(&infoasym_learn::run_folder::read_run_info(teacher)?)?;
     let env = PhysicsEnv::new(&task)?;
     let (mut info, policy, _) = infoasym_learn::run_folder::load_run(teacher, env.observation_spec())?;

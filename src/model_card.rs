@@ -245,10 +245,18 @@ from safetensors.numpy import load_file
 m = tomllib.load(open("manifest.toml", "rb")); p = m["architecture"]["policy"]
 w = load_file("weights.safetensors")
 elu = lambda x: np.where(x > 0, x, np.expm1(x))
-def infer(x):  # x: float32, the input groups of "Compatibility" in order
+def infer(x):  # x: float32, the input groups of "Compatibility" in order ([] when there are none)
     x, n = np.asarray(x, np.float32), m["normalization"]
     if n["kind"] == "affine":
         x = np.clip((x - np.float32(n["shift"])) * np.float32(n["scale"]), -n["clip"], n["clip"])
+    groups = p.get("layout", {}).get("groups", [])
+    if not groups:  # an empty information set reads the constant input [1.0]
+        x = np.ones(1, np.float32)
+    task = [g for g in groups if g["group"] == "task"]
+    if p.get("task_encoder", 0) > 0 and task:  # the task slice is replaced by its encoding
+        o, d = task[0]["offset"], task[0]["dim"]
+        enc = elu(x[o:o + d] @ w["encoder.task.weight"] + w["encoder.task.bias"])
+        x = np.concatenate([x[:o], enc, x[o + d:]])
     for i in range(len(p["hidden"])):
         x = elu(x @ w[f"mlp.layers.{i}.weight"] + w[f"mlp.layers.{i}.bias"])
     o, a = x @ w["head.weight"] + w["head.bias"], p["action_dim"]

@@ -186,9 +186,90 @@ fn binomial(n: usize, k: usize) -> Option<u64> {
     Some(r)
 }
 
+/// The smallest two-sided p-value the exact U test can give for groups of `n` and `m` (every
+/// value of one group above every value of the other): 2 / C(n + m, n). With 5 against 5 it is
+/// 0.008, so "p < 0.01" is the strongest statement such a comparison can make.
+pub fn mann_whitney_p_floor(n: usize, m: usize) -> Option<f64> {
+    if n == 0 || m == 0 {
+        return None;
+    }
+    binomial(n + m, n).map(|c| (2.0 / c as f64).min(1.0))
+}
+
+/// Welch's 95 % interval for mean(a) − mean(b) (Student's t with the Welch–Satterthwaite
+/// degrees of freedom): the parametric interval beside the percentile bootstrap, which is too
+/// narrow with 5 seeds an arm (it resamples only the values seen).
+pub fn welch_difference(a: &[f64], b: &[f64]) -> Estimate {
+    let point = mean(a) - mean(b);
+    if a.len() < 2 || b.len() < 2 {
+        return Estimate { point, lo: f64::NAN, hi: f64::NAN };
+    }
+    let var = |v: &[f64]| {
+        let m = mean(v);
+        v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64
+    };
+    let (qa, qb) = (var(a) / a.len() as f64, var(b) / b.len() as f64);
+    let se = (qa + qb).sqrt();
+    if se == 0.0 {
+        return Estimate { point, lo: point, hi: point };
+    }
+    let df = (qa + qb).powi(2) / (qa * qa / (a.len() - 1) as f64 + qb * qb / (b.len() - 1) as f64);
+    let t = student_t_975(df);
+    Estimate { point, lo: point - t * se, hi: point + t * se }
+}
+
+/// The 97.5 % point of Student's t with `df` degrees of freedom: the table for 1–30 (linear
+/// between integers), then the normal's 1.960 approached as 1.960 + 2.4 / df.
+fn student_t_975(df: f64) -> f64 {
+    const T: [f64; 30] = [
+        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145, 2.131,
+        2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042,
+    ];
+    if !df.is_finite() || df > 30.0 {
+        return 1.960 + 2.4 / df.max(30.0);
+    }
+    let df = df.max(1.0);
+    let (i, frac) = (df.floor() as usize, df - df.floor());
+    if i >= 30 { T[29] } else { T[i - 1] + frac * (T[i.min(29)] - T[i - 1]) }
+}
+
+/// Fisher's exact test (two-sided) on a 2 × 2 table: `a` of `n` in one group and `b` of `m` in
+/// the other have the property (e.g. seeds reaching eval success 0.5 by the budget). The p-value
+/// sums the hypergeometric probabilities of every table with the same margins that is no more
+/// likely than the observed one (R's `fisher.test`, with its 1e-7 relative tolerance).
+pub fn fisher_exact(a: usize, n: usize, b: usize, m: usize) -> f64 {
+    let k = a + b;
+    let ln_choose = |n: usize, k: usize| -> f64 { ln_factorial(n) - ln_factorial(k) - ln_factorial(n - k) };
+    let ln_total = ln_choose(n + m, k);
+    let prob = |x: usize| (ln_choose(n, x) + ln_choose(m, k - x) - ln_total).exp();
+    let observed = prob(a);
+    let (lo, hi) = (k.saturating_sub(m), k.min(n));
+    (lo..=hi).map(prob).filter(|&p| p <= observed * (1.0 + 1e-7)).sum::<f64>().min(1.0)
+}
+
+fn ln_factorial(n: usize) -> f64 {
+    (2..=n).map(|i| (i as f64).ln()).sum()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn welch_fisher_and_the_p_floor_match_their_textbook_values() {
+        // 5 against 5: the exact test cannot go below 2 / 252.
+        assert!((mann_whitney_p_floor(5, 5).unwrap() - 2.0 / 252.0).abs() < 1e-15);
+        assert!((mann_whitney_p_floor(10, 10).unwrap() - 2.0 / 184_756.0).abs() < 1e-18);
+        // Welch on [1..5] against [2..6] + 3: difference −4, var 2.5 each, se = 1, df = 8,
+        // t(8) = 2.306 (scipy.stats.ttest_ind(equal_var=False) gives the same).
+        let e = welch_difference(&[1.0, 2.0, 3.0, 4.0, 5.0], &[5.0, 6.0, 7.0, 8.0, 9.0]);
+        assert!((e.point + 4.0).abs() < 1e-12 && (e.hi - (-4.0 + 2.306)).abs() < 1e-9, "{e:?}");
+        // Fisher: 5 of 5 against 0 of 5 is 2 / 252 (R: fisher.test(matrix(c(5,0,0,5),2))).
+        assert!((fisher_exact(5, 5, 0, 5) - 2.0 / 252.0).abs() < 1e-12);
+        // 5 of 5 against 2 of 5: p = 0.1667 (R gives 0.1667).
+        assert!((fisher_exact(5, 5, 2, 5) - 1.0 / 6.0).abs() < 1e-9, "{}", fisher_exact(5, 5, 2, 5));
+        assert!((fisher_exact(2, 5, 2, 5) - 1.0).abs() < 1e-12);
+    }
 
     #[test]
     fn iqm_drops_a_quarter_at_each_end_without_interpolation() {

@@ -163,19 +163,36 @@ pub fn replay_categorical(rel: &LoadedRelease) -> anyhow::Result<EvaluationRepla
     })
 }
 
-/// The inputs `zoo infer` builds for a categorical default from previous actions (and an image
-/// for a default that reads the frame): one row per step of the episode so far, the first with
-/// no previous action.
+/// The inputs `zoo infer` builds for a categorical default from previous actions, the rewards
+/// that followed them (for a default that reads `previous_reward`) and an image (for one that
+/// reads the frame): one row per step of the episode so far, the first with no previous action
+/// and a previous reward of 0. A default that reads the reward is refused without the rewards
+/// once an action was taken, rather than fed zeros it never saw.
 pub fn inputs_for(
     arch: &CategoricalArchitecture,
     previous_actions: &[usize],
+    previous_rewards: Option<&[f32]>,
     image: Option<&[f32]>,
 ) -> anyhow::Result<Vec<Vec<f32>>> {
     use infoasym_spec::ObsGroup;
     if let Some(&a) = previous_actions.iter().find(|&&a| a >= arch.actions) {
         bail!("previous action {a} is out of range: the action set has {} actions", arch.actions);
     }
-    let history: Vec<Option<usize>> = std::iter::once(None).chain(previous_actions.iter().copied().map(Some)).collect();
+    let reads_reward = arch.layout.groups.iter().any(|g| g.group == ObsGroup::PreviousReward);
+    let rewards: Vec<f32> = match previous_rewards {
+        Some(r) if r.len() != previous_actions.len() => bail!(
+            "--previous-rewards has {} values for {} previous actions: give the reward after each action",
+            r.len(),
+            previous_actions.len()
+        ),
+        Some(r) => r.to_vec(),
+        None if reads_reward && !previous_actions.is_empty() => {
+            bail!("this default reads previous_reward: pass --previous-rewards, the reward after each previous action")
+        }
+        None => vec![0.0; previous_actions.len()],
+    };
+    let history: Vec<Option<(usize, f32)>> =
+        std::iter::once(None).chain(previous_actions.iter().copied().zip(rewards).map(Some)).collect();
     let rows =
         if arch.kind == CategoricalKind::Lstm { history.clone() } else { vec![*history.last().unwrap_or(&None)] };
     let mut out = Vec::new();
@@ -185,7 +202,7 @@ pub fn inputs_for(
             match g.group {
                 ObsGroup::PreviousAction => {
                     let mut one_hot = vec![0.0; g.dim];
-                    if let Some(a) = prev {
+                    if let Some((a, _)) = prev {
                         one_hot[a] = 1.0;
                     }
                     x.extend(one_hot);
@@ -195,7 +212,8 @@ pub fn inputs_for(
                     Some(px) => bail!("the image has {} values; the default reads {}", px.len(), g.dim),
                     None => bail!("this default reads the camera: pass --image frame.png"),
                 },
-                ObsGroup::PreviousReward => x.push(0.0),
+                // Clipped as the maze clips what it hands the agent.
+                ObsGroup::PreviousReward => x.push(prev.map_or(0.0, |(_, r)| r.clamp(-1.0, 1.0))),
                 other => bail!("a categorical default reading `{other}` is not supported by zoo infer"),
             }
         }
@@ -279,4 +297,34 @@ pub fn render_categorical_card(rel: &LoadedRelease) -> Option<String> {
         if arch.image_encoder.is_some() { " (and --image frame.png)" } else { "" }
     );
     Some(s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::inputs_for;
+    use infoasym_spec::CategoricalArchitecture;
+
+    /// A feed-forward default over 3 actions reading the previous action and reward.
+    fn reads_reward() -> CategoricalArchitecture {
+        toml::from_str(
+            "kind = \"feed_forward\"\nactions = 3\nhidden = 4\n\
+             [[layout.groups]]\ngroup = \"previous_action\"\noffset = 0\ndim = 3\nfields = [[\"previous_action\", 3]]\n\
+             [[layout.groups]]\ngroup = \"previous_reward\"\noffset = 3\ndim = 1\nfields = [[\"previous_reward\", 1]]\n",
+        )
+        .expect("architecture")
+    }
+
+    #[test]
+    fn a_default_that_reads_the_reward_takes_it_or_refuses_instead_of_feeding_zero() {
+        let arch = reads_reward();
+        // The first step has no previous action and a previous reward of 0: nothing to give.
+        assert_eq!(inputs_for(&arch, &[], None, None).unwrap(), vec![vec![0.0, 0.0, 0.0, 0.0]]);
+        // After an action the reward that followed it is an input; without it, a refusal.
+        let err = inputs_for(&arch, &[2], None, None).unwrap_err().to_string();
+        assert!(err.contains("previous_reward") && err.contains("--previous-rewards"), "{err}");
+        assert_eq!(inputs_for(&arch, &[0, 2], Some(&[0.0, 0.5]), None).unwrap(), vec![vec![0.0, 0.0, 1.0, 0.5]]);
+        // Clipped to [−1, 1] as the maze clips it; one reward per action.
+        assert_eq!(inputs_for(&arch, &[1], Some(&[10.0]), None).unwrap(), vec![vec![0.0, 1.0, 0.0, 1.0]]);
+        assert!(inputs_for(&arch, &[1, 1], Some(&[1.0]), None).unwrap_err().to_string().contains("2 previous actions"));
+    }
 }

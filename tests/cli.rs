@@ -301,3 +301,68 @@ fn a_variant_name_that_would_leave_the_output_folder_is_refused() {
     assert!(err.contains("variant name `../../escape`"), "{err}");
     assert!(!dir.path().join("a").join("escape-seed0").exists() && !out.exists());
 }
+
+#[test]
+fn an_io_error_names_its_cause_once() {
+    // The path, then the operating system's reason, once (not "…: No such file or directory
+    // (os error 2): No such file or directory (os error 2)").
+    let (code, _, err) = infoasym(&["eval", "/nonexistent/run-folder"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("/nonexistent/run-folder"), "{err}");
+    assert_eq!(err.matches("No such file or directory").count(), 1, "{err}");
+    let dir = tempfile::tempdir().unwrap();
+    let page = dir.path().join("no/such/folder/replay.html");
+    let (code, _, err) = infoasym(&[
+        "zoo",
+        "behaviour",
+        "ball-gtt-proprio@2.0.0",
+        "--episodes",
+        "1",
+        "--html",
+        page.to_str().unwrap(),
+        "--registry",
+        &format!("{}/zoo", env!("CARGO_MANIFEST_DIR")),
+    ]);
+    assert_ne!(code, 0);
+    assert!(err.contains("replay.html"), "{err}");
+    assert_eq!(err.matches("No such file or directory").count(), 1, "{err}");
+}
+
+#[test]
+fn distil_names_the_flag_that_leaves_nothing_to_distil() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let (code, _, err) = infoasym(&[
+        "distil",
+        "/nonexistent/teacher",
+        "--info",
+        "proprio",
+        "--out",
+        out.to_str().unwrap(),
+        "--episodes",
+        "0",
+    ]);
+    assert_ne!(code, 0);
+    assert!(err.contains("--episodes must be at least 1"), "{err}");
+    assert!(!out.exists(), "nothing is written");
+}
+
+#[test]
+fn zoo_verify_fails_a_release_folder_that_lost_its_card() {
+    let dir = tempfile::tempdir().unwrap();
+    let zoo = dir.path().join("zoo");
+    let copy = std::process::Command::new("cp")
+        .args(["-r", &format!("{}/zoo", env!("CARGO_MANIFEST_DIR")), zoo.to_str().unwrap()])
+        .status()
+        .unwrap();
+    assert!(copy.success());
+    let (code, out, err) = infoasym(&["zoo", "verify", "--all", "--registry", zoo.to_str().unwrap()]);
+    assert_eq!(code, 0, "the shipped zoo verifies: {out}{err}");
+    assert!(out.contains("card ok") && !out.contains("CARD"), "{out}");
+    std::fs::remove_file(zoo.join("ball-gtt-proprio/2.0.0/README.md")).unwrap();
+    let (code, out, err) = infoasym(&["zoo", "verify", "--all", "--registry", zoo.to_str().unwrap()]);
+    assert_eq!(code, 1, "{out}{err}");
+    let line = out.lines().find(|l| l.starts_with("ball-gtt-proprio@2.0.0")).unwrap();
+    assert!(line.contains("CARD MISSING"), "{line}");
+    assert!(err.contains("1 release(s) failed verification"), "{err}");
+}

@@ -95,36 +95,118 @@ fn a_run_records_the_commit_its_code_was_built_from() {
     }
 }
 
+/// Every `.toml` under `dir`, in every subfolder, sorted.
+fn toml_files_under(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
+    let mut out = Vec::new();
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.is_dir() {
+            out.extend(toml_files_under(&path));
+        } else if path.extension().is_some_and(|e| e == "toml") {
+            out.push(path);
+        }
+    }
+    out.sort();
+    out
+}
+
 #[test]
 fn every_committed_experiment_and_comparison_prepares() {
-    // What a user runs from `tasks/experiments/` must load, validate and resolve its defaults
-    // against the shipped zoo (a renamed release or a stale field would otherwise surface only
-    // after minutes of someone else's training).
-    let mut experiments = 0;
-    let mut comparisons = 0;
-    for entry in std::fs::read_dir(format!("{ROOT}/tasks/experiments")).unwrap() {
-        let path = entry.unwrap().path();
-        if path.extension().is_none_or(|e| e != "toml") {
-            continue;
-        }
+    // What a user runs from `tasks/experiments/` (every subfolder: the transfer protocol, vision,
+    // V-trace) must load, validate and resolve its defaults against the shipped zoo with the
+    // parser of the learner it is for (a renamed release or a stale field would otherwise surface
+    // only after minutes of someone else's training).
+    let root = std::path::Path::new(ROOT).join("tasks/experiments");
+    let (mut experiments, mut comparisons, mut vtrace) = (0, 0, 0);
+    let mut folders = std::collections::BTreeSet::new();
+    for path in toml_files_under(&root) {
         let text = std::fs::read_to_string(&path).unwrap();
         let table: toml::Table = toml::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         if table.contains_key("experiment") {
             let spec = ComparisonSpec::load(&path).unwrap_or_else(|e| panic!("{}: {e:#}", path.display()));
             let out = tempfile::tempdir().unwrap();
-            let jobs = spec.plan(out.path(), Some(100), &format!("{ROOT}/zoo")).unwrap();
+            let jobs = spec
+                .plan(out.path(), Some(100), &format!("{ROOT}/zoo"))
+                .unwrap_or_else(|e| panic!("{}: {e:#}", path.display()));
             assert_eq!(jobs.len(), spec.variants.len() * spec.seeds.len(), "{}", path.display());
             for job in jobs.iter().step_by(spec.seeds.len()) {
                 job.prepare().unwrap_or_else(|e| panic!("{}: {:?}: {e:#}", path.display(), job.out));
             }
             comparisons += 1;
+        } else if table.contains_key("arms") {
+            // The V-trace learner's experiments: every arm resolves (its zoo default included).
+            let exp = infoasym::vtrace_experiment::LoadedExperiment::load(&path)
+                .unwrap_or_else(|e| panic!("{}: {e:#}", path.display()));
+            for arm in exp.spec.arms.keys() {
+                exp.run(arm, exp.spec.seeds[0]).unwrap_or_else(|e| panic!("{}: arm {arm}: {e:#}", path.display()));
+            }
+            vtrace += 1;
         } else {
             let job = TrainJob { registry: format!("{ROOT}/zoo"), ..TrainJob::new(path.clone()) };
             job.prepare().unwrap_or_else(|e| panic!("{}: {e:#}", path.display()));
             experiments += 1;
         }
+        folders.insert(path.parent().unwrap().strip_prefix(&root).unwrap().to_path_buf());
     }
-    assert!(experiments >= 10 && comparisons >= 4, "{experiments} experiments, {comparisons} comparisons");
+    assert!(experiments >= 10 && comparisons >= 4 && vtrace >= 2, "{experiments} / {comparisons} / {vtrace}");
+    for sub in ["", "transfer", "vision", "vtrace"] {
+        assert!(folders.contains(std::path::Path::new(sub)), "nothing loaded from tasks/experiments/{sub}");
+    }
+}
+
+#[test]
+fn a_comparison_carries_its_experiments_top_level_default_into_every_variant_that_loads_one() {
+    // The spec shape of tasks/experiments/quadruped_box_teacher_progress.toml: `default = …` at
+    // the experiment's top level, `default_mode = "frozen"` in its [agent]; the variants set
+    // neither, or only the mode, or are a baseline that loads nothing.
+    let dir = tempfile::tempdir().unwrap();
+    // That file, with its task path made absolute and α constant (a baseline variant cannot
+    // carry its target KL, which needs a default).
+    let base = std::fs::read_to_string(format!("{ROOT}/tasks/experiments/quadruped_box_teacher_progress.toml"))
+        .unwrap()
+        .replace("task = \"../", &format!("task = \"{ROOT}/tasks/experiments/../"))
+        .replace("target_kl = 0.25\n", "")
+        .replace("alpha_lr = 1e-3\n", "");
+    assert!(base.contains("\ndefault = \"quadruped-gtt-proprio@2.0.0\"") && base.contains("default_mode = \"frozen\""));
+    std::fs::write(dir.path().join("teacher.toml"), base).unwrap();
+    let cmp = dir.path().join("carry.toml");
+    std::fs::write(
+        &cmp,
+        "experiment = \"teacher.toml\"\nseeds = [0]\nthreshold = 1.0\n\
+         [[variant]]\nname = \"as-is\"\n\
+         [[variant]]\nname = \"mode-only\"\ndefault_mode = \"frozen\"\nagent = { target_kl = 0.5 }\n\
+         [[variant]]\nname = \"baseline\"\nregularization = \"entropy_bonus\"\n",
+    )
+    .unwrap();
+    let spec = ComparisonSpec::load(&cmp).unwrap();
+    let out = dir.path().join("out");
+    let jobs = spec.plan(&out, Some(100), &format!("{ROOT}/zoo")).unwrap();
+    spec.check(&jobs).unwrap();
+    let written = |name: &str| -> toml::Table {
+        toml::from_str(&std::fs::read_to_string(out.join(format!("{name}.toml"))).unwrap()).unwrap()
+    };
+    for name in ["as-is", "mode-only"] {
+        assert_eq!(
+            written(name).get("default").and_then(|v| v.as_str()),
+            Some("quadruped-gtt-proprio@2.0.0"),
+            "variant {name} must regularise towards the experiment's default"
+        );
+    }
+    assert!(written("baseline").get("default").is_none(), "the entropy baseline loads no default");
+    // A loading mode with no default anywhere is refused before anything trains, naming the fix.
+    let bare = dir.path().join("bare.toml");
+    std::fs::write(
+        &bare,
+        format!(
+            "experiment = \"{ROOT}/tasks/experiments/transfer/e_base_move_box_2.toml\"\nseeds = [0]\nthreshold = 1.0\n\
+             [[variant]]\nname = \"frozen-nothing\"\ndefault_mode = \"frozen\"\n"
+        ),
+    )
+    .unwrap();
+    let err = ComparisonSpec::load(&bare).unwrap().plan(&dir.path().join("out2"), None, "zoo").unwrap_err();
+    let msg = format!("{err:#}");
+    assert!(msg.contains("frozen-nothing") && msg.contains("needs a pretrained default"), "{msg}");
+    assert!(!dir.path().join("out2").exists(), "nothing is written for a refused comparison");
 }
 
 #[test]

@@ -93,6 +93,11 @@ fn chromium() -> Option<PathBuf> {
 #[test]
 fn a_replay_page_draws_the_walker_in_headless_chromium_without_a_console_error() {
     let Some(browser) = chromium() else {
+        // CI installs Chromium (.ci/run): there a missing browser is a failure, not a skip.
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "no Chromium found under CI: .ci/run installs Debian's `chromium` (or set CHROMIUM=/path/to/chrome)"
+        );
         eprintln!("SKIPPED: no Chromium found (install Debian's `chromium`, or set CHROMIUM=/path/to/chrome)");
         return;
     };

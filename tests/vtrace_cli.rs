@@ -72,6 +72,22 @@ fn bad_vtrace_experiments_name_the_file_and_field() {
     let (code, _, err) = infoasym(&["vtrace", "train", exp.to_str().unwrap(), "--arm", "lstm"]);
     assert_eq!(code, 2);
     assert!(err.contains("no arm `lstm`") && err.contains("uniform, vector"), "{err}");
+    // A budget of 0 env steps is refused, as `train` refuses it, and leaves no run folder.
+    let out = dir.path().join("zero");
+    let (code, _, err) = infoasym(&[
+        "vtrace",
+        "train",
+        exp.to_str().unwrap(),
+        "--arm",
+        "uniform",
+        "--steps",
+        "0",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_ne!(code, 0);
+    assert!(err.contains("at least 1") && err.contains("--steps"), "{err}");
+    assert!(!out.exists(), "a refused run writes nothing");
 }
 
 #[test]

@@ -1,7 +1,8 @@
 //! The tabular V-trace learner with a learned default reaches the exact oracle's optimum of the
-//! paper's section-4 objective: the same objective, π and π0 within 1e-3, on the shipped oracle
-//! specs (the gridworld whose goal the `position` default cannot see, and the random MDP), and
-//! with the default seeing nothing (`none`).
+//! paper's section-4 objective on the shipped oracle specs: the gridworld whose goal the
+//! `position` default cannot see, the same gridworld with a default that sees nothing (`none`),
+//! and the random MDP with its `position` default. Each case asserts the agreement it measures,
+//! with a stated margin (see `check`'s callers).
 
 use infoasym::oracle::OracleSpec;
 use infoasym::oracle::default_policy::learn_default;
@@ -9,7 +10,8 @@ use infoasym::oracle::mdp::GridInfo;
 use infoasym::oracle::soft_vi::objective;
 use std::path::Path;
 
-fn check(spec_file: &str, info: GridInfo) {
+/// Asserts the objective within `objective_tol` and π, π0 within `policy_tol` of the oracle's.
+fn check(spec_file: &str, info: GridInfo, objective_tol: f64, policy_tol: f64) {
     let spec =
         OracleSpec::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("tasks/oracle").join(spec_file)).expect("spec");
     let mdp = spec.build_with(info).expect("mdp");
@@ -23,25 +25,35 @@ fn check(spec_file: &str, info: GridInfo) {
     let worst = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
     let (dpi, dpi0) = (worst(&got.policy, &oracle.policy), worst(&pi0, &oracle.default));
     eprintln!(
-        "{spec_file} {info:?}: objective {ours:.6} vs oracle {best:.6}; max |Δπ| {dpi:.2e}, max |Δπ0| {dpi0:.2e}"
+        "{spec_file} {info:?}: objective {ours:.6} vs oracle {best:.6} (|Δ| {:.2e}); max |Δπ| {dpi:.2e}, max |Δπ0| {dpi0:.2e}",
+        (ours - best).abs()
     );
-    assert!((ours - best).abs() < 1e-3, "objective {ours} vs the oracle's {best}");
-    assert!(dpi < 1e-3, "π differs from the oracle's by {dpi}");
-    assert!(dpi0 < 1e-3, "π0 differs from the oracle's by {dpi0}");
+    assert!(
+        (ours - best).abs() < objective_tol,
+        "objective {ours} vs the oracle's {best} (tolerance {objective_tol:e})"
+    );
+    assert!(dpi < policy_tol, "π differs from the oracle's by {dpi:e} (tolerance {policy_tol:e})");
+    assert!(dpi0 < policy_tol, "π0 differs from the oracle's by {dpi0:e} (tolerance {policy_tol:e})");
     assert!(got.last_change < 1e-9, "the learner has not settled: last |Δπ| {}", got.last_change);
 }
 
 #[test]
 fn gridworld_position_default_matches_the_oracle() {
-    check("gridworld.toml", GridInfo::Position);
+    // Measured 2026-12-18: |Δobjective| 1.2e-8, max |Δπ| 5.2e-5, max |Δπ0| 3.4e-5 (the position
+    // default is an average over the cells it cannot tell apart: the fixed point is reached
+    // slowly); asserted at about twice that.
+    check("gridworld.toml", GridInfo::Position, 3e-8, 1e-4);
 }
 
 #[test]
 fn gridworld_blind_default_matches_the_oracle() {
-    check("gridworld.toml", GridInfo::None);
+    // Measured: |Δobjective| 4e-16, max |Δπ| 1.7e-15, |Δπ0| 1.1e-16 (rounding); asserted at 1e-12, room for other
+    // platforms' summation order.
+    check("gridworld.toml", GridInfo::None, 1e-12, 1e-12);
 }
 
 #[test]
 fn random_mdp_default_matches_the_oracle() {
-    check("random.toml", GridInfo::Position);
+    // Measured: |Δobjective| 1.8e-15, max |Δπ| 4.3e-15, |Δπ0| 2.9e-15; asserted at 1e-12.
+    check("random.toml", GridInfo::Position, 1e-12, 1e-12);
 }

@@ -10,10 +10,15 @@
 use crate::flags::CompareArgs;
 use crate::plot;
 use anyhow::{Context, bail};
-use infoasym::comparison::{ComparisonSpec, SeedStats, VariantSummary, seed_table, summarise, trailing_mean};
+use infoasym::comparison::{
+    ChanceLine, ComparisonSpec, SeedStats, VariantSummary, seed_table, summarise, trailing_mean,
+};
 use infoasym::learn::metrics::MetricsRow;
 use infoasym::pipeline::TrainJob;
-use infoasym::statistics::{Estimate, bootstrap, bootstrap_difference, iqm, mann_whitney_p, mann_whitney_u, mean};
+use infoasym::statistics::{
+    Estimate, bootstrap, bootstrap_difference, fisher_exact, iqm, mann_whitney_p, mann_whitney_p_floor, mann_whitney_u,
+    mean, welch_difference,
+};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -50,10 +55,14 @@ pub fn run(args: CompareArgs) -> anyhow::Result<ExitCode> {
     } else {
         train_in_processes(pending, args.jobs)?;
     }
-    // Pass 2: the report.
+    // Pass 2: the report, with each chance line (a default alone on the same episodes).
     let summaries = summarise(&cmp, &out)?;
     let table = seed_table(&cmp, &out)?;
-    report(&out, &cmp, &summaries, &table)?;
+    let chance = cmp.chance_lines(&args.registry)?;
+    if !chance.is_empty() {
+        std::fs::write(out.join("chance.json"), serde_json::to_string_pretty(&chance)?)?;
+    }
+    report(&out, &cmp, &summaries, &table, &chance)?;
     let name = args.spec.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     if let Some(dir) = &args.results {
         keep_results(&out, &cmp, dir)?;
@@ -145,10 +154,12 @@ fn report(
     cmp: &ComparisonSpec,
     summaries: &[VariantSummary],
     table: &[(String, Vec<SeedStats>)],
+    chance: &[ChanceLine],
 ) -> anyhow::Result<()> {
     let mut md = String::new();
     statistics_section(&mut md, cmp, table)?;
-    eval_figures(out, cmp, table)?;
+    chance_section(&mut md, chance)?;
+    eval_figures(out, cmp, table, chance)?;
     writeln!(
         md,
         "## Training rounds\n\nSampled actions, one episode per actor per round. Final return = mean episode return of the last {} rounds; threshold {}.\n",
@@ -204,7 +215,7 @@ fn report(
                                 c.iter().zip(y).map(|(r, y)| (r.env_steps as f64, f64::from(y))).collect()
                             })
                             .collect();
-                        plot::ArmLines { label: s.name.clone(), summary: iqm_line(&lines), seeds: lines }
+                        plot::ArmLines { label: s.name.clone(), summary: iqm_line(&lines), seeds: lines, dashed: false }
                     })
                     .collect(),
             })
@@ -251,14 +262,42 @@ fn difference_cells(arm: &[SeedStats], other: &[SeedStats], seed: u64) -> String
     let auc = |s: &[SeedStats]| -> Vec<f64> { s.iter().map(|r| r.auc).filter(|x| x.is_finite()).collect() };
     let (a, b) = (auc(arm), auc(other));
     if a.is_empty() || b.is_empty() {
-        return "— | — | — | —".into();
+        return "— | — | — | — | — | — |".into();
     }
     let d = bootstrap_difference(&a, &b, mean, seed);
+    let welch = welch_difference(&a, &b);
     let u = mann_whitney_u(&a, &b);
-    let p = mann_whitney_p(&a, &b).map_or("—".into(), |p| format!("{p:.3}"));
+    let p_value = mann_whitney_p(&a, &b);
+    let p = p_value.map_or("—".into(), |p| format!("{p:.3}"));
     let pb = u / (a.len() * b.len()) as f64;
-    let verdict = if d.excludes_zero() { " (interval excludes 0)" } else { "" };
-    format!("{}{verdict} | {u} | {p} | {pb:.2}", fmt_estimate(&d))
+    // Said only where the interval and the exact test agree (a percentile bootstrap over five
+    // seeds is too narrow on its own).
+    let verdict =
+        if d.excludes_zero() && p_value.is_some_and(|p| p < 0.05) { " (interval excludes 0, p < 0.05)" } else { "" };
+    let reached = |s: &[SeedStats]| s.iter().filter(|r| r.steps_to_half.is_some()).count();
+    let (ra, rb) = (reached(arm), reached(other));
+    let fisher = fisher_exact(ra, arm.len(), rb, other.len());
+    format!(
+        "{}{verdict} | {} | {u} | {p} | {pb:.2} | {ra}/{} vs {rb}/{} (p {fisher:.3}) |",
+        fmt_estimate(&d),
+        fmt_estimate(&welch),
+        arm.len(),
+        other.len()
+    )
+}
+
+/// The header of a [`difference_cells`] table whose first column is `first`.
+fn difference_header(first: &str) -> String {
+    format!(
+        "| {first} | AUC difference (bootstrap) | AUC difference (Welch t) | U | p (exact) | P(better) | reached eval success 0.5 (Fisher p) |\n|---|---|---|---|---|---|---|"
+    )
+}
+
+/// The smallest p the exact U test can give with these arms' seed counts.
+fn p_floor_note(n: usize, m: usize) -> String {
+    mann_whitney_p_floor(n, m).map_or(String::new(), |f| {
+        format!(" With {n} against {m} seeds the exact test's smallest possible p is {f:.4}.")
+    })
 }
 
 /// The decision rule, the per-arm interquartile means, each arm against the baseline, the
@@ -318,12 +357,13 @@ fn statistics_section(md: &mut String, cmp: &ComparisonSpec, table: &[(String, V
         writeln!(
             md,
             "\n## Against the baseline ({base_name})\n\nAUC difference = mean AUC of the arm − mean AUC of the baseline, 95 % bootstrap interval \
-             (each arm's seeds redrawn on their own); U = Mann–Whitney U of the arm's AUCs against the baseline's, with its exact two-sided p; \
-             P(better) = U / (n·m).\n"
+             (each arm's seeds redrawn on their own) and Welch's t interval; U = Mann–Whitney U of the arm's AUCs against the baseline's, with its exact two-sided p; \
+             P(better) = U / (n·m); the seeds that reached evaluation success 0.5 within the budget, with Fisher's exact test.{}\n",
+            p_floor_note(cmp.seeds.len(), cmp.seeds.len())
         )?;
-        writeln!(md, "| arm | AUC difference | U | p (exact) | P(better) |\n|---|---|---|---|---|")?;
+        writeln!(md, "{}", difference_header("arm"))?;
         for (k, (arm, seeds)) in table.iter().enumerate().filter(|(_, (n, _))| *n != base_name) {
-            writeln!(md, "| {arm} | {} |", difference_cells(seeds, base, 5000 + k as u64))?;
+            writeln!(md, "| {arm} | {}", difference_cells(seeds, base, 5000 + k as u64))?;
         }
     }
     let arm = |name: &String| table.iter().find(|(n, _)| n == name).map(|(_, s)| s.as_slice());
@@ -331,16 +371,16 @@ fn statistics_section(md: &mut String, cmp: &ComparisonSpec, table: &[(String, V
         writeln!(
             md,
             "\n## The ordering {}\n\nEach arm against the next: AUC difference (the first − the second), 95 % bootstrap interval, exact U test; \
-             the ordering holds where every interval lies above 0.\n",
+             the ordering holds where every pair's bootstrap interval lies above 0 with p < 0.05.\n",
             cmp.ordering.join(" > ")
         )?;
-        writeln!(md, "| pair | AUC difference | U | p (exact) | P(better) |\n|---|---|---|---|---|")?;
+        writeln!(md, "{}", difference_header("pair"))?;
         for (k, pair) in cmp.ordering.windows(2).enumerate() {
             let cells = match (arm(&pair[0]), arm(&pair[1])) {
                 (Some(a), Some(b)) => difference_cells(a, b, 7000 + k as u64),
-                _ => "— | — | — | —".into(),
+                _ => "— | — | — | — | — | — |".into(),
             };
-            writeln!(md, "| {} > {} | {cells} |", pair[0], pair[1])?;
+            writeln!(md, "| {} > {} | {cells}", pair[0], pair[1])?;
         }
     }
     writeln!(
@@ -383,22 +423,56 @@ fn arm_groups(cmp: &ComparisonSpec, table: &[(String, Vec<SeedStats>)]) -> Vec<V
     others.chunks(4).map(|c| std::iter::once(base).chain(c.iter().copied()).collect()).collect()
 }
 
+/// The chance lines: what each default scores acting alone on the same evaluation episodes,
+/// with no training — the level a frozen arm starts from, against which its gain is read.
+fn chance_section(md: &mut String, chance: &[ChanceLine]) -> anyhow::Result<()> {
+    if chance.is_empty() {
+        return Ok(());
+    }
+    writeln!(
+        md,
+        "## Chance lines
+
+Each default acting alone (mean actions, no training) on the evaluation episodes every run is          evaluated on ({} episodes, seed {}): drawn as a flat dashed line in the evaluation figure.
+",
+        chance[0].episodes, chance[0].seed
+    )?;
+    writeln!(
+        md,
+        "| default alone | eval success | eval return | distance walked (m) |
+|---|---|---|---|"
+    )?;
+    for c in chance {
+        writeln!(md, "| {} | {:.3} | {:.2} | {:.2} |", c.reference, c.success_rate, c.mean_return, c.mean_distance)?;
+    }
+    writeln!(md)?;
+    Ok(())
+}
+
 /// `eval.png`/`.svg` (and `eval-2.png`, … for more than five arms): evaluation success, distance
-/// walked and KL over env steps.
-fn eval_figures(out: &Path, cmp: &ComparisonSpec, table: &[(String, Vec<SeedStats>)]) -> anyhow::Result<()> {
+/// walked and KL over env steps, each chance line dashed.
+fn eval_figures(
+    out: &Path,
+    cmp: &ComparisonSpec,
+    table: &[(String, Vec<SeedStats>)],
+    chance: &[ChanceLine],
+) -> anyhow::Result<()> {
     if table.iter().all(|(_, s)| s.iter().all(|r| r.evals.is_empty())) {
         return Ok(());
     }
     type EvalMetric = fn(&infoasym::learn::evaluation::EvalRow) -> f32;
-    let metrics: [(&str, EvalMetric); 3] = [
-        ("evaluation success", |r| r.outcome.success_rate),
-        ("distance walked per episode (m)", |r| r.outcome.mean_distance),
-        ("KL[π‖π0] (nats/step)", |r| r.outcome.mean_kl),
+    type ChanceMetric = Option<fn(&ChanceLine) -> f32>;
+    let metrics: [(&str, EvalMetric, ChanceMetric); 3] = [
+        ("evaluation success", |r| r.outcome.success_rate, Some(|c| c.success_rate)),
+        ("distance walked per episode (m)", |r| r.outcome.mean_distance, Some(|c| c.mean_distance)),
+        ("KL[π‖π0] (nats/step)", |r| r.outcome.mean_kl, None),
     ];
+    let end = table.iter().flat_map(|(_, s)| s.iter().flat_map(|r| r.evals.last())).map(|r| r.env_steps).max();
+    let end = end.unwrap_or(0) as f64;
     for (g, group) in arm_groups(cmp, table).iter().enumerate() {
         let panels: Vec<plot::Panel> = metrics
             .iter()
-            .map(|(label, f)| plot::Panel {
+            .map(|(label, f, chance_metric)| plot::Panel {
                 y_label: (*label).into(),
                 arms: group
                     .iter()
@@ -408,8 +482,17 @@ fn eval_figures(out: &Path, cmp: &ComparisonSpec, table: &[(String, Vec<SeedStat
                             .iter()
                             .map(|s| s.evals.iter().map(|r| (r.env_steps as f64, f64::from(f(r)))).collect())
                             .collect();
-                        plot::ArmLines { label: name.clone(), summary: iqm_line(&lines), seeds: lines }
+                        plot::ArmLines { label: name.clone(), summary: iqm_line(&lines), seeds: lines, dashed: false }
                     })
+                    .chain(chance.iter().filter_map(|c| {
+                        let y = f64::from(chance_metric.as_ref()?(c));
+                        Some(plot::ArmLines {
+                            label: format!("chance: {} alone", c.reference),
+                            summary: vec![(0.0, y), (end, y)],
+                            seeds: Vec::new(),
+                            dashed: true,
+                        })
+                    }))
                     .collect(),
             })
             .collect();
@@ -450,6 +533,9 @@ fn keep_results(out: &Path, cmp: &ComparisonSpec, dir: &Path) -> anyhow::Result<
     };
     for file in ["summary.md", "summary.csv"] {
         copy(&out.join(file), &dir.join(file))?;
+    }
+    if out.join("chance.json").exists() {
+        copy(&out.join("chance.json"), &dir.join("chance.json"))?;
     }
     for v in &cmp.variants {
         let spec = out.join(format!("{}.toml", v.name));

@@ -130,7 +130,7 @@ fn plot_evaluations(dir: &Path) -> anyhow::Result<()> {
     };
     let panel = |y_label: &str, points: Vec<(f64, f64)>| plot::Panel {
         y_label: y_label.into(),
-        arms: vec![plot::ArmLines { label: "this run".into(), seeds: vec![], summary: points }],
+        arms: vec![plot::ArmLines { label: "this run".into(), seeds: vec![], summary: points, dashed: false }],
     };
     plot::panel_figure(
         &dir.join("evaluation.png"),

@@ -168,7 +168,7 @@ pub fn write(exp: &LoadedExperiment, out: &Path, results: &Path, figures: &Path)
         arms.iter()
             .map(|(name, runs)| {
                 let seeds: Vec<Vec<(f64, f64)>> = runs.iter().map(f).collect();
-                ArmLines { label: name.clone(), summary: iqm_line(&seeds), seeds }
+                ArmLines { label: name.clone(), summary: iqm_line(&seeds), seeds, dashed: false }
             })
             .collect()
     };
@@ -205,7 +205,7 @@ pub fn write(exp: &LoadedExperiment, out: &Path, results: &Path, figures: &Path)
             .filter(|(_, axis, _)| actions.len() == 648 || *axis == 3)
             .map(|(label, axis, value)| {
                 let seeds = marginal(*axis, *value);
-                ArmLines { label: (*label).into(), summary: iqm_line(&seeds), seeds }
+                ArmLines { label: (*label).into(), summary: iqm_line(&seeds), seeds, dashed: false }
             })
             .collect();
         let entropy: Vec<Vec<(f64, f64)>> = runs.iter().map(|r| r.default_entropy.clone()).collect();
@@ -213,7 +213,12 @@ pub fn write(exp: &LoadedExperiment, out: &Path, results: &Path, figures: &Path)
             Panel { y_label: "vector default: marginal probability".into(), arms: arms_m },
             Panel {
                 y_label: "vector default: entropy (nats)".into(),
-                arms: vec![ArmLines { label: "H(π0)".into(), summary: iqm_line(&entropy), seeds: entropy }],
+                arms: vec![ArmLines {
+                    label: "H(π0)".into(),
+                    summary: iqm_line(&entropy),
+                    seeds: entropy,
+                    dashed: false,
+                }],
             },
         ];
         let stem = format!("{}-vector-default", exp.name);

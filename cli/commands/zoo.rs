@@ -38,7 +38,7 @@ pub fn run(cmd: ZooCommand) -> anyhow::Result<ExitCode> {
             println!("pulled {}@{} (sha256 {}), verified", rel.release.name, rel.release.version, rel.release.sha256);
             Ok(ExitCode::SUCCESS)
         }
-        ZooCommand::Infer { reference, obs, previous_actions, image, zoo } => {
+        ZooCommand::Infer { reference, obs, previous_actions, previous_rewards, image, zoo } => {
             let rel = Registry::open(&zoo.registry, &zoo.cache)?.load(&Reference::parse(&reference)?)?;
             if let Some(arch) = &rel.manifest.architecture.categorical {
                 let actions: Vec<usize> = match previous_actions.as_deref().map(str::trim) {
@@ -54,7 +54,18 @@ pub fn run(cmd: ZooCommand) -> anyhow::Result<ExitCode> {
                     (Some(_), None) => anyhow::bail!("--image: {reference} reads no image group"),
                     (None, _) => None,
                 };
-                let inputs = infoasym::vtrace_publish::inputs_for(arch, &actions, pixels.as_deref())?;
+                let rewards: Option<Vec<f32>> = previous_rewards
+                    .as_deref()
+                    .map(|text| {
+                        text.split(',')
+                            .filter(|r| !r.trim().is_empty())
+                            .map(|r| r.trim().parse::<f32>())
+                            .collect::<Result<_, _>>()
+                            .context("--previous-rewards must be comma-separated numbers")
+                    })
+                    .transpose()?;
+                let inputs =
+                    infoasym::vtrace_publish::inputs_for(arch, &actions, rewards.as_deref(), pixels.as_deref())?;
                 let probs = infoasym_zoo::infer::infer_categorical(&rel.manifest, &rel.tensors, &inputs)?;
                 let set = rel.manifest.environment.as_ref().map(|e| e.action_set.clone()).unwrap_or_default();
                 let marginals =

@@ -329,6 +329,49 @@ mod tests {
     }
 
     #[test]
+    fn a_walker_between_the_camera_and_the_wall_is_not_drawn_and_a_box_in_its_place_is() {
+        // A quadruped stands across the line of sight 1.5 m ahead, its body filling the centre
+        // of the view; the filter skips every collider of the walker group, so the centre pixel
+        // still shows the red wall behind it.
+        let mut world = world_with_wall();
+        let def = crate::walkers::definition(WalkerKind::Quadruped);
+        let spawn = Pose::new(Vector::new(1.5, 0.0, 0.0), Vector::new(0.0, 0.0, std::f32::consts::FRAC_PI_2));
+        let walker = crate::walkers::Walker::build(&def, &mut world, spawn);
+        world.refresh_queries();
+        // The camera just below the top of the walker's body (found by a ray straight down onto
+        // it that sees only walker colliders), looking at it.
+        let only_walker = |_: ColliderHandle, c: &Collider| c.collision_groups().memberships.contains(GROUP_WALKER);
+        let down = rapier3d::prelude::Ray::new(Vector::new(1.5, 0.0, 3.0), Vector::new(0.0, 0.0, -1.0));
+        let walker_only = world
+            .physics
+            .query_pipeline_with_filter(QueryFilter { predicate: Some(&only_walker), ..QueryFilter::default() });
+        let (_, from_above) = walker_only.cast_ray(&down, 3.0, true).expect("the walker stands at x = 1.5");
+        let z = 3.0 - from_above - 0.04;
+        assert!(z > 0.05, "the walker's top is {} m high", z + 0.04);
+        let _ = walker.position(&world);
+        let (cam, frame) = (camera(9, true), Pose::from_translation(Vector::new(0.0, 0.0, z)));
+        // The walker really is in the way: a ray along the view's centre hits one of its
+        // colliders first when nothing is filtered.
+        let ray = rapier3d::prelude::Ray::new(Vector::new(0.0, 0.0, z), Vector::new(1.0, 0.0, 0.0));
+        let unfiltered = world.physics.query_pipeline_with_filter(QueryFilter::default());
+        let (hit, toi) = unfiltered.cast_ray(&ray, 10.0, true).expect("the ray hits something");
+        let groups = world.physics.colliders.get(hit).expect("collider").collision_groups();
+        assert!(groups.memberships.contains(GROUP_WALKER) && toi < 2.5, "the walker is not in the way ({toi} m)");
+        let mut image = Vec::new();
+        cam.render(&world, &frame, &mut image);
+        let centre = pixel(&image, 9, 4, 4, 4);
+        assert!(centre[0] > 100.0 && centre[1] < 60.0, "the wall behind the walker: {centre:?}");
+        assert!(centre[3] >= (255.0f32 * 2.9 / 20.0).floor(), "at the wall's depth, not the walker's: {centre:?}");
+        // The same place taken by a (non-walker) box: now the centre is the box, nearer.
+        world.add_painted_box(Vector::new(1.5, 0.0, z), Vector::new(0.2, 0.4, z.min(0.5)), 0.7, [10, 10, 200]);
+        world.refresh_queries();
+        image.clear();
+        cam.render(&world, &frame, &mut image);
+        let centre = pixel(&image, 9, 4, 4, 4);
+        assert!(centre[2] > 100.0 && centre[0] < 60.0, "a box in the walker's place is drawn: {centre:?}");
+    }
+
+    #[test]
     fn the_walker_does_not_see_itself_and_hidden_colliders_vanish() {
         let mut world = world_with_wall();
         let handle = world.add_marker(Vector::new(1.5, 0.0, 0.5), 0.3, [10, 200, 10]);

@@ -7,12 +7,12 @@ use thiserror::Error;
 #[derive(Debug, Error)]
 pub enum EnvError {
     /// The task file could not be read.
-    #[error("cannot read task file {path}: {source}")]
+    #[error("cannot read task file {path}: {cause}")]
     Read {
         /// The file.
         path: PathBuf,
         /// The I/O error.
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     /// The task file is not valid TOML or has a wrong, missing or unknown field.
     #[error("malformed task file {path}: {message}")]

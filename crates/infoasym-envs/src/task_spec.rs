@@ -148,8 +148,8 @@ impl TaskSpec {
 
     /// Reads and validates a task file; errors name the file and the field.
     pub fn load(path: &Path) -> Result<Self, EnvError> {
-        let text =
-            std::fs::read_to_string(path).map_err(|source| EnvError::Read { path: path.to_path_buf(), source })?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|source| EnvError::Read { path: path.to_path_buf(), cause: source })?;
         Self::parse(&text, Some(path))
     }
 

@@ -73,11 +73,28 @@ fn forward_moves_along_the_view_and_walls_stop_it() {
     let stuck = env.pose();
     env.step(lab(0, 0, 0, 1)).expect("step");
     assert_eq!(env.pose().0, stuck.0, "a wall ahead stops forward motion");
-    // Turning right by 20 px per frame is 8.42° per step.
+    // The turn from DMLab's documented units, not from the environment's constant: look is in
+    // mouse pixels per frame, rendered at 60 frames per second, and about 57 pixels per frame
+    // turn the view 360° in one second; IMPALA repeats each action for 4 frames (Lab's
+    // `step(action, num_steps = 4)`). IMPALA's look right is 20 pixels per frame.
+    const FULL_TURN_PIXELS_PER_FRAME: f64 = 57.0;
+    const FPS: f64 = 60.0;
+    const FRAMES_PER_STEP: f64 = 4.0;
+    let degrees_per_pixel_frame = 360.0 / (FULL_TURN_PIXELS_PER_FRAME * FPS);
+    let expected = 20.0 * degrees_per_pixel_frame * FRAMES_PER_STEP;
     let yaw = env.pose().2;
     env.step(lab(1, 0, 0, 0)).expect("step");
     let turned = (env.pose().2 - yaw).rem_euclid(std::f64::consts::TAU).to_degrees();
-    assert!((turned - 8.42).abs() < 0.01, "{turned}");
+    assert!((turned - expected).abs() < 1e-9, "turned {turned}°, DMLab's units give {expected}°");
+    // 57 steps of 20 px per frame are 57 · 20 · 4 frames = 76 full-turn seconds' worth of
+    // pixels over 57 · 60: 360° · 4 / 3 = 480°, i.e. 120° past a full turn.
+    let yaw = env.pose().2;
+    for _ in 0..57 {
+        env.step(lab(1, 0, 0, 0)).expect("step");
+    }
+    let turned = (env.pose().2 - yaw).rem_euclid(std::f64::consts::TAU).to_degrees();
+    let expected = (57.0 * expected).rem_euclid(360.0);
+    assert!((turned - expected).abs() < 1e-6, "after 57 steps {turned}°, DMLab's units give {expected}°");
 }
 
 #[test]

@@ -25,12 +25,12 @@ pub enum LearnError {
     #[error(transparent)]
     Spec(#[from] infoasym_spec::SpecError),
     /// File I/O failed.
-    #[error("{path}: {source}")]
+    #[error("{path}: {cause}")]
     Io {
         /// File.
         path: PathBuf,
         /// Cause.
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     /// A checkpoint or weights file is malformed.
     #[error("corrupt {what} {path}: {message}")]
@@ -84,6 +84,6 @@ pub enum LearnError {
 impl LearnError {
     /// An I/O error on `path`.
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
-        LearnError::Io { path: path.into(), source }
+        LearnError::Io { path: path.into(), cause: source }
     }
 }

@@ -523,10 +523,16 @@ mod tests {
             let b = values(composed(x.clone(), &layer, f, PlainExp::Polynomial));
             assert_eq!(a, b, "{f:?}");
         }
-        // Libm keeps the composed path (acting and evaluation replay recorded physics).
+        // Libm is the inference ELU bit for bit: burn's affine map, then (max(z, 0) + e^min(z, 0))
+        // − 1 with libm's expf on every element (acting and evaluation replay recorded physics,
+        // where one ulp changes a return), and not the polynomial's exponential.
         let a = values(dense(x.clone(), &layer, Activation::Elu, PlainExp::Libm));
-        assert_eq!(a, values(composed(x, &layer, Activation::Elu, PlainExp::Libm)));
-        let _ = layer.num_params();
+        let z = values(layer.forward(x.clone()));
+        let by_hand: Vec<f32> = z.iter().map(|&v| (v.max(0.0) + v.min(0.0).exp()) - 1.0).collect();
+        assert_eq!(bits(&a), bits(&by_hand), "the Libm path is not libm's ELU of the affine map");
+        let poly = values(dense(x, &layer, Activation::Elu, PlainExp::Polynomial));
+        assert!(z.iter().any(|&v| v < -0.5), "the inputs must reach the exponential's range");
+        assert_ne!(bits(&poly), bits(&a), "the polynomial exponential should differ from libm's somewhere");
     }
 
     #[test]

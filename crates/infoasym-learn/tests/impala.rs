@@ -90,6 +90,33 @@ fn feed_forward_and_lstm_defaults_train_on_their_information_sets() {
     }
 }
 
+/// A column of a run's `metrics.csv`, by its header name.
+fn metric(dir: &tempfile::TempDir, name: &str) -> Vec<f32> {
+    let text = std::fs::read_to_string(dir.path().join("metrics.csv")).expect("metrics");
+    let mut lines = text.lines();
+    let col = lines.next().expect("header").split(',').position(|h| h == name).expect("column");
+    lines.map(|l| l.split(',').nth(col).expect("value").parse().expect("f32")).collect()
+}
+
+#[test]
+fn replayed_batches_engage_the_off_policy_correction_and_the_agent_still_learns() {
+    // Each batch is learned from three times (the later updates on a batch an older policy
+    // acted): its importance weights leave 1 on both sides and ρ̄ = 1 clips the upper side.
+    let replayed = ImpalaConfig { updates_per_batch: 3, ..config(DefaultKind::Uniform, vec![]) };
+    let (summary, dir) = run(replayed, 12_000, 1);
+    let (clipped, below) = (metric(&dir, "clipped_rho"), metric(&dir, "rho_below_one"));
+    let most = |v: &[f32]| v.iter().copied().fold(0.0f32, f32::max);
+    eprintln!("clipped ρ up to {}, ρ < 1 up to {}", most(&clipped), most(&below));
+    assert!(clipped.iter().filter(|&&c| c > 0.0).count() > clipped.len() / 4, "ρ̄ rarely clipped: {clipped:?}");
+    assert!(below.iter().filter(|&&c| c > 0.0).count() > below.len() / 4, "ρ rarely below 1: {below:?}");
+    // On-policy, the weights stay at 1 (actor and learner compute the same log-probabilities).
+    let (_, on_policy) = run(config(DefaultKind::Uniform, vec![]), 2_000, 1);
+    assert!(metric(&on_policy, "clipped_rho").iter().all(|&c| c == 0.0));
+    assert!(metric(&on_policy, "rho_below_one").iter().all(|&c| c == 0.0));
+    let last = summary.evals.last().expect("evals").mean_return;
+    assert!(last > 0.8, "with replayed batches the agent did not learn to remember the cue: {last}");
+}
+
 #[test]
 fn bad_configurations_are_refused_by_name() {
     let mut c = config(DefaultKind::Vector, vec![ObsGroup::PreviousAction]);

@@ -154,17 +154,18 @@ fn killed_and_resumed_equals_uninterrupted_on(
     let mut second = request(agent.clone(), run.clone(), split.path(), vec![env]);
     second.resume = true;
     train(second).unwrap();
+    // Compared as printed (f32's shortest round-trip form, so value for value), where a NaN
+    // column (no default: the KL) equals itself.
     assert_eq!(
-        deterministic(&MetricsLog::read(split.path()).unwrap()),
-        deterministic(&MetricsLog::read(whole.path()).unwrap())
+        format!("{:?}", deterministic(&MetricsLog::read(split.path()).unwrap())),
+        format!("{:?}", deterministic(&MetricsLog::read(whole.path()).unwrap()))
     );
+    // (An entropy-bonus run has no default to write.)
     for file in ["policy.safetensors", "default.safetensors"] {
-        assert_eq!(
-            std::fs::read(whole.path().join(file)).unwrap(),
-            std::fs::read(split.path().join(file)).unwrap(),
-            "{file}"
-        );
+        let read = |dir: &tempfile::TempDir| std::fs::read(dir.path().join(file)).ok();
+        assert_eq!(read(&whole), read(&split), "{file}");
     }
+    assert!(whole.path().join("policy.safetensors").exists());
     (whole, split)
 }
 
@@ -535,7 +536,11 @@ fn a_target_kl_moves_alpha_until_the_measured_kl_sits_near_it_and_resumes_exactl
 
 #[test]
 fn a_target_entropy_moves_the_bonus_until_the_policy_entropy_sits_near_it_and_resumes_exactly() {
-    let bonus = AgentConfig { regularization: Regularization::EntropyBonus, entropy_bonus: 1e-2, ..small_agent() };
+    let with_bonus = |lambda: f32| AgentConfig {
+        regularization: Regularization::EntropyBonus,
+        entropy_bonus: lambda,
+        ..small_agent()
+    };
     let train_with = |agent: &AgentConfig| {
         let dir = tempfile::tempdir().unwrap();
         train(request(agent.clone(), small_run(4000), dir.path(), vec![PointGoal::default()])).unwrap();
@@ -544,25 +549,33 @@ fn a_target_entropy_moves_the_bonus_until_the_policy_entropy_sits_near_it_and_re
     // The entropy of a diagonal Gaussian policy with σ in every action dimension.
     let dims = infoasym_spec::Env::action_spec(&PointGoal::default()).dim() as f32;
     let h = |sigma: f32| dims * (0.5 * (2.0 * std::f32::consts::PI * std::f32::consts::E).ln() + sigma.ln());
-    let constant = train_with(&bonus);
-    let free = late_mean(&constant, |r| r.policy_entropy);
-    // A target well below where the fixed bonus leaves the entropy: the dual step lowers λ until
-    // the entropy comes down to it.
     let target = h(0.45);
-    assert!(free > target + 0.5 * dims, "the fixed bonus should leave the entropy well above {target}: {free}");
-    let held = AgentConfig { target_entropy: Some(target), alpha_lr: Some(1e-2), ..bonus.clone() };
-    let rows = train_with(&held);
-    let held_h = late_mean(&rows, |r| r.policy_entropy);
-    let lambda = late_mean(&rows, |r| r.alpha);
-    eprintln!("late entropy: fixed λ {free:.3}, target {target:.3} -> {held_h:.3} at λ {lambda:.5}");
-    assert!(lambda < bonus.entropy_bonus / 3.0, "λ should have fallen from {}: {lambda}", bonus.entropy_bonus);
-    assert!((held_h - target).abs() < 0.25 * dims, "entropy {held_h} should sit near the target {target}");
-    // A target above what σ_max allows raises λ instead.
-    let high = AgentConfig { target_entropy: Some(h(1.5)), alpha_lr: Some(1e-2), ..bonus.clone() };
-    assert!(late_mean(&train_with(&high), |r| r.alpha) > 3.0 * bonus.entropy_bonus, "λ should rise above its start");
+    let late = |rows: &[MetricsRow]| (late_mean(rows, |r| r.policy_entropy), late_mean(rows, |r| r.alpha));
+    // A small fixed bonus lets σ collapse towards σ_min, a large one pins it at σ_max; from either
+    // side the dual step moves λ until the entropy sits at the target.
+    for (lambda, side) in [(1e-2f32, "below"), (1.0, "above")] {
+        let fixed = with_bonus(lambda);
+        let (free, _) = late(&train_with(&fixed));
+        let held = AgentConfig { target_entropy: Some(target), alpha_lr: Some(3e-2), ..fixed.clone() };
+        let (held_h, held_lambda) = late(&train_with(&held));
+        eprintln!("λ {lambda}: fixed → entropy {free:.3}; target {target:.3} → {held_h:.3} at λ {held_lambda:.4}");
+        if side == "below" {
+            assert!(free < target - 0.5 * dims, "λ {lambda} should leave the entropy well below {target}: {free}");
+            assert!(held_lambda > 3.0 * lambda, "λ should have risen from {lambda}: {held_lambda}");
+        } else {
+            assert!(free > target + 0.5 * dims, "λ {lambda} should leave the entropy well above {target}: {free}");
+            assert!(held_lambda < lambda / 3.0, "λ should have fallen from {lambda}: {held_lambda}");
+        }
+        // Held within 0.3 nats of the target per action dimension (σ within ±35 % of 0.45), where
+        // the fixed bonuses leave it 1.5 and 0.8 nats away (measured: 0.607 and 0.378 against
+        // 0.620).
+        assert!((held_h - target).abs() < 0.3 * dims, "entropy {held_h} should sit near the target {target}");
+    }
     // Without the option the α column is untouched (the constant α, not λ).
-    assert!(constant.iter().filter(|r| r.learner_steps > 0).all(|r| (r.alpha - bonus.alpha).abs() < 1e-9));
+    let constant = train_with(&with_bonus(1e-2));
+    assert!(constant.iter().filter(|r| r.learner_steps > 0).all(|r| (r.alpha - small_agent().alpha).abs() < 1e-9));
     // The dual variable is checkpointed with the learner.
+    let held = AgentConfig { target_entropy: Some(target), alpha_lr: Some(3e-2), ..with_bonus(1e-2) };
     killed_and_resumed_equals_uninterrupted(&held, &small_run(600));
 }
 

@@ -7,12 +7,12 @@ use thiserror::Error;
 #[derive(Debug, Error)]
 pub enum OracleError {
     /// The spec file could not be read.
-    #[error("cannot read oracle spec {path}: {source}")]
+    #[error("cannot read oracle spec {path}: {cause}")]
     Read {
         /// File.
         path: PathBuf,
         /// Cause.
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     /// The spec is malformed or out of range.
     #[error("invalid oracle spec{}: {message}", .path.as_ref().map(|p| format!(" {}", p.display())).unwrap_or_default())]

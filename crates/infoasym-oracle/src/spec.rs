@@ -79,7 +79,8 @@ pub enum MdpSpec {
 impl OracleSpec {
     /// Reads and checks a spec file.
     pub fn load(path: &Path) -> Result<Self, OracleError> {
-        let text = std::fs::read_to_string(path).map_err(|source| OracleError::Read { path: path.into(), source })?;
+        let text =
+            std::fs::read_to_string(path).map_err(|source| OracleError::Read { path: path.into(), cause: source })?;
         let spec: OracleSpec =
             toml::from_str(&text).map_err(|e| OracleError::Spec { path: Some(path.into()), message: e.to_string() })?;
         spec.check().map_err(|message| OracleError::Spec { path: Some(path.into()), message })?;

@@ -73,12 +73,12 @@ pub enum ZooError {
         path: PathBuf,
     },
     /// Local I/O failed (disk full, read-only zoo, permissions).
-    #[error("{path}: {source}{}", hint(source))]
+    #[error("{path}: {cause}{}", hint(cause))]
     Io {
         /// File or folder.
         path: PathBuf,
         /// Cause.
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     /// An HTTP request failed.
     #[error("{method} {url} failed: {detail}; {remedy}")]
@@ -115,6 +115,6 @@ fn hint(e: &std::io::Error) -> &'static str {
 impl ZooError {
     /// An I/O error on `path`.
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
-        ZooError::Io { path: path.into(), source }
+        ZooError::Io { path: path.into(), cause: source }
     }
 }

@@ -13,15 +13,44 @@ use infoasym_zoo::store::PublishOutcome;
 use infoasym_zoo::{LocalZoo, Reference, ZooError};
 use std::io::{Read, Write};
 use std::net::{TcpListener, TcpStream};
+use std::os::unix::process::CommandExt;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
+/// A server the test started; dropped, it is stopped with every process it started.
 struct Server(Child);
+
+impl Server {
+    /// Stops the server's whole process group where the child leads one (nginx: its
+    /// master forks a worker that SIGKILL on the master alone would leave re-parented, holding
+    /// its listening socket) and says whether every process of the group is gone within 5 s.
+    fn stop(&mut self) -> bool {
+        let group = format!("-{}", self.0.id());
+        let signal = |sig: &str| {
+            Command::new("kill").args([sig, "--", &group]).stderr(Stdio::null()).status().is_ok_and(|s| s.success())
+        };
+        if !signal("-TERM") {
+            // Not a group leader (the python servers), or already stopped: the child alone.
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+            return true;
+        }
+        let _ = self.0.wait();
+        let t0 = Instant::now();
+        while signal("-0") {
+            if t0.elapsed() > Duration::from_secs(5) {
+                signal("-KILL");
+                return false;
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        true
+    }
+}
 
 impl Drop for Server {
     fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
+        self.stop();
     }
 }
 
@@ -196,6 +225,7 @@ fn nginx_dav(root: &std::path::Path) -> (Server, String) {
         .arg(root)
         .stdout(Stdio::null())
         .stderr(Stdio::null())
+        .process_group(0)
         .spawn()
         .unwrap();
     wait_for(port);
@@ -205,7 +235,7 @@ fn nginx_dav(root: &std::path::Path) -> (Server, String) {
 #[test]
 fn publish_by_webdav_put_then_pull_back() {
     let tmp = tempfile::tempdir().unwrap();
-    let (_srv, url) = nginx_dav(tmp.path());
+    let (mut srv, url) = nginx_dav(tmp.path());
     let cache = tempfile::tempdir().unwrap();
     let remote = client(&url, cache.path());
     let w = weights(0.7);
@@ -224,6 +254,9 @@ fn publish_by_webdav_put_then_pull_back() {
     let served = LocalZoo::open(tmp.path().join("www/zoo"));
     assert_eq!(served.index().unwrap().releases.len(), 2);
     served.load(&Reference::parse("mb-box@1.0.0").unwrap()).unwrap();
+    // Nothing the test started outlives it (nginx's worker included).
+    assert!(srv.stop(), "a process of the nginx the test started outlived it");
+    assert!(TcpStream::connect(url.trim_start_matches("http://").trim_end_matches("/zoo")).is_err(), "still listening");
 }
 
 fn walk(dir: &std::path::Path) -> Vec<std::path::PathBuf> {

@@ -27,6 +27,24 @@ pub struct MazeParams {
     pub room_max_size: usize,
 }
 
+/// How many fresh draws [`MazeLayout::try_generate`] makes before it reports the layout.
+pub const MAX_ATTEMPTS: usize = 1000;
+
+/// Steps 1–3 of the generator, before dead ends are filled (the tests check these steps on it;
+/// the generator itself reads only `open` and `room`).
+#[derive(Debug, Clone)]
+#[cfg_attr(not(test), allow(dead_code))]
+struct Carved {
+    open: Vec<Vec<bool>>,
+    room: Vec<Vec<Option<usize>>>,
+    /// Region of each cell carved in steps 1–2 (`usize::MAX` for walls).
+    region: Vec<Vec<usize>>,
+    /// The opening made between each pair of adjacent regions.
+    openings: Vec<((usize, usize), (usize, usize))>,
+    /// Every wall cell that could have joined each pair.
+    candidates: BTreeMap<(usize, usize), Vec<(usize, usize)>>,
+}
+
 /// A generated maze: `cells[row][col]`, true where open.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct MazeLayout {
@@ -37,18 +55,42 @@ pub struct MazeLayout {
 }
 
 impl MazeLayout {
-    /// Generates a connected maze (retrying, with fresh draws, in the rare case the regions do
-    /// not all join).
-    pub fn generate(params: &MazeParams, rng: &mut impl Rng) -> Self {
-        loop {
-            let maze = Self::attempt(params, rng);
-            if maze.connected() {
-                return maze;
-            }
-        }
+    /// Generates a connected maze, retrying with fresh draws where the regions do not all join,
+    /// at most [`MAX_ATTEMPTS`] times; past that an error names the layout instead of a hang.
+    pub fn try_generate(params: &MazeParams, rng: &mut impl Rng) -> Result<Self, String> {
+        Self::generate_until(params, rng, MAX_ATTEMPTS, MazeLayout::connected)
     }
 
-    fn attempt(p: &MazeParams, rng: &mut impl Rng) -> Self {
+    /// The first of at most `attempts` draws that `accept` takes, or the error naming the layout.
+    fn generate_until(
+        params: &MazeParams,
+        rng: &mut impl Rng,
+        attempts: usize,
+        accept: impl Fn(&MazeLayout) -> bool,
+    ) -> Result<Self, String> {
+        for _ in 0..attempts {
+            let mut carved = Self::carve(params, rng);
+            Self::simplify(&mut carved.open, &carved.room);
+            let maze = MazeLayout { open: carved.open, room: carved.room };
+            if accept(&maze) {
+                return Ok(maze);
+            }
+        }
+        Err(format!(
+            "no connected maze in {attempts} attempts for a {} x {} layout with up to {} rooms of {}..={} cells",
+            params.width, params.height, params.max_rooms, params.room_min_size, params.room_max_size
+        ))
+    }
+
+    /// [`Self::try_generate`] for layouts a task file's checks accepted (odd sizes, rooms that fit
+    /// inside the walls), where every region borders another and gets an opening to it, so the
+    /// first attempt joins; a failure there is a bug in this generator, reported with the layout.
+    pub fn generate(params: &MazeParams, rng: &mut impl Rng) -> Self {
+        Self::try_generate(params, rng).unwrap_or_else(|why| panic!("maze generator: {why}"))
+    }
+
+    /// Steps 1–3: rooms, corridors, one opening per pair of adjacent regions.
+    fn carve(p: &MazeParams, rng: &mut impl Rng) -> Carved {
         let (w, h) = (p.width | 1, p.height | 1);
         let mut open = vec![vec![false; w]; h];
         let mut room = vec![vec![None; w]; h];
@@ -138,12 +180,19 @@ impl MazeLayout {
                 }
             }
         }
-        for cells in joints.values_mut() {
+        let mut openings = Vec::with_capacity(joints.len());
+        for (&pair, cells) in joints.iter_mut() {
             cells.shuffle(rng);
             let (r, c) = cells[0];
             open[r][c] = true;
+            openings.push((pair, (r, c)));
         }
-        // 4. Simplify: fill corridor dead ends (never room cells) until none is left.
+        Carved { open, room, region, openings, candidates: joints }
+    }
+
+    /// Step 4: fill corridor dead ends (never room cells) until none is left.
+    fn simplify(open: &mut [Vec<bool>], room: &[Vec<Option<usize>>]) {
+        let (h, w) = (open.len(), open[0].len());
         loop {
             let mut changed = false;
             for r in 1..h - 1 {
@@ -153,7 +202,7 @@ impl MazeLayout {
                     }
                     let exits =
                         [(r - 1, c), (r + 1, c), (r, c - 1), (r, c + 1)].iter().filter(|&&(a, b)| open[a][b]).count();
-                    if exits <= 1 && Self::open_count(&open) > 1 {
+                    if exits <= 1 && Self::open_count(open) > 1 {
                         open[r][c] = false;
                         changed = true;
                     }
@@ -163,7 +212,6 @@ impl MazeLayout {
                 break;
             }
         }
-        MazeLayout { open, room }
     }
 
     fn open_count(open: &[Vec<bool>]) -> usize {
@@ -278,5 +326,70 @@ mod tests {
         }
         sizes.sort_unstable();
         assert!(sizes[0] >= 9 && sizes[0] < sizes[39], "layouts vary: {sizes:?}");
+    }
+
+    const LAB: MazeParams = MazeParams { width: 11, height: 11, max_rooms: 4, room_min_size: 3, room_max_size: 5 };
+
+    #[test]
+    fn no_corridor_dead_end_is_left() {
+        for (seed, params) in
+            (0..40).map(|s| (s, LAB)).chain((0..10).map(|s| (s, MazeParams { width: 21, height: 15, ..LAB })))
+        {
+            let maze = MazeLayout::generate(&params, &mut rand_chacha::ChaCha8Rng::seed_from_u64(seed));
+            let (h, w) = (maze.height(), maze.width());
+            for r in 1..h - 1 {
+                for c in 1..w - 1 {
+                    if !maze.open[r][c] || maze.room[r][c].is_some() {
+                        continue;
+                    }
+                    let exits = [(r - 1, c), (r + 1, c), (r, c - 1), (r, c + 1)]
+                        .iter()
+                        .filter(|&&(a, b)| maze.open[a][b])
+                        .count();
+                    assert!(exits >= 2, "seed {seed}: corridor cell ({r}, {c}) is a dead end:\n{}", maze.to_text());
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn every_pair_of_adjacent_regions_gets_exactly_one_opening() {
+        for seed in 0..40 {
+            let carved = MazeLayout::carve(&LAB, &mut rand_chacha::ChaCha8Rng::seed_from_u64(seed));
+            let (h, w) = (carved.open.len(), carved.open[0].len());
+            // Every wall cell between two different regions, found again from the region grid.
+            let mut between: BTreeMap<(usize, usize), Vec<(usize, usize)>> = BTreeMap::new();
+            for r in 1..h - 1 {
+                for c in 1..w - 1 {
+                    if carved.region[r][c] != usize::MAX {
+                        continue;
+                    }
+                    for ((ar, ac), (br, bc)) in [((r - 1, c), (r + 1, c)), ((r, c - 1), (r, c + 1))] {
+                        let (a, b) = (carved.region[ar][ac], carved.region[br][bc]);
+                        if a != usize::MAX && b != usize::MAX && a != b {
+                            between.entry((a.min(b), a.max(b))).or_default().push((r, c));
+                        }
+                    }
+                }
+            }
+            assert_eq!(between.keys().collect::<Vec<_>>(), carved.candidates.keys().collect::<Vec<_>>(), "seed {seed}");
+            assert!(between.len() >= 2, "seed {seed}: the layout has {} adjacent pairs", between.len());
+            for (pair, cells) in &between {
+                let opened = cells.iter().filter(|&&(r, c)| carved.open[r][c]).count();
+                assert_eq!(opened, 1, "seed {seed}: regions {pair:?} are joined by {opened} openings");
+                assert!(carved.openings.iter().any(|(p, at)| p == pair && cells.contains(at)), "seed {seed}: {pair:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_retries_are_bounded_and_the_error_names_the_layout() {
+        // Layouts the task checks accept always join on the first draw (every region borders
+        // another); the bound is exercised with a predicate no maze meets.
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let err = MazeLayout::generate_until(&LAB, &mut rng, 7, |_| false).unwrap_err();
+        assert!(err.contains("7 attempts") && err.contains("11 x 11") && err.contains("4 rooms of 3..=5"), "{err}");
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        assert!(MazeLayout::generate_until(&LAB, &mut rng, 1, MazeLayout::connected).is_ok(), "joins at once");
     }
 }

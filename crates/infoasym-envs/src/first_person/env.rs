@@ -140,7 +140,8 @@ const APPLE_COLOUR: Rgb = [40, 200, 40];
 impl MazeTaskSpec {
     /// Reads and checks a task file.
     pub fn load(path: &Path) -> Result<Self, EnvError> {
-        let text = std::fs::read_to_string(path).map_err(|source| EnvError::Read { path: path.into(), source })?;
+        let text =
+            std::fs::read_to_string(path).map_err(|source| EnvError::Read { path: path.into(), cause: source })?;
         let spec = Self::parse(&text).map_err(|message| EnvError::Parse { path: path.into(), message })?;
         spec.check().map_err(|e| match e {
             EnvError::Invalid { field, message, .. } => EnvError::Invalid { path: Some(path.into()), field, message },

@@ -11,7 +11,7 @@ use crate::LearnError;
 use crate::packing::ObsPacking;
 use burn::nn::LstmState;
 use burn::tensor::{Device, Tensor, TensorData};
-use infoasym_spec::{DiscreteEnv, Env, ObservationSpec, Selector, SpecError, StepResult};
+use infoasym_spec::{DiscreteEnv, Env, EpisodeEnd, ObservationSpec, Selector, SpecError, StepResult};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -93,8 +93,17 @@ pub struct Unroll {
     pub behaviour_log_probs: Vec<f32>,
     /// Environment rewards r_t (unclipped), `[T·B]`.
     pub rewards: Vec<f32>,
-    /// 1 where the episode ended at step t (any end: IMPALA cuts the bootstrap there), `[T·B]`.
+    /// 1 where the episode ended at step t (any end: the recursion does not run across an
+    /// episode boundary, whose next observation is the new episode's first), `[T·B]`.
     pub ends: Vec<f32>,
+    /// 1 where the episode was cut by its time limit at step t (a truncation, not a terminal
+    /// state), `[T·B]`.
+    pub truncations: Vec<f32>,
+    /// At a truncation, V(x_final): the agent's value of the episode's last observation (which
+    /// the recorded observations do not hold: the next one is the new episode's first), taken
+    /// with the acting parameters and the core's state carried on; the learner adds γ·V(x_final)
+    /// to r_t, so a time limit bootstraps and a termination does not. 0 elsewhere, `[T·B]`.
+    pub truncation_values: Vec<f32>,
     /// The agent's LSTM state before step 0, `(cell, hidden)`, each `[B·H]`.
     pub agent_state: (Vec<f32>, Vec<f32>),
     /// A recurrent default's LSTM state before step 0.
@@ -189,11 +198,15 @@ impl<E: VtraceEnv> Actors<E> {
     }
 
     fn select(&self, selector: &Selector) -> Result<Tensor<2>, LearnError> {
-        let mut x = Vec::with_capacity(self.obs.len() * selector.dim().max(1));
-        for o in &self.obs {
+        self.select_from(&self.obs, selector)
+    }
+
+    fn select_from(&self, obs: &[Vec<f32>], selector: &Selector) -> Result<Tensor<2>, LearnError> {
+        let mut x = Vec::with_capacity(obs.len() * selector.dim().max(1));
+        for o in obs {
             selector.select_into(o, &mut x)?;
         }
-        Ok(rows(x, self.obs.len(), selector.dim(), &self.device))
+        Ok(rows(x, obs.len(), selector.dim(), &self.device))
     }
 
     fn record_obs(&self, u: &mut Unroll) {
@@ -226,6 +239,8 @@ impl<E: VtraceEnv> Actors<E> {
             behaviour_log_probs: Vec::with_capacity(len * b),
             rewards: Vec::with_capacity(len * b),
             ends: Vec::with_capacity(len * b),
+            truncations: Vec::with_capacity(len * b),
+            truncation_values: Vec::with_capacity(len * b),
             agent_state: state_vecs(&self.agent_state),
             default_state: self.default_state.as_ref().map(state_vecs),
         };
@@ -241,6 +256,8 @@ impl<E: VtraceEnv> Actors<E> {
             }
             let outputs = out.logits.into_data().try_to_vec::<f32>().unwrap_or_default();
             let width = outputs.len() / b;
+            // The last observation of each episode cut by its time limit at this step.
+            let mut finals: Vec<Option<Vec<f32>>> = vec![None; b];
             for (i, env) in self.envs.iter_mut().enumerate() {
                 let (a, lp) = self.head.sample(&outputs[i * width..(i + 1) * width], &mut self.rng);
                 let step = env.act(&a)?;
@@ -248,6 +265,12 @@ impl<E: VtraceEnv> Actors<E> {
                 u.behaviour_log_probs.push(lp);
                 u.rewards.push(step.reward);
                 u.ends.push(if step.end.is_end() { 1.0 } else { 0.0 });
+                let truncated = step.end == EpisodeEnd::Truncated;
+                u.truncations.push(if truncated { 1.0 } else { 0.0 });
+                u.truncation_values.push(0.0);
+                if truncated {
+                    finals[i] = Some(step.obs.clone());
+                }
                 let r = &mut self.returns[i];
                 r.0 += step.reward;
                 r.1 += 1;
@@ -263,8 +286,30 @@ impl<E: VtraceEnv> Actors<E> {
                     self.starts[i] = 0.0;
                 }
             }
+            if finals.iter().any(Option::is_some) {
+                self.value_truncated(agent, &finals, &mut u)?;
+            }
         }
         self.record_obs(&mut u);
         Ok((u, finished))
+    }
+
+    /// Fills this step's `truncation_values` with the agent's value of each truncated episode's
+    /// last observation: one more pass of the core from the state it reached on this step (the
+    /// episode's own memory; the carried state is left as it is), the other rows' values unused.
+    fn value_truncated(&self, agent: &AgentNet, finals: &[Option<Vec<f32>>], u: &mut Unroll) -> Result<(), LearnError> {
+        let b = finals.len();
+        let obs: Vec<Vec<f32>> =
+            finals.iter().zip(&self.obs).map(|(last, now)| last.clone().unwrap_or_else(|| now.clone())).collect();
+        let x = self.select_from(&obs, &self.policy_selector)?;
+        let values = agent.forward(x, &vec![0.0; b], b, self.agent_state.clone()).values;
+        let values = values.into_data().try_to_vec::<f32>().unwrap_or_default();
+        let base = u.truncation_values.len() - b;
+        for (i, last) in finals.iter().enumerate() {
+            if last.is_some() {
+                u.truncation_values[base + i] = values.get(i).copied().unwrap_or(0.0);
+            }
+        }
+        Ok(())
     }
 }

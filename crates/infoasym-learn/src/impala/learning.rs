@@ -44,6 +44,10 @@ pub struct ImpalaStats {
     pub clipped_rho: f32,
     /// Mean regularised V-trace target.
     pub mean_target: f32,
+    /// Fraction of steps whose importance weight ρ = π/μ is below 1 by more than float noise
+    /// (ρ < 0.999): the other side of the correction, which a replayed batch (acted by an older
+    /// policy) shows and an on-policy one does not.
+    pub rho_below_one: f32,
 }
 
 /// The learner: agent and default networks with their optimisers.
@@ -230,9 +234,9 @@ impl ImpalaLearner {
             }
             out
         };
-        let alpha = f64::from(cfg.alpha);
-        let rewards = to_bt(&|i| f64::from(cfg.reward_clip.apply(u.rewards[i])) - alpha * f64::from(kl_vals[i]));
-        let discounts = to_bt(&|i| f64::from(cfg.discount) * (1.0 - f64::from(u.ends[i])));
+        let (step_rewards, step_discounts) = rewards_and_discounts(u, &kl_vals, &cfg);
+        let rewards = to_bt(&|i| step_rewards[i]);
+        let discounts = to_bt(&|i| step_discounts[i]);
         let log_rhos = to_bt(&|i| f64::from(lp_taken_vals[i] - u.behaviour_log_probs[i]));
         let vals = to_bt(&|i| f64::from(v_vals[i]));
         let params = VtraceParams {
@@ -278,6 +282,7 @@ impl ImpalaLearner {
             default_entropy: scalar(default_entropy.detach()),
             clipped_rho: log_rhos.iter().filter(|&&l| l.exp() > 1.001 * params.clip_rho).count() as f32 / n as f32,
             mean_target: vt.vs.iter().sum::<f64>() as f32 / n as f32,
+            rho_below_one: log_rhos.iter().filter(|&&l| l.exp() < 0.999).count() as f32 / n as f32,
         };
         let mut grads = total.backward();
         let g_agent = GradientsParams::from_module(&mut grads, &self.agent);
@@ -288,5 +293,75 @@ impl ImpalaLearner {
         }
         self.steps += 1;
         Ok(stats)
+    }
+}
+
+/// Per step (time-major `[T·B]`) the reward V-trace sees and its discount: r_t − α·KL_t, with
+/// γ·V(x_final) added where the episode was cut by its time limit (a truncation bootstraps from
+/// the value of the state it stopped in), and γ·(1 − end_t), which stops the recursion at every
+/// episode end (the next recorded observation is the new episode's first). So the target at a
+/// truncation is r + γ·V(x_final) and at a termination r alone.
+pub(crate) fn rewards_and_discounts(u: &Unroll, kl: &[f32], cfg: &ImpalaConfig) -> (Vec<f64>, Vec<f64>) {
+    let (alpha, gamma) = (f64::from(cfg.alpha), f64::from(cfg.discount));
+    let rewards = (0..u.rewards.len())
+        .map(|i| {
+            let r = f64::from(cfg.reward_clip.apply(u.rewards[i])) - alpha * f64::from(kl[i]);
+            r + gamma * f64::from(u.truncations[i]) * f64::from(u.truncation_values[i])
+        })
+        .collect();
+    let discounts = u.ends.iter().map(|&e| gamma * (1.0 - f64::from(e))).collect();
+    (rewards, discounts)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::actor::Unroll;
+    use super::super::config::ImpalaConfig;
+    use super::super::losses::vtrace::{VtraceParams, vtrace_batch};
+    use super::rewards_and_discounts;
+
+    /// One step in each of three environments, reward 1 everywhere: environment 0's episode is
+    /// cut by its time limit (the agent valued its last observation at 5), environment 1's
+    /// terminates, environment 2's goes on.
+    fn hand_built() -> Unroll {
+        Unroll {
+            batch: 3,
+            len: 1,
+            floats: Vec::new(),
+            bytes: Vec::new(),
+            starts: vec![1.0, 1.0, 1.0, 1.0, 1.0, 0.0],
+            actions: vec![0.0; 3],
+            behaviour_log_probs: vec![0.0; 3],
+            rewards: vec![1.0; 3],
+            ends: vec![1.0, 1.0, 0.0],
+            truncations: vec![1.0, 0.0, 0.0],
+            truncation_values: vec![5.0, 0.0, 0.0],
+            agent_state: (Vec::new(), Vec::new()),
+            default_state: None,
+        }
+    }
+
+    #[test]
+    fn a_time_limit_bootstraps_from_the_last_states_value_and_a_termination_does_not() {
+        let cfg = ImpalaConfig { discount: 0.9, alpha: 0.0, ..ImpalaConfig::default() };
+        let (rewards, discounts) = rewards_and_discounts(&hand_built(), &[0.0; 3], &cfg);
+        let gamma = f64::from(cfg.discount);
+        let p = VtraceParams { clip_rho: 1.0, clip_pg_rho: 1.0, clip_c: 1.0, lambda: 1.0 };
+        // On-policy (log ρ = 0), V(x_0) = 2 everywhere, and the value after the step — the new
+        // episode's first observation for 0 and 1 — is 7: it must reach only environment 2.
+        let target = |s: usize| vtrace_batch(1, &[2.0], &[7.0], &[rewards[s]], &[discounts[s]], &[0.0], &p).vs[0];
+        assert!((target(0) - (1.0 + gamma * 5.0)).abs() < 1e-12, "truncation: r + γ V(x_final), got {}", target(0));
+        assert!((target(1) - 1.0).abs() < 1e-12, "termination: r alone, got {}", target(1));
+        assert!((target(2) - (1.0 + gamma * 7.0)).abs() < 1e-12, "running: r + γ V(x_1), got {}", target(2));
+        // The policy-gradient advantage sees the same bootstrap.
+        let adv = vtrace_batch(1, &[2.0], &[7.0], &[rewards[0]], &[discounts[0]], &[0.0], &p).pg_advantages[0];
+        assert!((adv - (1.0 + gamma * 5.0 - 2.0)).abs() < 1e-12, "{adv}");
+        // The KL term still enters every reward.
+        let cfg = ImpalaConfig { alpha: 0.5, ..cfg };
+        let (with_kl, _) = rewards_and_discounts(&hand_built(), &[2.0, 2.0, 2.0], &cfg);
+        assert!(
+            (with_kl[0] - gamma * 5.0).abs() < 1e-9 && with_kl[1].abs() < 1e-9,
+            "r − α·KL = 0, plus γ V: {with_kl:?}"
+        );
     }
 }

@@ -166,7 +166,7 @@ pub fn build_networks(
 }
 
 fn csv(path: &Path, header: &str) -> Result<std::io::BufWriter<std::fs::File>, LearnError> {
-    let io = |source| LearnError::Io { path: path.into(), source };
+    let io = |source| LearnError::Io { path: path.into(), cause: source };
     let mut f = std::io::BufWriter::new(std::fs::File::create(path).map_err(io)?);
     writeln!(f, "{header}").map_err(io)?;
     Ok(f)
@@ -237,7 +237,7 @@ pub fn train<E: VtraceEnv>(
 ) -> Result<ImpalaSummary, LearnError> {
     let start = std::time::Instant::now();
     run.config.validate().map_err(LearnError::Config)?;
-    std::fs::create_dir_all(out).map_err(|source| LearnError::Io { path: out.into(), source })?;
+    std::fs::create_dir_all(out).map_err(|source| LearnError::Io { path: out.into(), cause: source })?;
     let cfg = &run.config;
     let probe = make_env()?;
     let obs = probe.observation_spec().clone();
@@ -275,13 +275,13 @@ pub fn train<E: VtraceEnv>(
     );
     let mut metrics = csv(
         &out.join("metrics.csv"),
-        "env_steps,updates,train_return,train_episodes,pg_loss,value_loss,mean_kl,policy_entropy,default_entropy,clipped_rho,mean_target",
+        "env_steps,updates,train_return,train_episodes,pg_loss,value_loss,mean_kl,policy_entropy,default_entropy,clipped_rho,mean_target,rho_below_one",
     )?;
     let mut eval_csv = csv(&out.join("eval.csv"), "env_steps,mean_return,mean_successes")?;
     let mut probs_csv = csv(&out.join("probs.csv"), "env_steps,network,probs")?;
     let io = |path: &Path| {
         let path = path.to_path_buf();
-        move |source| LearnError::Io { path: path.clone(), source }
+        move |source| LearnError::Io { path: path.clone(), cause: source }
     };
     let mut replay: VecDeque<Unroll> = VecDeque::with_capacity(cfg.replay);
     let mut rng = ChaCha8Rng::seed_from_u64(run.seed ^ 0x005E_ED0F_4E91);
@@ -344,14 +344,15 @@ pub fn train<E: VtraceEnv>(
             pending.clear();
             writeln!(
                 metrics,
-                "{env_steps},{updates},{ret},{k},{},{},{},{},{},{},{}",
+                "{env_steps},{updates},{ret},{k},{},{},{},{},{},{},{},{}",
                 stats.pg_loss,
                 stats.value_loss,
                 stats.mean_kl,
                 stats.policy_entropy,
                 stats.default_entropy,
                 stats.clipped_rho,
-                stats.mean_target
+                stats.mean_target,
+                stats.rho_below_one
             )
             .map_err(io(&out.join("metrics.csv")))?;
             if updates.is_multiple_of(50) && head.is_categorical() {
