@@ -30,7 +30,10 @@ fn a_comparison_spec_is_checked_on_load() {
     let twice = comparison("[[variant]]\nname = \"a\"\n[[variant]]\nname = \"a\"\n").unwrap_err();
     assert!(format!("{twice:#}").contains("used twice"), "{twice:#}");
     let no_mode = comparison("[[variant]]\nname = \"a\"\ndefault = \"ball-gtt-proprio@^2\"\n").unwrap_err();
-    assert!(format!("{no_mode:#}").contains("go together"), "{no_mode:#}");
+    assert!(format!("{no_mode:#}").contains("needs `default_mode"), "{no_mode:#}");
+    // A loading mode without a reference is no longer refused on load: the base experiment's
+    // `default` may supply it (checked when the plan resolves the variant).
+    assert!(comparison("[[variant]]\nname = \"a\"\ndefault_mode = \"frozen\"\n").is_ok());
     let bad_mode = comparison("[[variant]]\nname = \"a\"\ndefault_mode = \"thawed\"\n").unwrap_err();
     assert!(format!("{bad_mode:#}").contains("thawed"), "{bad_mode:#}");
     // The ordering under test names variants, at least two of them (`ordering` is a top-level

@@ -7,6 +7,8 @@
 //! safetensors and sets it), else `python3` where it imports both. Without either, the test
 //! says it is skipped — except under CI, where that is a failure.
 
+#![allow(clippy::unwrap_used)]
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 

@@ -304,8 +304,8 @@ fn critic_step(
     Ok((opt.step(inp.config.lr_critic, critic.clone(), gp), value))
 }
 
-/// Step 3, the actor (SVG(0)): −Q_T(x, μ_O + σ_O·ε) + weight·penalty(π_O, π0_T), through the
-/// target critic, which takes no gradient itself.
+/// Step 3, the actor (SVG(0)): −Q_T(x, μ_O + σ_O·ε) + weight·penalty(π_O, π0_T) (weight: α, or
+/// the entropy bonus λ), through the target critic, which takes no gradient itself.
 fn actor_step(
     inp: &StepInputs<'_>,
     prior_now: Option<&(Tensor<2>, Tensor<2>)>,
@@ -313,8 +313,7 @@ fn actor_step(
     opt: &mut ModuleOptimizer,
     critic_target: &Critic,
     noise: Vec<f32>,
-    alpha: f32,
-    entropy_bonus: f32,
+    weight: f32,
 ) -> Result<(GaussianPolicy, f32), LearnError> {
     let (batch, sh, dev, cfg) = (inp.batch, inp.sh, inp.device, inp.config);
     let scheme = cfg.regularization;
@@ -324,7 +323,6 @@ fn actor_step(
     let sample = m.clone() + s.clone() * tensor(noise, sh.n, sh.a, dev);
     let q_pi = critic_target.clone().no_grad().forward(xa, sample);
     let prior = prior_now.map(|(m0, s0)| (on_device(m0.clone(), dev), on_device(s0.clone(), dev)));
-    let weight = if scheme == Regularization::EntropyBonus { entropy_bonus } else { alpha };
     let loss = actor_loss(q_pi, regularizer(scheme, m, s, prior), weight, mask, sh.count);
     let value = scalar(loss.clone().inner());
     if !value.is_finite() {
@@ -520,6 +518,9 @@ impl Learner {
             None => self.config.alpha_at(self.step),
         };
         let entropy_bonus = self.entropy_dual.as_ref().map_or(self.config.entropy_bonus, AlphaDual::alpha);
+        // The actor's penalty weight: λ for the entropy bonus, α for every other scheme.
+        let penalty_weight =
+            if self.config.regularization == Regularization::EntropyBonus { entropy_bonus } else { alpha };
         let shapes = Shapes::of(batch);
         let value_noise: Vec<Vec<f32>> =
             (0..self.config.value_samples).map(|_| self.noise(shapes.n * shapes.a)).collect();
@@ -562,8 +563,7 @@ impl Learner {
                             opt_policy,
                             critic_target,
                             actor_noise,
-                            alpha,
-                            entropy_bonus,
+                            penalty_weight,
                         )
                     },
                     || default_step(&inputs, &priors, default, train_default, opt_default),

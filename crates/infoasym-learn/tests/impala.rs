@@ -65,11 +65,12 @@ fn a_vector_default_learns_the_agents_marginal_and_a_seed_repeats() {
         .split(' ')
         .map(|v| v.parse().expect("number"))
         .collect();
-    // The agent stops waiting (action 2 pays nothing and only at the last step matters, so
-    // it drifts) — what is asserted is that π0 moved off uniform towards 0 and 1, which the
-    // agent needs at the last step, and still sums to 1.
+    // The agent stops waiting (action 2 pays nothing and only the last step matters, so it
+    // drifts away from it): π0 must follow, moving off uniform. Measured (seed 3, 6k env steps):
+    // P(wait) 1/3 → 0.251; asserted: down by more than 0.05, a sum to 1 kept.
+    eprintln!("vector default's last probabilities: {last:?}");
     assert!((last.iter().sum::<f32>() - 1.0).abs() < 1e-4);
-    assert!(last[0] + last[1] > 0.7, "the vector default did not follow the agent: {last:?}");
+    assert!(last[2] < 1.0 / 3.0 - 0.05, "the vector default did not follow the agent off waiting: {last:?}");
     let (b, _) = run(config(DefaultKind::Vector, vec![]), 6_000, 3);
     assert_eq!(a.evals, b.evals, "same seed, same run");
     assert_eq!(a.final_train_return.map(f32::to_bits), b.final_train_return.map(f32::to_bits));
@@ -85,8 +86,13 @@ fn feed_forward_and_lstm_defaults_train_on_their_information_sets() {
         let metrics = std::fs::read_to_string(dir.path().join("metrics.csv")).expect("metrics");
         let kl: Vec<f32> =
             metrics.lines().skip(1).map(|l| l.split(',').nth(6).expect("kl").parse().expect("f32")).collect();
+        eprintln!("{kind:?}: KL {kl:?}");
         assert!(kl.iter().all(|k| k.is_finite() && *k >= -1e-5), "{kind:?}: {kl:?}");
         assert!(s.updates > 0);
+        // π0 is distilled towards the agent: KL[π ‖ π0] falls. Measured (seed 5, 2k env steps):
+        // feed-forward 0.0068 → 0.00038, LSTM 0.0070 → 0.0018; asserted: to under a third.
+        let (first, last) = (kl[0], kl[kl.len() - 1]);
+        assert!(last < first / 3.0, "{kind:?}: the default did not learn to follow the agent: KL {first} → {last}");
     }
 }
 

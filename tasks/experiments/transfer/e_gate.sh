@@ -14,7 +14,9 @@ cd "$(dirname "$0")/../../.."
 BIN=${INFOASYM:-target/release/infoasym}
 [ $# -eq 3 ] || { echo "usage: $0 TEACHER_RUN MB_PROPRIO_RUN MB_BOX_RUN" >&2; exit 2; }
 teacher=$1 proprio=$2 box=$3
-task=tasks/quadruped/move_box_to_one_target_progress.toml
+# The quadruped's by default; the ball's gate sets TASK and BLIND (its walking default).
+task=${TASK:-tasks/quadruped/move_box_to_one_target_progress.toml}
+blind=${BLIND:-quadruped-gtt-proprio@2.0.0}
 staging=$(mktemp -d)
 trap 'rm -rf "$staging"' EXIT
 policy=$("$BIN" eval "$teacher" --episodes 30 --seed 3000)
@@ -23,7 +25,7 @@ policy=$("$BIN" eval "$teacher" --episodes 30 --seed 3000)
 alone() { "$BIN" zoo behaviour "$1" --episodes 100 --seed 5000 --task "$task" --registry "$2"; }
 out_box=$(alone gate-mb-box@0.0.1 "$staging")
 out_proprio=$(alone gate-mb-proprio@0.0.1 "$staging")
-out_gtt=$(alone quadruped-gtt-proprio@2.0.0 zoo)
+out_gtt=$(alone "$blind" zoo)
 python3 - "$policy" "$out_box" "$out_proprio" "$out_gtt" <<'PY'
 import json, random, sys
 policy = json.loads(sys.argv[1])
