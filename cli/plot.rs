@@ -287,12 +287,15 @@ pub fn steps_label_u64(x: u64) -> String {
 /// to the right of the panels, never over a curve. `.png` or `.svg` by the path's extension.
 pub fn panel_figure(path: &Path, title: &str, panels: &[Panel]) -> anyhow::Result<()> {
     let text = fonts();
-    let width = 420 * panels.len().max(1) as u32 + 230;
+    // The legend column is as wide as its longest label needs (about 8 px a character at 15 px).
+    let longest = panels.iter().flat_map(|p| p.arms.iter().map(|a| a.label.chars().count())).max().unwrap_or(0);
+    let legend = 230.max(60 + 8 * longest as u32);
+    let width = 420 * panels.len().max(1) as u32 + legend;
     let svg = path.extension().is_some_and(|e| e == "svg");
     if svg {
-        draw_panels(SVGBackend::new(path, (width, 460)).into_drawing_area(), text, title, panels)
+        draw_panels(SVGBackend::new(path, (width, 460)).into_drawing_area(), text, title, panels, legend)
     } else {
-        draw_panels(BitMapBackend::new(path, (width, 460)).into_drawing_area(), text, title, panels)
+        draw_panels(BitMapBackend::new(path, (width, 460)).into_drawing_area(), text, title, panels, legend)
     }
     .with_context(|| format!("drawing {}", path.display()))
 }
@@ -302,6 +305,7 @@ fn draw_panels<DB: DrawingBackend>(
     text: bool,
     title: &str,
     panels: &[Panel],
+    legend_width: u32,
 ) -> anyhow::Result<()>
 where
     DB::ErrorType: 'static,
@@ -310,7 +314,7 @@ where
     root.fill(&WHITE).map_err(err)?;
     let root = if text { root.titled(title, ("sans-serif", 22)).map_err(err)? } else { root };
     let (w, _) = root.dim_in_pixel();
-    let (plots, legend) = root.split_horizontally(w.saturating_sub(230));
+    let (plots, legend) = root.split_horizontally(w.saturating_sub(legend_width));
     let areas = plots.split_evenly((1, panels.len().max(1)));
     for (panel, area) in panels.iter().zip(&areas) {
         let all = || panel.arms.iter().flat_map(|a| a.seeds.iter().flatten().chain(&a.summary));

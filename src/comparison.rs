@@ -43,8 +43,8 @@ pub struct ComparisonSpec {
     #[serde(default)]
     pub decision: Option<String>,
     /// Chance lines: zoo defaults (`name@version`) that act alone, mean actions, with no
-    /// training, on the very episode list every run is evaluated on (the base experiment's
-    /// `run.eval_seed` and `run.eval_episodes`). What a default scores by itself is what a
+    /// training, on the very episode list every run is evaluated on (`run.eval_seed` and
+    /// `run.eval_episodes` of the base experiment with the first variant's overrides). What a default scores by itself is what a
     /// frozen arm starts from; each is drawn as a flat line in the figures and is a row of the
     /// summary, so an arm's gain is read against it rather than against zero.
     #[serde(default)]
@@ -526,7 +526,13 @@ impl ComparisonSpec {
         if self.chance.is_empty() {
             return Ok(Vec::new());
         }
-        let exp = self.base_experiment()?;
+        // The episode list the runs are evaluated on: the first variant's (variants may override
+        // `run.eval_episodes`; the seed is shared unless one overrides it too).
+        let base = self.base_experiment()?;
+        let exp = match self.variants.first() {
+            Some(v) => self.variant_experiment(&base, v)?,
+            None => base,
+        };
         let task = infoasym_envs::TaskSpec::load(&exp.task)?;
         let reg = crate::defaults::Registry::open(registry, &None)?;
         let (episodes, seed) = (exp.run.eval_episodes(), exp.run.eval_seed());

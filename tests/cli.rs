@@ -162,7 +162,7 @@ fn compare_applies_variant_overrides_evaluates_reports_statistics_and_keeps_its_
         &spec,
         format!(
             "experiment = \"{root}/tasks/experiments/ball_shaped_small.toml\"\nseeds = [0, 1]\nthreshold = 1.0\n\
-             baseline = \"scratch\"\nordering = [\"held\", \"scratch\"]\n\
+             baseline = \"scratch\"\nordering = [\"held\", \"scratch\"]\nchance = [\"ball-gtt-proprio@^2\"]\n\
              decision = \"the held arm wins if its AUC interval excludes 0\"\n\
              [[variant]]\nname = \"scratch\"\nregularization = \"entropy_bonus\"\nagent = {{ entropy_bonus = 1e-3 }}\n{eval}\n\
              [[variant]]\nname = \"held\"\nagent = {{ target_kl = 0.5, alpha_lr = 1e-2 }}\n{eval}\n"
@@ -203,9 +203,18 @@ fn compare_applies_variant_overrides_evaluates_reports_statistics_and_keeps_its_
         "| held | 1 | ",
         "## The ordering held > scratch",
         "| held > scratch | ",
+        "## Chance lines",
+        "| ball-gtt-proprio@2.0.0 | ",
     ] {
         assert!(md.contains(needle), "summary.md lacks {needle:?}:\n{md}");
     }
+    // The chance line is the default alone on the runs' own evaluation episodes (2, seed as theirs).
+    let chance: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("chance.json")).unwrap()).unwrap();
+    assert_eq!(chance[0]["reference"], "ball-gtt-proprio@2.0.0");
+    assert_eq!(chance[0]["episodes"], 2);
+    assert!(chance[0]["mean_distance"].as_f64().unwrap() > 0.0, "the walking default walks: {chance}");
+    assert!(results.join("chance.json").exists(), "the chance line is kept with the results");
     assert_eq!(&std::fs::read(out.join("eval.png")).unwrap()[1..4], b"PNG");
     // What a comparison keeps: per-run tables, specs and summary; figures under their name.
     for kept in ["summary.md", "held.toml", "held-seed0/eval.csv", "held-seed0/metrics.csv", "scratch-seed1/run.json"] {

@@ -431,10 +431,8 @@ fn chance_section(md: &mut String, chance: &[ChanceLine]) -> anyhow::Result<()> 
     }
     writeln!(
         md,
-        "## Chance lines
-
-Each default acting alone (mean actions, no training) on the evaluation episodes every run is          evaluated on ({} episodes, seed {}): drawn as a flat dashed line in the evaluation figure.
-",
+        "## Chance lines\n\nEach default acting alone (mean actions, no training) on the evaluation episodes every run \
+         is evaluated on ({} episodes, seed {}): drawn as a flat dashed line in the evaluation figure.\n",
         chance[0].episodes, chance[0].seed
     )?;
     writeln!(

@@ -6,6 +6,7 @@
 #   pilots   the baseline pilot (entropy targets) and frozen GTT@2's target-KL pilot
 #   teacher  the box teacher (e_box_teacher.toml) and the paper's-way pilot (learned MB-box)
 #   gate     distil MB-proprio / MB-box from the teacher, then e_gate.sh
+#   ball     the jumping ball's teacher, distilled defaults and gate (item 7)
 #   transfer the box-transfer comparison (e_box_transfer.toml, written after the pilots)
 #   tasks/experiments/transfer/e_run.sh [step ...]   (default: alone pilots teacher)
 # BIN (default target/release/infoasym) names the binary; each training run is single-threaded.
@@ -54,6 +55,24 @@ for step in "${steps[@]}"; do
       done
       "$E/e_gate.sh" runs/e/e_box_teacher runs/e/distilled-mb-proprio runs/e/distilled-mb-proprio-box \
         | tee results/e_box/gate.txt ;;
+    ball)
+      # Item 7 of issue 36: the jumping ball's teacher, then its distilled defaults and its gate.
+      dir=runs/e/e_ball_box_teacher
+      if [ -f "$dir/checkpoint.bin" ]; then resume=--resume; else resume=; fi
+      python3 -c "import json,sys; sys.exit(0 if json.load(open('$dir/run.json')).get('finished') else 1)" 2>/dev/null \
+        || "$BIN" train "$E/e_ball_box_teacher.toml" --out "$dir" $resume
+      mkdir -p results/e_box/e_ball_box_teacher
+      cp "$dir"/eval.csv "$dir"/metrics.csv "$dir"/run.json results/e_box/e_ball_box_teacher/
+      for info in proprio proprio,box; do
+        name=ball-mb-$(echo "$info" | tr , -)
+        [ -f "runs/e/distilled-$name/run.json" ] || "$BIN" distil "$dir" --info "$info" \
+          --out "runs/e/distilled-$name" --episodes 100 --episode-seed 4000
+        mkdir -p "results/e_box/distilled-$name"
+        cp "runs/e/distilled-$name"/distil.csv "results/e_box/distilled-$name/"
+      done
+      TASK=tasks/jumping_ball/move_box_to_one_target_progress.toml BLIND=ball-gtt-proprio@2.0.0 INFOASYM=$BIN \
+        "$E/e_gate.sh" "$dir" runs/e/distilled-ball-mb-proprio runs/e/distilled-ball-mb-proprio-box \
+        | tee results/e_box/gate-ball.txt ;;
     transfer)
       "$BIN" compare "$E/e_box_transfer.toml" --jobs 2 --out runs/e/e_box_transfer \
         --results results/e_box_transfer --figures docs/figures ;;
