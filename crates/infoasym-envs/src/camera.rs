@@ -336,7 +336,7 @@ mod tests {
         let mut world = world_with_wall();
         let def = crate::walkers::definition(WalkerKind::Quadruped);
         let spawn = Pose::new(Vector::new(1.5, 0.0, 0.0), Vector::new(0.0, 0.0, std::f32::consts::FRAC_PI_2));
-        let walker = crate::walkers::Walker::build(&def, &mut world, spawn);
+        let _walker = crate::walkers::Walker::build(&def, &mut world, spawn);
         world.refresh_queries();
         // The camera just below the top of the walker's body (found by a ray straight down onto
         // it that sees only walker colliders), looking at it.
@@ -348,7 +348,6 @@ mod tests {
         let (_, from_above) = walker_only.cast_ray(&down, 3.0, true).expect("the walker stands at x = 1.5");
         let z = 3.0 - from_above - 0.04;
         assert!(z > 0.05, "the walker's top is {} m high", z + 0.04);
-        let _ = walker.position(&world);
         let (cam, frame) = (camera(9, true), Pose::from_translation(Vector::new(0.0, 0.0, z)));
         // The walker really is in the way: a ray along the view's centre hits one of its
         // colliders first when nothing is filtered.
