@@ -65,11 +65,16 @@ pub struct ActorArgs {
 /// `infoasym env ...`
 #[derive(Debug, Subcommand)]
 pub enum EnvCommand {
-    /// Walkers, tasks and observation groups with their dims.
+    /// Every task a user can run: the task files under `--tasks` (physics tasks with their
+    /// camera group where they have one, first-person mazes with their discrete actions), then
+    /// every walker × task kind with its default parameters.
     List {
-        /// Print JSON instead of a table.
+        /// Print JSON (`{"task_files": [...], "kinds": [...]}`) instead of tables.
         #[arg(long)]
         json: bool,
+        /// Folder of task files, searched recursively (experiment and oracle specs left out).
+        #[arg(long, default_value = "tasks")]
+        tasks: std::path::PathBuf,
     },
     /// Roll out a fixed policy and report returns, lengths, ends and throughput.
     Rollout(RolloutArgs),

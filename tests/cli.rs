@@ -8,14 +8,71 @@ use common::infoasym;
 
 #[test]
 fn env_list_reports_every_walker_task_and_group() {
-    let (code, out, _) = infoasym(&["env", "list", "--json"]);
-    assert_eq!(code, 0);
+    let tasks = format!("{}/tasks", env!("CARGO_MANIFEST_DIR"));
+    let (code, out, err) = infoasym(&["env", "list", "--json", "--tasks", &tasks]);
+    assert_eq!(code, 0, "{err}");
     let list: serde_json::Value = serde_json::from_str(&out).unwrap();
-    let rows = list.as_array().unwrap();
+    let rows = list["kinds"].as_array().unwrap();
     assert_eq!(rows.len(), 24, "3 walkers × 8 tasks");
     let quad = rows.iter().find(|r| r["walker"] == "quadruped" && r["task"] == "move_box_to_k_targets").unwrap();
     let groups: Vec<&str> = quad["groups"].as_array().unwrap().iter().map(|g| g["group"].as_str().unwrap()).collect();
     assert_eq!(groups, ["proprio", "task", "box", "global"]);
+    assert_eq!(list["broken"].as_array().unwrap().len(), 0);
+}
+
+#[test]
+fn env_list_shows_the_vision_and_first_person_task_files() {
+    let tasks = format!("{}/tasks", env!("CARGO_MANIFEST_DIR"));
+    let (code, out, err) = infoasym(&["env", "list", "--json", "--tasks", &tasks]);
+    assert_eq!(code, 0, "{err}");
+    let list: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let files = list["task_files"].as_array().unwrap();
+    let row = |name: &str| files.iter().find(|r| r["file"].as_str().unwrap().ends_with(name)).unwrap().clone();
+    // Every task file on disk is listed (experiment and oracle specs are not task files).
+    let on_disk = ["jumping_ball", "quadruped", "humanoid", "first_person"]
+        .iter()
+        .map(|w| std::fs::read_dir(format!("{tasks}/{w}")).unwrap().count())
+        .sum::<usize>();
+    assert_eq!(files.len(), on_disk);
+    // A vision task: its camera is an image group with its shape.
+    let corridor = row("quadruped/run_through_corridor_small.toml");
+    let camera = corridor["groups"].as_array().unwrap().iter().find(|g| g["group"] == "egocentric_camera").unwrap();
+    assert_eq!(camera["image"]["height"], 16);
+    assert_eq!(camera["image"]["channels"], 3);
+    assert_eq!(corridor["action_kind"], "continuous");
+    // A first-person maze: discrete actions, the camera and the previous action and reward.
+    let maze = row("first_person/explore_goal_locations_small.toml");
+    assert_eq!(
+        (maze["walker"].as_str(), maze["action_kind"].as_str(), maze["actions"].as_u64()),
+        (Some("first_person"), Some("discrete"), Some(648))
+    );
+    let groups: Vec<&str> = maze["groups"].as_array().unwrap().iter().map(|g| g["group"].as_str().unwrap()).collect();
+    assert_eq!(groups, ["egocentric_camera", "previous_action", "previous_reward"]);
+    // The table names them too.
+    let (code, table, _) = infoasym(&["env", "list", "--tasks", &tasks]);
+    assert_eq!(code, 0);
+    assert!(
+        table.contains("first_person/explore_goal_locations_small.toml") && table.contains("egocentric_camera:16x16x3"),
+        "{table}"
+    );
+}
+
+#[test]
+fn env_list_names_a_task_file_that_does_not_load_and_lists_the_rest() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("good.toml"), "walker = \"quadruped\"\n[task]\nkind = \"walking\"\n").unwrap();
+    std::fs::write(
+        dir.path().join("bad.toml"),
+        "walker = \"quadruped\"\n[task]\nkind = \"go_to_k_targets\"\nnum_targets = -3\n",
+    )
+    .unwrap();
+    let (code, out, err) = infoasym(&["env", "list", "--json", "--tasks", dir.path().to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(err.contains("bad.toml") && err.contains("num_targets"), "{err}");
+    let list: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let files: Vec<&str> = list["task_files"].as_array().unwrap().iter().map(|r| r["file"].as_str().unwrap()).collect();
+    assert_eq!(files.len(), 1);
+    assert!(files[0].ends_with("good.toml"));
 }
 
 #[test]

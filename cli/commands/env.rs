@@ -13,23 +13,151 @@ use std::time::Instant;
 /// Runs an `env` subcommand.
 pub fn run(cmd: EnvCommand) -> anyhow::Result<ExitCode> {
     match cmd {
-        EnvCommand::List { json } => list(json),
+        EnvCommand::List { json, tasks } => list(json, &tasks),
         EnvCommand::Rollout(args) => rollout(&args),
     }
 }
 
-fn list(json: bool) -> anyhow::Result<ExitCode> {
-    let all = registry::describe_all().context("building the catalogue")?;
+/// One task file, as `env list` shows it.
+#[derive(Debug, Serialize)]
+struct TaskFileRow {
+    /// The file, as found under the tasks folder.
+    file: String,
+    /// Walker name, or `first_person` for a maze seen through its camera.
+    walker: String,
+    /// Task kind.
+    task: String,
+    /// `continuous` (one value per actuator) or `discrete`.
+    action_kind: &'static str,
+    /// Actuators, or discrete actions.
+    actions: usize,
+    /// Episode length in control steps.
+    max_steps: usize,
+    /// Observation groups (an image group carries its shape).
+    groups: Vec<infoasym_spec::GroupLayout>,
+}
+
+/// Every task file under `dir` (recursively, sorted), leaving out experiment specs and oracle
+/// MDPs, which are not environments.
+fn task_files(dir: &std::path::Path) -> anyhow::Result<Vec<std::path::PathBuf>> {
+    let mut found = Vec::new();
+    let mut pending = vec![dir.to_path_buf()];
+    while let Some(d) = pending.pop() {
+        let entries = std::fs::read_dir(&d).with_context(|| format!("reading {}", d.display()))?;
+        for entry in entries {
+            let path = entry.with_context(|| format!("reading {}", d.display()))?.path();
+            let skipped = path.file_name().is_some_and(|n| n == "experiments" || n == "oracle");
+            if path.is_dir() && !skipped {
+                pending.push(path);
+            } else if path.extension().is_some_and(|e| e == "toml") {
+                found.push(path);
+            }
+        }
+    }
+    found.sort();
+    Ok(found)
+}
+
+/// What one task file describes: its environment is built once, so the groups and action
+/// counts are the ones training would see.
+fn describe_file(path: &std::path::Path) -> anyhow::Result<TaskFileRow> {
+    let file = path.display().to_string();
+    if is_first_person(path) {
+        use infoasym_envs::first_person::{FirstPersonMaze, MazeTaskSpec};
+        use infoasym_spec::DiscreteEnv;
+        let spec = MazeTaskSpec::load(path)?;
+        let task = serde_json::to_value(spec.task)?.as_str().unwrap_or("maze").to_string();
+        let max_steps = spec.episode_steps;
+        let env = FirstPersonMaze::new(spec)?;
+        let groups = env.observation_spec().groups.clone();
+        return Ok(TaskFileRow {
+            file,
+            walker: "first_person".into(),
+            task,
+            action_kind: "discrete",
+            actions: env.num_actions(),
+            max_steps,
+            groups,
+        });
+    }
+    let spec = TaskSpec::load(path)?;
+    let env = PhysicsEnv::new(&spec)?;
+    Ok(TaskFileRow {
+        file,
+        walker: spec.walker.name().into(),
+        task: spec.task.kind().into(),
+        action_kind: "continuous",
+        actions: env.action_spec().names.len(),
+        max_steps: env.max_steps(),
+        groups: env.observation_spec().groups.clone(),
+    })
+}
+
+/// `proprio:41 task:12 egocentric_camera:16x16x3`.
+fn group_list(groups: &[infoasym_spec::GroupLayout]) -> String {
+    let one = |g: &infoasym_spec::GroupLayout| match &g.image {
+        Some(i) => format!("{}:{}x{}x{}", g.group, i.height, i.width, i.channels),
+        None => format!("{}:{}", g.group, g.dim),
+    };
+    groups.iter().map(one).collect::<Vec<_>>().join(" ")
+}
+
+fn list(json: bool, tasks: &std::path::Path) -> anyhow::Result<ExitCode> {
+    let kinds = registry::describe_all().context("building the catalogue")?;
+    // A missing tasks folder (the binary run outside a checkout) lists the kinds alone; a task
+    // file that does not load is named, the others still listed, and the exit status says so.
+    let files = if tasks.is_dir() { task_files(tasks)? } else { Vec::new() };
+    let mut rows = Vec::new();
+    let mut broken = Vec::new();
+    for path in &files {
+        match describe_file(path) {
+            Ok(row) => rows.push(row),
+            Err(e) => broken.push(format!("{}: {e:#}", path.display())),
+        }
+    }
     if json {
+        let all = serde_json::json!({ "task_files": rows, "kinds": kinds, "broken": broken });
         println!("{}", serde_json::to_string_pretty(&all)?);
+    } else {
+        if files.is_empty() {
+            println!("(no task files: {} is not a folder; --tasks names one)\n", tasks.display());
+        } else {
+            println!("Task files under {} (infoasym env rollout FILE / an experiment's `task`):", tasks.display());
+            println!("{:<58} {:<13} {:<27} {:>12} {:>6}  groups", "file", "walker", "task", "actions", "steps");
+            for r in &rows {
+                let actions = format!("{} {}", r.actions, if r.action_kind == "discrete" { "disc" } else { "cont" });
+                println!(
+                    "{:<58} {:<13} {:<27} {:>12} {:>6}  {}",
+                    r.file,
+                    r.walker,
+                    r.task,
+                    actions,
+                    r.max_steps,
+                    group_list(&r.groups)
+                );
+            }
+            println!();
+        }
+        println!("Walker × task kinds with their default parameters (a task file sets any of them):");
+        println!("{:<14} {:<28} {:>4} {:>7}  groups", "walker", "task", "act", "ctrl_dt");
+        for d in kinds {
+            println!(
+                "{:<14} {:<28} {:>4} {:>7}  {}",
+                d.walker,
+                d.task,
+                d.actions.len(),
+                d.control_dt,
+                group_list(&d.groups)
+            );
+        }
+    }
+    if broken.is_empty() {
         return Ok(ExitCode::SUCCESS);
     }
-    println!("{:<14} {:<28} {:>4} {:>7}  groups", "walker", "task", "act", "ctrl_dt");
-    for d in all {
-        let groups: Vec<String> = d.groups.iter().map(|g| format!("{}:{}", g.group, g.dim)).collect();
-        println!("{:<14} {:<28} {:>4} {:>7}  {}", d.walker, d.task, d.actions.len(), d.control_dt, groups.join(" "));
+    for b in &broken {
+        eprintln!("error: {b}");
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(ExitCode::from(2))
 }
 
 /// What `env rollout` reports.
