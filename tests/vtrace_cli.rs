@@ -51,6 +51,32 @@ fn a_small_vtrace_comparison_reports_and_resumes() {
     let (code, out, _) = infoasym(&args);
     assert_eq!(code, 0);
     assert!(out.contains("0 of 4 runs to train"), "a finished comparison resumes with nothing to do: {out}");
+    // The report reads metrics.csv by its header's names: with every run's columns in reverse
+    // order it draws the same figures; without a column it names the file and the column.
+    let figures = ["tiny-returns.png", "tiny-vector-default.png"].map(|f| std::fs::read(results.join(f)).unwrap());
+    let reverse = |path: &std::path::Path, drop: Option<&str>| {
+        let text = std::fs::read_to_string(path).unwrap();
+        let rows: Vec<Vec<&str>> = text.lines().map(|l| l.split(',').collect()).collect();
+        let keep: Vec<usize> = (0..rows[0].len()).rev().filter(|&i| Some(rows[0][i]) != drop).collect();
+        let out: Vec<String> = rows.iter().map(|r| keep.iter().map(|&i| r[i]).collect::<Vec<_>>().join(",")).collect();
+        std::fs::write(path, out.join("\n") + "\n").unwrap();
+    };
+    for run in ["uniform-seed0", "uniform-seed1", "vector-seed0", "vector-seed1"] {
+        reverse(&runs.join(run).join("metrics.csv"), None);
+    }
+    let shuffled = dir.path().join("results-shuffled");
+    let mut again = args.to_vec();
+    again[8] = shuffled.to_str().unwrap();
+    again.push("--report-only");
+    let (code, out, err) = infoasym(&again);
+    assert_eq!(code, 0, "{out}\n{err}");
+    for (f, before) in ["tiny-returns.png", "tiny-vector-default.png"].iter().zip(&figures) {
+        assert!(std::fs::read(shuffled.join(f)).unwrap() == *before, "{f} changed with the column order");
+    }
+    reverse(&runs.join("vector-seed1/metrics.csv"), Some("default_entropy"));
+    let (code, _, err) = infoasym(&again);
+    assert_eq!(code, 2);
+    assert!(err.contains("vector-seed1") && err.contains("default_entropy"), "{err}");
 }
 
 #[test]

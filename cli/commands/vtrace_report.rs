@@ -43,13 +43,22 @@ fn read_run(dir: &Path, seed: u64) -> anyhow::Result<Option<Run>> {
     let Some(summary) = finished(dir) else { return Ok(None) };
     let metrics = std::fs::read_to_string(dir.join("metrics.csv")).with_context(|| format!("{}", dir.display()))?;
     let (mut train, mut default_entropy) = (Vec::new(), Vec::new());
+    // By the header's names, not by position: a column added to the log (as `rho_below_one`
+    // was) must not shift what the report reads.
+    let header: Vec<&str> = metrics.lines().next().unwrap_or_default().split(',').collect();
+    let column = |name: &str| {
+        header.iter().position(|h| *h == name).with_context(|| {
+            format!("{}: no column `{name}` in its header {header:?}", dir.join("metrics.csv").display())
+        })
+    };
+    let (steps, ret, entropy) = (column("env_steps")?, column("train_return")?, column("default_entropy")?);
     for line in metrics.lines().skip(1) {
         let f: Vec<&str> = line.split(',').collect();
         let num = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(f64::NAN);
-        if num(2).is_finite() {
-            train.push((num(0), num(2)));
+        if num(ret).is_finite() {
+            train.push((num(steps), num(ret)));
         }
-        default_entropy.push((num(0), num(8)));
+        default_entropy.push((num(steps), num(entropy)));
     }
     let probs = std::fs::read_to_string(dir.join("probs.csv")).unwrap_or_default();
     let default_probs = probs

@@ -185,6 +185,13 @@ impl Session {
         &self.out
     }
 
+    /// Holds the default (no distillation step) while fewer than `default_freeze_env_steps`
+    /// env steps have been taken, and releases it after: the one place the rule lives, for
+    /// the local loops and the remote learner alike. Called before each round of updates.
+    pub fn hold_default_by_env_steps(&mut self) {
+        self.learner.hold_default = self.counts.env_steps < self.agent.default_freeze_env_steps;
+    }
+
     /// Turns pending env steps into the number of updates now due (see [`due_updates`]).
     pub fn take_due(&mut self) -> usize {
         due_updates(&mut self.counts.pending, self.replay.transitions(), &self.run)

@@ -208,7 +208,7 @@ impl RoundWork<'_> {
         let shape = self.session.shape();
         while actors.running() {
             let s = &mut *self.session;
-            s.learner.hold_default = s.counts.env_steps < s.agent.default_freeze_env_steps;
+            s.hold_default_by_env_steps();
             let mut produced = Produced::default();
             actors.step(&actor, self.actor_rng, s.counts.env_steps, self.ctx, &mut produced)?;
             produced.flush(s);
@@ -236,7 +236,7 @@ impl RoundWork<'_> {
             let due = self.session.take_due();
             let actor = self.session.learner.actor()?;
             let first_step = self.session.counts.env_steps;
-            self.session.learner.hold_default = first_step < self.session.agent.default_freeze_env_steps;
+            self.session.hold_default_by_env_steps();
             let mut produced = Produced::default();
             let Session { learner, replay, .. } = &mut *self.session;
             let (actor_rng, tally, ctx) = (&mut *self.actor_rng, &mut *self.tally, self.ctx);

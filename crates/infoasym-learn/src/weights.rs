@@ -164,10 +164,10 @@ mod tests {
     use super::*;
     use crate::networks::seeded_init;
     use crate::tensors::{tensor, to_vec};
-    use infoasym_spec::{GroupSlice, InfoLayout, ObsGroup};
+    use infoasym_spec::{GroupLayout, InfoLayout, ObsGroup};
 
-    fn slice(group: ObsGroup, offset: usize, dim: usize) -> GroupSlice {
-        GroupSlice { group, offset, dim, fields: vec![(format!("{group}_values"), dim)], image: None }
+    fn slice(group: ObsGroup, offset: usize, dim: usize) -> GroupLayout {
+        GroupLayout { group, offset, dim, fields: vec![(format!("{group}_values"), dim)], image: None }
     }
 
     fn proprio_default(device: &Device) -> LoadedDefault {

@@ -200,7 +200,7 @@ pub fn train_remote(mut req: RemoteTrainRequest<'_>) -> Result<(RunInfo, StreamC
         let consumed = st.counts.accepted + st.counts.duplicates + st.counts.refused;
         con.hset::<_, _, _, ()>(&keys.stats, "consumed", consumed)?;
         for _ in 0..session.take_due() {
-            session.learner.hold_default = session.counts.env_steps < agent.default_freeze_env_steps;
+            session.hold_default_by_env_steps();
             session.update(&mut window.tally)?;
             since_publish += 1;
             if since_publish >= req.publish_every.max(1) {

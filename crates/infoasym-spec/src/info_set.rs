@@ -67,7 +67,7 @@ impl InfoSet {
             let layout = spec
                 .group(g)
                 .ok_or_else(|| SpecError::MissingGroup { group: g.to_string(), provided: spec.describe() })?;
-            slices.push(SelectedGroup { source_offset: layout.offset, slice: GroupSlice::from_layout(layout, offset) });
+            slices.push(SelectedGroup { source_offset: layout.offset, slice: input_slice(layout, offset) });
             offset += layout.dim;
         }
         Ok(Selector { slices, dim: offset })
@@ -97,38 +97,21 @@ impl fmt::Display for InfoSet {
     }
 }
 
-/// One group's place in a network's *input* vector.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct GroupSlice {
-    /// Which group.
-    pub group: ObsGroup,
-    /// Offset in the network input.
-    pub offset: usize,
-    /// Number of values.
-    pub dim: usize,
-    /// Field names and widths, in order.
-    pub fields: Vec<(String, usize)>,
-    /// For an image group, its shape; absent for vector groups (and in every manifest written
-    /// before images existed, which therefore read unchanged).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub image: Option<ImageShape>,
+/// A group's place in a network's input: the environment's [`GroupLayout`] with the offset
+/// moved to where the group sits in the selected vector.
+fn input_slice(layout: &GroupLayout, offset: usize) -> GroupLayout {
+    GroupLayout { offset, ..layout.clone() }
 }
 
-impl GroupSlice {
-    fn from_layout(layout: &GroupLayout, offset: usize) -> Self {
-        GroupSlice { group: layout.group, offset, dim: layout.dim, fields: layout.fields.clone(), image: layout.image }
-    }
-
-    fn describe(&self) -> String {
-        format!("{}[{}..{}]", self.group, self.offset, self.offset + self.dim)
-    }
+fn describe(g: &GroupLayout) -> String {
+    format!("{}[{}..{}]", g.group, g.offset, g.offset + g.dim)
 }
 
 /// The exact input layout a network was trained with (recorded in zoo manifests).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct InfoLayout {
-    /// Groups in input order.
-    pub groups: Vec<GroupSlice>,
+    /// Groups in input order, each offset within the network's input.
+    pub groups: Vec<GroupLayout>,
 }
 
 impl InfoLayout {
@@ -183,7 +166,7 @@ impl InfoLayout {
         let mut diffs = Vec::new();
         for need in &self.groups {
             match spec.group(need.group) {
-                None => diffs.push(format!("needs {}; the task provides {} only", need.describe(), spec.describe())),
+                None => diffs.push(format!("needs {}; the task provides {} only", describe(need), spec.describe())),
                 Some(have) if have.dim != need.dim || have.fields != need.fields => diffs.push(format!(
                     "{} differs: needs {} values {:?}, the task provides {} values {:?}",
                     need.group, need.dim, need.fields, have.dim, have.fields
@@ -209,7 +192,7 @@ impl InfoLayout {
 #[derive(Debug, Clone, PartialEq)]
 struct SelectedGroup {
     source_offset: usize,
-    slice: GroupSlice,
+    slice: GroupLayout,
 }
 
 /// Copies an information set's groups out of full observation vectors.

@@ -22,7 +22,7 @@ pub use arch::{ImageEncoderArch, PolicyArchitecture};
 pub use categorical::{CategoricalArchitecture, CategoricalKind};
 pub use env::{DiscreteEnv, Env};
 pub use error::SpecError;
-pub use info_set::{GroupSlice, InfoLayout, InfoSet, Selector};
+pub use info_set::{InfoLayout, InfoSet, Selector};
 pub use normalization::Affine;
 pub use obs::{GroupLayout, ImageShape, ObsGroup, ObservationSpec};
 pub use timestep::{EpisodeEnd, StepResult};

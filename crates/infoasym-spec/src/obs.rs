@@ -107,12 +107,13 @@ impl fmt::Display for ImageShape {
     }
 }
 
-/// One group's place in the full observation vector, with its documented fields.
+/// One group's place in a vector, with its documented fields: in the full observation
+/// ([`ObservationSpec`]) or in a network's input ([`crate::InfoLayout`], as manifests record it).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct GroupLayout {
     /// Which group.
     pub group: ObsGroup,
-    /// Offset of the group's first value in the full observation vector.
+    /// Offset of the group's first value in that vector.
     pub offset: usize,
     /// Number of values.
     pub dim: usize,
