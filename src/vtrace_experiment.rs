@@ -13,8 +13,9 @@
 //! alpha = 0.01
 //! [arms.uniform]                # each arm overrides the agent's default (and optionally α)
 //! default = { kind = "uniform" }
-//! [arms.vector]
+//! [arms.vector]                 # α held at a KL of 0.5 nats/step by the shared controller
 //! default = { kind = "vector" }
+//! target_kl = 0.5
 //! ```
 
 use anyhow::{Context, bail};
@@ -32,9 +33,16 @@ use std::path::{Path, PathBuf};
 pub struct ArmSpec {
     /// The default policy.
     pub default: DefaultConfig,
-    /// α, when the arm has its own.
+    /// α, when the arm has its own (with `target_kl`, the dual's starting point).
     #[serde(default)]
     pub alpha: Option<f32>,
+    /// Hold this arm's KL[π ‖ π0] at this many nats per step (the shared α controller's dual
+    /// step), as the paper tuned α per arm.
+    #[serde(default)]
+    pub target_kl: Option<f32>,
+    /// The dual step's size for this arm's `target_kl`.
+    #[serde(default)]
+    pub alpha_lr: Option<f64>,
     /// A categorical default from the zoo (`name@version`) to start the arm's default from;
     /// the arm's `default` must describe the same network.
     #[serde(default)]
@@ -207,6 +215,12 @@ impl VtraceExperiment {
         c.default = arm.default.clone();
         if let Some(a) = arm.alpha {
             c.alpha = a;
+        }
+        if arm.target_kl.is_some() {
+            c.target_kl = arm.target_kl;
+        }
+        if arm.alpha_lr.is_some() {
+            c.alpha_lr = arm.alpha_lr;
         }
         c
     }

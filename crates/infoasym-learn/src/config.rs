@@ -68,10 +68,11 @@ pub enum DefaultMode {
 }
 
 /// α over learner steps.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum AlphaSchedule {
     /// α fixed.
+    #[default]
     Constant,
     /// α decays linearly to `final_alpha` over `steps` learner steps, then stays.
     Linear {
@@ -184,6 +185,13 @@ pub struct AgentConfig {
     pub encoders: std::collections::BTreeMap<infoasym_spec::ObsGroup, infoasym_spec::ImageEncoderArch>,
 }
 
+impl AlphaSchedule {
+    /// True for a fixed α (what configurations leave out when they serialise).
+    pub fn is_constant(&self) -> bool {
+        *self == AlphaSchedule::Constant
+    }
+}
+
 impl AgentConfig {
     /// The image encoder for a network whose input layout is `layout` (`None` without an image
     /// group).
@@ -233,15 +241,15 @@ impl Default for AgentConfig {
 }
 
 impl AgentConfig {
-    /// α at learner step `step`.
+    /// α at learner step `step` from the constant or the schedule (the dual's α, with
+    /// `target_kl`, lives in the learner's [`crate::alpha::Alpha`]).
     pub fn alpha_at(&self, step: u64) -> f32 {
-        match self.alpha_schedule {
-            AlphaSchedule::Constant => self.alpha,
-            AlphaSchedule::Linear { final_alpha, steps } => {
-                let f = (step as f32 / steps.max(1) as f32).min(1.0);
-                self.alpha + (final_alpha - self.alpha) * f
-            }
-        }
+        crate::alpha::Alpha::from_settings(self.alpha, self.alpha_schedule, None, None).at(step)
+    }
+
+    /// The α controller these settings describe.
+    pub fn alpha_controller(&self) -> crate::alpha::Alpha {
+        crate::alpha::Alpha::from_settings(self.alpha, self.alpha_schedule, self.target_kl, self.alpha_lr)
     }
 
     /// Checks every size, count and rate; the error starts with the field's path

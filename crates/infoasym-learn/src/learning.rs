@@ -15,6 +15,7 @@
 //! B·K including padding); sequences never cross episodes (acme's may, with a dummy step).
 
 use crate::acting::Actor;
+use crate::alpha::Alpha;
 use crate::alpha_dual::{AlphaDual, DEFAULT_ALPHA_LR};
 use crate::batch::Batch;
 use crate::config::{AgentConfig, DefaultMode, Regularization};
@@ -116,10 +117,10 @@ pub struct Learner {
     pub default_role: DefaultRole,
     /// Running statistics of every observation seen (`normalize_observations`), else `None`.
     pub obs_stats: Option<RunningMeanStd>,
-    /// The dual variable log α (`target_kl`), else `None`.
-    pub alpha_dual: Option<AlphaDual>,
+    /// α: constant, scheduled, or held at `target_kl` by its dual variable log α.
+    pub alpha: Alpha,
     /// The dual variable log λ of the entropy bonus (`target_entropy`), else `None`: the same
-    /// step as `alpha_dual` with the penalty −H\[π\] in place of the KL and −target as its target.
+    /// step as α's dual with the penalty −H\[π\] in place of the KL and −target as its target.
     pub entropy_dual: Option<AlphaDual>,
     /// Hold a fine-tuned default frozen (`default_freeze_env_steps`: the trainer sets this
     /// while the run is younger than that); a trained default is then only measured.
@@ -439,9 +440,7 @@ impl Learner {
                 plain,
                 step: 0,
                 rng: ChaCha8Rng::seed_from_u64(setup.seed ^ 0x5EED),
-                alpha_dual: config
-                    .target_kl
-                    .map(|t| AlphaDual::new(config.alpha, t, config.alpha_lr.unwrap_or(DEFAULT_ALPHA_LR))),
+                alpha: config.alpha_controller(),
                 entropy_dual: config
                     .target_entropy
                     .map(|h| AlphaDual::new(config.entropy_bonus, -h, config.alpha_lr.unwrap_or(DEFAULT_ALPHA_LR))),
@@ -513,10 +512,7 @@ impl Learner {
     /// was measured: +2 % on the small update with two threads, nothing measurable in the
     /// training loop; not worth the scheduling code.)
     pub fn update(&mut self, batch: &Batch) -> Result<StepStats, LearnError> {
-        let alpha = match &self.alpha_dual {
-            Some(dual) => dual.alpha(),
-            None => self.config.alpha_at(self.step),
-        };
+        let alpha = self.alpha.at(self.step);
         let entropy_bonus = self.entropy_dual.as_ref().map_or(self.config.entropy_bonus, AlphaDual::alpha);
         // The actor's penalty weight: λ for the entropy bonus, α for every other scheme.
         let penalty_weight =
@@ -582,9 +578,7 @@ impl Learner {
         self.step += 1;
         self.copy_targets();
         // The dual step on log α, from this batch's KL (the α above was this step's).
-        if let Some(dual) = self.alpha_dual.as_mut() {
-            dual.update(distilled.mean_kl);
-        }
+        self.alpha.observe_kl(distilled.mean_kl);
         // The dual step on log λ, from this batch's mean entropy (penalty −H against −target).
         if let Some(dual) = self.entropy_dual.as_mut() {
             dual.update(-priors.policy_entropy);
@@ -657,7 +651,7 @@ impl Learner {
             ("opt_critic".into(), enc(&self.opt_critic)?),
             ("opt_default".into(), enc(&self.opt_default)?),
         ];
-        for (key, dual) in [("alpha_dual", &self.alpha_dual), ("entropy_dual", &self.entropy_dual)] {
+        for (key, dual) in [("alpha_dual", self.alpha.dual()), ("entropy_dual", self.entropy_dual.as_ref())] {
             if let Some(dual) = dual {
                 out.push((key.into(), serde_json::to_vec(dual).map_err(|e| LearnError::Weights(e.to_string()))?));
             }
@@ -694,8 +688,8 @@ impl Learner {
         let dual = |k: &str| -> Result<AlphaDual, LearnError> {
             serde_json::from_slice(get(k)?).map_err(|e| LearnError::Weights(format!("{k}: {e}")))
         };
-        if self.alpha_dual.is_some() {
-            self.alpha_dual = Some(dual("alpha_dual")?);
+        if self.alpha.dual().is_some() {
+            self.alpha.restore_dual(dual("alpha_dual")?).map_err(LearnError::Weights)?;
         }
         if self.entropy_dual.is_some() {
             self.entropy_dual = Some(dual("entropy_dual")?);

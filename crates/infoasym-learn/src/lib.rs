@@ -10,6 +10,7 @@
 pub mod acting;
 pub mod activation;
 pub mod adder;
+pub mod alpha;
 pub mod alpha_dual;
 pub mod batch;
 pub mod checkpoint;

@@ -133,6 +133,10 @@ fn bad_configurations_are_refused_by_name() {
     c = config(DefaultKind::Uniform, vec![]);
     c.unroll = 0;
     assert!(c.validate().unwrap_err().contains("agent.unroll"));
+    c = ImpalaConfig { target_kl: Some(-1.0), ..config(DefaultKind::Uniform, vec![]) };
+    assert!(c.validate().unwrap_err().contains("agent.target_kl"));
+    c = ImpalaConfig { target_kl: Some(0.1), alpha: 0.0, ..config(DefaultKind::Uniform, vec![]) };
+    assert!(c.validate().unwrap_err().contains("agent.alpha"));
     // A group the environment does not have is refused when the run starts.
     let dir = tempfile::tempdir().expect("tempdir");
     let make = || Ok::<_, LearnError>(Discrete(CueMemory::new(4, 3)));
@@ -185,4 +189,33 @@ fn the_gaussian_head_learns_a_continuous_task() {
         let (first, last) = (evals[0], *evals.last().expect("evals"));
         assert!(last > first + 3.0, "{kind:?}: no improvement on the continuous task: {evals:?}");
     }
+}
+
+/// The α controller SVG(0) has, shared: with `target_kl` the dual step holds the agent's KL to
+/// its default near the target. On the cue task the agent grows sure of its answer, so with a
+/// constant α its KL to the uniform default climbs far above a small target; held at the target,
+/// α rises to pull it back. With no target the logged α is the constant, row for row.
+#[test]
+fn a_target_kl_holds_the_vtrace_agents_kl_near_it() {
+    let target = 0.1;
+    let held = ImpalaConfig { target_kl: Some(target), alpha_lr: Some(5e-2), ..config(DefaultKind::Uniform, vec![]) };
+    let (_, held_dir) = run(held, 12_000, 1);
+    let (_, free_dir) = run(config(DefaultKind::Uniform, vec![]), 12_000, 1);
+    let late = |v: Vec<f32>| {
+        let tail = &v[v.len() * 3 / 4..];
+        tail.iter().sum::<f32>() / tail.len() as f32
+    };
+    let (kl_held, kl_free) = (late(metric(&held_dir, "mean_kl")), late(metric(&free_dir, "mean_kl")));
+    let alpha_held = metric(&held_dir, "alpha");
+    eprintln!(
+        "late KL: held {kl_held}, constant α {kl_free}; α from {} to {}",
+        alpha_held[0],
+        alpha_held[alpha_held.len() - 1]
+    );
+    assert!(metric(&free_dir, "alpha").iter().all(|&a| a == 0.01), "a constant α is logged as itself");
+    assert!(kl_free > 4.0 * target, "the constant-α agent's KL stays near the target anyway: {kl_free}");
+    // Measured: held 0.120, constant α 0.785 (α rising from 0.01 to 0.70).
+    assert!((kl_held - target).abs() < 0.5 * target, "held at {kl_held}, target {target}");
+    assert!((kl_held - target).abs() < 0.5 * (kl_free - target), "held {kl_held} vs constant {kl_free}");
+    assert!(alpha_held.iter().copied().fold(0.0f32, f32::max) > 0.02, "α never rose above its start: {alpha_held:?}");
 }

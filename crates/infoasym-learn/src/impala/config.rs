@@ -4,6 +4,7 @@
 //! gradient-norm clip 40, rewards clipped to [−1, 1]; see `docs/vtrace.md` for what is changed
 //! from the paper's DMLab runs and why.
 
+use crate::config::AlphaSchedule;
 use infoasym_spec::{ImageEncoderArch, ObsGroup};
 use serde::{Deserialize, Serialize};
 
@@ -84,8 +85,19 @@ pub struct ImpalaConfig {
     pub batch: usize,
     /// Discount γ.
     pub discount: f32,
-    /// α: the weight of KL[π ‖ π0] in the rewards and the policy loss.
+    /// α: the weight of KL[π ‖ π0] in the rewards and the policy loss (with `target_kl`, its
+    /// starting point; with `alpha_schedule`, the schedule's start).
     pub alpha: f32,
+    /// α over learner steps (constant unless set), as the SVG(0) learner takes it.
+    #[serde(skip_serializing_if = "AlphaSchedule::is_constant")]
+    pub alpha_schedule: AlphaSchedule,
+    /// Hold KL[π ‖ π0] at this many nats per step by a dual step on log α
+    /// ([`crate::alpha::Alpha`], shared with the SVG(0) learner), instead of a fixed α.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub target_kl: Option<f32>,
+    /// The dual step's Adam step size (default 3e-4).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub alpha_lr: Option<f64>,
     /// The baseline's loss weight.
     pub baseline_cost: f32,
     /// Adam's learning rate (agent).
@@ -128,6 +140,9 @@ impl Default for ImpalaConfig {
             batch: 16,
             discount: 0.99,
             alpha: 0.01,
+            alpha_schedule: AlphaSchedule::Constant,
+            target_kl: None,
+            alpha_lr: None,
             baseline_cost: 0.5,
             lr: 3e-4,
             lr_default: 3e-4,
@@ -178,6 +193,29 @@ impl ImpalaConfig {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(format!("{name} must be finite and ≥ 0, got {v}"));
             }
+        }
+        if let Some(t) = self.target_kl {
+            if !(t.is_finite() && t > 0.0) {
+                return Err(format!("agent.target_kl must be a positive number of nats per step, got {t}"));
+            }
+            if self.alpha <= 0.0 {
+                return Err("agent.alpha must be above 0 with target_kl (it is log α's starting point)".into());
+            }
+            if !self.alpha_schedule.is_constant() {
+                return Err("agent.alpha_schedule: target_kl sets α itself; leave alpha_schedule out".into());
+            }
+        }
+        if let Some(lr) = self.alpha_lr
+            && !(lr.is_finite() && lr > 0.0)
+        {
+            return Err(format!("agent.alpha_lr must be positive, got {lr}"));
+        }
+        if let AlphaSchedule::Linear { final_alpha, steps } = self.alpha_schedule
+            && (!(final_alpha.is_finite() && final_alpha >= 0.0) || steps == 0)
+        {
+            return Err(format!(
+                "agent.alpha_schedule: final_alpha must be finite and ≥ 0 and steps at least 1, got {final_alpha} and {steps}"
+            ));
         }
         for (name, v) in [("agent.lr", self.lr), ("agent.lr_default", self.lr_default)] {
             if !(v.is_finite() && v > 0.0) {

@@ -18,6 +18,7 @@ use super::losses::policy_head::PolicyHead;
 use super::losses::vtrace::{VtraceParams, vtrace_batch};
 use super::networks::{AgentNet, DefaultNet, zero_state};
 use crate::LearnError;
+use crate::alpha::Alpha;
 use crate::packing::ObsPacking;
 use burn::module::Module;
 use burn::nn::LstmState;
@@ -48,6 +49,8 @@ pub struct ImpalaStats {
     /// (ρ < 0.999): the other side of the correction, which a replayed batch (acted by an older
     /// policy) shows and an on-policy one does not.
     pub rho_below_one: f32,
+    /// The α this update used (constant, scheduled, or the dual's with `target_kl`).
+    pub alpha: f32,
 }
 
 /// The learner: agent and default networks with their optimisers.
@@ -64,6 +67,7 @@ pub struct ImpalaLearner {
     device: Device,
     steps: u64,
     frozen_default: bool,
+    alpha: Alpha,
 }
 
 fn adam(clip: f32) -> ModuleOptimizer {
@@ -95,6 +99,7 @@ impl ImpalaLearner {
         device: Device,
     ) -> Self {
         ImpalaLearner {
+            alpha: Alpha::from_settings(config.alpha, config.alpha_schedule, config.target_kl, config.alpha_lr),
             opt_agent: adam(config.grad_clip),
             opt_default: adam(config.grad_clip),
             config,
@@ -178,7 +183,10 @@ impl ImpalaLearner {
         let (b, t_len, head) = (u.batch, u.len, self.head);
         let (n, n_all) = (t_len * b, (t_len + 1) * b);
         let dev = self.device.clone();
-        let cfg = self.config.clone();
+        // This update's α (from the shared controller) is the one the rewards and the policy
+        // loss read.
+        let mut cfg = self.config.clone();
+        cfg.alpha = self.alpha.at(self.steps);
         // 1. The agent over all T + 1 observations.
         let x = self.inputs(u, &self.policy_selector)?;
         let out = self.agent.forward(x, &u.starts, b, state_from(&u.agent_state, b, &dev));
@@ -283,6 +291,7 @@ impl ImpalaLearner {
             clipped_rho: log_rhos.iter().filter(|&&l| l.exp() > 1.001 * params.clip_rho).count() as f32 / n as f32,
             mean_target: vt.vs.iter().sum::<f64>() as f32 / n as f32,
             rho_below_one: log_rhos.iter().filter(|&&l| l.exp() < 0.999).count() as f32 / n as f32,
+            alpha: cfg.alpha,
         };
         let mut grads = total.backward();
         let g_agent = GradientsParams::from_module(&mut grads, &self.agent);
@@ -292,6 +301,7 @@ impl ImpalaLearner {
             self.default = Some(self.opt_default.step(cfg.lr_default, d, g_default));
         }
         self.steps += 1;
+        self.alpha.observe_kl(stats.mean_kl);
         Ok(stats)
     }
 }

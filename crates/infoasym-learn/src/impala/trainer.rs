@@ -275,7 +275,7 @@ pub fn train<E: VtraceEnv>(
     );
     let mut metrics = csv(
         &out.join("metrics.csv"),
-        "env_steps,updates,train_return,train_episodes,pg_loss,value_loss,mean_kl,policy_entropy,default_entropy,clipped_rho,mean_target,rho_below_one",
+        "env_steps,updates,train_return,train_episodes,pg_loss,value_loss,mean_kl,policy_entropy,default_entropy,clipped_rho,mean_target,rho_below_one,alpha",
     )?;
     let mut eval_csv = csv(&out.join("eval.csv"), "env_steps,mean_return,mean_successes")?;
     let mut probs_csv = csv(&out.join("probs.csv"), "env_steps,network,probs")?;
@@ -344,7 +344,7 @@ pub fn train<E: VtraceEnv>(
             pending.clear();
             writeln!(
                 metrics,
-                "{env_steps},{updates},{ret},{k},{},{},{},{},{},{},{},{}",
+                "{env_steps},{updates},{ret},{k},{},{},{},{},{},{},{},{},{}",
                 stats.pg_loss,
                 stats.value_loss,
                 stats.mean_kl,
@@ -352,7 +352,8 @@ pub fn train<E: VtraceEnv>(
                 stats.default_entropy,
                 stats.clipped_rho,
                 stats.mean_target,
-                stats.rho_below_one
+                stats.rho_below_one,
+                stats.alpha
             )
             .map_err(io(&out.join("metrics.csv")))?;
             if updates.is_multiple_of(50) && head.is_categorical() {
