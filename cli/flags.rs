@@ -25,7 +25,8 @@ pub enum Command {
     /// Distil a default policy from a finished run's policy (offline, on the policy's own
     /// states); the output folder is a run folder `zoo publish` takes.
     Distil(DistilArgs),
-    /// Run variants × seeds of an experiment and write a comparison report.
+    /// Run variants × seeds of an experiment (or a V-trace experiment's arms × seeds) and write
+    /// a comparison report.
     Compare(CompareArgs),
     /// Exact tabular oracle for KL-regularised RL.
     Oracle(OracleArgs),
@@ -426,7 +427,9 @@ pub struct PublishArgs {
 /// `infoasym compare`
 #[derive(Debug, Args)]
 pub struct CompareArgs {
-    /// Comparison file (e.g. tasks/experiments/compare_ball_transfer.toml).
+    /// Comparison file (e.g. tasks/experiments/compare_ball_transfer.toml), or a V-trace
+    /// experiment (tasks/experiments/vtrace/*.toml: its arms are compared as `vtrace compare`
+    /// compares them).
     pub spec: PathBuf,
     /// Report folder (default runs/<comparison>).
     #[arg(long)]

@@ -31,6 +31,20 @@ pub struct Estimate {
 }
 
 impl Estimate {
+    /// `0.861 [0.841, 0.894]` with `decimals` digits; the point alone where the interval is not
+    /// finite (one seed), `—` where the point is not (no finished run). Every report writes
+    /// estimates this way.
+    pub fn to_text(&self, decimals: usize) -> String {
+        if !self.point.is_finite() {
+            return "—".into();
+        }
+        if self.lo.is_finite() {
+            format!("{:.d$} [{:.d$}, {:.d$}]", self.point, self.lo, self.hi, d = decimals)
+        } else {
+            format!("{:.d$}", self.point, d = decimals)
+        }
+    }
+
     /// Whether the interval lies entirely above 0 or entirely below it.
     pub fn excludes_zero(&self) -> bool {
         self.lo > 0.0 || self.hi < 0.0
@@ -254,6 +268,15 @@ fn ln_factorial(n: usize) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn estimates_are_written_one_way() {
+        let e = Estimate { point: 0.8612, lo: 0.8407, hi: 0.8941 };
+        assert_eq!(e.to_text(3), "0.861 [0.841, 0.894]");
+        assert_eq!(e.to_text(2), "0.86 [0.84, 0.89]");
+        assert_eq!(Estimate { point: 1.5, lo: f64::NAN, hi: f64::NAN }.to_text(2), "1.50");
+        assert_eq!(Estimate { point: f64::NAN, lo: 0.0, hi: 1.0 }.to_text(3), "—");
+    }
 
     #[test]
     fn welch_fisher_and_the_p_floor_match_their_textbook_values() {

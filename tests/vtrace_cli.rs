@@ -51,6 +51,23 @@ fn a_small_vtrace_comparison_reports_and_resumes() {
     let (code, out, _) = infoasym(&args);
     assert_eq!(code, 0);
     assert!(out.contains("0 of 4 runs to train"), "a finished comparison resumes with nothing to do: {out}");
+    // `compare` takes a V-trace experiment too, and reports the same runs the same way.
+    let via_compare = dir.path().join("results-compare");
+    let (code, out, err) = infoasym(&[
+        "compare",
+        exp.to_str().unwrap(),
+        "--out",
+        runs.to_str().unwrap(),
+        "--results",
+        via_compare.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{out}\n{err}");
+    assert!(out.contains("0 of 4 runs to train"), "{out}");
+    assert_eq!(std::fs::read_to_string(via_compare.join("report.md")).unwrap(), report);
+    let (code, _, err) =
+        infoasym(&["compare", exp.to_str().unwrap(), "--steps", "10", "--out", runs.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--steps") && err.contains("env_steps"), "{err}");
     // The report reads metrics.csv by its header's names: with every run's columns in reverse
     // order it draws the same figures; without a column it names the file and the column.
     let figures = ["tiny-returns.png", "tiny-vector-default.png"].map(|f| std::fs::read(results.join(f)).unwrap());

@@ -26,8 +26,38 @@ use std::process::ExitCode;
 /// One column of a metrics row, as a figure draws it.
 type Metric = fn(&MetricsRow) -> f32;
 
+/// True for a V-trace experiment (arms in an `[arms]` table, no `[[variant]]`): `compare`
+/// runs it as `vtrace compare` does, so one command compares either learner's arms.
+fn is_vtrace_experiment(path: &Path) -> bool {
+    std::fs::read_to_string(path)
+        .ok()
+        .and_then(|t| toml::from_str::<toml::Table>(&t).ok())
+        .is_some_and(|t| t.contains_key("arms") && !t.contains_key("variant"))
+}
+
 /// Runs `compare`.
 pub fn run(args: CompareArgs) -> anyhow::Result<ExitCode> {
+    if is_vtrace_experiment(&args.spec) {
+        // The flags a V-trace experiment takes from its own file instead.
+        if args.steps.is_some() {
+            bail!("--steps: {} is a V-trace experiment; its budget is its `env_steps`", args.spec.display());
+        }
+        if args.registry != "zoo" {
+            bail!(
+                "--registry: {} is a V-trace experiment; its arms' registry is its `registry` field",
+                args.spec.display()
+            );
+        }
+        return crate::commands::vtrace::compare(&crate::flags::VtraceCompareArgs {
+            experiment: args.spec,
+            out: args.out,
+            results: args.results,
+            figures: args.figures,
+            jobs: args.jobs,
+            report_only: args.report_only,
+            seeds: None,
+        });
+    }
     let cmp = ComparisonSpec::load(&args.spec)?;
     let out = args.out.clone().unwrap_or_else(|| {
         PathBuf::from("runs").join(args.spec.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default())
@@ -247,10 +277,7 @@ const ARM_METRICS: [SeedMetric; 7] = [
 ];
 
 fn fmt_estimate(e: &Estimate) -> String {
-    if !e.point.is_finite() {
-        return "—".into();
-    }
-    if e.lo.is_finite() { format!("{:.3} [{:.3}, {:.3}]", e.point, e.lo, e.hi) } else { format!("{:.3}", e.point) }
+    e.to_text(3)
 }
 
 fn fmt_steps(s: Option<u64>) -> String {

@@ -50,7 +50,7 @@ fn train(args: &VtraceTrainArgs) -> anyhow::Result<ExitCode> {
 
 /// Runs the missing arm × seed runs as `infoasym vtrace train` child processes, `jobs` at a
 /// time (each single-threaded, logging to `<run>.log`), then writes the report.
-fn compare(args: &VtraceCompareArgs) -> anyhow::Result<ExitCode> {
+pub fn compare(args: &VtraceCompareArgs) -> anyhow::Result<ExitCode> {
     let exp = LoadedExperiment::load(&args.experiment)?;
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from("runs").join(&exp.name));
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;

@@ -8,6 +8,7 @@
 use super::compare::iqm_line;
 use crate::plot::{ArmLines, Panel, panel_figure};
 use anyhow::Context;
+use infoasym::comparison::trailing_mean;
 use infoasym::statistics::{Estimate, bootstrap, bootstrap_difference, iqm, mann_whitney_p, mann_whitney_u, mean};
 use infoasym::vtrace_experiment::{LoadedExperiment, finished, run_dir};
 use infoasym_learn::impala::trainer::ImpalaSummary;
@@ -76,21 +77,14 @@ fn read_run(dir: &Path, seed: u64) -> anyhow::Result<Option<Run>> {
 }
 
 fn fmt(e: &Estimate) -> String {
-    if !e.point.is_finite() {
-        return "—".into();
-    }
-    if e.lo.is_finite() { format!("{:.2} [{:.2}, {:.2}]", e.point, e.lo, e.hi) } else { format!("{:.2}", e.point) }
+    e.to_text(2)
 }
 
-/// A moving average over `k` points (training returns are noisy per 10 updates).
+/// A trailing mean over `k` points (training returns are noisy per 10 updates): the
+/// comparisons' own [`trailing_mean`], on the y values.
 fn smooth(points: &[(f64, f64)], k: usize) -> Vec<(f64, f64)> {
-    (0..points.len())
-        .map(|i| {
-            let lo = i.saturating_sub(k - 1);
-            let w = &points[lo..=i];
-            (points[i].0, w.iter().map(|p| p.1).sum::<f64>() / w.len() as f64)
-        })
-        .collect()
+    let ys: Vec<f32> = points.iter().map(|p| p.1 as f32).collect();
+    points.iter().zip(trailing_mean(&ys, k)).map(|(p, y)| (p.0, f64::from(y))).collect()
 }
 
 /// Writes results, figures and `report.md`; returns the report's text.
