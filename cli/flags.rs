@@ -483,6 +483,10 @@ pub struct VtraceTrainArgs {
     /// Run folder (default runs/<experiment>/<arm>-seed<S>).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Continue from the run folder's checkpoint (written every `checkpoint_every` batches),
+    /// reproducing the uninterrupted run; a folder without one starts afresh.
+    #[arg(long)]
+    pub resume: bool,
 }
 
 /// `infoasym vtrace compare`

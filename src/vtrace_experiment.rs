@@ -22,7 +22,7 @@ use anyhow::{Context, bail};
 use infoasym_envs::first_person::{FirstPersonMaze, MazeTaskSpec};
 use infoasym_learn::LearnError;
 use infoasym_learn::impala::config::{DefaultConfig, ImpalaConfig};
-use infoasym_learn::impala::trainer::{ImpalaRun, ImpalaSummary, LoadedCategoricalDefault, train};
+use infoasym_learn::impala::trainer::{ImpalaRun, ImpalaSummary, LoadedCategoricalDefault, TrainControl, train_with};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -85,6 +85,14 @@ pub struct VtraceExperiment {
     /// The registry arms' `from` defaults come from (a zoo folder or an http(s) URL).
     #[serde(default = "default_registry")]
     pub registry: String,
+    /// A checkpoint every this many collected batches (0: never), so a killed run resumes
+    /// where it stopped, bit for bit.
+    #[serde(default = "default_checkpoint_every")]
+    pub checkpoint_every: u64,
+}
+
+fn default_checkpoint_every() -> u64 {
+    100
 }
 
 fn default_registry() -> String {
@@ -173,19 +181,46 @@ impl LoadedExperiment {
             eval_every: self.spec.eval_every,
             eval_episodes: self.spec.eval_episodes,
             loaded_default,
+            checkpoint_every: self.spec.checkpoint_every,
         })
     }
 
     /// Trains one run into `out`, first recording how it is made (`provenance.json`: the
     /// experiment and task as tables, the arm, the build's commit) for a later `vtrace publish`.
-    pub fn train(&self, run: &ImpalaRun, out: &Path, progress: &mut dyn FnMut(u64)) -> anyhow::Result<ImpalaSummary> {
+    /// With `resume`, a run with a checkpoint continues from it (its provenance kept, the
+    /// resuming build's commit appended under `resumed_by`).
+    pub fn train(
+        &self,
+        run: &ImpalaRun,
+        out: &Path,
+        resume: bool,
+        progress: &mut dyn FnMut(u64),
+    ) -> anyhow::Result<ImpalaSummary> {
         // Refused before anything is written, as `train` refuses it: a budget of 0 would run no
         // update and leave a run folder that reads as finished.
         if run.env_steps == 0 {
             anyhow::bail!("the environment-step budget (`--steps` or run.env_steps) must be at least 1, got 0");
         }
         std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-        let provenance = serde_json::json!({
+        let resuming = resume && out.join(infoasym_learn::impala::trainer::CHECKPOINT).exists();
+        let provenance_path = out.join("provenance.json");
+        let kept = resuming
+            .then(|| std::fs::read_to_string(&provenance_path).ok())
+            .flatten()
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
+        let provenance = if let Some(mut kept) = kept {
+            if let Some(o) = kept.as_object_mut() {
+                let by = o.entry("resumed_by").or_insert_with(|| serde_json::json!([]));
+                if let Some(list) = by.as_array_mut() {
+                    list.push(serde_json::json!({
+                        "git_commit": crate::provenance::BUILD_COMMIT,
+                        "git_dirty": crate::provenance::BUILD_DIRTY == "true",
+                    }));
+                }
+            }
+            kept
+        } else {
+            serde_json::json!({
             "experiment": self.spec,
             "experiment_source": self.source.display().to_string(),
             "task_spec": self.task,
@@ -193,19 +228,18 @@ impl LoadedExperiment {
             "git_commit": crate::provenance::BUILD_COMMIT,
             "git_dirty": match crate::provenance::BUILD_DIRTY { "true" => Some(true), "false" => Some(false), _ => None },
             "commit_date": crate::provenance::BUILD_COMMIT_DATE,
-        });
-        infoasym_spec::atomic::atomic_write(
-            &out.join("provenance.json"),
-            serde_json::to_string_pretty(&provenance)?.as_bytes(),
-        )
-        .with_context(|| format!("writing {}/provenance.json", out.display()))?;
+            })
+        };
+        infoasym_spec::atomic::atomic_write(&provenance_path, serde_json::to_string_pretty(&provenance)?.as_bytes())
+            .with_context(|| format!("writing {}/provenance.json", out.display()))?;
         let task = self.task.clone();
         let make = move || {
             FirstPersonMaze::new(task.clone())
                 .map(infoasym_learn::impala::actor::Discrete)
                 .map_err(|e| LearnError::Config(e.to_string()))
         };
-        Ok(train(&make, run, out, progress)?)
+        let control = TrainControl { resume, stop_after_batches: None };
+        Ok(train_with(&make, run, out, control, progress)?)
     }
 }
 

@@ -34,7 +34,7 @@ fn train(args: &VtraceTrainArgs) -> anyhow::Result<ExitCode> {
     }
     let out = args.out.clone().unwrap_or_else(|| run_dir(&PathBuf::from("runs").join(&exp.name), &args.arm, seed));
     let progress = bar(run.env_steps, format!("{} seed {seed}", args.arm));
-    let summary = exp.train(&run, &out, &mut |s| progress.set_position(s))?;
+    let summary = exp.train(&run, &out, args.resume, &mut |s| progress.set_position(s))?;
     progress.finish_and_clear();
     let last = summary.evals.last().map_or(f32::NAN, |e| e.mean_return);
     println!(
@@ -48,8 +48,9 @@ fn train(args: &VtraceTrainArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// Runs the missing arm × seed runs as `infoasym vtrace train` child processes, `jobs` at a
-/// time (each single-threaded, logging to `<run>.log`), then writes the report.
+/// Runs the missing arm × seed runs as `infoasym vtrace train --resume` child processes, `jobs`
+/// at a time (each single-threaded, logging to `<run>.log`; a run killed mid-way continues from
+/// its checkpoint), then writes the report.
 pub fn compare(args: &VtraceCompareArgs) -> anyhow::Result<ExitCode> {
     let exp = LoadedExperiment::load(&args.experiment)?;
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from("runs").join(&exp.name));
@@ -82,6 +83,8 @@ pub fn compare(args: &VtraceCompareArgs) -> anyhow::Result<ExitCode> {
                     "--out".into(),
                 ]);
                 a.push(run_dir(&out, &arm, seed).into());
+                // A run killed mid-way (a checkpoint, no summary) continues where it stopped.
+                a.push("--resume".into());
                 super::compare::ChildRun {
                     label: format!("{arm} seed {seed}"),
                     log: out.join(format!("{arm}-seed{seed}.log")),

@@ -5,7 +5,7 @@
 use infoasym_learn::LearnError;
 use infoasym_learn::impala::actor::{Continuous, Discrete};
 use infoasym_learn::impala::config::{DefaultConfig, DefaultKind, ImpalaConfig};
-use infoasym_learn::impala::trainer::{ImpalaRun, ImpalaSummary, train};
+use infoasym_learn::impala::trainer::{ImpalaRun, ImpalaSummary, TrainControl, train, train_with};
 use infoasym_learn::testing::{CueMemory, PointGoal};
 use infoasym_spec::{ImageEncoderArch, ObsGroup};
 
@@ -35,6 +35,7 @@ fn run(cfg: ImpalaConfig, steps: u64, seed: u64) -> (ImpalaSummary, tempfile::Te
         eval_every: steps / 4,
         eval_episodes: 8,
         loaded_default: None,
+        checkpoint_every: 0,
     };
     let summary = train(&make, &spec, dir.path(), &mut |_| {}).expect("train");
     (summary, dir)
@@ -147,6 +148,7 @@ fn bad_configurations_are_refused_by_name() {
         eval_every: 100,
         eval_episodes: 2,
         loaded_default: None,
+        checkpoint_every: 0,
     };
     let err = train(&make, &spec, dir.path(), &mut |_| {}).expect_err("refused").to_string();
     assert!(err.contains("proprio"), "{err}");
@@ -182,6 +184,7 @@ fn the_gaussian_head_learns_a_continuous_task() {
             eval_every: 6_000,
             eval_episodes: 8,
             loaded_default: None,
+            checkpoint_every: 0,
         };
         let s = train(&make, &spec, dir.path(), &mut |_| {}).expect("train");
         let evals: Vec<f32> = s.evals.iter().map(|e| e.mean_return).collect();
@@ -218,4 +221,46 @@ fn a_target_kl_holds_the_vtrace_agents_kl_near_it() {
     assert!((kl_held - target).abs() < 0.5 * target, "held at {kl_held}, target {target}");
     assert!((kl_held - target).abs() < 0.5 * (kl_free - target), "held {kl_held} vs constant {kl_free}");
     assert!(alpha_held.iter().copied().fold(0.0f32, f32::max) > 0.02, "α never rose above its start: {alpha_held:?}");
+}
+
+/// Killed mid-run and resumed, a V-trace run is the uninterrupted one, byte for byte: logs,
+/// weights and evaluations. An LSTM default (its recurrent state carried by the actors), replayed
+/// batches (the replay and its RNG) and episodes cut mid-way by the kill (the environments
+/// brought back by replaying their episode's actions) are all in the checkpoint.
+#[test]
+fn a_killed_vtrace_run_resumes_to_the_uninterrupted_run() {
+    let cfg =
+        ImpalaConfig { updates_per_batch: 2, replay: 2, ..config(DefaultKind::Lstm, vec![ObsGroup::PreviousAction]) };
+    let spec = ImpalaRun {
+        config: cfg,
+        seed: 4,
+        env_steps: 3_000,
+        eval_every: 1_000,
+        eval_episodes: 4,
+        loaded_default: None,
+        checkpoint_every: 10,
+    };
+    let make = || Ok::<_, LearnError>(Discrete(CueMemory::new(4, 3)));
+    let whole = tempfile::tempdir().expect("tempdir");
+    let a = train(&make, &spec, whole.path(), &mut |_| {}).expect("train");
+    assert!(!whole.path().join("checkpoint.bin").exists(), "a finished run keeps no checkpoint");
+    let split = tempfile::tempdir().expect("tempdir");
+    let kill = TrainControl { resume: false, stop_after_batches: Some(25) };
+    let err = train_with(&make, &spec, split.path(), kill, &mut |_| {}).expect_err("stopped");
+    assert!(matches!(err, LearnError::Stopped { rounds: 25 }), "{err}");
+    assert!(split.path().join("checkpoint.bin").exists());
+    assert!(!split.path().join("summary.json").exists(), "a killed run is not finished");
+    let resume = TrainControl { resume: true, stop_after_batches: None };
+    let b = train_with(&make, &spec, split.path(), resume, &mut |_| {}).expect("resumed");
+    assert_eq!((a.updates, &a.evals), (b.updates, &b.evals));
+    for f in ["metrics.csv", "eval.csv", "probs.csv", "agent.safetensors", "default.safetensors"] {
+        let read = |d: &tempfile::TempDir| std::fs::read(d.path().join(f)).expect(f);
+        assert!(read(&whole) == read(&split), "{f} differs after the kill and resume");
+    }
+    // A checkpoint of another run is refused, not half-loaded.
+    let other = tempfile::tempdir().expect("tempdir");
+    train_with(&make, &spec, other.path(), kill, &mut |_| {}).expect_err("stopped");
+    let changed = ImpalaRun { seed: 5, ..spec };
+    let err = train_with(&make, &changed, other.path(), resume, &mut |_| {}).expect_err("refused");
+    assert!(matches!(err, LearnError::ResumeMismatch { .. }), "{err}");
 }

@@ -9,11 +9,13 @@ use super::losses::policy_head::PolicyHead;
 use super::networks::{AgentNet, DefaultNet, zero_state};
 use crate::LearnError;
 use crate::packing::ObsPacking;
+use crate::session::RngState;
 use burn::nn::LstmState;
 use burn::tensor::{Device, Tensor, TensorData};
 use infoasym_spec::{DiscreteEnv, Env, EpisodeEnd, ObservationSpec, Selector, SpecError, StepResult};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
 
 /// An environment's actions: a finite set or a box [−1, 1]^A.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -135,6 +137,10 @@ pub struct Actors<E: VtraceEnv> {
     seed: u64,
     episodes_started: Vec<u64>,
     returns: Vec<(f32, usize, usize)>,
+    /// Every action taken since each environment's current episode began: what a checkpoint
+    /// replays to bring an environment back to where it was (the environments are
+    /// deterministic given their episode seed and actions, so none needs its own serialisation).
+    episode_actions: Vec<Vec<Vec<f32>>>,
     packing: ObsPacking,
     policy_selector: Selector,
     default_selector: Selector,
@@ -144,6 +150,37 @@ pub struct Actors<E: VtraceEnv> {
 fn state_vecs(s: &LstmState<2>) -> (Vec<f32>, Vec<f32>) {
     let v = |t: Tensor<2>| t.into_data().try_to_vec::<f32>().unwrap_or_default();
     (v(s.cell.clone()), v(s.hidden.clone()))
+}
+
+/// What the actors carry between unrolls (see [`Actors::state`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ActorsState {
+    starts: Vec<f32>,
+    agent_state: (Vec<f32>, Vec<f32>),
+    default_state: Option<(Vec<f32>, Vec<f32>)>,
+    rng: RngState,
+    episodes_started: Vec<u64>,
+    returns: Vec<(f32, usize, usize)>,
+    episode_actions: Vec<Vec<Vec<f32>>>,
+    /// sha256 of the current observations' f32 bytes: what the replay must reach.
+    obs_sha256: String,
+}
+
+/// An LSTM state of `b` rows from its `(cell, hidden)` vectors.
+fn lstm_state((cell, hidden): &(Vec<f32>, Vec<f32>), b: usize, device: &Device) -> LstmState<2> {
+    let h = cell.len() / b.max(1);
+    LstmState::new(rows(cell.clone(), b, h, device), rows(hidden.clone(), b, h, device))
+}
+
+fn observations_sha256(obs: &[Vec<f32>]) -> String {
+    use sha2::{Digest, Sha256};
+    let mut h = Sha256::new();
+    for o in obs {
+        for v in o {
+            h.update(v.to_le_bytes());
+        }
+    }
+    format!("{:x}", h.finalize())
 }
 
 /// Episode seed of environment `env`'s `k`-th episode in a run seeded `seed` (distinct per run,
@@ -184,6 +221,7 @@ impl<E: VtraceEnv> Actors<E> {
             seed,
             episodes_started: vec![1; b],
             returns: vec![(0.0, 0, 0); b],
+            episode_actions: vec![Vec::new(); b],
             packing,
             policy_selector,
             default_selector,
@@ -195,6 +233,61 @@ impl<E: VtraceEnv> Actors<E> {
     /// The environments.
     pub fn envs(&self) -> &[E] {
         &self.envs
+    }
+
+    /// Everything the actors carry between unrolls, for a checkpoint.
+    pub fn state(&self) -> ActorsState {
+        ActorsState {
+            starts: self.starts.clone(),
+            agent_state: state_vecs(&self.agent_state),
+            default_state: self.default_state.as_ref().map(state_vecs),
+            rng: RngState::of(&self.rng),
+            episodes_started: self.episodes_started.clone(),
+            returns: self.returns.clone(),
+            episode_actions: self.episode_actions.clone(),
+            obs_sha256: observations_sha256(&self.obs),
+        }
+    }
+
+    /// Puts the actors back where [`Actors::state`] found them: each environment is reset with
+    /// its current episode's seed and steps through that episode's recorded actions, and the
+    /// observations it reaches must be the ones the checkpoint saw (else the environment is not
+    /// deterministic and the run cannot resume exactly: an error, not a silently different run).
+    pub fn restore(&mut self, state: ActorsState) -> Result<(), LearnError> {
+        let b = self.envs.len();
+        if state.starts.len() != b || state.episodes_started.len() != b || state.episode_actions.len() != b {
+            return Err(LearnError::Config(format!(
+                "the checkpoint's actors step {} environments, this run {b}",
+                state.episodes_started.len()
+            )));
+        }
+        for (i, env) in self.envs.iter_mut().enumerate() {
+            let episode = state.episodes_started[i].saturating_sub(1);
+            let mut obs = env.reset(episode_seed(self.seed, i, episode));
+            for (k, a) in state.episode_actions[i].iter().enumerate() {
+                let step = env.act(a)?;
+                if step.end.is_end() {
+                    return Err(LearnError::Config(format!(
+                        "environment {i} ended its episode at step {k} while replaying the checkpoint's actions: it is not deterministic given its seed and actions"
+                    )));
+                }
+                obs = step.obs;
+            }
+            self.obs[i] = obs;
+        }
+        if observations_sha256(&self.obs) != state.obs_sha256 {
+            return Err(LearnError::Config(
+                "replaying the checkpoint's actions did not reach the observations it saw: the environment is not deterministic given its seed and actions".into(),
+            ));
+        }
+        self.agent_state = lstm_state(&state.agent_state, b, &self.device);
+        self.default_state = state.default_state.as_ref().map(|s| lstm_state(s, b, &self.device));
+        self.starts = state.starts;
+        self.rng = state.rng.restore();
+        self.episodes_started = state.episodes_started;
+        self.returns = state.returns;
+        self.episode_actions = state.episode_actions;
+        Ok(())
     }
 
     fn select(&self, selector: &Selector) -> Result<Tensor<2>, LearnError> {
@@ -262,6 +355,7 @@ impl<E: VtraceEnv> Actors<E> {
                 let (a, lp) = self.head.sample(&outputs[i * width..(i + 1) * width], &mut self.rng);
                 let step = env.act(&a)?;
                 u.actions.extend_from_slice(&a);
+                self.episode_actions[i].push(a.clone());
                 u.behaviour_log_probs.push(lp);
                 u.rewards.push(step.reward);
                 u.ends.push(if step.end.is_end() { 1.0 } else { 0.0 });
@@ -280,6 +374,7 @@ impl<E: VtraceEnv> Actors<E> {
                     *r = (0.0, 0, 0);
                     self.obs[i] = env.reset(episode_seed(self.seed, i, self.episodes_started[i]));
                     self.episodes_started[i] += 1;
+                    self.episode_actions[i].clear();
                     self.starts[i] = 1.0;
                 } else {
                     self.obs[i] = step.obs;
@@ -311,5 +406,112 @@ impl<E: VtraceEnv> Actors<E> {
             }
         }
         Ok(())
+    }
+}
+
+/// An unroll as bytes for a checkpoint (little-endian lengths and values, field by field), and
+/// back: the replay's batches hold images, which JSON would bloat tenfold.
+pub mod unroll_bytes {
+    use super::Unroll;
+    use crate::LearnError;
+
+    fn put_f32s(out: &mut Vec<u8>, v: &[f32]) {
+        out.extend_from_slice(&(v.len() as u64).to_le_bytes());
+        for x in v {
+            out.extend_from_slice(&x.to_le_bytes());
+        }
+    }
+
+    /// `u` as bytes.
+    pub fn encode(u: &Unroll) -> Vec<u8> {
+        let mut out = Vec::new();
+        out.extend_from_slice(&(u.batch as u64).to_le_bytes());
+        out.extend_from_slice(&(u.len as u64).to_le_bytes());
+        for v in [
+            &u.floats,
+            &u.starts,
+            &u.actions,
+            &u.behaviour_log_probs,
+            &u.rewards,
+            &u.ends,
+            &u.truncations,
+            &u.truncation_values,
+            &u.agent_state.0,
+            &u.agent_state.1,
+        ] {
+            put_f32s(&mut out, v);
+        }
+        out.extend_from_slice(&(u.bytes.len() as u64).to_le_bytes());
+        out.extend_from_slice(&u.bytes);
+        match &u.default_state {
+            Some((c, h)) => {
+                out.push(1);
+                put_f32s(&mut out, c);
+                put_f32s(&mut out, h);
+            }
+            None => out.push(0),
+        }
+        out
+    }
+
+    struct Reader<'a> {
+        bytes: &'a [u8],
+        pos: usize,
+    }
+
+    impl Reader<'_> {
+        fn take(&mut self, n: usize) -> Result<&[u8], LearnError> {
+            let end = self.pos.checked_add(n).filter(|&e| e <= self.bytes.len());
+            let end =
+                end.ok_or_else(|| LearnError::Weights("a replayed unroll in the checkpoint is cut short".into()))?;
+            let s = &self.bytes[self.pos..end];
+            self.pos = end;
+            Ok(s)
+        }
+        fn u64(&mut self) -> Result<usize, LearnError> {
+            let s = self.take(8)?;
+            Ok(u64::from_le_bytes(s.try_into().unwrap_or([0; 8])) as usize)
+        }
+        fn f32s(&mut self) -> Result<Vec<f32>, LearnError> {
+            let n = self.u64()?;
+            let s = self.take(n.saturating_mul(4))?;
+            Ok(s.chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().unwrap_or([0; 4]))).collect())
+        }
+    }
+
+    /// The unroll [`encode`] wrote.
+    pub fn decode(bytes: &[u8]) -> Result<Unroll, LearnError> {
+        let mut r = Reader { bytes, pos: 0 };
+        let (batch, len) = (r.u64()?, r.u64()?);
+        let floats = r.f32s()?;
+        let starts = r.f32s()?;
+        let actions = r.f32s()?;
+        let behaviour_log_probs = r.f32s()?;
+        let rewards = r.f32s()?;
+        let ends = r.f32s()?;
+        let truncations = r.f32s()?;
+        let truncation_values = r.f32s()?;
+        let agent_state = (r.f32s()?, r.f32s()?);
+        let n = r.u64()?;
+        let pixels = r.take(n)?.to_vec();
+        let default_state = match r.take(1)?[0] {
+            1 => Some((r.f32s()?, r.f32s()?)),
+            _ => None,
+        };
+        Ok(Unroll {
+            batch,
+            len,
+            floats,
+            bytes: pixels,
+            starts,
+            actions,
+            behaviour_log_probs,
+            rewards,
+            ends,
+            truncations,
+            truncation_values,
+            agent_state,
+            default_state,
+        })
     }
 }

@@ -19,6 +19,7 @@ use super::losses::vtrace::{VtraceParams, vtrace_batch};
 use super::networks::{AgentNet, DefaultNet, zero_state};
 use crate::LearnError;
 use crate::alpha::Alpha;
+use crate::networks::with_stable_ids;
 use crate::packing::ObsPacking;
 use burn::module::Module;
 use burn::nn::LstmState;
@@ -26,6 +27,7 @@ use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer, grad_clipping::G
 use burn::tensor::{Device, Tensor};
 use infoasym_spec::Selector;
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 
 /// Losses and diagnostics of one update.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
@@ -51,6 +53,19 @@ pub struct ImpalaStats {
     pub rho_below_one: f32,
     /// The α this update used (constant, scheduled, or the dual's with `target_kl`).
     pub alpha: f32,
+}
+
+/// Parameter ids of the agent's and the default's networks (stable, so optimiser states saved
+/// by one process apply to the networks another builds).
+pub const AGENT_IDS: u64 = 5_000_000;
+/// See [`AGENT_IDS`].
+pub const DEFAULT_IDS: u64 = 6_000_000;
+
+/// The learner's own counters in a checkpoint.
+#[derive(Debug, Serialize, Deserialize)]
+struct LearnerState {
+    steps: u64,
+    alpha_dual: Option<crate::alpha_dual::AlphaDual>,
 }
 
 /// The learner: agent and default networks with their optimisers.
@@ -124,6 +139,55 @@ impl ImpalaLearner {
     /// Updates done.
     pub fn steps(&self) -> u64 {
         self.steps
+    }
+
+    /// Networks, optimiser states, the update count and α's dual variable as named blobs
+    /// (one checkpoint's learner half; [`ImpalaLearner::restore`] reads them back).
+    pub fn checkpoint_parts(&self) -> Result<BTreeMap<String, Vec<u8>>, LearnError> {
+        let opt =
+            |o: &ModuleOptimizer| o.into_bytes().map(|b| b.to_vec()).map_err(|e| LearnError::Weights(format!("{e:?}")));
+        let mut parts = BTreeMap::new();
+        parts.insert("agent".into(), crate::weights::module_bytes(&self.agent.valid())?);
+        if let Some(d) = &self.default {
+            parts.insert("default".into(), crate::weights::module_bytes(&d.valid())?);
+        }
+        parts.insert("opt_agent".into(), opt(&self.opt_agent)?);
+        parts.insert("opt_default".into(), opt(&self.opt_default)?);
+        let own = LearnerState { steps: self.steps, alpha_dual: self.alpha.dual().cloned() };
+        parts.insert("learner".into(), serde_json::to_vec(&own).map_err(|e| LearnError::Weights(e.to_string()))?);
+        Ok(parts)
+    }
+
+    /// Restores what [`ImpalaLearner::checkpoint_parts`] wrote into a learner built from the
+    /// same configuration and seed.
+    pub fn restore(&mut self, parts: &BTreeMap<String, Vec<u8>>) -> Result<(), LearnError> {
+        let get = |k: &str| parts.get(k).ok_or_else(|| LearnError::Weights(format!("checkpoint lacks `{k}`")));
+        let mut agent = self.agent.clone();
+        crate::weights::load_into(&mut agent, get("agent")?, "agent")?;
+        self.agent = with_stable_ids(agent, AGENT_IDS);
+        if let Some(d) = self.default.take() {
+            let mut d = d;
+            crate::weights::load_into(&mut d, get("default")?, "default")?;
+            self.default = Some(with_stable_ids(d, DEFAULT_IDS));
+        }
+        let dec = |k: &str| -> Result<ModuleOptimizer, LearnError> {
+            adam(self.config.grad_clip)
+                .from_bytes(burn::tensor::Bytes::from_bytes_vec(get(k)?.clone()))
+                .map_err(|e| LearnError::Weights(format!("{k}: {e:?}")))
+        };
+        self.opt_agent = dec("opt_agent")?;
+        self.opt_default = dec("opt_default")?;
+        let own: LearnerState =
+            serde_json::from_slice(get("learner")?).map_err(|e| LearnError::Weights(format!("learner: {e}")))?;
+        self.steps = own.steps;
+        match own.alpha_dual {
+            Some(dual) => self.alpha.restore_dual(dual).map_err(LearnError::Weights)?,
+            None if self.alpha.dual().is_some() => {
+                return Err(LearnError::Weights("the checkpoint has no dual variable for this run's target_kl".into()));
+            }
+            None => {}
+        }
+        Ok(())
     }
 
     /// The agent, without autodiff (for actors and evaluation).

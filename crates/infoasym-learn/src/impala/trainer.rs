@@ -9,15 +9,16 @@
 //! with a summary is finished (the experiment runner skips it when resuming).
 
 use super::actor::{ActionSpace, VtraceEnv};
-use super::actor::{Actors, FinishedEpisode, Unroll};
+use super::actor::{Actors, ActorsState, FinishedEpisode, Unroll, unroll_bytes};
 use super::config::{DefaultKind, ImpalaConfig};
-use super::learning::{ImpalaLearner, ImpalaStats};
+use super::learning::{AGENT_IDS, DEFAULT_IDS, ImpalaLearner, ImpalaStats};
 use super::losses::categorical::log_softmax_row;
 use super::losses::policy_head::PolicyHead;
 use super::networks::{AgentNet, DefaultNet, default_architecture};
 use crate::LearnError;
 use crate::networks::{seeded_init, with_stable_ids};
 use crate::packing::ObsPacking;
+use crate::session::RngState;
 use burn::tensor::Device;
 use infoasym_spec::{InfoSet, ObservationSpec};
 use rand::{Rng, SeedableRng};
@@ -47,6 +48,13 @@ pub struct ImpalaRun {
     /// A default loaded from the zoo instead of a fresh one (its kind must be the config's).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub loaded_default: Option<LoadedCategoricalDefault>,
+    /// Write a checkpoint every this many collected batches (0: never); see [`train_with`].
+    #[serde(default = "default_checkpoint_every")]
+    pub checkpoint_every: u64,
+}
+
+fn default_checkpoint_every() -> u64 {
+    100
 }
 
 /// A categorical default from the zoo, as the regulariser of a new run.
@@ -151,7 +159,7 @@ pub fn build_networks(
     let c = config.clone();
     seeded_init(device, seed, move || {
         let agent =
-            with_stable_ids(AgentNet::new(&policy_layout, &c.encoder, c.lstm_hidden, outputs, device), 5_000_000);
+            with_stable_ids(AgentNet::new(&policy_layout, &c.encoder, c.lstm_hidden, outputs, device), AGENT_IDS);
         let default = match c.default.kind {
             DefaultKind::Uniform => None,
             DefaultKind::Vector => Some(DefaultNet::vector(outputs, device)),
@@ -160,7 +168,7 @@ pub fn build_networks(
             }
             DefaultKind::Lstm => Some(DefaultNet::lstm(&default_layout, &c.encoder, c.default.hidden, outputs, device)),
         }
-        .map(|d| with_stable_ids(d, 6_000_000));
+        .map(|d| with_stable_ids(d, DEFAULT_IDS));
         Ok((agent, default))
     })
 }
@@ -227,12 +235,95 @@ fn mean_probs(logits: &[f32], actions: usize) -> Vec<f32> {
     out
 }
 
+/// How a call to [`train_with`] runs beside the run's own settings.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct TrainControl {
+    /// Continue from `out/checkpoint.bin` (a run without one starts afresh).
+    pub resume: bool,
+    /// Stop (with [`LearnError::Stopped`]) after this many batches in this call: the tests'
+    /// stand-in for a kill; the last checkpoint stays on disk.
+    pub stop_after_batches: Option<u64>,
+}
+
+/// The loop's own state in a checkpoint (the learner's and the actors' are beside it).
+#[derive(Debug, Serialize, Deserialize)]
+struct LoopState {
+    /// The run the checkpoint belongs to, less its env-step budget (which a resumed run may
+    /// extend): a checkpoint of another run is refused.
+    fingerprint: String,
+    env_steps: u64,
+    next_eval: u64,
+    batches: u64,
+    evals: Vec<EvalRecord>,
+    episodes: Vec<f32>,
+    pending: Vec<f32>,
+    rng: RngState,
+    /// Data rows of each CSV the checkpoint covers (rows written after it are dropped on resume).
+    rows: [usize; 3],
+    seconds: f64,
+    replay: usize,
+}
+
+/// The checkpoint's file name in a V-trace run folder.
+pub const CHECKPOINT: &str = "checkpoint.bin";
+const CSV_FILES: [&str; 3] = ["metrics.csv", "eval.csv", "probs.csv"];
+
+fn fingerprint(run: &ImpalaRun) -> Result<String, LearnError> {
+    let mut v = serde_json::to_value(run).map_err(|e| LearnError::Config(e.to_string()))?;
+    if let Some(o) = v.as_object_mut() {
+        o.remove("env_steps");
+    }
+    Ok(v.to_string())
+}
+
+/// Opens a CSV log: a new run writes its header; a resumed one keeps the header and the first
+/// `rows` data rows (what its checkpoint covers, rewritten atomically) and appends after them.
+fn open_csv(
+    path: &Path,
+    header: &str,
+    resumed_rows: Option<usize>,
+) -> Result<std::io::BufWriter<std::fs::File>, LearnError> {
+    let io = |source| LearnError::Io { path: path.into(), cause: source };
+    let Some(rows) = resumed_rows else { return csv(path, header) };
+    let text = std::fs::read_to_string(path).map_err(io)?;
+    let kept: Vec<&str> = text.lines().take(rows + 1).collect();
+    if kept.len() != rows + 1 || kept[0] != header {
+        return Err(LearnError::Corrupt {
+            what: "V-trace log",
+            path: path.into(),
+            message: format!(
+                "has {} rows under header `{}`; the checkpoint covers {rows} under `{header}`",
+                kept.len().saturating_sub(1),
+                kept.first().unwrap_or(&"")
+            ),
+        });
+    }
+    crate::checkpoint::atomic_write(path, (kept.join("\n") + "\n").as_bytes())?;
+    let f = std::fs::OpenOptions::new().append(true).open(path).map_err(io)?;
+    Ok(std::io::BufWriter::new(f))
+}
+
 /// Runs `run` with environments from `make_env`, writing into `out` (created). `progress` is
 /// called with the environment steps done after every update.
 pub fn train<E: VtraceEnv>(
     make_env: &dyn Fn() -> Result<E, LearnError>,
     run: &ImpalaRun,
     out: &Path,
+    progress: &mut dyn FnMut(u64),
+) -> Result<ImpalaSummary, LearnError> {
+    train_with(make_env, run, out, TrainControl::default(), progress)
+}
+
+/// [`train`], resumable: every `run.checkpoint_every` batches the learner (networks, optimiser
+/// states, α's dual), the actors (LSTM states, RNG, each environment's episode so far), the
+/// replayed batches and the loop's counters go into `out/checkpoint.bin` (atomically, sealed);
+/// with `control.resume` a run continues from there and reproduces the uninterrupted run bit
+/// for bit (its logs are cut back to what the checkpoint covers and continue).
+pub fn train_with<E: VtraceEnv>(
+    make_env: &dyn Fn() -> Result<E, LearnError>,
+    run: &ImpalaRun,
+    out: &Path,
+    control: TrainControl,
     progress: &mut dyn FnMut(u64),
 ) -> Result<ImpalaSummary, LearnError> {
     let start = std::time::Instant::now();
@@ -273,24 +364,51 @@ pub fn train<E: VtraceEnv>(
         policy_selector.clone(),
         default_selector.clone(),
     );
-    let mut metrics = csv(
-        &out.join("metrics.csv"),
-        "env_steps,updates,train_return,train_episodes,pg_loss,value_loss,mean_kl,policy_entropy,default_entropy,clipped_rho,mean_target,rho_below_one,alpha",
-    )?;
-    let mut eval_csv = csv(&out.join("eval.csv"), "env_steps,mean_return,mean_successes")?;
-    let mut probs_csv = csv(&out.join("probs.csv"), "env_steps,network,probs")?;
     let io = |path: &Path| {
         let path = path.to_path_buf();
         move |source| LearnError::Io { path: path.clone(), cause: source }
     };
+    let print = fingerprint(run)?;
+    let checkpoint_path = out.join(CHECKPOINT);
     let mut replay: VecDeque<Unroll> = VecDeque::with_capacity(cfg.replay);
     let mut rng = ChaCha8Rng::seed_from_u64(run.seed ^ 0x005E_ED0F_4E91);
-    let mut env_steps = 0u64;
-    let mut next_eval = 0u64;
+    let (mut env_steps, mut next_eval, mut batches) = (0u64, 0u64, 0u64);
     let mut evals = Vec::new();
     let mut episodes: Vec<f32> = Vec::new();
     let mut pending: Vec<f32> = Vec::new();
+    let mut rows = [0usize; 3];
+    let mut seconds_before = 0.0;
+    let resumed = control.resume && checkpoint_path.exists();
+    if resumed {
+        let parts = crate::checkpoint::read(&checkpoint_path)?;
+        let get = |k: &str| parts.get(k).ok_or_else(|| LearnError::Weights(format!("checkpoint lacks `{k}`")));
+        let state: LoopState =
+            serde_json::from_slice(get("loop")?).map_err(|e| LearnError::Weights(format!("loop: {e}")))?;
+        if state.fingerprint != print {
+            return Err(LearnError::ResumeMismatch { path: checkpoint_path.clone() });
+        }
+        learner.restore(&parts)?;
+        let actors_state: ActorsState =
+            serde_json::from_slice(get("actors")?).map_err(|e| LearnError::Weights(format!("actors: {e}")))?;
+        actors.restore(actors_state)?;
+        for i in 0..state.replay {
+            replay.push_back(unroll_bytes::decode(get(&format!("replay/{i:04}"))?)?);
+        }
+        rng = state.rng.restore();
+        (env_steps, next_eval, batches) = (state.env_steps, state.next_eval, state.batches);
+        (evals, episodes, pending, rows, seconds_before) =
+            (state.evals, state.episodes, state.pending, state.rows, state.seconds);
+    }
+    let resumed_rows = |i: usize| resumed.then_some(rows[i]);
+    let mut metrics = open_csv(
+        &out.join(CSV_FILES[0]),
+        "env_steps,updates,train_return,train_episodes,pg_loss,value_loss,mean_kl,policy_entropy,default_entropy,clipped_rho,mean_target,rho_below_one,alpha",
+        resumed_rows(0),
+    )?;
+    let mut eval_csv = open_csv(&out.join(CSV_FILES[1]), "env_steps,mean_return,mean_successes", resumed_rows(1))?;
+    let mut probs_csv = open_csv(&out.join(CSV_FILES[2]), "env_steps,network,probs", resumed_rows(2))?;
     let per_batch = (cfg.unroll * cfg.batch) as u64;
+    let mut batches_here = 0u64;
     loop {
         if env_steps >= next_eval || env_steps >= run.env_steps {
             let agent = learner.agent();
@@ -307,11 +425,13 @@ pub fn train<E: VtraceEnv>(
             )?;
             writeln!(eval_csv, "{env_steps},{mean_return},{mean_successes}").map_err(io(&out.join("eval.csv")))?;
             eval_csv.flush().map_err(io(&out.join("eval.csv")))?;
+            rows[1] += 1;
             evals.push(EvalRecord { env_steps, mean_return, mean_successes });
             next_eval += run.eval_every.max(per_batch);
             if let Some(p) = learner.vector_default_probs() {
                 let text: Vec<String> = p.iter().map(|v| format!("{v:.6}")).collect();
                 writeln!(probs_csv, "{env_steps},default,{}", text.join(" ")).map_err(io(&out.join("probs.csv")))?;
+                rows[2] += 1;
             }
             if env_steps >= run.env_steps {
                 break;
@@ -356,25 +476,56 @@ pub fn train<E: VtraceEnv>(
                 stats.alpha
             )
             .map_err(io(&out.join("metrics.csv")))?;
+            rows[0] += 1;
             if updates.is_multiple_of(50) && head.is_categorical() {
                 let last = &replay[replay.len() - 1];
                 let x = rows_of(&learner, last)?;
                 let text: Vec<String> = mean_probs(&x, actions).iter().map(|v| format!("{v:.6}")).collect();
                 writeln!(probs_csv, "{env_steps},policy,{}", text.join(" ")).map_err(io(&out.join("probs.csv")))?;
+                rows[2] += 1;
             }
         }
         progress(env_steps);
+        batches += 1;
+        batches_here += 1;
+        if run.checkpoint_every > 0 && batches.is_multiple_of(run.checkpoint_every) && env_steps < run.env_steps {
+            for (f, name) in
+                [(&mut metrics, CSV_FILES[0]), (&mut eval_csv, CSV_FILES[1]), (&mut probs_csv, CSV_FILES[2])]
+            {
+                f.flush().map_err(io(&out.join(name)))?;
+            }
+            let state = LoopState {
+                fingerprint: print.clone(),
+                env_steps,
+                next_eval,
+                batches,
+                evals: evals.clone(),
+                episodes: episodes.clone(),
+                pending: pending.clone(),
+                rng: RngState::of(&rng),
+                rows,
+                seconds: seconds_before + start.elapsed().as_secs_f64(),
+                replay: replay.len(),
+            };
+            let enc = |e: serde_json::Error| LearnError::Weights(e.to_string());
+            let mut parts = learner.checkpoint_parts()?;
+            parts.insert("loop".into(), serde_json::to_vec(&state).map_err(enc)?);
+            parts.insert("actors".into(), serde_json::to_vec(&actors.state()).map_err(enc)?);
+            for (i, u) in replay.iter().enumerate() {
+                parts.insert(format!("replay/{i:04}"), unroll_bytes::encode(u));
+            }
+            crate::checkpoint::write(&checkpoint_path, &parts)?;
+        }
+        if control.stop_after_batches == Some(batches_here) {
+            return Err(LearnError::Stopped { rounds: batches_here });
+        }
     }
-    for (f, name) in [(&mut metrics, "metrics.csv"), (&mut eval_csv, "eval.csv"), (&mut probs_csv, "probs.csv")] {
+    for (f, name) in [(&mut metrics, CSV_FILES[0]), (&mut eval_csv, CSV_FILES[1]), (&mut probs_csv, CSV_FILES[2])] {
         f.flush().map_err(io(&out.join(name)))?;
     }
-    // The trained networks, for evaluation and for publishing the default: weights written
-    // atomically, and the default's description (what a third party re-implements).
-    let save = |name: &str, bytes: Vec<u8>| -> Result<(), LearnError> {
-        let tmp = out.join(format!("{name}.tmp"));
-        std::fs::write(&tmp, bytes).map_err(io(&tmp))?;
-        std::fs::rename(&tmp, out.join(name)).map_err(io(&out.join(name)))
-    };
+    // The trained networks, for evaluation and for publishing the default, written atomically
+    // (temp, fsync, rename), and the default's description (what a third party re-implements).
+    let save = |name: &str, bytes: Vec<u8>| crate::checkpoint::atomic_write(&out.join(name), &bytes);
     save("agent.safetensors", crate::weights::module_bytes(&learner.agent())?)?;
     if let Some(d) = learner.default_net() {
         save("default.safetensors", crate::weights::module_bytes(&d)?)?;
@@ -396,12 +547,15 @@ pub fn train<E: VtraceEnv>(
         updates: learner.steps(),
         evals,
         final_train_return,
-        seconds: start.elapsed().as_secs_f64(),
+        seconds: seconds_before + start.elapsed().as_secs_f64(),
     };
     let text = serde_json::to_string_pretty(&summary).map_err(|e| LearnError::Config(e.to_string()))?;
-    let tmp = out.join("summary.json.tmp");
-    std::fs::write(&tmp, text).map_err(io(&tmp))?;
-    std::fs::rename(&tmp, out.join("summary.json")).map_err(io(&out.join("summary.json")))?;
+    // The summary last: a run folder with one is finished.
+    save("summary.json", text.into_bytes())?;
+    // A finished run needs no checkpoint (its replayed batches are the largest file it has).
+    if checkpoint_path.exists() {
+        std::fs::remove_file(&checkpoint_path).map_err(io(&checkpoint_path))?;
+    }
     Ok(summary)
 }
 
