@@ -8,7 +8,7 @@
 use infoasym::defaults::load_default;
 use infoasym::envs::TaskSpec;
 use infoasym::pipeline::TrainJob;
-use infoasym::publish::{ReleaseRequest, manifest_for_run};
+use infoasym::release::gaussian::{ReleaseRequest, manifest_for_run};
 use infoasym::zoo::LocalZoo;
 
 fn main() -> anyhow::Result<()> {

@@ -541,7 +541,7 @@ impl ComparisonSpec {
             let rel = reg
                 .load(&infoasym_zoo::Reference::parse(reference)?)
                 .with_context(|| format!("chance line {reference}"))?;
-            let actor = crate::verification::default_actor(&rel, &task)
+            let actor = crate::release::gaussian::default_actor(&rel, &task)
                 .with_context(|| format!("chance line {reference} on {}", exp.task.display()))?;
             let mut evaluator = crate::evaluation::TaskEvaluator { spec: task.clone(), episodes, seed };
             let o = evaluator.evaluate(&actor, None).map_err(|e| anyhow::anyhow!("chance line {reference}: {e}"))?;

@@ -10,10 +10,11 @@
 //! | train one seed of it, with overrides and a pretrained default | [`pipeline::TrainJob`] |
 //! | load a published default for a task, with every compatibility check | [`defaults::load_default`] |
 //! | evaluate a policy or a default (the one episode loop) | [`evaluation::evaluate`] |
-//! | publish a run's default: manifest, provenance, evaluation protocol | [`publish::manifest_for_run`] |
+//! | publish a run's default: manifest, provenance, evaluation protocol | [`release::gaussian::manifest_for_run`] (SVG(0)), [`release::categorical::manifest_for_vtrace_run`] (V-trace) |
 //! | compare variants × seeds (learned vs transferred defaults) | [`comparison::ComparisonSpec`] |
 //! | interquartile means, bootstrap intervals, the U test of a comparison | [`statistics`] |
-//! | re-run a release's recorded evaluation; a release's default as an actor | [`verification::replay_evaluation`] |
+//! | re-run a release's recorded evaluation, write its card, whichever its family | [`release::replay_evaluation`], [`release::render_card`], [`release::Family`] |
+//! | a Gaussian release's default as an actor | [`release::gaussian::default_actor`] |
 //!
 //! `examples/` has the design card's three uses as short programs: `pretrain_and_publish`,
 //! `transfer_a_default`, `compare_defaults`.
@@ -24,16 +25,13 @@ pub mod distillation;
 pub mod evaluation;
 pub mod experiment;
 pub mod frames;
-pub mod model_card;
 pub mod pipeline;
 pub mod provenance;
-pub mod publish;
+pub mod release;
 pub mod statistics;
 pub mod tabular_check;
-pub mod verification;
 pub mod viewer;
 pub mod vtrace_experiment;
-pub mod vtrace_publish;
 
 pub use infoasym_envs as envs;
 pub use infoasym_learn as learn;

@@ -149,7 +149,7 @@ fn snippet_matches_the_reference(py: &Path, arch_toml: &str) {
     let script = format!(
         "{}\nimport json, sys\nmean, std = infer(json.loads(sys.argv[1]))\n\
          print(json.dumps({{\"mean\": [float(v) for v in mean], \"std\": [float(v) for v in std]}}))\n",
-        infoasym::model_card::PYTHON_INFER
+        infoasym::release::card::PYTHON_INFER
     );
     std::fs::write(work.path().join("card.py"), script).unwrap();
     let out = Command::new(py)

@@ -1,12 +1,12 @@
 //! `infoasym zoo ...` and the `--default` resolution used by `train`.
 
 use crate::flags::ZooCommand;
-use anyhow::{Context, bail};
+use anyhow::bail;
 use infoasym::defaults::{Registry, check_walker_definition};
 use infoasym::evaluation::{evaluate, evaluate_random, evaluate_sampled};
-use infoasym::model_card::{check_card, measure_behaviour, render_card};
-use infoasym::publish::{ReleaseRequest, manifest_for_run};
-use infoasym::verification::{EvaluationReplay, default_actor, replay_evaluation, source_task};
+use infoasym::release::card::check_card;
+use infoasym::release::gaussian::{ReleaseRequest, default_actor, manifest_for_run, source_task};
+use infoasym::release::{EvaluationReplay, Family, render_card, replay_evaluation};
 use infoasym_envs::{PhysicsEnv, TaskSpec};
 use infoasym_zoo::store::PublishOutcome;
 use infoasym_zoo::{LocalZoo, Reference};
@@ -40,62 +40,8 @@ pub fn run(cmd: ZooCommand) -> anyhow::Result<ExitCode> {
         }
         ZooCommand::Infer { reference, obs, previous_actions, previous_rewards, image, zoo } => {
             let rel = Registry::open(&zoo.registry, &zoo.cache)?.load(&Reference::parse(&reference)?)?;
-            if let Some(arch) = &rel.manifest.architecture.categorical {
-                let actions: Vec<usize> = match previous_actions.as_deref().map(str::trim) {
-                    None | Some("") => vec![],
-                    Some(text) => text
-                        .split(',')
-                        .map(|a| a.trim().parse::<usize>())
-                        .collect::<Result<_, _>>()
-                        .context("--previous-actions must be comma-separated action indices")?,
-                };
-                let pixels = match (&image, arch.layout.images().first()) {
-                    (Some(png), Some(&(_, shape))) => Some(infoasym::frames::read_image(png, shape)?),
-                    (Some(_), None) => anyhow::bail!("--image: {reference} reads no image group"),
-                    (None, _) => None,
-                };
-                let rewards: Option<Vec<f32>> = previous_rewards
-                    .as_deref()
-                    .map(|text| {
-                        text.split(',')
-                            .filter(|r| !r.trim().is_empty())
-                            .map(|r| r.trim().parse::<f32>())
-                            .collect::<Result<_, _>>()
-                            .context("--previous-rewards must be comma-separated numbers")
-                    })
-                    .transpose()?;
-                let inputs =
-                    infoasym::vtrace_publish::inputs_for(arch, &actions, rewards.as_deref(), pixels.as_deref())?;
-                let probs = infoasym_zoo::infer::infer_categorical(&rel.manifest, &rel.tensors, &inputs)?;
-                let set = rel.manifest.environment.as_ref().map(|e| e.action_set.clone()).unwrap_or_default();
-                let marginals =
-                    serde_json::from_value::<infoasym_envs::first_person::ActionSet>(serde_json::json!(set)).ok().map(
-                        |s| {
-                            let m = s.marginals(&probs);
-                            infoasym_envs::first_person::actions::AXES
-                                .iter()
-                                .zip(m)
-                                .map(|(axis, v)| ((*axis).to_string(), serde_json::json!(v)))
-                                .collect::<serde_json::Map<_, _>>()
-                        },
-                    );
-                println!("{}", serde_json::json!({ "probs": probs, "marginals": marginals }));
-                return Ok(ExitCode::SUCCESS);
-            }
-            let obs = obs.context("--obs: this is a Gaussian default; give its selected observation")?;
-            let mut obs: Vec<f32> = serde_json::from_str(&obs).context("--obs must be a JSON array of numbers")?;
-            if let Some(png) = &image {
-                let Some((offset, shape)) = rel.manifest.gaussian()?.image() else {
-                    anyhow::bail!("--image: {reference} reads no image group");
-                };
-                let pixels = infoasym::frames::read_image(png, shape)?;
-                if offset > obs.len() {
-                    anyhow::bail!("--obs has {} values; the groups before the image need {offset}", obs.len());
-                }
-                obs.splice(offset..offset, pixels);
-            }
-            let (mean, std) = infoasym_zoo::infer::infer(&rel.manifest, &rel.tensors, &obs)?;
-            println!("{}", serde_json::json!({ "mean": mean, "std": std }));
+            let input = infoasym::release::InferInput { obs, previous_actions, previous_rewards, image };
+            println!("{}", infoasym::release::infer(&rel, &input)?);
             Ok(ExitCode::SUCCESS)
         }
         ZooCommand::Behaviour { reference, episodes, seed, sampled, task, html, zoo } => {
@@ -126,13 +72,16 @@ fn list(registry: &str, cache: &Option<PathBuf>) -> anyhow::Result<ExitCode> {
                 let t = &rel.manifest.source_task;
                 // A walker's task file names `task.kind`; a maze task file names `task` itself.
                 let kind = t.get("task").and_then(|t| t.get("kind").or(Some(t))).and_then(|k| k.as_str());
-                let alone = if rel.manifest.architecture.categorical.is_some() {
-                    format!("return {:.2} (sampled actions)", rel.manifest.evaluation.mean_return)
-                } else {
-                    let card = z.card(r)?.filter(|c| check_card(c, &rel).is_ok());
-                    card.as_deref()
-                        .and_then(card_distance)
-                        .map_or("no card".to_string(), |d| format!("walks {d} m per episode"))
+                let alone = match Family::of(&rel.manifest)? {
+                    Family::Categorical(_) => {
+                        format!("return {:.2} (sampled actions)", rel.manifest.evaluation.mean_return)
+                    }
+                    Family::Gaussian(_) => {
+                        let card = z.card(r)?.filter(|c| check_card(c, &rel).is_ok());
+                        card.as_deref()
+                            .and_then(card_distance)
+                            .map_or("no card".to_string(), |d| format!("walks {d} m per episode"))
+                    }
                 };
                 (kind.unwrap_or("?").to_string(), alone)
             }
@@ -166,10 +115,7 @@ fn write_cards(reference: Option<String>, all: bool, to: &str) -> anyhow::Result
 }
 
 fn write_card(zoo: &LocalZoo, rel: &infoasym_zoo::store::LoadedRelease) -> anyhow::Result<()> {
-    let card = match infoasym::vtrace_publish::render_categorical_card(rel) {
-        Some(card) => card,
-        None => render_card(rel, &measure_behaviour(rel)?).context("a Gaussian release renders a card")?,
-    };
+    let card = render_card(rel)?;
     zoo.write_card(&rel.release, &card)?;
     println!(
         "wrote the card of {}@{} ({}/{}/{}/README.md)",
@@ -352,7 +298,7 @@ fn publish(args: crate::flags::PublishArgs) -> anyhow::Result<ExitCode> {
     };
     // A V-trace run (`infoasym vtrace train`) holds a categorical default and its description.
     let (manifest, weights) = if args.run_dir.join("default_architecture.json").exists() {
-        infoasym::vtrace_publish::manifest_for_vtrace_run(&args.run_dir, &request)?
+        infoasym::release::categorical::manifest_for_vtrace_run(&args.run_dir, &request)?
     } else {
         manifest_for_run(&args.run_dir, &request)?
     };

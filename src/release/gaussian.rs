@@ -1,30 +1,22 @@
-//! Publishing a run's default policy: the manifest built from the run (architecture, layout,
-//! walker hash, provenance, weights hash) and the evaluation protocol it is verified with —
-//! constructed in this one place, whether `infoasym zoo publish` or a library user calls it.
+//! The Gaussian family (SVG(0) defaults on the walkers' tasks): publishing a run's default
+//! policy — the manifest built from the run (architecture, layout, walker hash, provenance,
+//! weights hash) and the evaluation protocol it is verified with, constructed in this one
+//! place, whether `infoasym zoo publish` or a library user calls it — and the release's default
+//! as an actor, with its recorded evaluation replayed.
 
+use super::{EVALUATION_SEED, EvaluationReplay, evaluation_tolerance};
+use crate::defaults::check_walker_definition;
 use crate::evaluation::{evaluate, run_task_spec};
 use crate::provenance::CRATE_VERSIONS;
 use anyhow::Context;
-use infoasym_envs::PhysicsEnv;
+use infoasym_envs::{PhysicsEnv, TaskSpec};
 use infoasym_learn::acting::Actor;
 use infoasym_spec::Env;
 use infoasym_zoo::manifest::{
     ArchitectureRecord, Evaluation, Manifest, Normalization, Provenance, SCHEMA_VERSION, WeightsRecord, json_to_toml,
 };
+use infoasym_zoo::store::LoadedRelease;
 use std::path::Path;
-
-/// Base seed of a published default's evaluation episodes. It is recorded in the manifest, and
-/// `zoo verify --eval` replays exactly these episodes; kept apart from the training seeds (0, 1,
-/// 2, ...) so that evaluation episodes are not training episodes.
-pub const EVALUATION_SEED: u64 = 1000;
-
-/// How far a re-run evaluation may drift from the recorded mean return and still verify: 5 % of
-/// the return, at least 0.5. The episodes are replayed exactly, so on the same build the drift is
-/// zero; the tolerance absorbs floating-point differences between machines (physics is chaotic:
-/// a one-ulp change of an action can move an episode's return by a few units).
-pub fn evaluation_tolerance(mean_return: f32) -> f32 {
-    (0.05 * mean_return.abs()).max(0.5)
-}
 
 /// What a release is called and how thoroughly it is evaluated before publishing.
 #[derive(Debug, Clone)]
@@ -97,4 +89,61 @@ pub fn manifest_for_run(run_dir: &Path, request: &ReleaseRequest<'_>) -> anyhow:
         weights: WeightsRecord::for_weights(&weights),
     };
     Ok((manifest, weights))
+}
+
+/// The task a release was pretrained on, from its manifest's embedded copy.
+pub fn source_task(manifest: &Manifest) -> anyhow::Result<TaskSpec> {
+    manifest.gaussian()?;
+    let text = toml::to_string(&manifest.source_task)?;
+    Ok(TaskSpec::parse(&text, None)?)
+}
+
+/// A release's default policy as an actor for `task` (its layout checked against the task's
+/// observations, its recorded input normalisation applied).
+pub fn default_actor(rel: &LoadedRelease, task: &TaskSpec) -> anyhow::Result<Actor> {
+    let env = PhysicsEnv::new(task)?;
+    let arch = rel.manifest.gaussian()?;
+    let selector = arch.layout.check_against(env.observation_spec())?;
+    Ok(Actor::from_weights(arch, &rel.weights, selector, rel.manifest.normalization.affine())?)
+}
+
+/// Re-runs the evaluation protocol a Gaussian release's manifest declares (source task,
+/// episodes, seed, mean actions) and returns it beside the recorded figure.
+pub fn replay_evaluation(rel: &LoadedRelease) -> anyhow::Result<EvaluationReplay> {
+    let m = &rel.manifest;
+    let task = source_task(m)?;
+    if let Err(e) = check_walker_definition(rel, PhysicsEnv::new(&task)?.walker_def()) {
+        return Ok(EvaluationReplay::Superseded(format!("{e:#}")));
+    }
+    let actor = default_actor(rel, &task)?;
+    let rep = evaluate(&task, &actor, None, m.evaluation.episodes, m.evaluation.seed, None)?;
+    Ok(EvaluationReplay::Replayed {
+        replayed: rep.mean_return,
+        recorded: m.evaluation.mean_return,
+        tolerance: m.evaluation.tolerance,
+    })
+}
+
+/// `zoo infer` for a Gaussian default: its mean and σ for the selected observation, the image
+/// (when the default reads one) spliced in at its offset.
+pub fn infer(
+    rel: &LoadedRelease,
+    arch: &infoasym_spec::PolicyArchitecture,
+    input: &super::InferInput,
+) -> anyhow::Result<serde_json::Value> {
+    let who = format!("{}@{}", rel.release.name, rel.release.version);
+    let obs = input.obs.as_deref().context("--obs: this is a Gaussian default; give its selected observation")?;
+    let mut obs: Vec<f32> = serde_json::from_str(obs).context("--obs must be a JSON array of numbers")?;
+    if let Some(png) = &input.image {
+        let Some((offset, shape)) = arch.image() else {
+            anyhow::bail!("--image: {who} reads no image group");
+        };
+        let pixels = crate::frames::read_image(png, shape)?;
+        if offset > obs.len() {
+            anyhow::bail!("--obs has {} values; the groups before the image need {offset}", obs.len());
+        }
+        obs.splice(offset..offset, pixels);
+    }
+    let (mean, std) = infoasym_zoo::infer::infer(&rel.manifest, &rel.tensors, &obs)?;
+    Ok(serde_json::json!({ "mean": mean, "std": std }))
 }

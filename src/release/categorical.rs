@@ -1,12 +1,11 @@
-//! Publishing a V-trace run's learned default (vector, feed-forward or LSTM) to the zoo, and
+//! The categorical family: publishing a V-trace run's learned default (vector, feed-forward or LSTM) to the zoo, and
 //! evaluating a categorical release the way `zoo verify --eval` replays it: the default acting
 //! alone on its source maze, actions sampled from π0 with a seeded generator, computed from the
 //! manifest and weights alone (the reference forward pass of `infoasym_spec::categorical`, no
 //! burn), so what is verified is what a third party would compute.
 
+use super::{EVALUATION_SEED, EvaluationReplay, evaluation_tolerance};
 use crate::provenance::CRATE_VERSIONS;
-use crate::publish::{EVALUATION_SEED, evaluation_tolerance};
-use crate::verification::EvaluationReplay;
 use anyhow::{Context, bail};
 use infoasym_envs::first_person::{FirstPersonMaze, MazeTaskSpec};
 use infoasym_learn::impala::losses::policy_head::PolicyHead;
@@ -84,7 +83,7 @@ fn tensors_of(bytes: &[u8], arch: &CategoricalArchitecture) -> anyhow::Result<BT
 /// The manifest (and weights) of a finished V-trace run's learned default, its evaluation run.
 pub fn manifest_for_vtrace_run(
     run_dir: &Path,
-    request: &crate::publish::ReleaseRequest<'_>,
+    request: &super::gaussian::ReleaseRequest<'_>,
 ) -> anyhow::Result<(Manifest, Vec<u8>)> {
     let read = |f: &str| std::fs::read(run_dir.join(f)).with_context(|| format!("reading {}/{f}", run_dir.display()));
     let summary: ImpalaSummary = serde_json::from_slice(&read("summary.json")?)
@@ -297,6 +296,53 @@ pub fn render_categorical_card(rel: &LoadedRelease) -> Option<String> {
         if arch.image_encoder.is_some() { " (and --image frame.png)" } else { "" }
     );
     Some(s)
+}
+
+/// `zoo infer` for a categorical default: π0 after the episode's actions (and rewards) so far,
+/// with its marginals over Lab's seven axes where the release's action set has them.
+pub fn infer(
+    rel: &LoadedRelease,
+    arch: &CategoricalArchitecture,
+    input: &super::InferInput,
+) -> anyhow::Result<serde_json::Value> {
+    let who = format!("{}@{}", rel.release.name, rel.release.version);
+    let actions: Vec<usize> = match input.previous_actions.as_deref().map(str::trim) {
+        None | Some("") => vec![],
+        Some(text) => text
+            .split(',')
+            .map(|a| a.trim().parse::<usize>())
+            .collect::<Result<_, _>>()
+            .context("--previous-actions must be comma-separated action indices")?,
+    };
+    let pixels = match (&input.image, arch.layout.images().first()) {
+        (Some(png), Some(&(_, shape))) => Some(crate::frames::read_image(png, shape)?),
+        (Some(_), None) => bail!("--image: {who} reads no image group"),
+        (None, _) => None,
+    };
+    let rewards: Option<Vec<f32>> = input
+        .previous_rewards
+        .as_deref()
+        .map(|text| {
+            text.split(',')
+                .filter(|r| !r.trim().is_empty())
+                .map(|r| r.trim().parse::<f32>())
+                .collect::<Result<_, _>>()
+                .context("--previous-rewards must be comma-separated numbers")
+        })
+        .transpose()?;
+    let inputs = inputs_for(arch, &actions, rewards.as_deref(), pixels.as_deref())?;
+    let probs = infoasym_zoo::infer::infer_categorical(&rel.manifest, &rel.tensors, &inputs)?;
+    let set = rel.manifest.environment.as_ref().map(|e| e.action_set.clone()).unwrap_or_default();
+    let marginals =
+        serde_json::from_value::<infoasym_envs::first_person::ActionSet>(serde_json::json!(set)).ok().map(|s| {
+            let m = s.marginals(&probs);
+            infoasym_envs::first_person::actions::AXES
+                .iter()
+                .zip(m)
+                .map(|(axis, v)| ((*axis).to_string(), serde_json::json!(v)))
+                .collect::<serde_json::Map<_, _>>()
+        });
+    Ok(serde_json::json!({ "probs": probs, "marginals": marginals }))
 }
 
 #[cfg(test)]

@@ -5,9 +5,9 @@
 //! is for, how it was made and reproduced, how it was evaluated, which tasks it fits, how to load
 //! it (CLI, Rust, Python) and its known limitations.
 
+use super::gaussian::{default_actor, source_task};
 use crate::defaults::check_walker_definition;
 use crate::evaluation::{EvalReport, evaluate, evaluate_random};
-use crate::verification::{default_actor, source_task};
 use infoasym_envs::PhysicsEnv;
 use infoasym_zoo::manifest::Manifest;
 use infoasym_zoo::store::{LoadedRelease, card_manifest_sha256};
@@ -79,7 +79,7 @@ fn reproduce(m: &Manifest) -> String {
 }
 
 /// The card's text of a Gaussian (walker) default; `None` for another kind of release (see
-/// [`crate::vtrace_publish::render_categorical_card`]).
+/// [`super::categorical::render_categorical_card`]).
 pub fn render_card(rel: &LoadedRelease, b: &Behaviour) -> Option<String> {
     let m = &rel.manifest;
     let r = &rel.release;
