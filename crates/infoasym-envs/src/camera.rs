@@ -12,10 +12,12 @@
 //!
 //! What it sees: every collider except the walker's own bodies (dm_control hides the walker's
 //! invisible geoms; here the whole walker, which keeps the legs out of the view), each drawn in
-//! the colour its arena or prop painted it ([`paint`]) or its role's colour; the ground is a
+//! the colour its arena or prop painted it ([`crate::appearance::paint`]) or its role's colour; the ground is a
 //! checkerboard of 1 m squares so that motion is visible.
 
 use crate::EnvError;
+pub use crate::appearance::{ground, paint, painted, set_hidden};
+use crate::appearance::{is_ground, is_hidden};
 use crate::checks::Checks;
 use crate::walkers::WalkerKind;
 use crate::world::{GROUP_PROP, GROUP_STATIC, GROUP_VISUAL, GROUP_WALKER, World};
@@ -110,32 +112,9 @@ const MARKER: [u8; 3] = [40, 170, 60];
 /// Unit direction towards the light.
 const LIGHT: [f32; 3] = [0.267, 0.178, 0.947];
 
-/// `user_data` layout: bits 0–23 RGB, bit 24 "painted", bit 25 "ground" (checkerboard),
-/// bit 26 "hidden" (not drawn: an eaten apple).
-const PAINTED: u128 = 1 << 24;
-const GROUND_BIT: u128 = 1 << 25;
-const HIDDEN: u128 = 1 << 26;
-
-/// A collider builder painted `rgb` for the camera.
-pub fn paint(builder: ColliderBuilder, rgb: [u8; 3]) -> ColliderBuilder {
-    builder.user_data(PAINTED | (u128::from(rgb[0]) << 16) | (u128::from(rgb[1]) << 8) | u128::from(rgb[2]))
-}
-
-/// Marks a collider builder as the ground (drawn as a checkerboard).
-pub fn ground(builder: ColliderBuilder) -> ColliderBuilder {
-    builder.user_data(GROUND_BIT)
-}
-
-/// Hides (or shows again) a collider from the camera, e.g. an apple once eaten.
-pub fn set_hidden(collider: &mut Collider, hidden: bool) {
-    let data = collider.user_data;
-    collider.user_data = if hidden { data | HIDDEN } else { data & !HIDDEN };
-}
-
 /// The colour a collider is drawn in at world point `p`.
 pub fn colour_of(collider: &Collider, p: Vector) -> [u8; 3] {
-    let data = collider.user_data;
-    if data & GROUND_BIT != 0 {
+    if is_ground(collider) {
         return GROUND[((p.x.floor() as i64 + p.y.floor() as i64).rem_euclid(2)) as usize];
     }
     if let Some(rgb) = painted(collider) {
@@ -150,12 +129,6 @@ pub fn colour_of(collider: &Collider, p: Vector) -> [u8; 3] {
         debug_assert!(groups.contains(GROUP_STATIC) || groups.is_empty() || groups.contains(GROUP_WALKER));
         STATIC
     }
-}
-
-/// The painted colour of a collider, if an arena or prop gave it one.
-pub fn painted(collider: &Collider) -> Option<[u8; 3]> {
-    let data = collider.user_data;
-    (data & PAINTED != 0).then_some([(data >> 16) as u8, (data >> 8) as u8, data as u8])
 }
 
 /// A camera mounted on a walker, with its per-pixel ray directions in the mount frame.
@@ -206,9 +179,8 @@ impl EgocentricCamera {
     /// building a world, call `detect_collisions` once), or newly added colliders are missed.
     pub fn render(&self, world: &World, frame: &Pose, out: &mut Vec<f32>) {
         let pose = self.pose(frame);
-        let not_walker = |_: ColliderHandle, c: &Collider| {
-            !c.collision_groups().memberships.contains(GROUP_WALKER) && c.user_data & HIDDEN == 0
-        };
+        let not_walker =
+            |_: ColliderHandle, c: &Collider| !c.collision_groups().memberships.contains(GROUP_WALKER) && !is_hidden(c);
         let filter = QueryFilter { predicate: Some(&not_walker), ..QueryFilter::default() };
         let query = world.physics.query_pipeline_with_filter(filter);
         let far = self.config.far;

@@ -8,6 +8,7 @@
 //! Every walker is a tree of rapier *multibody* (reduced-coordinate) joints: impulse joints let a
 //! humanoid's zero-mass intermediate bodies freeze (see `../shared/notes/rust-stack.md`).
 
+pub mod appearance;
 pub mod arenas;
 pub mod camera;
 pub mod checks;

@@ -89,7 +89,7 @@ pub fn shapes(world: &World) -> Vec<SceneShape> {
                 debug_assert!(groups.contains(GROUP_STATIC) || groups.is_empty());
                 Role::Static
             };
-            SceneShape { shape, role, colour: crate::camera::painted(c) }
+            SceneShape { shape, role, colour: crate::appearance::painted(c) }
         })
         .collect()
 }

@@ -83,13 +83,6 @@ impl TryFrom<RawTaskSpec> for TaskSpec {
     }
 }
 
-pub(crate) fn task_params<T: serde::de::DeserializeOwned>(table: toml::Table) -> Result<T, String> {
-    serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
-        let path = e.path().to_string();
-        if path == "." { format!("task: {}", e.inner()) } else { format!("task.{path}: {}", e.inner()) }
-    })
-}
-
 /// Timesteps and episode length; unset fields take per-walker/per-task defaults.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]

@@ -83,19 +83,19 @@ impl World {
 
     /// Adds a fixed cuboid painted `rgb` for the camera (a wall of a given colour).
     pub fn add_painted_box(&mut self, center: Vector, half: Vector, friction: f32, rgb: [u8; 3]) -> ColliderHandle {
-        self.physics.colliders.insert(crate::camera::paint(static_box(center, half, friction), rgb))
+        self.physics.colliders.insert(crate::appearance::paint(static_box(center, half, friction), rgb))
     }
 
     /// Adds the ground: a 200 m × 200 m slab with its top at z = 0, drawn as a checkerboard.
     pub fn add_ground(&mut self, friction: f32) -> ColliderHandle {
         let slab = static_box(Vector::new(0.0, 0.0, -0.5), Vector::new(100.0, 100.0, 0.5), friction);
-        self.physics.colliders.insert(crate::camera::ground(slab))
+        self.physics.colliders.insert(crate::appearance::ground(slab))
     }
 
     /// Adds a visual-only sphere painted `rgb` (see [`GROUP_VISUAL`]).
     pub fn add_marker(&mut self, center: Vector, radius: f32, rgb: [u8; 3]) -> ColliderHandle {
         let ball = ColliderBuilder::ball(radius).translation(center).sensor(true).collision_groups(visual_groups());
-        self.physics.colliders.insert(crate::camera::paint(ball, rgb))
+        self.physics.colliders.insert(crate::appearance::paint(ball, rgb))
     }
 
     /// Refreshes the broad phase without stepping, so that scene queries (the camera) see a

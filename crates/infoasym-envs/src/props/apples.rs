@@ -4,7 +4,7 @@
 //! comes within `collect_radius` in the floor plane, then hidden for the rest of the episode.
 
 use super::target::xy_distance;
-use crate::camera;
+use crate::appearance;
 use crate::world::World;
 use rapier3d::prelude::{ColliderHandle, Vector};
 
@@ -56,7 +56,7 @@ impl Apples {
     pub fn sync(&self, world: &mut World) {
         for (handle, &eaten) in self.handles.iter().zip(&self.eaten) {
             if let Some(c) = handle.and_then(|h| world.physics.colliders.get_mut(h)) {
-                camera::set_hidden(c, eaten);
+                appearance::set_hidden(c, eaten);
             }
         }
     }

@@ -21,7 +21,6 @@ pub use observation::ObsField;
 use crate::EnvError;
 use crate::arenas::Arena;
 use crate::checks::Checks;
-use crate::task_spec::task_params;
 use crate::walkers::WalkerKind;
 use crate::world::World;
 use rand_chacha::ChaCha8Rng;
@@ -153,6 +152,15 @@ task_registry! {
     RunThroughCorridor(run_through_corridor::RunThroughCorridor),
     /// Vision, sparse: a maze redrawn every episode, 8 apples, r = 1 per apple; ends when all are eaten (90 s).
     ForageInMaze(forage_in_maze::ForageInMaze),
+}
+
+/// A task's own parameters from its `[task]` table, errors naming the field's path
+/// (`task.num_targets: invalid type ...`), which serde cannot do behind an internal tag.
+fn task_params<T: serde::de::DeserializeOwned>(table: toml::Table) -> Result<T, String> {
+    serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
+        let path = e.path().to_string();
+        if path == "." { format!("task: {}", e.inner()) } else { format!("task.{path}: {}", e.inner()) }
+    })
 }
 
 #[cfg(test)]
