@@ -79,11 +79,15 @@ pub fn run(args: CompareArgs) -> anyhow::Result<ExitCode> {
         println!("{} run(s) unfinished; reporting what there is", pending.len());
     } else if args.jobs <= 1 {
         for job in pending {
-            println!("== {}", job.out.as_deref().unwrap_or(Path::new("?")).display());
+            let dir = job.out.clone().context("a comparison run has a folder")?;
+            println!("== {}", dir.display());
             crate::commands::train::train_job(job)?;
+            if let Some(kept) = &args.results {
+                keep_run(&dir, kept)?;
+            }
         }
     } else {
-        train_in_processes(pending, args.jobs)?;
+        train_in_processes(pending, args.jobs, args.results.as_deref())?;
     }
     // Pass 2: the report, with each chance line (a default alone on the same episodes).
     let summaries = summarise(&cmp, &out)?;
@@ -104,9 +108,10 @@ pub fn run(args: CompareArgs) -> anyhow::Result<ExitCode> {
 }
 
 /// Trains `runs` as `infoasym train` child processes, `jobs` at a time, each logging to
-/// `<run folder>.log`. A run that fails stops the comparison once the others have finished
-/// (their checkpoints make a rerun resume them).
-fn train_in_processes(runs: Vec<TrainJob>, jobs: usize) -> anyhow::Result<()> {
+/// `<run folder>.log` and, with `kept`, keeping its tables there as soon as it finishes. A run
+/// that fails stops the comparison once the others have finished (their checkpoints make a
+/// rerun resume them).
+fn train_in_processes(runs: Vec<TrainJob>, jobs: usize, kept: Option<&Path>) -> anyhow::Result<()> {
     let mut children = Vec::with_capacity(runs.len());
     for run in runs {
         let dir = run.out.clone().context("a comparison run has a folder")?;
@@ -118,6 +123,7 @@ fn train_in_processes(runs: Vec<TrainJob>, jobs: usize) -> anyhow::Result<()> {
             log: PathBuf::from(log_name),
             args: run.to_args()?,
             single_threaded: false,
+            keep: kept.map(|k| (dir.clone(), k.to_path_buf())),
         });
     }
     run_children(children, jobs)
@@ -133,14 +139,20 @@ pub struct ChildRun {
     pub args: Vec<std::ffi::OsString>,
     /// Run with `RAYON_NUM_THREADS=1` (unless the caller's environment sets it).
     pub single_threaded: bool,
+    /// `(run folder, results folder)`: when it finishes, the run's tables are kept there at
+    /// once (`keep_run`), so a session cut off later still keeps every run that finished.
+    pub keep: Option<KeepInto>,
 }
+
+/// `(run folder, results folder)`: where a finished child run's tables are kept.
+pub type KeepInto = (PathBuf, PathBuf);
 
 /// Runs `children` as this binary's child processes, `jobs` at a time; fails, once all have
 /// finished, naming every log of a failed one.
 pub fn run_children(children: Vec<ChildRun>, jobs: usize) -> anyhow::Result<()> {
     let exe = std::env::current_exe().context("locating the infoasym binary")?;
     let mut queue = children.into_iter();
-    let mut running: Vec<(PathBuf, std::process::Child)> = Vec::new();
+    let mut running: Vec<(PathBuf, Option<KeepInto>, std::process::Child)> = Vec::new();
     let mut failed = Vec::new();
     loop {
         while running.len() < jobs.max(1) {
@@ -157,18 +169,22 @@ pub fn run_children(children: Vec<ChildRun>, jobs: usize) -> anyhow::Result<()> 
                 .stderr(log)
                 .spawn()
                 .with_context(|| format!("starting {}", exe.display()))?;
-            running.push((child.log, process));
+            running.push((child.log, child.keep, process));
         }
         if running.is_empty() {
             break;
         }
         std::thread::sleep(std::time::Duration::from_millis(500));
         let mut still = Vec::new();
-        for (log, mut child) in running {
+        for (log, keep, mut child) in running {
             match child.try_wait()? {
                 Some(status) if !status.success() => failed.push(format!("{} ({status})", log.display())),
-                Some(_) => {}
-                None => still.push((log, child)),
+                Some(_) => {
+                    if let Some((run, kept)) = &keep {
+                        keep_run(run, kept)?;
+                    }
+                }
+                None => still.push((log, keep, child)),
             }
         }
         running = still;
@@ -566,20 +582,29 @@ fn keep_results(out: &Path, cmp: &ComparisonSpec, dir: &Path) -> anyhow::Result<
         let spec = out.join(format!("{}.toml", v.name));
         copy(&spec, &dir.join(format!("{}.toml", v.name)))?;
         for &seed in &cmp.seeds {
-            let run = cmp.run_dir(out, v, seed);
-            let name = run.file_name().map(|n| n.to_os_string()).unwrap_or_default();
-            let files: Vec<&str> =
-                ["eval.csv", "metrics.csv", "run.json"].into_iter().filter(|f| run.join(f).exists()).collect();
-            if files.is_empty() {
-                continue;
-            }
-            std::fs::create_dir_all(dir.join(&name))?;
-            for f in files {
-                copy(&run.join(f), &dir.join(&name).join(f))?;
-            }
+            keep_run(&cmp.run_dir(out, v, seed), dir)?;
         }
     }
     println!("kept the per-run tables and the summary in {}", dir.display());
+    Ok(())
+}
+
+/// Copies one run's tables (`run.json`, `eval.csv`, `metrics.csv`, whichever exist) into
+/// `dir/<run folder name>/`, each through an atomic write, so that `restore_kept` can take a
+/// finished run back in a fresh checkout. Called as each run finishes and again by the report.
+pub fn keep_run(run: &Path, dir: &Path) -> anyhow::Result<()> {
+    let name = run.file_name().map(|n| n.to_os_string()).unwrap_or_default();
+    let files: Vec<&str> =
+        ["eval.csv", "metrics.csv", "run.json"].into_iter().filter(|f| run.join(f).exists()).collect();
+    if files.is_empty() {
+        return Ok(());
+    }
+    std::fs::create_dir_all(dir.join(&name)).with_context(|| format!("creating {}", dir.join(&name).display()))?;
+    for f in files {
+        let bytes = std::fs::read(run.join(f)).with_context(|| format!("reading {}", run.join(f).display()))?;
+        let to = dir.join(&name).join(f);
+        infoasym::spec::atomic::atomic_write(&to, &bytes).with_context(|| format!("writing {}", to.display()))?;
+    }
     Ok(())
 }
 

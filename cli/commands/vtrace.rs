@@ -90,6 +90,7 @@ pub fn compare(args: &VtraceCompareArgs) -> anyhow::Result<ExitCode> {
                     log: out.join(format!("{arm}-seed{seed}.log")),
                     args: a,
                     single_threaded: true,
+                    keep: None,
                 }
             })
             .collect();

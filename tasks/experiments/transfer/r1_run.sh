@@ -8,6 +8,8 @@
 #             runs/r1 (the comparisons share that folder: learned-proprio-kl2's seeds 0-4 are R1's
 #             and the ablation's)
 #   report    both comparisons' reports, results and figures
+# Each run's tables are kept under results/ as soon as it finishes (commit them): a fresh checkout
+# takes finished runs back from there instead of training them again.
 #   tasks/experiments/transfer/r1_run.sh pilot | arm learned-proprio-kl2 0 1 2 ... | report
 set -euo pipefail
 cd "$(dirname "$0")/../../.."
@@ -16,6 +18,11 @@ export RAYON_NUM_THREADS=1
 E=tasks/experiments/transfer
 OUT=runs/r1
 finished() { python3 -c "import json,sys; sys.exit(0 if json.load(open('$1/run.json')).get('finished') else 1)" 2>/dev/null; }
+# Where a finished run's tables are kept (committed, so a fresh checkout does not train it again):
+# the ablation's own arm under its comparison's results, every other arm under R1's.
+kept_dir() { case $1 in old-policy) echo results/r1_old_policy ;; *) echo results/r1_moving_target ;; esac; }
+keep() { mkdir -p "$2/$(basename "$1")"; for f in run.json eval.csv metrics.csv; do [ -f "$1/$f" ] && cp "$1/$f" "$2/$(basename "$1")/$f.tmp" && mv "$2/$(basename "$1")/$f.tmp" "$2/$(basename "$1")/$f"; done; }
+restore() { [ -f "$1/checkpoint.bin" ] && return; finished "$2" || return 0; mkdir -p "$1"; cp "$2"/run.json "$2"/eval.csv "$2"/metrics.csv "$1"/ 2>/dev/null || true; }
 step=${1:?usage: $0 pilot | arm VARIANT SEED... | report}
 shift
 case $step in
@@ -31,12 +38,18 @@ case $step in
     [ -f "$OUT/$variant.toml" ] || { echo "no variant $variant in R1's specs" >&2; exit 2; }
     for seed in "$@"; do
       dir=$OUT/$variant-seed$seed
+      kept=$(kept_dir "$variant")
+      finished "$dir" || restore "$dir" "$kept/$(basename "$dir")"
       finished "$dir" && continue
       resume=; [ -f "$dir/checkpoint.bin" ] && resume=--resume
       echo "=== $dir $(date -u +%FT%TZ)"
       "$BIN" train "$OUT/$variant.toml" --seed "$seed" --out "$dir" $resume > "$dir.log" 2>&1
+      keep "$dir" "$kept"
     done ;;
   report)
+    for kept in results/r1_moving_target results/r1_old_policy; do
+      for run in "$kept"/*-seed*/; do [ -d "$run" ] && restore "$OUT/$(basename "$run")" "${run%/}"; done
+    done
     "$BIN" compare "$E/r1_old_policy.toml" --report-only --out "$OUT" \
       --results results/r1_old_policy --figures docs/figures
     "$BIN" compare "$E/r1_moving_target.toml" --report-only --out "$OUT" \
