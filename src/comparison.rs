@@ -7,7 +7,7 @@
 use crate::experiment::ExperimentSpec;
 use crate::pipeline::TrainJob;
 use anyhow::{Context, bail};
-use infoasym_learn::metrics::{MetricsLog, MetricsRow};
+use infoasym_learn::run::metrics::{MetricsLog, MetricsRow};
 use infoasym_learn::{DefaultMode, Regularization};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -241,7 +241,7 @@ impl ComparisonSpec {
                 .with_context(|| format!("writing {}", spec_path.display()))?;
             for &seed in &self.seeds {
                 let dir = self.run_dir(out, v, seed);
-                let done = infoasym_learn::run_folder::read_run_info(&dir).map(|i| i.finished).unwrap_or(false);
+                let done = infoasym_learn::run::folder::read_run_info(&dir).map(|i| i.finished).unwrap_or(false);
                 if !done {
                     jobs.push(TrainJob {
                         out: Some(dir.clone()),
@@ -293,8 +293,8 @@ impl ComparisonSpec {
             for &seed in &self.seeds {
                 let dir = self.run_dir(out, v, seed);
                 let from = kept.join(dir.file_name().unwrap_or_default());
-                let here = infoasym_learn::run_folder::read_run_info(&dir).map(|i| i.finished).unwrap_or(false);
-                let there = infoasym_learn::run_folder::read_run_info(&from).map(|i| i.finished).unwrap_or(false);
+                let here = infoasym_learn::run::folder::read_run_info(&dir).map(|i| i.finished).unwrap_or(false);
+                let there = infoasym_learn::run::folder::read_run_info(&from).map(|i| i.finished).unwrap_or(false);
                 if here || !there || dir.join("checkpoint.bin").exists() {
                     continue;
                 }
@@ -423,15 +423,15 @@ pub struct SeedStats {
     /// Mean evaluation success of the last three evaluations.
     pub final_success: f64,
     /// The evaluation rows.
-    pub evals: Vec<infoasym_learn::evaluation::EvalRow>,
+    pub evals: Vec<infoasym_learn::run::evaluation::EvalRow>,
 }
 
 /// Per-seed statistics of one run folder (`budget` in env steps, `actors` per round).
 pub fn seed_stats(dir: &Path, seed: u64, budget: u64, actors: usize) -> anyhow::Result<SeedStats> {
     let rows = MetricsLog::read(dir)?;
     let evals =
-        if dir.join("eval.csv").exists() { infoasym_learn::evaluation::EvalLog::read(dir)? } else { Vec::new() };
-    let finished = infoasym_learn::run_folder::read_run_info(dir).map(|i| i.finished).unwrap_or(false);
+        if dir.join("eval.csv").exists() { infoasym_learn::run::evaluation::EvalLog::read(dir)? } else { Vec::new() };
+    let finished = infoasym_learn::run::folder::read_run_info(dir).map(|i| i.finished).unwrap_or(false);
     let env_steps = rows.last().map_or(0, |r| r.env_steps);
     let successes_in = |until: u64| -> u64 {
         rows.iter().filter(|r| r.env_steps <= until).map(|r| (r.success_rate * actors as f32).round() as u64).sum()
@@ -442,7 +442,7 @@ pub fn seed_stats(dir: &Path, seed: u64, budget: u64, actors: usize) -> anyhow::
         auc += (x1 - x0) * f64::from(w[0].outcome.success_rate + w[1].outcome.success_rate) / 2.0;
     }
     let tail = &evals[evals.len().saturating_sub(3)..];
-    let tail_mean = |f: fn(&infoasym_learn::evaluation::EvalRow) -> f32| -> f64 {
+    let tail_mean = |f: fn(&infoasym_learn::run::evaluation::EvalRow) -> f32| -> f64 {
         if tail.is_empty() { f64::NAN } else { tail.iter().map(|r| f64::from(f(r))).sum::<f64>() / tail.len() as f64 }
     };
     Ok(SeedStats {
@@ -475,7 +475,7 @@ pub fn seed_table(spec: &ComparisonSpec, out: &Path) -> anyhow::Result<Vec<(Stri
         for &s in &spec.seeds {
             let dir = spec.run_dir(out, v, s);
             if dir.join("metrics.jsonl").exists() || dir.join("metrics.csv").exists() {
-                let budget = infoasym_learn::run_folder::read_run_info(&dir)
+                let budget = infoasym_learn::run::folder::read_run_info(&dir)
                     .map(|i| i.run.total_env_steps)
                     .unwrap_or(vexp.run.total_env_steps);
                 seeds.push(seed_stats(&dir, s, budget, vexp.run.actors)?);
@@ -522,7 +522,7 @@ impl ComparisonSpec {
     /// experiment's task and evaluation episodes, through the same evaluator as every run's
     /// `eval.csv`; resolved in `registry`. Empty when the spec names none.
     pub fn chance_lines(&self, registry: &str) -> anyhow::Result<Vec<ChanceLine>> {
-        use infoasym_learn::evaluation::Evaluate;
+        use infoasym_learn::run::evaluation::Evaluate;
         if self.chance.is_empty() {
             return Ok(Vec::new());
         }

@@ -9,8 +9,8 @@
 use crate::evaluation::{run_episodes, run_task_spec};
 use anyhow::Context;
 use infoasym_envs::PhysicsEnv;
-use infoasym_learn::checkpoint::atomic_write;
 use infoasym_learn::distil::{Demonstrations, DistilConfig, distil};
+use infoasym_learn::run::checkpoint::atomic_write;
 use infoasym_spec::{Env, InfoSet};
 use std::path::Path;
 
@@ -54,9 +54,9 @@ pub fn distil_run(teacher: &Path, out: &Path, req: &DistilRequest) -> anyhow::Re
     if req.updates == 0 || req.batch_size == 0 {
         anyhow::bail!("--updates and --batch-size must be at least 1 (got {} and {})", req.updates, req.batch_size);
     }
-    let task = run_task_spec(&infoasym_learn::run_folder::read_run_info(teacher)?)?;
+    let task = run_task_spec(&infoasym_learn::run::folder::read_run_info(teacher)?)?;
     let env = PhysicsEnv::new(&task)?;
-    let (mut info, policy, _) = infoasym_learn::run_folder::load_run(teacher, env.observation_spec())?;
+    let (mut info, policy, _) = infoasym_learn::run::folder::load_run(teacher, env.observation_spec())?;
     let action_dim = env.action_spec().dim();
     let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(req.episode_seed ^ 0xD157);
     let mut demos = Demonstrations::default();

@@ -105,12 +105,12 @@ pub struct TaskEvaluator {
     pub seed: u64,
 }
 
-impl infoasym_learn::evaluation::Evaluate for TaskEvaluator {
+impl infoasym_learn::run::evaluation::Evaluate for TaskEvaluator {
     fn evaluate(
         &mut self,
         policy: &Actor,
         default: Option<&Actor>,
-    ) -> Result<infoasym_learn::evaluation::EvalOutcome, String> {
+    ) -> Result<infoasym_learn::run::evaluation::EvalOutcome, String> {
         use rayon::prelude::*;
         // One episode a task on rayon's pool (each from its own fixed reset), summed in episode
         // order: the same numbers on any number of threads.
@@ -137,7 +137,7 @@ impl infoasym_learn::evaluation::Evaluate for TaskEvaluator {
         let sum = |f: fn(&EvalReport) -> f32| per_episode.iter().map(|(r, _, _)| f(r)).sum::<f32>() / n;
         let (kl_sum, kl_steps) = per_episode.iter().fold((0.0, 0), |(s, c), (_, k, m)| (s + k, c + m));
         let has_box = per_episode.iter().any(|(r, _, _)| r.mean_box_displacement.is_some());
-        Ok(infoasym_learn::evaluation::EvalOutcome {
+        Ok(infoasym_learn::run::evaluation::EvalOutcome {
             episodes: self.episodes,
             mean_return: sum(|r| r.mean_return),
             success_rate: sum(|r| r.success_rate),
@@ -291,7 +291,7 @@ fn commanded_target(env: &PhysicsEnv, obs: &[f32]) -> Option<[f32; 3]> {
 }
 
 /// The task spec embedded in a run's provenance.
-pub fn run_task_spec(info: &infoasym_learn::run_folder::RunInfo) -> anyhow::Result<TaskSpec> {
+pub fn run_task_spec(info: &infoasym_learn::run::folder::RunInfo) -> anyhow::Result<TaskSpec> {
     let v = info.provenance.get("task_spec").context("run.json has no embedded task_spec")?;
     let spec: TaskSpec = serde_json::from_value(v.clone()).context("decoding the embedded task spec")?;
     spec.validate(None)?;

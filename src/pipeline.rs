@@ -21,8 +21,8 @@ use crate::defaults::load_default;
 use crate::experiment::{ExperimentSpec, ResolvedExperiment};
 use anyhow::{Context, bail};
 use infoasym_envs::{PhysicsEnv, TaskSpec};
-use infoasym_learn::metrics::MetricsRow;
-use infoasym_learn::run_folder::RunInfo;
+use infoasym_learn::run::folder::RunInfo;
+use infoasym_learn::run::metrics::MetricsRow;
 use infoasym_learn::trainer::{TrainRequest, train};
 use infoasym_learn::{DefaultMode, LoadedDefault};
 use std::path::PathBuf;
@@ -187,7 +187,7 @@ impl PreparedRun {
             stop_after_rounds: None,
             on_round,
             evaluator: (exp.run.eval_every_env_steps > 0)
-                .then(|| Box::new(evaluator) as Box<dyn infoasym_learn::evaluation::Evaluate>),
+                .then(|| Box::new(evaluator) as Box<dyn infoasym_learn::run::evaluation::Evaluate>),
         })?)
     }
 }

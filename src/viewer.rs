@@ -129,6 +129,6 @@ pub fn write_replay(path: &Path, spec: &TaskSpec, records: &[StepRecord], title:
     let json = serde_json::to_string(&replay)?.replace("</", "<\\/");
     let title_html = title.replace('&', "&amp;").replace('<', "&lt;");
     let page = fill(TEMPLATE, &[("{{TITLE}}", &title_html), ("{{THREE}}", THREE), ("{{DATA}}", &json)])?;
-    crate::learn::checkpoint::atomic_write(path, page.as_bytes())?;
+    crate::learn::run::checkpoint::atomic_write(path, page.as_bytes())?;
     Ok(())
 }

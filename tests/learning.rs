@@ -10,7 +10,7 @@
 
 use infoasym::envs::{PhysicsEnv, TaskSpec};
 use infoasym::evaluation::{evaluate, evaluate_random};
-use infoasym::learn::run_folder::load_run;
+use infoasym::learn::run::folder::load_run;
 use infoasym::pipeline::TrainJob;
 use infoasym::spec::Env;
 

@@ -87,7 +87,7 @@ fn a_run_records_the_commit_its_code_was_built_from() {
         ..TrainJob::new(format!("{ROOT}/tasks/experiments/ball_shaped_small.toml"))
     };
     job.prepare().unwrap().train(None).unwrap();
-    let info = infoasym::learn::run_folder::read_run_info(out.path()).unwrap();
+    let info = infoasym::learn::run::folder::read_run_info(out.path()).unwrap();
     let build = infoasym::provenance::BUILD_COMMIT;
     assert_eq!(info.provenance["git_commit"], build);
     let head = std::process::Command::new("git").args(["rev-parse", "HEAD"]).current_dir(ROOT).output().unwrap();
@@ -244,8 +244,8 @@ fn a_widened_fine_tuned_default_reads_the_box_and_acts_as_released_until_it_is_t
     let arch = rel.manifest.architecture.policy.as_ref().unwrap();
     let released =
         Actor::from_weights(arch, &rel.weights, arch.layout.check_against(&obs_spec).unwrap(), None).unwrap();
-    let (_, _, held_default) = infoasym::learn::run_folder::load_run(&held_run, &obs_spec).unwrap();
-    let (info, _, trained_default) = infoasym::learn::run_folder::load_run(&trained_run, &obs_spec).unwrap();
+    let (_, _, held_default) = infoasym::learn::run::folder::load_run(&held_run, &obs_spec).unwrap();
+    let (info, _, trained_default) = infoasym::learn::run::folder::load_run(&trained_run, &obs_spec).unwrap();
     let groups: Vec<ObsGroup> = info.default_arch.unwrap().layout.groups.iter().map(|g| g.group).collect();
     assert_eq!(groups, [ObsGroup::Proprio, ObsGroup::Box], "the default now reads the box");
     let (held_default, trained_default) = (held_default.unwrap(), trained_default.unwrap());

@@ -148,7 +148,7 @@ fn actors_and_a_learner_survive_kills_without_losing_or_duplicating_a_sequence()
         }
     }
 
-    let info = infoasym::learn::run_folder::read_run_info(&out).unwrap();
+    let info = infoasym::learn::run::folder::read_run_info(&out).unwrap();
     assert!(info.finished && info.env_steps >= 6000, "{info:?}");
     assert!(info.env_steps < 6000 + 5, "the budget is met to one sequence (K = 5): {}", info.env_steps);
     let counts: infoasym::remote::learner::StreamCounts =
@@ -198,7 +198,7 @@ fn a_learner_without_actors_gives_up_after_its_idle_timeout_and_resumes_when_the
     let status = spawn(&resumed, &tmp.path().join("learner2.log")).wait().unwrap();
     let err = std::fs::read_to_string(tmp.path().join("learner2.err")).unwrap_or_default();
     assert!(status.success(), "resumed learner failed: {err}");
-    assert!(infoasym::learn::run_folder::read_run_info(&out).unwrap().finished);
+    assert!(infoasym::learn::run::folder::read_run_info(&out).unwrap().finished);
     let _ = actor.kill();
     let _ = actor.wait();
 }

@@ -14,7 +14,7 @@
 mod common;
 
 use infoasym::envs::{PhysicsEnv, TaskSpec};
-use infoasym::learn::run_folder::load_run;
+use infoasym::learn::run::folder::load_run;
 use infoasym::spec::Env;
 
 const EXPERIMENT: &str = "tasks/experiments/quadruped_3_targets_small.toml";

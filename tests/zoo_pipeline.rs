@@ -80,7 +80,7 @@ fn train_publish_verify_infer_and_load_frozen() {
     let mean: Vec<f32> = serde_json::from_value(v["mean"].clone()).unwrap();
     let std: Vec<f32> = serde_json::from_value(v["std"].clone()).unwrap();
     let arch: infoasym::spec::PolicyArchitecture = {
-        let info = infoasym::learn::run_folder::read_run_info(&run).unwrap();
+        let info = infoasym::learn::run::folder::read_run_info(&run).unwrap();
         info.default_arch.unwrap()
     };
     let weights = std::fs::read(run.join("default.safetensors")).unwrap();
@@ -201,7 +201,7 @@ fn a_normalised_default_carries_its_statistics_through_publish_verify_infer_and_
     .unwrap();
     let env = infoasym::envs::PhysicsEnv::new(&task).unwrap();
     let spec = infoasym::spec::Env::observation_spec(&env).clone();
-    let (info, _, default) = infoasym::learn::run_folder::load_run(&run, &spec).unwrap();
+    let (info, _, default) = infoasym::learn::run::folder::load_run(&run, &spec).unwrap();
     let default = default.unwrap();
     let norm = info.default_normalization.clone().unwrap();
     assert!(manifest.contains(&format!("{}", norm.scale[0])), "manifest records the run's scale");
@@ -240,7 +240,7 @@ fn a_normalised_default_carries_its_statistics_through_publish_verify_infer_and_
         zoo_s,
     ]);
     assert_eq!(c, 0, "{e}");
-    let info2 = infoasym::learn::run_folder::read_run_info(&out2).unwrap();
+    let info2 = infoasym::learn::run::folder::read_run_info(&out2).unwrap();
     assert_eq!(info2.default_normalization, Some(norm), "the frozen default read through its manifest's statistics");
     assert!(info2.policy_normalization.is_none(), "the new run's policy reads raw observations");
 }
@@ -345,7 +345,7 @@ fn a_default_that_reads_the_camera_publishes_verifies_and_infers_from_a_png() {
     assert!(manifest.contains("image_encoder") && manifest.contains("max-pool 3x3 stride 2"), "{manifest}");
 
     // The image as a PNG, the rest as --obs; zoo infer (no burn) against the learner's actor.
-    let info = infoasym::learn::run_folder::read_run_info(&run).unwrap();
+    let info = infoasym::learn::run::folder::read_run_info(&run).unwrap();
     let arch = info.default_arch.unwrap();
     let (offset, shape) = arch.image().unwrap();
     assert_eq!((offset, shape.len()), (22, 8 * 8 * 3), "ball proprio, then the image");

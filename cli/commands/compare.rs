@@ -13,7 +13,7 @@ use anyhow::{Context, bail};
 use infoasym::comparison::{
     ChanceLine, ComparisonSpec, SeedStats, VariantSummary, seed_table, summarise, trailing_mean,
 };
-use infoasym::learn::metrics::MetricsRow;
+use infoasym::learn::run::metrics::MetricsRow;
 use infoasym::pipeline::TrainJob;
 use infoasym::statistics::{
     Estimate, bootstrap, bootstrap_difference, fisher_exact, iqm, mann_whitney_p, mann_whitney_p_floor, mann_whitney_u,
@@ -501,7 +501,7 @@ fn eval_figures(
     if table.iter().all(|(_, s)| s.iter().all(|r| r.evals.is_empty())) {
         return Ok(());
     }
-    type EvalMetric = fn(&infoasym::learn::evaluation::EvalRow) -> f32;
+    type EvalMetric = fn(&infoasym::learn::run::evaluation::EvalRow) -> f32;
     type ChanceMetric = Option<fn(&ChanceLine) -> f32>;
     let metrics: [(&str, EvalMetric, ChanceMetric); 3] = [
         ("evaluation success", |r| r.outcome.success_rate, Some(|c| c.success_rate)),

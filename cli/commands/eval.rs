@@ -6,8 +6,8 @@ use crate::plot::{self, Series};
 use anyhow::Context;
 use infoasym::evaluation::{StepRecord, evaluate, run_task_spec};
 use infoasym_envs::PhysicsEnv;
-use infoasym_learn::metrics::MetricsLog;
-use infoasym_learn::run_folder::load_run;
+use infoasym_learn::run::folder::load_run;
+use infoasym_learn::run::metrics::MetricsLog;
 use infoasym_spec::Env;
 use std::io::Write;
 use std::path::Path;
@@ -15,7 +15,7 @@ use std::process::ExitCode;
 
 /// Runs `eval`.
 pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
-    let info = infoasym_learn::run_folder::read_run_info(&args.run_dir)?;
+    let info = infoasym_learn::run::folder::read_run_info(&args.run_dir)?;
     let spec = run_task_spec(&info)?;
     let env = PhysicsEnv::new(&spec)?;
     let (_, policy, default) = load_run(&args.run_dir, env.observation_spec())?;
@@ -105,7 +105,7 @@ fn plot_record(path: &Path, rec: &[StepRecord]) -> anyhow::Result<()> {
 /// `curves.png` in a run folder: return and success vs transitions processed by the learner.
 pub fn plot_curves(dir: &Path) -> anyhow::Result<()> {
     let rows = MetricsLog::read(dir)?;
-    let pts = |f: &dyn Fn(&infoasym_learn::metrics::MetricsRow) -> f32| -> Vec<(f64, f64)> {
+    let pts = |f: &dyn Fn(&infoasym_learn::run::metrics::MetricsRow) -> f32| -> Vec<(f64, f64)> {
         rows.iter().map(|r| (r.transitions_processed as f64, f(r) as f64)).collect()
     };
     plot::line_chart(
@@ -124,8 +124,8 @@ fn plot_evaluations(dir: &Path) -> anyhow::Result<()> {
     if !dir.join("eval.csv").exists() {
         return Ok(());
     }
-    let rows = infoasym_learn::evaluation::EvalLog::read(dir)?;
-    let line = |f: &dyn Fn(&infoasym_learn::evaluation::EvalOutcome) -> f32| -> Vec<(f64, f64)> {
+    let rows = infoasym_learn::run::evaluation::EvalLog::read(dir)?;
+    let line = |f: &dyn Fn(&infoasym_learn::run::evaluation::EvalOutcome) -> f32| -> Vec<(f64, f64)> {
         rows.iter().map(|r| (r.env_steps as f64, f(&r.outcome) as f64)).collect()
     };
     let panel = |y_label: &str, points: Vec<(f64, f64)>| plot::Panel {

@@ -3,7 +3,7 @@
 use crate::flags::TrainArgs;
 use indicatif::{ProgressBar, ProgressStyle};
 use infoasym::pipeline::{RemoteOptions, TrainJob};
-use infoasym_learn::metrics::MetricsRow;
+use infoasym_learn::run::metrics::MetricsRow;
 use std::process::ExitCode;
 
 impl From<TrainArgs> for TrainJob {

@@ -11,7 +11,8 @@ use anyhow::Context;
 use infoasym::comparison::trailing_mean;
 use infoasym::statistics::{Estimate, bootstrap, bootstrap_difference, iqm, mann_whitney_p, mann_whitney_u, mean};
 use infoasym::vtrace_experiment::{LoadedExperiment, finished, run_dir};
-use infoasym_learn::impala::trainer::ImpalaSummary;
+use infoasym_learn::impala::trainer::{ImpalaSummary, ProbsRow, VtraceMetricsRow, tables};
+use infoasym_learn::run::log::LogTable;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -42,37 +43,20 @@ impl Run {
 
 fn read_run(dir: &Path, seed: u64) -> anyhow::Result<Option<Run>> {
     let Some(summary) = finished(dir) else { return Ok(None) };
-    let metrics = std::fs::read_to_string(dir.join("metrics.csv")).with_context(|| format!("{}", dir.display()))?;
-    let (mut train, mut default_entropy) = (Vec::new(), Vec::new());
-    // By the header's names, not by position: a column added to the log (as `rho_below_one`
-    // was) must not shift what the report reads.
-    let header: Vec<&str> = metrics.lines().next().unwrap_or_default().split(',').collect();
-    let column = |name: &str| {
-        header.iter().position(|h| *h == name).with_context(|| {
-            format!("{}: no column `{name}` in its header {header:?}", dir.join("metrics.csv").display())
-        })
-    };
-    let (steps, ret, entropy) = (column("env_steps")?, column("train_return")?, column("default_entropy")?);
-    for line in metrics.lines().skip(1) {
-        let f: Vec<&str> = line.split(',').collect();
-        let num = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(f64::NAN);
-        if num(ret).is_finite() {
-            train.push((num(steps), num(ret)));
-        }
-        default_entropy.push((num(steps), num(entropy)));
-    }
-    let probs = std::fs::read_to_string(dir.join("probs.csv")).unwrap_or_default();
-    let default_probs = probs
-        .lines()
-        .skip(1)
-        .filter_map(|line| {
-            let mut f = line.splitn(3, ',');
-            let steps = f.next()?.parse::<f64>().ok()?;
-            (f.next()? == "default").then_some(())?;
-            let p: Vec<f32> = f.next()?.split(' ').filter_map(|v| v.parse().ok()).collect();
-            Some((steps, p))
-        })
+    // Typed rows, read by the header's column names: a column added to the log (as
+    // `rho_below_one` was) cannot shift what the report reads.
+    let metrics: Vec<VtraceMetricsRow> = LogTable::read(&dir.join(tables::METRICS), "V-trace metrics")?;
+    let train = metrics
+        .iter()
+        .filter(|r| r.train_return.is_finite())
+        .map(|r| (r.env_steps as f64, f64::from(r.train_return)))
         .collect();
+    let default_entropy = metrics.iter().map(|r| (r.env_steps as f64, f64::from(r.default_entropy))).collect();
+    let probs_path = dir.join(tables::PROBS);
+    let probs: Vec<ProbsRow> =
+        if probs_path.exists() { LogTable::read(&probs_path, "V-trace action probabilities")? } else { Vec::new() };
+    let default_probs =
+        probs.iter().filter(|r| r.network == "default").map(|r| (r.env_steps as f64, r.values())).collect();
     Ok(Some(Run { seed, summary, train, default_entropy, default_probs }))
 }
 

@@ -34,7 +34,7 @@ pub struct ReleaseRequest<'a> {
 /// Builds the manifest for a finished run's default policy, running its evaluation protocol;
 /// returns it with the weights' bytes, ready for `LocalZoo::publish` / `RemoteZoo::publish`.
 pub fn manifest_for_run(run_dir: &Path, request: &ReleaseRequest<'_>) -> anyhow::Result<(Manifest, Vec<u8>)> {
-    let info = infoasym_learn::run_folder::read_run_info(run_dir)?;
+    let info = infoasym_learn::run::folder::read_run_info(run_dir)?;
     let arch =
         info.default_arch.clone().context("this run has no default policy to publish (entropy schemes train none)")?;
     let weights = std::fs::read(run_dir.join("default.safetensors"))

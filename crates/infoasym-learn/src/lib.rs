@@ -3,9 +3,10 @@
 //!
 //! Layout follows acme's agent split: [`config`] (plain data), [`networks`], [`acting`] (behaviour
 //! log-probs), [`adder`] (K-step sequences), [`replay`], [`learning`] (the update), and
-//! [`trainer`] (actors + learner loop, metrics, checkpoints). The Retrace target is in
-//! `losses/retrace.rs`, the KL terms in `losses/kl.rs`, the KL strength held to a target
-//! divergence in [`alpha_dual`], periodic evaluation in [`evaluation`].
+//! [`trainer`] (actors + learner loop). The Retrace target is in `losses/retrace.rs`, the KL
+//! terms in `losses/kl.rs`, the KL strength held to a target divergence in [`alpha_dual`]. What
+//! a run leaves on disk — run folder, log tables, metrics, periodic evaluation, checkpoints — is
+//! the run floor both learners share, [`run`].
 
 pub mod acting;
 pub mod activation;
@@ -13,24 +14,21 @@ pub mod adder;
 pub mod alpha;
 pub mod alpha_dual;
 pub mod batch;
-pub mod checkpoint;
 pub mod config;
 pub mod distil;
 pub mod distributions;
 pub mod error;
-pub mod evaluation;
 pub mod fused_dense;
 pub mod image_encoder;
 pub mod impala;
 pub mod inference;
 pub mod learning;
 pub mod losses;
-pub mod metrics;
 pub mod networks;
 pub mod normalization;
 pub mod packing;
 pub mod replay;
-pub mod run_folder;
+pub mod run;
 pub mod session;
 mod targets;
 mod tensors;

@@ -8,7 +8,7 @@
 
 use infoasym_learn::config::AgentConfig;
 use infoasym_learn::fused_dense::set_fusion;
-use infoasym_learn::metrics::{MetricsLog, MetricsRow};
+use infoasym_learn::run::metrics::{MetricsLog, MetricsRow};
 use infoasym_learn::testing::PointGoal;
 
 mod common;

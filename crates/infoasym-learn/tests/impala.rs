@@ -5,7 +5,10 @@
 use infoasym_learn::LearnError;
 use infoasym_learn::impala::actor::{Continuous, Discrete};
 use infoasym_learn::impala::config::{DefaultConfig, DefaultKind, ImpalaConfig};
-use infoasym_learn::impala::trainer::{ImpalaRun, ImpalaSummary, TrainControl, train, train_with};
+use infoasym_learn::impala::trainer::{
+    ImpalaRun, ImpalaSummary, ProbsRow, TrainControl, VtraceMetricsRow, train, train_with,
+};
+use infoasym_learn::run::log::LogTable;
 use infoasym_learn::testing::{CueMemory, PointGoal};
 use infoasym_spec::{ImageEncoderArch, ObsGroup};
 
@@ -55,17 +58,8 @@ fn a_recurrent_agent_learns_to_remember_the_cue() {
 #[test]
 fn a_vector_default_learns_the_agents_marginal_and_a_seed_repeats() {
     let (a, dir) = run(config(DefaultKind::Vector, vec![]), 6_000, 3);
-    let probs = std::fs::read_to_string(dir.path().join("probs.csv")).expect("probs");
-    let last: Vec<f32> = probs
-        .lines()
-        .rfind(|l| l.contains(",default,"))
-        .expect("default rows")
-        .rsplit(',')
-        .next()
-        .expect("probs")
-        .split(' ')
-        .map(|v| v.parse().expect("number"))
-        .collect();
+    let probs: Vec<ProbsRow> = LogTable::read(&dir.path().join("probs.csv"), "probs").expect("probs");
+    let last: Vec<f32> = probs.iter().rfind(|r| r.network == "default").expect("default rows").values();
     // The agent stops waiting (action 2 pays nothing and only the last step matters, so it
     // drifts away from it): π0 must follow, moving off uniform. Measured (seed 3, 6k env steps):
     // P(wait) 1/3 → 0.251; asserted: down by more than 0.05, a sum to 1 kept.
@@ -84,9 +78,7 @@ fn feed_forward_and_lstm_defaults_train_on_their_information_sets() {
         (DefaultKind::Lstm, vec![ObsGroup::PreviousAction]),
     ] {
         let (s, dir) = run(config(kind, info), 2_000, 5);
-        let metrics = std::fs::read_to_string(dir.path().join("metrics.csv")).expect("metrics");
-        let kl: Vec<f32> =
-            metrics.lines().skip(1).map(|l| l.split(',').nth(6).expect("kl").parse().expect("f32")).collect();
+        let kl = metric(&dir, |r| r.mean_kl);
         eprintln!("{kind:?}: KL {kl:?}");
         assert!(kl.iter().all(|k| k.is_finite() && *k >= -1e-5), "{kind:?}: {kl:?}");
         assert!(s.updates > 0);
@@ -97,12 +89,10 @@ fn feed_forward_and_lstm_defaults_train_on_their_information_sets() {
     }
 }
 
-/// A column of a run's `metrics.csv`, by its header name.
-fn metric(dir: &tempfile::TempDir, name: &str) -> Vec<f32> {
-    let text = std::fs::read_to_string(dir.path().join("metrics.csv")).expect("metrics");
-    let mut lines = text.lines();
-    let col = lines.next().expect("header").split(',').position(|h| h == name).expect("column");
-    lines.map(|l| l.split(',').nth(col).expect("value").parse().expect("f32")).collect()
+/// A column of a run's `metrics.csv`.
+fn metric(dir: &tempfile::TempDir, column: fn(&VtraceMetricsRow) -> f32) -> Vec<f32> {
+    let rows: Vec<VtraceMetricsRow> = LogTable::read(&dir.path().join("metrics.csv"), "metrics").expect("metrics");
+    rows.iter().map(column).collect()
 }
 
 #[test]
@@ -111,15 +101,15 @@ fn replayed_batches_engage_the_off_policy_correction_and_the_agent_still_learns(
     // acted): its importance weights leave 1 on both sides and ρ̄ = 1 clips the upper side.
     let replayed = ImpalaConfig { updates_per_batch: 3, ..config(DefaultKind::Uniform, vec![]) };
     let (summary, dir) = run(replayed, 12_000, 1);
-    let (clipped, below) = (metric(&dir, "clipped_rho"), metric(&dir, "rho_below_one"));
+    let (clipped, below) = (metric(&dir, |r| r.clipped_rho), metric(&dir, |r| r.rho_below_one));
     let most = |v: &[f32]| v.iter().copied().fold(0.0f32, f32::max);
     eprintln!("clipped ρ up to {}, ρ < 1 up to {}", most(&clipped), most(&below));
     assert!(clipped.iter().filter(|&&c| c > 0.0).count() > clipped.len() / 4, "ρ̄ rarely clipped: {clipped:?}");
     assert!(below.iter().filter(|&&c| c > 0.0).count() > below.len() / 4, "ρ rarely below 1: {below:?}");
     // On-policy, the weights stay at 1 (actor and learner compute the same log-probabilities).
     let (_, on_policy) = run(config(DefaultKind::Uniform, vec![]), 2_000, 1);
-    assert!(metric(&on_policy, "clipped_rho").iter().all(|&c| c == 0.0));
-    assert!(metric(&on_policy, "rho_below_one").iter().all(|&c| c == 0.0));
+    assert!(metric(&on_policy, |r| r.clipped_rho).iter().all(|&c| c == 0.0));
+    assert!(metric(&on_policy, |r| r.rho_below_one).iter().all(|&c| c == 0.0));
     let last = summary.evals.last().expect("evals").mean_return;
     assert!(last > 0.8, "with replayed batches the agent did not learn to remember the cue: {last}");
 }
@@ -208,14 +198,14 @@ fn a_target_kl_holds_the_vtrace_agents_kl_near_it() {
         let tail = &v[v.len() * 3 / 4..];
         tail.iter().sum::<f32>() / tail.len() as f32
     };
-    let (kl_held, kl_free) = (late(metric(&held_dir, "mean_kl")), late(metric(&free_dir, "mean_kl")));
-    let alpha_held = metric(&held_dir, "alpha");
+    let (kl_held, kl_free) = (late(metric(&held_dir, |r| r.mean_kl)), late(metric(&free_dir, |r| r.mean_kl)));
+    let alpha_held = metric(&held_dir, |r| r.alpha);
     eprintln!(
         "late KL: held {kl_held}, constant α {kl_free}; α from {} to {}",
         alpha_held[0],
         alpha_held[alpha_held.len() - 1]
     );
-    assert!(metric(&free_dir, "alpha").iter().all(|&a| a == 0.01), "a constant α is logged as itself");
+    assert!(metric(&free_dir, |r| r.alpha).iter().all(|&a| a == 0.01), "a constant α is logged as itself");
     assert!(kl_free > 4.0 * target, "the constant-α agent's KL stays near the target anyway: {kl_free}");
     // Measured: held 0.120, constant α 0.785 (α rising from 0.01 to 0.70).
     assert!((kl_held - target).abs() < 0.5 * target, "held at {kl_held}, target {target}");

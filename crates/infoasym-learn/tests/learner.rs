@@ -9,8 +9,8 @@ use burn::optim::{AdamConfig, GradientsParams};
 use burn::tensor::{Device, Tensor, TensorData};
 use infoasym_learn::config::{AgentConfig, DefaultMode, Regularization, RunConfig};
 use infoasym_learn::distributions::kl;
-use infoasym_learn::metrics::{MetricsLog, MetricsRow};
 use infoasym_learn::networks::{GaussianPolicy, seeded_init, with_stable_ids};
+use infoasym_learn::run::metrics::{MetricsLog, MetricsRow};
 use infoasym_learn::testing::PointGoal;
 use infoasym_learn::trainer::train;
 use infoasym_learn::{LearnError, LoadedDefault};
@@ -185,11 +185,11 @@ fn with_running_observation_normalization_it_learns_resumes_exactly_and_records_
     assert_eq!(dn.dim(), info.default_arch.as_ref().unwrap().layout.dim());
     pn.validate(pn.dim()).unwrap();
     assert!(pn.scale.iter().any(|&s| (s - 1.0).abs() > 0.05), "statistics moved off the identity: {pn:?}");
-    let reread = infoasym_learn::run_folder::read_run_info(dir.path()).unwrap();
+    let reread = infoasym_learn::run::folder::read_run_info(dir.path()).unwrap();
     assert_eq!(reread.default_normalization, Some(dn));
     // Evaluation loads the policy with them.
     let spec = infoasym_spec::Env::observation_spec(&PointGoal::default()).clone();
-    let (_, actor, default) = infoasym_learn::run_folder::load_run(dir.path(), &spec).unwrap();
+    let (_, actor, default) = infoasym_learn::run::folder::load_run(dir.path(), &spec).unwrap();
     assert_eq!(actor.input().normalization, Some(pn));
     assert!(default.unwrap().input().normalization.is_some());
 
@@ -200,8 +200,8 @@ fn with_running_observation_normalization_it_learns_resumes_exactly_and_records_
 
     let (whole, split) = killed_and_resumed_equals_uninterrupted(&agent, &small_run(600));
     assert_eq!(
-        infoasym_learn::run_folder::read_run_info(whole.path()).unwrap().policy_normalization,
-        infoasym_learn::run_folder::read_run_info(split.path()).unwrap().policy_normalization,
+        infoasym_learn::run::folder::read_run_info(whole.path()).unwrap().policy_normalization,
+        infoasym_learn::run::folder::read_run_info(split.path()).unwrap().policy_normalization,
         "the resumed run ends with the same statistics"
     );
 }
@@ -245,8 +245,8 @@ fn nan_loss_stops_training_and_keeps_the_last_good_checkpoint() {
     let err = train(request(small_agent(), run.clone(), dir.path(), vec![env])).unwrap_err();
     assert!(matches!(err, LearnError::NonFinite { .. }), "{err}");
     assert!(err.to_string().contains("last good checkpoint"));
-    let ck =
-        infoasym_learn::checkpoint::read(&dir.path().join("checkpoint.bin")).expect("last good checkpoint is intact");
+    let ck = infoasym_learn::run::checkpoint::read(&dir.path().join("checkpoint.bin"))
+        .expect("last good checkpoint is intact");
     let state: serde_json::Value = serde_json::from_slice(&ck["state"]).unwrap();
     assert!(state["env_steps"].as_u64().unwrap() <= 420);
     // It resumes cleanly (and fails again only when the NaN comes back).
@@ -318,7 +318,7 @@ fn every_regularisation_scheme_trains() {
         // Metrics without a value (NaN) survive the JSON round trip.
         let rows = MetricsLog::read(dir.path()).unwrap();
         assert_eq!(rows.last().unwrap().mean_kl.is_nan(), last.mean_kl.is_nan());
-        infoasym_learn::run_folder::read_run_info(dir.path()).unwrap();
+        infoasym_learn::run::folder::read_run_info(dir.path()).unwrap();
     }
 }
 
@@ -586,12 +586,12 @@ struct FakeEvaluator {
     calls: std::sync::Arc<std::sync::atomic::AtomicUsize>,
 }
 
-impl infoasym_learn::evaluation::Evaluate for FakeEvaluator {
+impl infoasym_learn::run::evaluation::Evaluate for FakeEvaluator {
     fn evaluate(
         &mut self,
         policy: &infoasym_learn::acting::Actor,
         default: Option<&infoasym_learn::acting::Actor>,
-    ) -> Result<infoasym_learn::evaluation::EvalOutcome, String> {
+    ) -> Result<infoasym_learn::run::evaluation::EvalOutcome, String> {
         use infoasym_spec::Env;
         self.calls.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
@@ -618,7 +618,7 @@ impl infoasym_learn::evaluation::Evaluate for FakeEvaluator {
             successes += usize::from(success);
         }
         let n = self.episodes as f32;
-        Ok(infoasym_learn::evaluation::EvalOutcome {
+        Ok(infoasym_learn::run::evaluation::EvalOutcome {
             episodes: self.episodes,
             mean_return: ret / n,
             success_rate: successes as f32 / n,
@@ -631,7 +631,7 @@ impl infoasym_learn::evaluation::Evaluate for FakeEvaluator {
 
 #[test]
 fn periodic_evaluation_is_scheduled_changes_nothing_shows_learning_and_resumes_exactly() {
-    use infoasym_learn::evaluation::EvalLog;
+    use infoasym_learn::run::evaluation::EvalLog;
     let counter = || std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(0));
     let with_eval = |run: &RunConfig, out: &std::path::Path| {
         let calls = counter();

@@ -20,8 +20,8 @@
 use crate::keys::RunKeys;
 use crate::wire::{RunDescription, SequenceMessage, WIRE_VERSION};
 use crate::{RemoteError, connect};
-use infoasym_learn::metrics::MetricsRow;
-use infoasym_learn::run_folder::RunInfo;
+use infoasym_learn::run::folder::RunInfo;
+use infoasym_learn::run::metrics::MetricsRow;
 use infoasym_learn::session::{RowEpisodes, Session, SessionSetup, UpdateTally, without_budget};
 use infoasym_learn::{AgentConfig, Learner, LoadedDefault, RunConfig};
 use infoasym_spec::ObservationSpec;
@@ -234,7 +234,7 @@ pub fn train_remote(mut req: RemoteTrainRequest<'_>) -> Result<(RunInfo, StreamC
     let info = session.finish(req.provenance.clone(), last_row)?;
     con.set::<_, _, ()>(&keys.done, 1)?;
     let counts = serde_json::to_vec_pretty(&st.counts).map_err(|e| RemoteError::encode("stream counts", e))?;
-    infoasym_learn::checkpoint::atomic_write(&out.join("remote.json"), &counts)?;
+    infoasym_learn::run::checkpoint::atomic_write(&out.join("remote.json"), &counts)?;
     Ok((info, st.counts))
 }
 

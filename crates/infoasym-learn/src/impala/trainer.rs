@@ -18,6 +18,7 @@ use super::networks::{AgentNet, DefaultNet, default_architecture};
 use crate::LearnError;
 use crate::networks::{seeded_init, with_stable_ids};
 use crate::packing::ObsPacking;
+use crate::run::log::LogTable;
 use crate::session::RngState;
 use burn::tensor::Device;
 use infoasym_spec::{InfoSet, ObservationSpec};
@@ -25,7 +26,6 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
-use std::io::Write;
 use std::path::Path;
 
 /// Offset of evaluation episode seeds (held-out mazes: training never draws these).
@@ -76,7 +76,7 @@ fn default_eval_episodes() -> usize {
 }
 
 /// One evaluation.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct EvalRecord {
     /// Environment steps when it ran.
     pub env_steps: u64,
@@ -84,6 +84,71 @@ pub struct EvalRecord {
     pub mean_return: f32,
     /// Mean successes (goals reached) per episode.
     pub mean_successes: f32,
+}
+
+/// One row of a V-trace run's `metrics.csv` (every 10th update and the last).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct VtraceMetricsRow {
+    /// Environment steps so far.
+    pub env_steps: u64,
+    /// Learner updates so far.
+    pub updates: u64,
+    /// Mean return of the training episodes finished since the last row (NaN: none).
+    pub train_return: f32,
+    /// How many there were.
+    pub train_episodes: usize,
+    /// The update's policy-gradient loss.
+    pub pg_loss: f32,
+    /// Its value loss.
+    pub value_loss: f32,
+    /// Mean KL[π‖π0] per step.
+    pub mean_kl: f32,
+    /// Mean entropy of π.
+    pub policy_entropy: f32,
+    /// Mean entropy of π0.
+    pub default_entropy: f32,
+    /// Mean clipped importance weight.
+    pub clipped_rho: f32,
+    /// Mean V-trace target.
+    pub mean_target: f32,
+    /// Fraction of importance weights below one.
+    pub rho_below_one: f32,
+    /// α of the update.
+    pub alpha: f32,
+}
+
+/// One row of `probs.csv`: a network's mean action probabilities (the marginal figure).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct ProbsRow {
+    /// Environment steps when they were taken.
+    pub env_steps: u64,
+    /// `default` (the vector default's, at each evaluation) or `policy` (the agent's batch
+    /// mean, every 50th update).
+    pub network: String,
+    /// The probabilities, space-separated, six decimals.
+    pub probs: String,
+}
+
+impl ProbsRow {
+    fn of(env_steps: u64, network: &str, p: &[f32]) -> Self {
+        let text: Vec<String> = p.iter().map(|v| format!("{v:.6}")).collect();
+        ProbsRow { env_steps, network: network.into(), probs: text.join(" ") }
+    }
+
+    /// The probabilities (unparsable entries skipped).
+    pub fn values(&self) -> Vec<f32> {
+        self.probs.split(' ').filter_map(|v| v.parse().ok()).collect()
+    }
+}
+
+/// The three log tables of a V-trace run folder.
+pub mod tables {
+    /// Per logged update ([`super::VtraceMetricsRow`]).
+    pub const METRICS: &str = "metrics.csv";
+    /// Per evaluation ([`super::EvalRecord`]).
+    pub const EVAL: &str = "eval.csv";
+    /// Action probabilities ([`super::ProbsRow`]).
+    pub const PROBS: &str = "probs.csv";
 }
 
 /// What a finished run reports.
@@ -173,13 +238,6 @@ pub fn build_networks(
     })
 }
 
-fn csv(path: &Path, header: &str) -> Result<std::io::BufWriter<std::fs::File>, LearnError> {
-    let io = |source| LearnError::Io { path: path.into(), cause: source };
-    let mut f = std::io::BufWriter::new(std::fs::File::create(path).map_err(io)?);
-    writeln!(f, "{header}").map_err(io)?;
-    Ok(f)
-}
-
 /// Plays one episode in each of `episodes` evaluation environments (seeds past
 /// [`EVAL_SEED_OFFSET`], the same at every evaluation) and returns (mean return, mean successes).
 #[allow(clippy::too_many_arguments)]
@@ -266,7 +324,6 @@ struct LoopState {
 
 /// The checkpoint's file name in a V-trace run folder.
 pub const CHECKPOINT: &str = "checkpoint.bin";
-const CSV_FILES: [&str; 3] = ["metrics.csv", "eval.csv", "probs.csv"];
 
 fn fingerprint(run: &ImpalaRun) -> Result<String, LearnError> {
     let mut v = serde_json::to_value(run).map_err(|e| LearnError::Config(e.to_string()))?;
@@ -274,33 +331,6 @@ fn fingerprint(run: &ImpalaRun) -> Result<String, LearnError> {
         o.remove("env_steps");
     }
     Ok(v.to_string())
-}
-
-/// Opens a CSV log: a new run writes its header; a resumed one keeps the header and the first
-/// `rows` data rows (what its checkpoint covers, rewritten atomically) and appends after them.
-fn open_csv(
-    path: &Path,
-    header: &str,
-    resumed_rows: Option<usize>,
-) -> Result<std::io::BufWriter<std::fs::File>, LearnError> {
-    let io = |source| LearnError::Io { path: path.into(), cause: source };
-    let Some(rows) = resumed_rows else { return csv(path, header) };
-    let text = std::fs::read_to_string(path).map_err(io)?;
-    let kept: Vec<&str> = text.lines().take(rows + 1).collect();
-    if kept.len() != rows + 1 || kept[0] != header {
-        return Err(LearnError::Corrupt {
-            what: "V-trace log",
-            path: path.into(),
-            message: format!(
-                "has {} rows under header `{}`; the checkpoint covers {rows} under `{header}`",
-                kept.len().saturating_sub(1),
-                kept.first().unwrap_or(&"")
-            ),
-        });
-    }
-    crate::checkpoint::atomic_write(path, (kept.join("\n") + "\n").as_bytes())?;
-    let f = std::fs::OpenOptions::new().append(true).open(path).map_err(io)?;
-    Ok(std::io::BufWriter::new(f))
 }
 
 /// Runs `run` with environments from `make_env`, writing into `out` (created). `progress` is
@@ -380,7 +410,7 @@ pub fn train_with<E: VtraceEnv>(
     let mut seconds_before = 0.0;
     let resumed = control.resume && checkpoint_path.exists();
     if resumed {
-        let parts = crate::checkpoint::read(&checkpoint_path)?;
+        let parts = crate::run::checkpoint::read(&checkpoint_path)?;
         let get = |k: &str| parts.get(k).ok_or_else(|| LearnError::Weights(format!("checkpoint lacks `{k}`")));
         let state: LoopState =
             serde_json::from_slice(get("loop")?).map_err(|e| LearnError::Weights(format!("loop: {e}")))?;
@@ -399,14 +429,10 @@ pub fn train_with<E: VtraceEnv>(
         (evals, episodes, pending, rows, seconds_before) =
             (state.evals, state.episodes, state.pending, state.rows, state.seconds);
     }
-    let resumed_rows = |i: usize| resumed.then_some(rows[i]);
-    let mut metrics = open_csv(
-        &out.join(CSV_FILES[0]),
-        "env_steps,updates,train_return,train_episodes,pg_loss,value_loss,mean_kl,policy_entropy,default_entropy,clipped_rho,mean_target,rho_below_one,alpha",
-        resumed_rows(0),
-    )?;
-    let mut eval_csv = open_csv(&out.join(CSV_FILES[1]), "env_steps,mean_return,mean_successes", resumed_rows(1))?;
-    let mut probs_csv = open_csv(&out.join(CSV_FILES[2]), "env_steps,network,probs", resumed_rows(2))?;
+    let keep = |i: usize| if resumed { rows[i] } else { 0 };
+    let metrics = LogTable::<VtraceMetricsRow>::open(&out.join(tables::METRICS), "V-trace metrics", keep(0))?;
+    let eval_csv = LogTable::<EvalRecord>::open(&out.join(tables::EVAL), "V-trace evaluations", keep(1))?;
+    let probs_csv = LogTable::<ProbsRow>::open(&out.join(tables::PROBS), "V-trace action probabilities", keep(2))?;
     let per_batch = (cfg.unroll * cfg.batch) as u64;
     let mut batches_here = 0u64;
     loop {
@@ -423,14 +449,13 @@ pub fn train_with<E: VtraceEnv>(
                 &default_selector,
                 run.seed,
             )?;
-            writeln!(eval_csv, "{env_steps},{mean_return},{mean_successes}").map_err(io(&out.join("eval.csv")))?;
-            eval_csv.flush().map_err(io(&out.join("eval.csv")))?;
+            let record = EvalRecord { env_steps, mean_return, mean_successes };
+            eval_csv.append(&record)?;
             rows[1] += 1;
-            evals.push(EvalRecord { env_steps, mean_return, mean_successes });
+            evals.push(record);
             next_eval += run.eval_every.max(per_batch);
             if let Some(p) = learner.vector_default_probs() {
-                let text: Vec<String> = p.iter().map(|v| format!("{v:.6}")).collect();
-                writeln!(probs_csv, "{env_steps},default,{}", text.join(" ")).map_err(io(&out.join("probs.csv")))?;
+                probs_csv.append(&ProbsRow::of(env_steps, "default", &p))?;
                 rows[2] += 1;
             }
             if env_steps >= run.env_steps {
@@ -462,26 +487,26 @@ pub fn train_with<E: VtraceEnv>(
                 (pending.iter().sum::<f32>() / pending.len() as f32, pending.len())
             };
             pending.clear();
-            writeln!(
-                metrics,
-                "{env_steps},{updates},{ret},{k},{},{},{},{},{},{},{},{},{}",
-                stats.pg_loss,
-                stats.value_loss,
-                stats.mean_kl,
-                stats.policy_entropy,
-                stats.default_entropy,
-                stats.clipped_rho,
-                stats.mean_target,
-                stats.rho_below_one,
-                stats.alpha
-            )
-            .map_err(io(&out.join("metrics.csv")))?;
+            metrics.append(&VtraceMetricsRow {
+                env_steps,
+                updates,
+                train_return: ret,
+                train_episodes: k,
+                pg_loss: stats.pg_loss,
+                value_loss: stats.value_loss,
+                mean_kl: stats.mean_kl,
+                policy_entropy: stats.policy_entropy,
+                default_entropy: stats.default_entropy,
+                clipped_rho: stats.clipped_rho,
+                mean_target: stats.mean_target,
+                rho_below_one: stats.rho_below_one,
+                alpha: stats.alpha,
+            })?;
             rows[0] += 1;
             if updates.is_multiple_of(50) && head.is_categorical() {
                 let last = &replay[replay.len() - 1];
                 let x = rows_of(&learner, last)?;
-                let text: Vec<String> = mean_probs(&x, actions).iter().map(|v| format!("{v:.6}")).collect();
-                writeln!(probs_csv, "{env_steps},policy,{}", text.join(" ")).map_err(io(&out.join("probs.csv")))?;
+                probs_csv.append(&ProbsRow::of(env_steps, "policy", &mean_probs(&x, actions)))?;
                 rows[2] += 1;
             }
         }
@@ -489,11 +514,6 @@ pub fn train_with<E: VtraceEnv>(
         batches += 1;
         batches_here += 1;
         if run.checkpoint_every > 0 && batches.is_multiple_of(run.checkpoint_every) && env_steps < run.env_steps {
-            for (f, name) in
-                [(&mut metrics, CSV_FILES[0]), (&mut eval_csv, CSV_FILES[1]), (&mut probs_csv, CSV_FILES[2])]
-            {
-                f.flush().map_err(io(&out.join(name)))?;
-            }
             let state = LoopState {
                 fingerprint: print.clone(),
                 env_steps,
@@ -514,18 +534,15 @@ pub fn train_with<E: VtraceEnv>(
             for (i, u) in replay.iter().enumerate() {
                 parts.insert(format!("replay/{i:04}"), unroll_bytes::encode(u));
             }
-            crate::checkpoint::write(&checkpoint_path, &parts)?;
+            crate::run::checkpoint::write(&checkpoint_path, &parts)?;
         }
         if control.stop_after_batches == Some(batches_here) {
             return Err(LearnError::Stopped { rounds: batches_here });
         }
     }
-    for (f, name) in [(&mut metrics, CSV_FILES[0]), (&mut eval_csv, CSV_FILES[1]), (&mut probs_csv, CSV_FILES[2])] {
-        f.flush().map_err(io(&out.join(name)))?;
-    }
     // The trained networks, for evaluation and for publishing the default, written atomically
     // (temp, fsync, rename), and the default's description (what a third party re-implements).
-    let save = |name: &str, bytes: Vec<u8>| crate::checkpoint::atomic_write(&out.join(name), &bytes);
+    let save = |name: &str, bytes: Vec<u8>| crate::run::checkpoint::atomic_write(&out.join(name), &bytes);
     save("agent.safetensors", crate::weights::module_bytes(&learner.agent())?)?;
     if let Some(d) = learner.default_net() {
         save("default.safetensors", crate::weights::module_bytes(&d)?)?;

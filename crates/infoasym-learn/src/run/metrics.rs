@@ -3,6 +3,7 @@
 //! killed-and-resumed run has one continuous curve.
 
 use crate::LearnError;
+use crate::run::log::LogTable;
 use serde::{Deserialize, Serialize};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -68,8 +69,9 @@ fn nan() -> f32 {
 pub(crate) mod nullable_f32 {
     use serde::{Deserialize, Deserializer, Serializer};
 
+    /// A plain f32: serde_json writes a non-finite one as `null`, the CSV tables as `NaN`.
     pub fn serialize<S: Serializer>(v: &f32, s: S) -> Result<S::Ok, S::Error> {
-        if v.is_finite() { s.serialize_f32(*v) } else { s.serialize_none() }
+        s.serialize_f32(*v)
     }
 
     pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f32, D::Error> {
@@ -77,102 +79,39 @@ pub(crate) mod nullable_f32 {
     }
 }
 
-const CSV_HEADER: &str = "round,env_steps,learner_steps,transitions_processed,episodes,episode_return,success_rate,mean_kl,default_entropy,policy_entropy,critic_loss,policy_loss,default_loss,q_target,env_steps_per_second,updates_per_second,alpha";
-
-impl MetricsRow {
-    /// Parses a line of `metrics.csv` (16 columns, or 17 with `alpha`).
-    fn from_csv(line: &str) -> Result<Self, String> {
-        let f: Vec<&str> = line.split(',').map(str::trim).collect();
-        if f.len() != 16 && f.len() != 17 {
-            return Err(format!("expected 16 or 17 fields, got {}", f.len()));
-        }
-        let u = |i: usize| f[i].parse::<u64>().map_err(|e| format!("field {}: {e}", i + 1));
-        let x = |i: usize| f[i].parse::<f32>().map_err(|e| format!("field {}: {e}", i + 1));
-        Ok(MetricsRow {
-            round: u(0)?,
-            env_steps: u(1)?,
-            learner_steps: u(2)?,
-            transitions_processed: u(3)?,
-            episodes: u(4)?,
-            episode_return: x(5)?,
-            success_rate: x(6)?,
-            mean_kl: x(7)?,
-            default_entropy: x(8)?,
-            policy_entropy: x(9)?,
-            critic_loss: x(10)?,
-            policy_loss: x(11)?,
-            default_loss: x(12)?,
-            q_target: x(13)?,
-            env_steps_per_second: x(14)?,
-            updates_per_second: x(15)?,
-            alpha: if f.len() == 17 { x(16)? } else { f32::NAN },
-        })
-    }
-
-    fn csv(&self) -> String {
-        format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-            self.round,
-            self.env_steps,
-            self.learner_steps,
-            self.transitions_processed,
-            self.episodes,
-            self.episode_return,
-            self.success_rate,
-            self.mean_kl,
-            self.default_entropy,
-            self.policy_entropy,
-            self.critic_loss,
-            self.policy_loss,
-            self.default_loss,
-            self.q_target,
-            self.env_steps_per_second,
-            self.updates_per_second,
-            self.alpha
-        )
-    }
-}
+/// What the metrics table is called in errors.
+const WHAT: &str = "metrics";
 
 /// The two metric files of a run.
 pub struct MetricsLog {
     jsonl: PathBuf,
-    csv: PathBuf,
+    csv: LogTable<MetricsRow>,
 }
 
 impl MetricsLog {
     /// Opens the log in `dir`, keeping only the first `keep` rows (0 for a fresh run).
     pub fn open(dir: &Path, keep: usize) -> Result<Self, LearnError> {
-        let log = MetricsLog { jsonl: dir.join("metrics.jsonl"), csv: dir.join("metrics.csv") };
-        let cut = |path: &Path, keep_lines: usize, header: Option<&str>| -> Result<(), LearnError> {
-            let text = std::fs::read_to_string(path).unwrap_or_default();
-            let mut lines: Vec<&str> = text.lines().take(keep_lines).collect();
-            if let (Some(h), true) = (header, lines.is_empty()) {
-                lines.push(h);
-            }
-            let mut out = lines.join("\n");
-            if !out.is_empty() {
-                out.push('\n');
-            }
-            crate::checkpoint::atomic_write(path, out.as_bytes())
-        };
-        cut(&log.jsonl, keep, None)?;
-        cut(&log.csv, keep + 1, Some(CSV_HEADER))?;
-        Ok(log)
+        let jsonl = dir.join("metrics.jsonl");
+        let text = std::fs::read_to_string(&jsonl).unwrap_or_default();
+        let mut out: String = text.lines().take(keep).collect::<Vec<_>>().join("\n");
+        if !out.is_empty() {
+            out.push('\n');
+        }
+        crate::run::checkpoint::atomic_write(&jsonl, out.as_bytes())?;
+        Ok(MetricsLog { jsonl, csv: LogTable::open(&dir.join("metrics.csv"), WHAT, keep)? })
     }
 
     /// Appends a row to both files.
     pub fn append(&self, row: &MetricsRow) -> Result<(), LearnError> {
         let json = serde_json::to_string(row)
             .map_err(|e| LearnError::Encode { what: "metrics row", message: e.to_string() })?;
-        for (path, line) in [(&self.jsonl, json), (&self.csv, row.csv())] {
-            let mut f = std::fs::OpenOptions::new()
-                .append(true)
-                .create(true)
-                .open(path)
-                .map_err(|e| LearnError::io(path, e))?;
-            writeln!(f, "{line}").map_err(|e| LearnError::io(path, e))?;
-        }
-        Ok(())
+        let mut f = std::fs::OpenOptions::new()
+            .append(true)
+            .create(true)
+            .open(&self.jsonl)
+            .map_err(|e| LearnError::io(&self.jsonl, e))?;
+        writeln!(f, "{json}").map_err(|e| LearnError::io(&self.jsonl, e))?;
+        self.csv.append(row)
     }
 
     /// Reads all rows back from `metrics.jsonl`, or from `metrics.csv` where only the table was
@@ -180,7 +119,7 @@ impl MetricsLog {
     pub fn read(dir: &Path) -> Result<Vec<MetricsRow>, LearnError> {
         let path = dir.join("metrics.jsonl");
         if !path.exists() && dir.join("metrics.csv").exists() {
-            return Self::read_csv(&dir.join("metrics.csv"));
+            return LogTable::read(&dir.join("metrics.csv"), WHAT);
         }
         let text = std::fs::read_to_string(&path).map_err(|e| LearnError::io(&path, e))?;
         text.lines()
@@ -191,21 +130,6 @@ impl MetricsLog {
                     message: e.to_string(),
                 })
             })
-            .collect()
-    }
-
-    fn read_csv(path: &Path) -> Result<Vec<MetricsRow>, LearnError> {
-        let text = std::fs::read_to_string(path).map_err(|e| LearnError::io(path, e))?;
-        let corrupt = |m: String| LearnError::Corrupt { what: "metrics", path: path.to_path_buf(), message: m };
-        let mut lines = text.lines();
-        match lines.next() {
-            Some(h) if h.starts_with("round,env_steps,") => {}
-            other => return Err(corrupt(format!("header is {other:?}"))),
-        }
-        lines
-            .enumerate()
-            .filter(|(_, l)| !l.trim().is_empty())
-            .map(|(i, l)| MetricsRow::from_csv(l).map_err(|e| corrupt(format!("line {}: {e}", i + 2))))
             .collect()
     }
 }

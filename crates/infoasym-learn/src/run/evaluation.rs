@@ -9,10 +9,10 @@
 
 use crate::LearnError;
 use crate::acting::Actor;
-use crate::metrics::nullable_f32;
+use crate::run::log::LogTable;
+use crate::run::metrics::nullable_f32;
 use serde::{Deserialize, Serialize};
-use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// What one evaluation measured.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
@@ -43,98 +43,88 @@ pub trait Evaluate {
 
 /// One row of `eval.csv`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[serde(into = "FlatEvalRow", from = "FlatEvalRow")]
 pub struct EvalRow {
     /// Env steps of the run when it was evaluated.
     pub env_steps: u64,
     /// Learner updates by then.
     pub learner_steps: u64,
     /// The measurement.
-    #[serde(flatten)]
     pub outcome: EvalOutcome,
 }
 
-const HEADER: &str =
-    "env_steps,learner_steps,episodes,mean_return,success_rate,mean_distance,mean_box_displacement,mean_kl";
+/// [`EvalRow`] as its table stores it: one column per field (CSV has no nesting, and the
+/// `csv` crate no `flatten`).
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
+struct FlatEvalRow {
+    env_steps: u64,
+    learner_steps: u64,
+    episodes: usize,
+    mean_return: f32,
+    success_rate: f32,
+    mean_distance: f32,
+    #[serde(with = "nullable_f32")]
+    mean_box_displacement: f32,
+    #[serde(with = "nullable_f32")]
+    mean_kl: f32,
+}
 
-impl EvalRow {
-    fn csv(&self) -> String {
-        let o = &self.outcome;
-        format!(
-            "{},{},{},{},{},{},{},{}",
-            self.env_steps,
-            self.learner_steps,
-            o.episodes,
-            o.mean_return,
-            o.success_rate,
-            o.mean_distance,
-            o.mean_box_displacement,
-            o.mean_kl
-        )
-    }
-
-    fn parse(line: &str) -> Result<Self, String> {
-        let f: Vec<&str> = line.split(',').collect();
-        if f.len() != 8 {
-            return Err(format!("expected 8 fields, got {}", f.len()));
+impl From<EvalRow> for FlatEvalRow {
+    fn from(r: EvalRow) -> Self {
+        let o = r.outcome;
+        FlatEvalRow {
+            env_steps: r.env_steps,
+            learner_steps: r.learner_steps,
+            episodes: o.episodes,
+            mean_return: o.mean_return,
+            success_rate: o.success_rate,
+            mean_distance: o.mean_distance,
+            mean_box_displacement: o.mean_box_displacement,
+            mean_kl: o.mean_kl,
         }
-        let u = |i: usize| f[i].trim().parse::<u64>().map_err(|e| format!("field {}: {e}", i + 1));
-        let x = |i: usize| f[i].trim().parse::<f32>().map_err(|e| format!("field {}: {e}", i + 1));
-        Ok(EvalRow {
-            env_steps: u(0)?,
-            learner_steps: u(1)?,
-            outcome: EvalOutcome {
-                episodes: u(2)? as usize,
-                mean_return: x(3)?,
-                success_rate: x(4)?,
-                mean_distance: x(5)?,
-                mean_box_displacement: x(6)?,
-                mean_kl: x(7)?,
-            },
-        })
     }
 }
 
+impl From<FlatEvalRow> for EvalRow {
+    fn from(f: FlatEvalRow) -> Self {
+        EvalRow {
+            env_steps: f.env_steps,
+            learner_steps: f.learner_steps,
+            outcome: EvalOutcome {
+                episodes: f.episodes,
+                mean_return: f.mean_return,
+                success_rate: f.success_rate,
+                mean_distance: f.mean_distance,
+                mean_box_displacement: f.mean_box_displacement,
+                mean_kl: f.mean_kl,
+            },
+        }
+    }
+}
+
+/// What the evaluation table is called in errors.
+const WHAT: &str = "evaluation table";
+
 /// A run's `eval.csv`.
 pub struct EvalLog {
-    path: PathBuf,
+    table: LogTable<EvalRow>,
 }
 
 impl EvalLog {
     /// Opens `dir/eval.csv` keeping its first `keep` rows (what the checkpoint covers; 0 for a
     /// fresh run), so a resumed run has one continuous table.
     pub fn open(dir: &Path, keep: usize) -> Result<Self, LearnError> {
-        let path = dir.join("eval.csv");
-        let text = std::fs::read_to_string(&path).unwrap_or_default();
-        let mut lines: Vec<&str> = text.lines().skip(1).take(keep).collect();
-        lines.insert(0, HEADER);
-        let mut out = lines.join("\n");
-        out.push('\n');
-        crate::checkpoint::atomic_write(&path, out.as_bytes())?;
-        Ok(EvalLog { path })
+        Ok(EvalLog { table: LogTable::open(&dir.join("eval.csv"), WHAT, keep)? })
     }
 
     /// Appends a row.
     pub fn append(&self, row: &EvalRow) -> Result<(), LearnError> {
-        let mut f =
-            std::fs::OpenOptions::new().append(true).open(&self.path).map_err(|e| LearnError::io(&self.path, e))?;
-        writeln!(f, "{}", row.csv()).map_err(|e| LearnError::io(&self.path, e))
+        self.table.append(row)
     }
 
     /// Reads every row of `dir/eval.csv`.
     pub fn read(dir: &Path) -> Result<Vec<EvalRow>, LearnError> {
-        let path = dir.join("eval.csv");
-        let text = std::fs::read_to_string(&path).map_err(|e| LearnError::io(&path, e))?;
-        let corrupt = |m: String| LearnError::Corrupt { what: "evaluation table", path: path.clone(), message: m };
-        let mut lines = text.lines();
-        match lines.next() {
-            Some(h) if h.trim() == HEADER => {}
-            other => return Err(corrupt(format!("header is {other:?}, expected {HEADER:?}"))),
-        }
-        lines
-            .enumerate()
-            .filter(|(_, l)| !l.trim().is_empty())
-            .map(|(i, l)| EvalRow::parse(l).map_err(|e| corrupt(format!("line {}: {e}", i + 2))))
-            .collect()
+        LogTable::read(&dir.join("eval.csv"), WHAT)
     }
 }
 
@@ -187,9 +177,10 @@ mod tests {
     #[test]
     fn a_damaged_table_is_an_error_naming_its_line() {
         let dir = tempfile::tempdir().expect("tempdir");
-        std::fs::write(dir.path().join("eval.csv"), format!("{HEADER}\n0,0,10,1,0.5,2,NaN,1\n5,x\n")).expect("write");
+        let header = LogTable::<EvalRow>::header().expect("header");
+        std::fs::write(dir.path().join("eval.csv"), format!("{header}\n0,0,10,1,0.5,2,NaN,1\n5,x\n")).expect("write");
         let err = EvalLog::read(dir.path()).expect_err("damaged").to_string();
-        assert!(err.contains("line 3"), "{err}");
+        assert!(err.contains("line: 3"), "{err}");
     }
 
     #[test]

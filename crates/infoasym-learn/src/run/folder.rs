@@ -3,16 +3,16 @@
 //! `run.json` ([`RunInfo`]: configs, provenance, architectures, normalisation, totals),
 //! `policy.safetensors` and `default.safetensors` (written atomically at the end of a run), and
 //! `checkpoint.bin` (networks, optimiser states, replay and the loop's own state, sealed; see
-//! [`crate::checkpoint`]). The local loop (`trainer.rs`) and the remote learner both end and
+//! [`crate::run::checkpoint`]). The local loop (`trainer.rs`) and the remote learner both end and
 //! checkpoint runs through here; evaluation, publishing and comparisons read runs through here.
 
 use crate::LearnError;
 use crate::acting::Actor;
-use crate::checkpoint;
 use crate::config::{AgentConfig, RunConfig};
 use crate::learning::Learner;
-use crate::metrics::{MetricsLog, MetricsRow};
 use crate::replay::Replay;
+use crate::run::checkpoint;
+use crate::run::metrics::{MetricsLog, MetricsRow};
 use infoasym_spec::{Affine, PolicyArchitecture};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
