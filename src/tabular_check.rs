@@ -1,11 +1,11 @@
-//! The tabular V-trace learner (`infoasym_learn::impala::tabular`) on an oracle MDP: the one
+//! The tabular V-trace learner (`infoasym_learn::vtrace::tabular`) on an oracle MDP: the one
 //! setting `infoasym oracle` prints and `tests/vtrace_oracle.rs` checks against the exact
 //! optimum (K = 10-step expected V-trace, ηα = 0.5, η_d = 0.5, the default's target refreshed
 //! every P_d = 20 iterations, 40 000 iterations; at P_d = 10 the two-goal gridworld settles on
 //! another, worse fixed point of the objective).
 
-use infoasym_learn::impala::losses::vtrace::VtraceParams;
-use infoasym_learn::impala::tabular::{TabularConfig, TabularProblem, TabularSolution, learn};
+use infoasym_learn::vtrace::losses::vtrace::VtraceParams;
+use infoasym_learn::vtrace::tabular::{TabularConfig, TabularProblem, TabularSolution, learn};
 use infoasym_oracle::TabularMdp;
 
 /// The learner's settings for KL weight `alpha`.

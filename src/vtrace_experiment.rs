@@ -9,7 +9,7 @@
 //! seeds = [0, 1, 2, 3, 4]
 //! env_steps = 200000
 //! eval_every = 20000
-//! [agent]                       # infoasym_learn::impala::ImpalaConfig, shared by every arm
+//! [agent]                       # infoasym_learn::vtrace::VtraceConfig, shared by every arm
 //! alpha = 0.01
 //! [arms.uniform]                # each arm overrides the agent's default (and optionally α)
 //! default = { kind = "uniform" }
@@ -21,8 +21,8 @@
 use anyhow::{Context, bail};
 use infoasym_envs::first_person::{FirstPersonMaze, MazeTaskSpec};
 use infoasym_learn::LearnError;
-use infoasym_learn::impala::config::{DefaultConfig, ImpalaConfig};
-use infoasym_learn::impala::trainer::{ImpalaRun, ImpalaSummary, LoadedCategoricalDefault, TrainControl, train_with};
+use infoasym_learn::vtrace::config::{DefaultConfig, VtraceConfig};
+use infoasym_learn::vtrace::trainer::{LoadedCategoricalDefault, TrainControl, VtraceRun, VtraceSummary, train_with};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -79,7 +79,7 @@ pub struct VtraceExperiment {
     pub eval_episodes: usize,
     /// The shared agent.
     #[serde(default)]
-    pub agent: ImpalaConfig,
+    pub agent: VtraceConfig,
     /// The arms, by name.
     pub arms: BTreeMap<String, ArmSpec>,
     /// The registry arms' `from` defaults come from (a zoo folder or an http(s) URL).
@@ -150,7 +150,7 @@ impl LoadedExperiment {
     }
 
     /// The run of `arm` with `seed`.
-    pub fn run(&self, arm: &str, seed: u64) -> anyhow::Result<ImpalaRun> {
+    pub fn run(&self, arm: &str, seed: u64) -> anyhow::Result<VtraceRun> {
         let spec = self.spec.arms.get(arm).with_context(|| {
             format!("no arm `{arm}` (arms: {})", self.spec.arms.keys().cloned().collect::<Vec<_>>().join(", "))
         })?;
@@ -174,7 +174,7 @@ impl LoadedExperiment {
                 })
             }
         };
-        Ok(ImpalaRun {
+        Ok(VtraceRun {
             config: self.spec.arm_config(arm, spec),
             seed,
             env_steps: self.spec.env_steps,
@@ -191,18 +191,18 @@ impl LoadedExperiment {
     /// resuming build's commit appended under `resumed_by`).
     pub fn train(
         &self,
-        run: &ImpalaRun,
+        run: &VtraceRun,
         out: &Path,
         resume: bool,
         progress: &mut dyn FnMut(u64),
-    ) -> anyhow::Result<ImpalaSummary> {
+    ) -> anyhow::Result<VtraceSummary> {
         // Refused before anything is written, as `train` refuses it: a budget of 0 would run no
         // update and leave a run folder that reads as finished.
         if run.env_steps == 0 {
             anyhow::bail!("the environment-step budget (`--steps` or run.env_steps) must be at least 1, got 0");
         }
         std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-        let resuming = resume && out.join(infoasym_learn::impala::trainer::CHECKPOINT).exists();
+        let resuming = resume && out.join(infoasym_learn::vtrace::trainer::CHECKPOINT).exists();
         let provenance_path = out.join("provenance.json");
         let kept = resuming
             .then(|| std::fs::read_to_string(&provenance_path).ok())
@@ -235,7 +235,7 @@ impl LoadedExperiment {
         let task = self.task.clone();
         let make = move || {
             FirstPersonMaze::new(task.clone())
-                .map(infoasym_learn::impala::actor::Discrete)
+                .map(infoasym_learn::vtrace::actor::Discrete)
                 .map_err(|e| LearnError::Config(e.to_string()))
         };
         let control = TrainControl { resume, stop_after_batches: None };
@@ -244,7 +244,7 @@ impl LoadedExperiment {
 }
 
 impl VtraceExperiment {
-    fn arm_config(&self, _name: &str, arm: &ArmSpec) -> ImpalaConfig {
+    fn arm_config(&self, _name: &str, arm: &ArmSpec) -> VtraceConfig {
         let mut c = self.agent.clone();
         c.default = arm.default.clone();
         if let Some(a) = arm.alpha {
@@ -266,7 +266,7 @@ pub fn run_dir(root: &Path, arm: &str, seed: u64) -> PathBuf {
 }
 
 /// A finished run's summary, if the folder has one.
-pub fn finished(dir: &Path) -> Option<ImpalaSummary> {
+pub fn finished(dir: &Path) -> Option<VtraceSummary> {
     let text = std::fs::read_to_string(dir.join("summary.json")).ok()?;
     serde_json::from_str(&text).ok()
 }

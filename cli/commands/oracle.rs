@@ -79,7 +79,7 @@ fn draw(
     Ok(Some(path))
 }
 
-/// The tabular V-trace learner (`infoasym_learn::impala::tabular`) on the same MDP and
+/// The tabular V-trace learner (`infoasym_learn::vtrace::tabular`) on the same MDP and
 /// information set, beside the oracle's alternation: its objective and how far its π and π0 are
 /// from the oracle's.
 fn vtrace_line(mdp: &TabularMdp, pi: &[f64], pi0: &[f64], info: &str, alpha: f64, rounds: usize) -> anyhow::Result<()> {

@@ -11,8 +11,8 @@ use anyhow::Context;
 use infoasym::comparison::trailing_mean;
 use infoasym::statistics::{Estimate, bootstrap, bootstrap_difference, iqm, mann_whitney_p, mann_whitney_u, mean};
 use infoasym::vtrace_experiment::{LoadedExperiment, finished, run_dir};
-use infoasym_learn::impala::trainer::{ImpalaSummary, ProbsRow, VtraceMetricsRow, tables};
 use infoasym_learn::run::log::LogTable;
+use infoasym_learn::vtrace::trainer::{ProbsRow, VtraceMetricsRow, VtraceSummary, tables};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -21,7 +21,7 @@ const BASELINE: &str = "uniform";
 
 struct Run {
     seed: u64,
-    summary: ImpalaSummary,
+    summary: VtraceSummary,
     /// (env steps, training return) rows of `metrics.csv` with episodes.
     train: Vec<(f64, f64)>,
     /// (env steps, H(π0)) rows of `metrics.csv`.

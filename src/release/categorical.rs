@@ -8,8 +8,8 @@ use super::{EVALUATION_SEED, EvaluationReplay, evaluation_tolerance};
 use crate::provenance::CRATE_VERSIONS;
 use anyhow::{Context, bail};
 use infoasym_envs::first_person::{FirstPersonMaze, MazeTaskSpec};
-use infoasym_learn::impala::losses::policy_head::PolicyHead;
-use infoasym_learn::impala::trainer::ImpalaSummary;
+use infoasym_learn::vtrace::losses::policy_head::PolicyHead;
+use infoasym_learn::vtrace::trainer::VtraceSummary;
 use infoasym_spec::{CategoricalArchitecture, CategoricalKind, DiscreteEnv, InfoSet};
 use infoasym_zoo::manifest::{
     ArchitectureRecord, EnvironmentRecord, Evaluation, Manifest, Normalization, Provenance, SCHEMA_VERSION,
@@ -86,7 +86,7 @@ pub fn manifest_for_vtrace_run(
     request: &super::gaussian::ReleaseRequest<'_>,
 ) -> anyhow::Result<(Manifest, Vec<u8>)> {
     let read = |f: &str| std::fs::read(run_dir.join(f)).with_context(|| format!("reading {}/{f}", run_dir.display()));
-    let summary: ImpalaSummary = serde_json::from_slice(&read("summary.json")?)
+    let summary: VtraceSummary = serde_json::from_slice(&read("summary.json")?)
         .with_context(|| format!("{} is not a finished V-trace run (summary.json)", run_dir.display()))?;
     let arch: CategoricalArchitecture = serde_json::from_slice(
         &read("default_architecture.json").context("this run has no learned default (the uniform arm trains none)")?,

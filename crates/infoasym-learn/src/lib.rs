@@ -20,7 +20,6 @@ pub mod distributions;
 pub mod error;
 pub mod fused_dense;
 pub mod image_encoder;
-pub mod impala;
 pub mod inference;
 pub mod learning;
 pub mod losses;
@@ -34,6 +33,7 @@ mod targets;
 mod tensors;
 pub mod testing;
 pub mod trainer;
+pub mod vtrace;
 pub mod weights;
 
 pub use config::{AgentConfig, DefaultMode, Regularization, RunConfig};

@@ -3,17 +3,17 @@
 //! actions; a seed gives the same run twice; bad configurations are refused by name.
 
 use infoasym_learn::LearnError;
-use infoasym_learn::impala::actor::{Continuous, Discrete};
-use infoasym_learn::impala::config::{DefaultConfig, DefaultKind, ImpalaConfig};
-use infoasym_learn::impala::trainer::{
-    ImpalaRun, ImpalaSummary, ProbsRow, TrainControl, VtraceMetricsRow, train, train_with,
-};
 use infoasym_learn::run::log::LogTable;
 use infoasym_learn::testing::{CueMemory, PointGoal};
+use infoasym_learn::vtrace::actor::{Continuous, Discrete};
+use infoasym_learn::vtrace::config::{DefaultConfig, DefaultKind, VtraceConfig};
+use infoasym_learn::vtrace::trainer::{
+    ProbsRow, TrainControl, VtraceMetricsRow, VtraceRun, VtraceSummary, train, train_with,
+};
 use infoasym_spec::{ImageEncoderArch, ObsGroup};
 
-fn config(kind: DefaultKind, info: Vec<ObsGroup>) -> ImpalaConfig {
-    ImpalaConfig {
+fn config(kind: DefaultKind, info: Vec<ObsGroup>) -> VtraceConfig {
+    VtraceConfig {
         unroll: 8,
         batch: 8,
         discount: 0.9,
@@ -24,14 +24,14 @@ fn config(kind: DefaultKind, info: Vec<ObsGroup>) -> ImpalaConfig {
         encoder: ImageEncoderArch { channels: vec![4], blocks: 0, features: 16 },
         lstm_hidden: 32,
         default: DefaultConfig { kind, info, hidden: 16 },
-        ..ImpalaConfig::default()
+        ..VtraceConfig::default()
     }
 }
 
-fn run(cfg: ImpalaConfig, steps: u64, seed: u64) -> (ImpalaSummary, tempfile::TempDir) {
+fn run(cfg: VtraceConfig, steps: u64, seed: u64) -> (VtraceSummary, tempfile::TempDir) {
     let dir = tempfile::tempdir().expect("tempdir");
     let make = || Ok::<_, LearnError>(Discrete(CueMemory::new(4, 3)));
-    let spec = ImpalaRun {
+    let spec = VtraceRun {
         config: cfg,
         seed,
         env_steps: steps,
@@ -99,7 +99,7 @@ fn metric(dir: &tempfile::TempDir, column: fn(&VtraceMetricsRow) -> f32) -> Vec<
 fn replayed_batches_engage_the_off_policy_correction_and_the_agent_still_learns() {
     // Each batch is learned from three times (the later updates on a batch an older policy
     // acted): its importance weights leave 1 on both sides and ρ̄ = 1 clips the upper side.
-    let replayed = ImpalaConfig { updates_per_batch: 3, ..config(DefaultKind::Uniform, vec![]) };
+    let replayed = VtraceConfig { updates_per_batch: 3, ..config(DefaultKind::Uniform, vec![]) };
     let (summary, dir) = run(replayed, 12_000, 1);
     let (clipped, below) = (metric(&dir, |r| r.clipped_rho), metric(&dir, |r| r.rho_below_one));
     let most = |v: &[f32]| v.iter().copied().fold(0.0f32, f32::max);
@@ -124,14 +124,14 @@ fn bad_configurations_are_refused_by_name() {
     c = config(DefaultKind::Uniform, vec![]);
     c.unroll = 0;
     assert!(c.validate().unwrap_err().contains("agent.unroll"));
-    c = ImpalaConfig { target_kl: Some(-1.0), ..config(DefaultKind::Uniform, vec![]) };
+    c = VtraceConfig { target_kl: Some(-1.0), ..config(DefaultKind::Uniform, vec![]) };
     assert!(c.validate().unwrap_err().contains("agent.target_kl"));
-    c = ImpalaConfig { target_kl: Some(0.1), alpha: 0.0, ..config(DefaultKind::Uniform, vec![]) };
+    c = VtraceConfig { target_kl: Some(0.1), alpha: 0.0, ..config(DefaultKind::Uniform, vec![]) };
     assert!(c.validate().unwrap_err().contains("agent.alpha"));
     // A group the environment does not have is refused when the run starts.
     let dir = tempfile::tempdir().expect("tempdir");
     let make = || Ok::<_, LearnError>(Discrete(CueMemory::new(4, 3)));
-    let spec = ImpalaRun {
+    let spec = VtraceRun {
         config: config(DefaultKind::FeedForward, vec![ObsGroup::Proprio]),
         seed: 0,
         env_steps: 100,
@@ -150,24 +150,24 @@ fn bad_configurations_are_refused_by_name() {
 #[test]
 fn the_gaussian_head_learns_a_continuous_task() {
     for kind in [DefaultKind::Uniform, DefaultKind::Vector] {
-        let cfg = ImpalaConfig {
+        let cfg = VtraceConfig {
             unroll: 10,
             batch: 8,
             discount: 0.95,
             alpha: 0.01,
             lr: 1e-3,
             lr_default: 1e-3,
-            reward_clip: infoasym_learn::impala::config::RewardClip::None,
+            reward_clip: infoasym_learn::vtrace::config::RewardClip::None,
             policy_info: vec![ObsGroup::Proprio, ObsGroup::Task],
             lstm_hidden: 32,
             default: DefaultConfig { kind, info: vec![], hidden: 16 },
             sigma_min: 0.1,
             sigma_max: 1.0,
-            ..ImpalaConfig::default()
+            ..VtraceConfig::default()
         };
         let dir = tempfile::tempdir().expect("tempdir");
         let make = || Ok::<_, LearnError>(Continuous(PointGoal::default()));
-        let spec = ImpalaRun {
+        let spec = VtraceRun {
             config: cfg,
             seed: 2,
             env_steps: 24_000,
@@ -191,7 +191,7 @@ fn the_gaussian_head_learns_a_continuous_task() {
 #[test]
 fn a_target_kl_holds_the_vtrace_agents_kl_near_it() {
     let target = 0.1;
-    let held = ImpalaConfig { target_kl: Some(target), alpha_lr: Some(5e-2), ..config(DefaultKind::Uniform, vec![]) };
+    let held = VtraceConfig { target_kl: Some(target), alpha_lr: Some(5e-2), ..config(DefaultKind::Uniform, vec![]) };
     let (_, held_dir) = run(held, 12_000, 1);
     let (_, free_dir) = run(config(DefaultKind::Uniform, vec![]), 12_000, 1);
     let late = |v: Vec<f32>| {
@@ -220,8 +220,8 @@ fn a_target_kl_holds_the_vtrace_agents_kl_near_it() {
 #[test]
 fn a_killed_vtrace_run_resumes_to_the_uninterrupted_run() {
     let cfg =
-        ImpalaConfig { updates_per_batch: 2, replay: 2, ..config(DefaultKind::Lstm, vec![ObsGroup::PreviousAction]) };
-    let spec = ImpalaRun {
+        VtraceConfig { updates_per_batch: 2, replay: 2, ..config(DefaultKind::Lstm, vec![ObsGroup::PreviousAction]) };
+    let spec = VtraceRun {
         config: cfg,
         seed: 4,
         env_steps: 3_000,
@@ -250,7 +250,7 @@ fn a_killed_vtrace_run_resumes_to_the_uninterrupted_run() {
     // A checkpoint of another run is refused, not half-loaded.
     let other = tempfile::tempdir().expect("tempdir");
     train_with(&make, &spec, other.path(), kill, &mut |_| {}).expect_err("stopped");
-    let changed = ImpalaRun { seed: 5, ..spec };
+    let changed = VtraceRun { seed: 5, ..spec };
     let err = train_with(&make, &changed, other.path(), resume, &mut |_| {}).expect_err("refused");
     assert!(matches!(err, LearnError::ResumeMismatch { .. }), "{err}");
 }

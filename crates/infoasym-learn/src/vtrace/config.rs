@@ -1,5 +1,5 @@
 //! The V-trace actor-critic's settings, plain serde data (an experiment file's `[agent]`
-//! table). Defaults follow IMPALA (scalable_agent and acme's `impala/config.py`) scaled to a
+//! table). Defaults follow IMPALA (scalable_agent and acme's `vtrace/config.py`) scaled to a
 //! laptop: unroll 20, discount 0.99, baseline cost 0.5, Adam (β1 0, β2 0.99), per-tensor
 //! gradient-norm clip 40, rewards clipped to [−1, 1]; see `docs/vtrace.md` for what is changed
 //! from the paper's DMLab runs and why.
@@ -78,7 +78,7 @@ impl RewardClip {
 /// The learner's and the actors' settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
-pub struct ImpalaConfig {
+pub struct VtraceConfig {
     /// Unroll length T (IMPALA: 100; acme: 20).
     pub unroll: usize,
     /// Environments stepped in lockstep by the actor, and sequences per update (IMPALA: 32).
@@ -133,9 +133,9 @@ pub struct ImpalaConfig {
     pub sigma_max: f32,
 }
 
-impl Default for ImpalaConfig {
+impl Default for VtraceConfig {
     fn default() -> Self {
-        ImpalaConfig {
+        VtraceConfig {
             unroll: 20,
             batch: 16,
             discount: 0.99,
@@ -163,7 +163,7 @@ impl Default for ImpalaConfig {
     }
 }
 
-impl ImpalaConfig {
+impl VtraceConfig {
     /// Checks ranges and the default's information set; errors name the field.
     pub fn validate(&self) -> Result<(), String> {
         let positive = [

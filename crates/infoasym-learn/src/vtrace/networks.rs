@@ -305,8 +305,8 @@ pub fn default_architecture(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::impala::config::DefaultKind;
     use crate::networks::seeded_init;
+    use crate::vtrace::config::DefaultKind;
     use infoasym_spec::{ImageShape, InfoSet, ObsGroup, ObservationSpec};
     use rand::{Rng, SeedableRng};
 

@@ -4,12 +4,13 @@
 //!
 //! acme's split, beside SVG(0): [`config`] (plain data), [`networks`] (ResNet torso, LSTM core,
 //! categorical heads, the three defaults), [`actor`] (batched actors that carry the recurrent
-//! state), [`learning`] (one update), [`trainer`] (the loop, evaluation, metrics,
+//! state), [`learning`] (one update), [`builder`] (the wiring the loop and the bench share), [`trainer`] (the loop, evaluation, metrics,
 //! checkpoints). The V-trace target is in `losses/vtrace.rs`, the categorical KL in
 //! `losses/categorical.rs`, and [`tabular`] is the same algorithm on a finite MDP, checked
 //! against the exact oracle.
 
 pub mod actor;
+pub mod builder;
 pub mod config;
 pub mod learning;
 pub mod losses;

@@ -8,20 +8,17 @@
 //! into the run folder; the summary is written last and atomically, so a run
 //! with a summary is finished (the experiment runner skips it when resuming).
 
-use super::actor::{ActionSpace, VtraceEnv};
+use super::actor::VtraceEnv;
 use super::actor::{Actors, ActorsState, FinishedEpisode, Unroll, unroll_bytes};
-use super::config::{DefaultKind, ImpalaConfig};
-use super::learning::{AGENT_IDS, DEFAULT_IDS, ImpalaLearner, ImpalaStats};
+use super::builder::{Built, build};
+use super::config::VtraceConfig;
+use super::learning::{VtraceLearner, VtraceStats};
 use super::losses::categorical::log_softmax_row;
 use super::losses::policy_head::PolicyHead;
 use super::networks::{AgentNet, DefaultNet, default_architecture};
 use crate::LearnError;
-use crate::networks::{seeded_init, with_stable_ids};
-use crate::packing::ObsPacking;
 use crate::run::log::LogTable;
 use crate::session::RngState;
-use burn::tensor::Device;
-use infoasym_spec::{InfoSet, ObservationSpec};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -33,9 +30,9 @@ pub const EVAL_SEED_OFFSET: u64 = 1 << 40;
 
 /// One run's budget and schedule.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ImpalaRun {
+pub struct VtraceRun {
     /// The agent.
-    pub config: ImpalaConfig,
+    pub config: VtraceConfig,
     /// Seed of networks, actors and mazes.
     pub seed: u64,
     /// Environment steps (all actors together).
@@ -153,9 +150,9 @@ pub mod tables {
 
 /// What a finished run reports.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ImpalaSummary {
+pub struct VtraceSummary {
     /// The run.
-    pub run: ImpalaRun,
+    pub run: VtraceRun,
     /// Updates done.
     pub updates: u64,
     /// Every evaluation, in order.
@@ -165,77 +162,6 @@ pub struct ImpalaSummary {
     pub final_train_return: Option<f32>,
     /// Wall-clock seconds.
     pub seconds: f64,
-}
-
-/// The policy head for an environment's actions.
-pub fn head_for(space: ActionSpace, config: &ImpalaConfig) -> PolicyHead {
-    match space {
-        ActionSpace::Discrete(actions) => PolicyHead::Categorical { actions },
-        ActionSpace::Continuous(dim) => {
-            PolicyHead::Gaussian { dim, sigma_min: config.sigma_min, sigma_max: config.sigma_max }
-        }
-    }
-}
-
-/// Puts a zoo default's weights into the freshly built `fresh` default after checking that it
-/// is the kind the config asks for, reads groups the environment has with the same fields, and
-/// has the head's outputs.
-fn load_default(
-    loaded: &LoadedCategoricalDefault,
-    cfg: &ImpalaConfig,
-    obs: &ObservationSpec,
-    head: PolicyHead,
-    fresh: Option<DefaultNet>,
-) -> Result<DefaultNet, LearnError> {
-    let who = &loaded.source;
-    let refuse = |why: String| LearnError::Config(format!("default {who}: {why}"));
-    if !head.is_categorical() || loaded.arch.actions != head.outputs() {
-        return Err(refuse(format!(
-            "it has {} actions; this environment's head has {} outputs",
-            loaded.arch.actions,
-            head.outputs()
-        )));
-    }
-    let want =
-        default_architecture(cfg.default.kind, &loaded.arch.layout, &cfg.encoder, cfg.default.hidden, head.outputs());
-    if want.as_ref() != Some(&loaded.arch) {
-        return Err(refuse(format!(
-            "the arm's default ({:?}, info {:?}, hidden {}) is not the release's architecture ({:?}, {} hidden) — set the arm's default to match",
-            cfg.default.kind, cfg.default.info, cfg.default.hidden, loaded.arch.kind, loaded.arch.hidden
-        )));
-    }
-    loaded.arch.layout.check_against(obs).map_err(|e| refuse(e.to_string()))?;
-    let mut net = fresh.ok_or_else(|| refuse("the arm has no learned default to load it into".into()))?;
-    crate::weights::load_into(&mut net, &loaded.weights, "default")?;
-    Ok(net)
-}
-
-/// Builds the agent and default for `obs` (on `device`) from `seed`, as every run does; both
-/// networks have `outputs` raw outputs per row ([`PolicyHead::outputs`]).
-pub fn build_networks(
-    config: &ImpalaConfig,
-    obs: &ObservationSpec,
-    outputs: usize,
-    seed: u64,
-    device: &Device,
-) -> Result<(AgentNet, Option<DefaultNet>), LearnError> {
-    let policy_layout = InfoSet::new(config.policy_info.iter().copied())?.resolve(obs)?.layout();
-    let default_layout = InfoSet::new(config.default.info.iter().copied())?.resolve(obs)?.layout();
-    let c = config.clone();
-    seeded_init(device, seed, move || {
-        let agent =
-            with_stable_ids(AgentNet::new(&policy_layout, &c.encoder, c.lstm_hidden, outputs, device), AGENT_IDS);
-        let default = match c.default.kind {
-            DefaultKind::Uniform => None,
-            DefaultKind::Vector => Some(DefaultNet::vector(outputs, device)),
-            DefaultKind::FeedForward => {
-                Some(DefaultNet::feed_forward(&default_layout, &c.encoder, c.default.hidden, outputs, device))
-            }
-            DefaultKind::Lstm => Some(DefaultNet::lstm(&default_layout, &c.encoder, c.default.hidden, outputs, device)),
-        }
-        .map(|d| with_stable_ids(d, DEFAULT_IDS));
-        Ok((agent, default))
-    })
 }
 
 /// Plays one episode in each of `episodes` evaluation environments (seeds past
@@ -325,7 +251,7 @@ struct LoopState {
 /// The checkpoint's file name in a V-trace run folder.
 pub const CHECKPOINT: &str = "checkpoint.bin";
 
-fn fingerprint(run: &ImpalaRun) -> Result<String, LearnError> {
+fn fingerprint(run: &VtraceRun) -> Result<String, LearnError> {
     let mut v = serde_json::to_value(run).map_err(|e| LearnError::Config(e.to_string()))?;
     if let Some(o) = v.as_object_mut() {
         o.remove("env_steps");
@@ -337,10 +263,10 @@ fn fingerprint(run: &ImpalaRun) -> Result<String, LearnError> {
 /// called with the environment steps done after every update.
 pub fn train<E: VtraceEnv>(
     make_env: &dyn Fn() -> Result<E, LearnError>,
-    run: &ImpalaRun,
+    run: &VtraceRun,
     out: &Path,
     progress: &mut dyn FnMut(u64),
-) -> Result<ImpalaSummary, LearnError> {
+) -> Result<VtraceSummary, LearnError> {
     train_with(make_env, run, out, TrainControl::default(), progress)
 }
 
@@ -351,49 +277,19 @@ pub fn train<E: VtraceEnv>(
 /// for bit (its logs are cut back to what the checkpoint covers and continue).
 pub fn train_with<E: VtraceEnv>(
     make_env: &dyn Fn() -> Result<E, LearnError>,
-    run: &ImpalaRun,
+    run: &VtraceRun,
     out: &Path,
     control: TrainControl,
     progress: &mut dyn FnMut(u64),
-) -> Result<ImpalaSummary, LearnError> {
+) -> Result<VtraceSummary, LearnError> {
     let start = std::time::Instant::now();
     run.config.validate().map_err(LearnError::Config)?;
     std::fs::create_dir_all(out).map_err(|source| LearnError::Io { path: out.into(), cause: source })?;
     let cfg = &run.config;
-    let probe = make_env()?;
-    let obs = probe.observation_spec().clone();
-    let head = head_for(probe.action_space(), cfg);
-    let actions = head.outputs();
-    let policy_selector = InfoSet::new(cfg.policy_info.iter().copied())?.resolve(&obs)?;
-    let default_selector = InfoSet::new(cfg.default.info.iter().copied())?.resolve(&obs)?;
-    let device = Device::flex().autodiff();
-    let (agent, mut default) = build_networks(cfg, &obs, head.outputs(), run.seed, &device)?;
-    if let Some(loaded) = &run.loaded_default {
-        default = Some(load_default(loaded, cfg, &obs, head, default)?);
-    }
-    let frozen = run.loaded_default.as_ref().is_some_and(|l| l.frozen);
-    let recurrent = default.as_ref().and_then(DefaultNet::recurrent_hidden);
-    let mut learner = ImpalaLearner::new(
-        cfg.clone(),
-        agent,
-        default,
-        head,
-        ObsPacking::of(&obs),
-        policy_selector.clone(),
-        default_selector.clone(),
-        device,
-    )
-    .with_frozen_default(frozen);
     let envs = (0..cfg.batch).map(|_| make_env()).collect::<Result<Vec<_>, _>>()?;
-    let mut actors = Actors::new(
-        envs,
-        head,
-        run.seed,
-        cfg.lstm_hidden,
-        recurrent,
-        policy_selector.clone(),
-        default_selector.clone(),
-    );
+    let Built { mut learner, mut actors, head, policy_selector, default_selector } =
+        build(cfg, envs, run.seed, run.loaded_default.as_ref())?;
+    let actions = head.outputs();
     let io = |path: &Path| {
         let path = path.to_path_buf();
         move |source| LearnError::Io { path: path.clone(), cause: source }
@@ -470,7 +366,7 @@ pub fn train_with<E: VtraceEnv>(
             episodes.push(e.episode_return);
             pending.push(e.episode_return);
         }
-        let mut stats: ImpalaStats = learner.update(&unroll)?;
+        let mut stats: VtraceStats = learner.update(&unroll)?;
         if replay.len() == cfg.replay {
             replay.pop_front();
         }
@@ -559,7 +455,7 @@ pub fn train_with<E: VtraceEnv>(
     let tail = (episodes.len() / 10).max(1).min(episodes.len());
     let final_train_return =
         (!episodes.is_empty()).then(|| episodes[episodes.len() - tail..].iter().sum::<f32>() / tail as f32);
-    let summary = ImpalaSummary {
+    let summary = VtraceSummary {
         run: run.clone(),
         updates: learner.steps(),
         evals,
@@ -577,6 +473,6 @@ pub fn train_with<E: VtraceEnv>(
 }
 
 /// The agent's logits on an unroll's observations (plain device), `[(T+1)·B·A]`.
-fn rows_of(learner: &ImpalaLearner, u: &Unroll) -> Result<Vec<f32>, LearnError> {
+fn rows_of(learner: &VtraceLearner, u: &Unroll) -> Result<Vec<f32>, LearnError> {
     learner.plain_logits(u)
 }

@@ -12,7 +12,7 @@
 //!    network's gradients taken from it and applied by its own Adam.
 
 use super::actor::{Unroll, rows};
-use super::config::{DefaultKind, ImpalaConfig};
+use super::config::{DefaultKind, VtraceConfig};
 use super::losses::categorical::log_probs;
 use super::losses::policy_head::PolicyHead;
 use super::losses::vtrace::{VtraceParams, vtrace_batch};
@@ -31,7 +31,7 @@ use std::collections::BTreeMap;
 
 /// Losses and diagnostics of one update.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
-pub struct ImpalaStats {
+pub struct VtraceStats {
     /// Policy-gradient loss.
     pub pg_loss: f32,
     /// Baseline (value) loss, before its weight.
@@ -69,8 +69,8 @@ struct LearnerState {
 }
 
 /// The learner: agent and default networks with their optimisers.
-pub struct ImpalaLearner {
-    config: ImpalaConfig,
+pub struct VtraceLearner {
+    config: VtraceConfig,
     agent: AgentNet,
     default: Option<DefaultNet>,
     opt_agent: ModuleOptimizer,
@@ -99,12 +99,12 @@ fn values(t: Tensor<2>) -> Vec<f32> {
     t.into_data().try_to_vec::<f32>().unwrap_or_default()
 }
 
-impl ImpalaLearner {
+impl VtraceLearner {
     /// A learner around freshly built networks (see [`super::trainer`] for how they are built
     /// from a seed). `agent` and `default` must live on the autodiff device.
     #[allow(clippy::too_many_arguments)]
     pub fn new(
-        config: ImpalaConfig,
+        config: VtraceConfig,
         agent: AgentNet,
         default: Option<DefaultNet>,
         head: PolicyHead,
@@ -113,7 +113,7 @@ impl ImpalaLearner {
         default_selector: Selector,
         device: Device,
     ) -> Self {
-        ImpalaLearner {
+        VtraceLearner {
             alpha: Alpha::from_settings(config.alpha, config.alpha_schedule, config.target_kl, config.alpha_lr),
             opt_agent: adam(config.grad_clip),
             opt_default: adam(config.grad_clip),
@@ -142,7 +142,7 @@ impl ImpalaLearner {
     }
 
     /// Networks, optimiser states, the update count and α's dual variable as named blobs
-    /// (one checkpoint's learner half; [`ImpalaLearner::restore`] reads them back).
+    /// (one checkpoint's learner half; [`VtraceLearner::restore`] reads them back).
     pub fn checkpoint_parts(&self) -> Result<BTreeMap<String, Vec<u8>>, LearnError> {
         let opt =
             |o: &ModuleOptimizer| o.into_bytes().map(|b| b.to_vec()).map_err(|e| LearnError::Weights(format!("{e:?}")));
@@ -158,7 +158,7 @@ impl ImpalaLearner {
         Ok(parts)
     }
 
-    /// Restores what [`ImpalaLearner::checkpoint_parts`] wrote into a learner built from the
+    /// Restores what [`VtraceLearner::checkpoint_parts`] wrote into a learner built from the
     /// same configuration and seed.
     pub fn restore(&mut self, parts: &BTreeMap<String, Vec<u8>>) -> Result<(), LearnError> {
         let get = |k: &str| parts.get(k).ok_or_else(|| LearnError::Weights(format!("checkpoint lacks `{k}`")));
@@ -243,7 +243,7 @@ impl ImpalaLearner {
     }
 
     /// One update on `u`.
-    pub fn update(&mut self, u: &Unroll) -> Result<ImpalaStats, LearnError> {
+    pub fn update(&mut self, u: &Unroll) -> Result<VtraceStats, LearnError> {
         let (b, t_len, head) = (u.batch, u.len, self.head);
         let (n, n_all) = (t_len * b, (t_len + 1) * b);
         let dev = self.device.clone();
@@ -346,7 +346,7 @@ impl ImpalaLearner {
         if !total_value.is_finite() {
             return Err(LearnError::NonFinite { loss: "v-trace agent", value: total_value, step: self.steps });
         }
-        let stats = ImpalaStats {
+        let stats = VtraceStats {
             pg_loss: scalar(pg_loss.detach()),
             value_loss: scalar(value_loss.detach()),
             mean_kl: kl_vals.iter().sum::<f32>() / n as f32,
@@ -375,7 +375,7 @@ impl ImpalaLearner {
 /// the value of the state it stopped in), and γ·(1 − end_t), which stops the recursion at every
 /// episode end (the next recorded observation is the new episode's first). So the target at a
 /// truncation is r + γ·V(x_final) and at a termination r alone.
-pub(crate) fn rewards_and_discounts(u: &Unroll, kl: &[f32], cfg: &ImpalaConfig) -> (Vec<f64>, Vec<f64>) {
+pub(crate) fn rewards_and_discounts(u: &Unroll, kl: &[f32], cfg: &VtraceConfig) -> (Vec<f64>, Vec<f64>) {
     let (alpha, gamma) = (f64::from(cfg.alpha), f64::from(cfg.discount));
     let rewards = (0..u.rewards.len())
         .map(|i| {
@@ -390,7 +390,7 @@ pub(crate) fn rewards_and_discounts(u: &Unroll, kl: &[f32], cfg: &ImpalaConfig) 
 #[cfg(test)]
 mod tests {
     use super::super::actor::Unroll;
-    use super::super::config::ImpalaConfig;
+    use super::super::config::VtraceConfig;
     use super::super::losses::vtrace::{VtraceParams, vtrace_batch};
     use super::rewards_and_discounts;
 
@@ -417,7 +417,7 @@ mod tests {
 
     #[test]
     fn a_time_limit_bootstraps_from_the_last_states_value_and_a_termination_does_not() {
-        let cfg = ImpalaConfig { discount: 0.9, alpha: 0.0, ..ImpalaConfig::default() };
+        let cfg = VtraceConfig { discount: 0.9, alpha: 0.0, ..VtraceConfig::default() };
         let (rewards, discounts) = rewards_and_discounts(&hand_built(), &[0.0; 3], &cfg);
         let gamma = f64::from(cfg.discount);
         let p = VtraceParams { clip_rho: 1.0, clip_pg_rho: 1.0, clip_c: 1.0, lambda: 1.0 };
@@ -431,7 +431,7 @@ mod tests {
         let adv = vtrace_batch(1, &[2.0], &[7.0], &[rewards[0]], &[discounts[0]], &[0.0], &p).pg_advantages[0];
         assert!((adv - (1.0 + gamma * 5.0 - 2.0)).abs() < 1e-12, "{adv}");
         // The KL term still enters every reward.
-        let cfg = ImpalaConfig { alpha: 0.5, ..cfg };
+        let cfg = VtraceConfig { alpha: 0.5, ..cfg };
         let (with_kl, _) = rewards_and_discounts(&hand_built(), &[2.0, 2.0, 2.0], &cfg);
         assert!(
             (with_kl[0] - gamma * 5.0).abs() < 1e-9 && with_kl[1].abs() < 1e-9,
