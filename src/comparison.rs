@@ -237,7 +237,7 @@ impl ComparisonSpec {
         let mut jobs = Vec::new();
         for (v, e) in self.variants.iter().zip(experiments) {
             let spec_path = out.join(format!("{}.toml", v.name));
-            std::fs::write(&spec_path, toml::to_string(&e)?)
+            infoasym_spec::atomic::atomic_write(&spec_path, toml::to_string(&e)?.as_bytes())
                 .with_context(|| format!("writing {}", spec_path.display()))?;
             for &seed in &self.seeds {
                 let dir = self.run_dir(out, v, seed);
@@ -301,7 +301,7 @@ impl ComparisonSpec {
                 std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
                 for file in ["run.json", "eval.csv", "metrics.csv"] {
                     if from.join(file).exists() {
-                        std::fs::copy(from.join(file), dir.join(file))
+                        infoasym_spec::atomic::atomic_copy(&from.join(file), &dir.join(file))
                             .with_context(|| format!("restoring {}", from.join(file).display()))?;
                     }
                 }

@@ -164,7 +164,8 @@ impl PreparedRun {
         let out = &self.out;
         std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
         if let Some((_, lock)) = &self.default {
-            std::fs::write(out.join("default.lock"), lock).context("writing default.lock")?;
+            infoasym_spec::atomic::atomic_write(&out.join("default.lock"), lock.as_bytes())
+                .context("writing default.lock")?;
         }
         let exp = &self.resolved.experiment;
         let envs = (0..exp.run.actors.max(1))
@@ -220,7 +221,8 @@ impl PreparedRun {
         let out = &self.out;
         std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
         if let Some((_, lock)) = &self.default {
-            std::fs::write(out.join("default.lock"), lock).context("writing default.lock")?;
+            infoasym_spec::atomic::atomic_write(&out.join("default.lock"), lock.as_bytes())
+                .context("writing default.lock")?;
         }
         let exp = &self.resolved.experiment;
         let env = PhysicsEnv::new(&self.resolved.task_spec)?;

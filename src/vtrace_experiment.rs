@@ -208,27 +208,12 @@ impl LoadedExperiment {
             .then(|| std::fs::read_to_string(&provenance_path).ok())
             .flatten()
             .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
-        let provenance = if let Some(mut kept) = kept {
-            if let Some(o) = kept.as_object_mut() {
-                let by = o.entry("resumed_by").or_insert_with(|| serde_json::json!([]));
-                if let Some(list) = by.as_array_mut() {
-                    list.push(serde_json::json!({
-                        "git_commit": crate::provenance::BUILD_COMMIT,
-                        "git_dirty": crate::provenance::BUILD_DIRTY == "true",
-                    }));
-                }
+        let provenance = match kept {
+            Some(mut kept) => {
+                crate::provenance::note_resume(&mut kept);
+                kept
             }
-            kept
-        } else {
-            serde_json::json!({
-            "experiment": self.spec,
-            "experiment_source": self.source.display().to_string(),
-            "task_spec": self.task,
-            "run": run,
-            "git_commit": crate::provenance::BUILD_COMMIT,
-            "git_dirty": match crate::provenance::BUILD_DIRTY { "true" => Some(true), "false" => Some(false), _ => None },
-            "commit_date": crate::provenance::BUILD_COMMIT_DATE,
-            })
+            None => crate::provenance::record_vtrace(&self.spec, &self.source, &self.task, run)?,
         };
         infoasym_spec::atomic::atomic_write(&provenance_path, serde_json::to_string_pretty(&provenance)?.as_bytes())
             .with_context(|| format!("writing {}/provenance.json", out.display()))?;

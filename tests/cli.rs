@@ -278,6 +278,9 @@ fn compare_applies_variant_overrides_evaluates_reports_statistics_and_keeps_its_
         assert!(results.join(kept).exists(), "results lacks {kept}");
     }
     assert!(!results.join("held-seed0/checkpoint.bin").exists(), "never checkpoints");
+    let run: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(results.join("scratch-seed1/run.json")).unwrap()).unwrap();
+    assert_eq!(run["provenance"]["learner"], "svg0", "a run says which learner made it");
     assert!(figures.join("cmp-eval.png").exists() && figures.join("cmp-training.svg").exists());
     // A fresh checkout has the kept results but no run folders: the finished runs are restored
     // from them, not trained again, and the report is the same.

@@ -48,6 +48,11 @@ fn a_small_vtrace_comparison_reports_and_resumes() {
     assert!(runs.join("vector-seed0/default.safetensors").exists());
     assert!(runs.join("vector-seed0/default_architecture.json").exists());
     assert!(!runs.join("uniform-seed0/default.safetensors").exists());
+    // Each run says which learner made it, and from which build.
+    let provenance: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(runs.join("vector-seed0/provenance.json")).unwrap()).unwrap();
+    assert_eq!(provenance["learner"], "vtrace");
+    assert!(provenance["git_commit"].is_string() && provenance["task_spec"].is_object(), "{provenance}");
     let (code, out, _) = infoasym(&args);
     assert_eq!(code, 0);
     assert!(out.contains("0 of 4 runs to train"), "a finished comparison resumes with nothing to do: {out}");

@@ -15,6 +15,7 @@ use infoasym::comparison::{
 };
 use infoasym::learn::run::metrics::MetricsRow;
 use infoasym::pipeline::TrainJob;
+use infoasym::spec::atomic::atomic_write;
 use infoasym::statistics::{
     Estimate, bootstrap, bootstrap_difference, fisher_exact, iqm, mann_whitney_p, mann_whitney_p_floor, mann_whitney_u,
     mean, welch_difference,
@@ -94,7 +95,7 @@ pub fn run(args: CompareArgs) -> anyhow::Result<ExitCode> {
     let table = seed_table(&cmp, &out)?;
     let chance = cmp.chance_lines(&args.registry)?;
     if !chance.is_empty() {
-        std::fs::write(out.join("chance.json"), serde_json::to_string_pretty(&chance)?)?;
+        atomic_write(&out.join("chance.json"), serde_json::to_string_pretty(&chance)?.as_bytes())?;
     }
     report(&out, &cmp, &summaries, &table, &chance)?;
     let name = args.spec.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
@@ -238,8 +239,8 @@ fn report(
             thr.join(", ")
         );
     }
-    std::fs::write(out.join("summary.md"), &md)?;
-    std::fs::write(out.join("summary.csv"), &csv)?;
+    atomic_write(&out.join("summary.md"), md.as_bytes())?;
+    atomic_write(&out.join("summary.csv"), csv.as_bytes())?;
     let w = cmp.smooth_rounds.max(1);
     let smoothing = if w > 1 { format!("moving average over {w} rounds, ") } else { String::new() };
     let figures: [(&str, Metric); 2] =
@@ -569,7 +570,8 @@ pub(crate) fn iqm_line(lines: &[Vec<(f64, f64)>]) -> Vec<(f64, f64)> {
 fn keep_results(out: &Path, cmp: &ComparisonSpec, dir: &Path) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let copy = |from: &Path, to: &Path| -> anyhow::Result<()> {
-        std::fs::copy(from, to).with_context(|| format!("copying {} to {}", from.display(), to.display()))?;
+        infoasym::spec::atomic::atomic_copy(from, to)
+            .with_context(|| format!("copying {} to {}", from.display(), to.display()))?;
         Ok(())
     };
     for file in ["summary.md", "summary.csv"] {
@@ -601,9 +603,9 @@ pub fn keep_run(run: &Path, dir: &Path) -> anyhow::Result<()> {
     }
     std::fs::create_dir_all(dir.join(&name)).with_context(|| format!("creating {}", dir.join(&name).display()))?;
     for f in files {
-        let bytes = std::fs::read(run.join(f)).with_context(|| format!("reading {}", run.join(f).display()))?;
         let to = dir.join(&name).join(f);
-        infoasym::spec::atomic::atomic_write(&to, &bytes).with_context(|| format!("writing {}", to.display()))?;
+        infoasym::spec::atomic::atomic_copy(&run.join(f), &to)
+            .with_context(|| format!("copying {} to {}", run.join(f).display(), to.display()))?;
     }
     Ok(())
 }
@@ -616,7 +618,7 @@ fn keep_figures(out: &Path, name: &str, dir: &Path) -> anyhow::Result<()> {
         let is_figure = path.extension().is_some_and(|e| e == "png" || e == "svg");
         if let (true, Some(file)) = (is_figure, path.file_name()) {
             let to = dir.join(format!("{name}-{}", file.to_string_lossy()));
-            std::fs::copy(&path, &to).with_context(|| format!("copying {}", path.display()))?;
+            infoasym::spec::atomic::atomic_copy(&path, &to).with_context(|| format!("copying {}", path.display()))?;
         }
     }
     println!("copied the figures to {}", dir.display());

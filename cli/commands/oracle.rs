@@ -12,7 +12,7 @@ pub fn run(args: OracleArgs) -> anyhow::Result<ExitCode> {
     let (rep, solved) = report::run(&spec)?;
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
     let json = serde_json::to_string_pretty(&rep)?;
-    std::fs::write(args.out.join("report.json"), &json)?;
+    infoasym::spec::atomic::atomic_write(&args.out.join("report.json"), json.as_bytes())?;
     if args.json {
         println!("{json}");
     } else {

@@ -85,7 +85,7 @@ pub fn write(exp: &LoadedExperiment, out: &Path, results: &Path, figures: &Path)
                 std::fs::create_dir_all(&keep)?;
                 for f in ["eval.csv", "metrics.csv", "probs.csv", "summary.json"] {
                     if dir.join(f).exists() {
-                        std::fs::copy(dir.join(f), keep.join(f))
+                        infoasym::spec::atomic::atomic_copy(&dir.join(f), &keep.join(f))
                             .with_context(|| format!("copying {} to {}", dir.join(f).display(), keep.display()))?;
                     }
                 }
@@ -227,6 +227,7 @@ pub fn write(exp: &LoadedExperiment, out: &Path, results: &Path, figures: &Path)
             avg(3, 1)
         )?;
     }
-    std::fs::write(results.join("report.md"), &md).with_context(|| format!("writing {}", results.display()))?;
+    infoasym::spec::atomic::atomic_write(&results.join("report.md"), md.as_bytes())
+        .with_context(|| format!("writing {}", results.display()))?;
     Ok(md)
 }

@@ -24,6 +24,12 @@ pub fn atomic_write(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     result
 }
 
+/// Copies `from` to `to` atomically (read whole, then [`atomic_write`]): a results or run folder
+/// never holds half a copied table.
+pub fn atomic_copy(from: &Path, to: &Path) -> std::io::Result<()> {
+    atomic_write(to, &std::fs::read(from)?)
+}
+
 /// fsyncs a folder (best effort: some file systems refuse).
 pub fn sync_dir(dir: &Path) {
     if let Ok(d) = std::fs::File::open(dir) {
