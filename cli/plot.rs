@@ -261,26 +261,7 @@ fn arm_colour(i: usize) -> RGBColor {
     })
 }
 
-/// Env steps as a reader writes them: 0, 500, 50k, 1.5M.
-pub fn steps_label(x: f64) -> String {
-    let a = x.abs();
-    let trim = |v: f64| {
-        let s = format!("{v:.1}");
-        s.strip_suffix(".0").map(str::to_owned).unwrap_or(s)
-    };
-    if a >= 1e6 {
-        format!("{}M", trim(x / 1e6))
-    } else if a >= 1e3 {
-        format!("{}k", trim(x / 1e3))
-    } else {
-        format!("{x:.0}")
-    }
-}
-
-/// [`steps_label`] of a count.
-pub fn steps_label_u64(x: u64) -> String {
-    steps_label(x as f64)
-}
+pub use infoasym::report::steps_label;
 
 /// Panels side by side over a shared x axis of env steps (ticks 0, 50k, 100k, …), each arm a
 /// colour: thin lines per seed, a bold line for the summary; the legend in a column of its own

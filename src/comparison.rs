@@ -293,17 +293,10 @@ impl ComparisonSpec {
             for &seed in &self.seeds {
                 let dir = self.run_dir(out, v, seed);
                 let from = kept.join(dir.file_name().unwrap_or_default());
-                let here = infoasym_learn::run::folder::read_run_info(&dir).map(|i| i.finished).unwrap_or(false);
-                let there = infoasym_learn::run::folder::read_run_info(&from).map(|i| i.finished).unwrap_or(false);
-                if here || !there || dir.join("checkpoint.bin").exists() {
+                let finished =
+                    |d: &Path| infoasym_learn::run::folder::read_run_info(d).map(|i| i.finished).unwrap_or(false);
+                if !crate::report::restore_run(&from, &dir, finished)? {
                     continue;
-                }
-                std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-                for file in ["run.json", "eval.csv", "metrics.csv"] {
-                    if from.join(file).exists() {
-                        infoasym_spec::atomic::atomic_copy(&from.join(file), &dir.join(file))
-                            .with_context(|| format!("restoring {}", from.join(file).display()))?;
-                    }
                 }
                 restored += 1;
             }

@@ -13,6 +13,7 @@
 //! | publish a run's default: manifest, provenance, evaluation protocol | [`release::gaussian::manifest_for_run`] (SVG(0)), [`release::categorical::manifest_for_vtrace_run`] (V-trace) |
 //! | compare variants × seeds (learned vs transferred defaults) | [`comparison::ComparisonSpec`] |
 //! | interquartile means, bootstrap intervals, the U test of a comparison | [`statistics`] |
+//! | a comparison's report text and what it keeps under `results/`, either learner | [`report`] |
 //! | re-run a release's recorded evaluation, write its card, whichever its family | [`release::replay_evaluation`], [`release::render_card`], [`release::Family`] |
 //! | a Gaussian release's default as an actor | [`release::gaussian::default_actor`] |
 //!
@@ -28,6 +29,7 @@ pub mod frames;
 pub mod pipeline;
 pub mod provenance;
 pub mod release;
+pub mod report;
 pub mod statistics;
 pub mod tabular_check;
 pub mod viewer;

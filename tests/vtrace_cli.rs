@@ -99,6 +99,13 @@ fn a_small_vtrace_comparison_reports_and_resumes() {
     let (code, _, err) = infoasym(&again);
     assert_eq!(code, 2);
     assert!(err.contains("vector-seed1") && err.contains("default_entropy"), "{err}");
+    // A fresh checkout has the kept results but no run folders: the finished runs come back
+    // from them, nothing is trained again, and the report is the same.
+    std::fs::remove_dir_all(&runs).unwrap();
+    let (code, out, err) = infoasym(&args);
+    assert_eq!(code, 0, "{out}\n{err}");
+    assert!(out.contains("restored 4 finished run(s)") && out.contains("0 of 4 runs to train"), "{out}");
+    assert_eq!(std::fs::read_to_string(results.join("report.md")).unwrap(), report);
 }
 
 #[test]

@@ -15,12 +15,9 @@ use infoasym::comparison::{
 };
 use infoasym::learn::run::metrics::MetricsRow;
 use infoasym::pipeline::TrainJob;
+use infoasym::report;
 use infoasym::spec::atomic::atomic_write;
-use infoasym::statistics::{
-    Estimate, bootstrap, bootstrap_difference, fisher_exact, iqm, mann_whitney_p, mann_whitney_p_floor, mann_whitney_u,
-    mean, welch_difference,
-};
-use std::fmt::Write as _;
+use infoasym::statistics::iqm;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -84,7 +81,7 @@ pub fn run(args: CompareArgs) -> anyhow::Result<ExitCode> {
             println!("== {}", dir.display());
             crate::commands::train::train_job(job)?;
             if let Some(kept) = &args.results {
-                keep_run(&dir, kept)?;
+                report::keep_run(&dir, kept)?;
             }
         }
     } else {
@@ -100,7 +97,7 @@ pub fn run(args: CompareArgs) -> anyhow::Result<ExitCode> {
     report(&out, &cmp, &summaries, &table, &chance)?;
     let name = args.spec.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     if let Some(dir) = &args.results {
-        keep_results(&out, &cmp, dir)?;
+        report::keep_results(&out, &cmp, dir)?;
     }
     if let Some(dir) = &args.figures {
         keep_figures(&out, &name, dir)?;
@@ -182,7 +179,7 @@ pub fn run_children(children: Vec<ChildRun>, jobs: usize) -> anyhow::Result<()> 
                 Some(status) if !status.success() => failed.push(format!("{} ({status})", log.display())),
                 Some(_) => {
                     if let Some((run, kept)) = &keep {
-                        keep_run(run, kept)?;
+                        report::keep_run(run, kept)?;
                     }
                 }
                 None => still.push((log, keep, child)),
@@ -204,32 +201,13 @@ fn report(
     chance: &[ChanceLine],
 ) -> anyhow::Result<()> {
     let mut md = String::new();
-    statistics_section(&mut md, cmp, table)?;
-    chance_section(&mut md, chance)?;
+    report::statistics_section(&mut md, cmp, table)?;
+    report::chance_section(&mut md, chance)?;
     eval_figures(out, cmp, table, chance)?;
-    writeln!(
-        md,
-        "## Training rounds\n\nSampled actions, one episode per actor per round. Final return = mean episode return of the last {} rounds; threshold {}.\n",
-        cmp.final_rounds, cmp.threshold
-    )?;
-    writeln!(
-        md,
-        "| variant | final return (mean ± sd) | success | transitions to threshold (per seed) |\n|---|---|---|---|"
-    )?;
-    let mut csv = String::from("variant,final_return_mean,final_return_sd,success_rate,transitions_to_threshold\n");
+    let csv = report::training_section(&mut md, cmp, summaries)?;
     for s in summaries {
         let thr: Vec<String> =
             s.steps_to_threshold.iter().map(|t| t.map_or("never".into(), |v| v.to_string())).collect();
-        writeln!(
-            md,
-            "| {} | {:.2} ± {:.2} | {:.2} | {} |",
-            s.name,
-            s.final_mean,
-            s.final_sd,
-            s.success,
-            thr.join(", ")
-        )?;
-        writeln!(csv, "{},{},{},{},{}", s.name, s.final_mean, s.final_sd, s.success, thr.join(" "))?;
         println!(
             "{:<24} final {:>7.2} ± {:<6.2} success {:.2}  to threshold: {}",
             s.name,
@@ -280,181 +258,6 @@ fn report(
     Ok(())
 }
 
-/// Per-arm numbers of the statistics section: a name, how it is computed from a seed's row.
-type SeedMetric = (&'static str, fn(&SeedStats) -> f64);
-
-const ARM_METRICS: [SeedMetric; 7] = [
-    ("AUC of eval success", |s| s.auc),
-    ("final eval success", |s| s.final_success),
-    ("final eval return", |s| s.final_return),
-    ("training successes", |s| s.successes as f64),
-    ("training successes ≤ 20k", |s| s.successes_20k as f64),
-    ("distance walked at 10k (m)", |s| s.distance_10k),
-    ("final KL (nats/step)", |s| s.final_kl),
-];
-
-fn fmt_estimate(e: &Estimate) -> String {
-    e.to_text(3)
-}
-
-fn fmt_steps(s: Option<u64>) -> String {
-    s.map_or("—".into(), crate::plot::steps_label_u64)
-}
-
-/// The AUC-difference cells of one arm against another: `difference [interval] | U | p | P(better)`.
-fn difference_cells(arm: &[SeedStats], other: &[SeedStats], seed: u64) -> String {
-    let auc = |s: &[SeedStats]| -> Vec<f64> { s.iter().map(|r| r.auc).filter(|x| x.is_finite()).collect() };
-    let (a, b) = (auc(arm), auc(other));
-    if a.is_empty() || b.is_empty() {
-        return "— | — | — | — | — | — |".into();
-    }
-    let d = bootstrap_difference(&a, &b, mean, seed);
-    let welch = welch_difference(&a, &b);
-    let u = mann_whitney_u(&a, &b);
-    let p_value = mann_whitney_p(&a, &b);
-    let p = p_value.map_or("—".into(), |p| format!("{p:.3}"));
-    let pb = u / (a.len() * b.len()) as f64;
-    // Said only where the interval and the exact test agree (a percentile bootstrap over five
-    // seeds is too narrow on its own).
-    let verdict =
-        if d.excludes_zero() && p_value.is_some_and(|p| p < 0.05) { " (interval excludes 0, p < 0.05)" } else { "" };
-    let reached = |s: &[SeedStats]| s.iter().filter(|r| r.steps_to_half.is_some()).count();
-    let (ra, rb) = (reached(arm), reached(other));
-    let fisher = fisher_exact(ra, arm.len(), rb, other.len());
-    format!(
-        "{}{verdict} | {} | {u} | {p} | {pb:.2} | {ra}/{} vs {rb}/{} (p {fisher:.3}) |",
-        fmt_estimate(&d),
-        fmt_estimate(&welch),
-        arm.len(),
-        other.len()
-    )
-}
-
-/// The header of a [`difference_cells`] table whose first column is `first`.
-fn difference_header(first: &str) -> String {
-    format!(
-        "| {first} | AUC difference (bootstrap) | AUC difference (Welch t) | U | p (exact) | P(better) | reached eval success 0.5 (Fisher p) |\n|---|---|---|---|---|---|---|"
-    )
-}
-
-/// The smallest p the exact U test can give with these arms' seed counts.
-fn p_floor_note(n: usize, m: usize) -> String {
-    mann_whitney_p_floor(n, m).map_or(String::new(), |f| {
-        format!(" With {n} against {m} seeds the exact test's smallest possible p is {f:.4}.")
-    })
-}
-
-/// The decision rule, the per-arm interquartile means, each arm against the baseline, the
-/// ordering under test (if any) and the per-seed table.
-fn statistics_section(md: &mut String, cmp: &ComparisonSpec, table: &[(String, Vec<SeedStats>)]) -> anyhow::Result<()> {
-    let all_runs = table;
-    writeln!(md, "# Comparison\n")?;
-    if let Some(rule) = &cmp.decision {
-        writeln!(md, "**Decision rule (stated before the runs):** {}\n", rule.trim())?;
-    }
-    let budget = table.iter().flat_map(|(_, s)| s.iter().map(|r| r.env_steps)).max().unwrap_or(0);
-    let started: usize = table.iter().map(|(_, s)| s.len()).sum();
-    let finished: usize = table.iter().map(|(_, s)| s.iter().filter(|r| r.finished).count()).sum();
-    writeln!(
-        md,
-        "Seeds {:?}; {finished} of {} runs finished, {started} started (furthest at {} env steps). \
-         Evaluation: mean actions on a fixed episode list shared by every run. Intervals: 95 % percentile bootstrap over seeds.\n",
-        cmp.seeds,
-        cmp.seeds.len() * cmp.variants.len(),
-        budget
-    )?;
-    // Arm statistics over finished runs only: an unfinished run's AUC covers part of the budget.
-    let done: Vec<(String, Vec<SeedStats>)> =
-        table.iter().map(|(n, s)| (n.clone(), s.iter().filter(|r| r.finished).cloned().collect())).collect();
-    let table = done.as_slice();
-    if finished < started {
-        writeln!(md, "Arm statistics below are over finished runs only; the per-seed table has every started run.\n")?;
-    }
-    write!(md, "| arm | finished seeds |")?;
-    for (name, _) in ARM_METRICS {
-        write!(md, " {name} (IQM) |")?;
-    }
-    writeln!(md, " eval success ≥ 0.5 | first training success (median) |")?;
-    writeln!(md, "|{}", "---|".repeat(ARM_METRICS.len() + 4))?;
-    for (k, (arm, seeds)) in table.iter().enumerate() {
-        write!(md, "| {arm} | {} |", seeds.len())?;
-        for (j, (_, f)) in ARM_METRICS.iter().enumerate() {
-            let v: Vec<f64> = seeds.iter().map(f).filter(|x| x.is_finite()).collect();
-            write!(md, " {} |", fmt_estimate(&bootstrap(&v, iqm, 1000 + (k * 16 + j) as u64)))?;
-        }
-        let reached = seeds.iter().filter(|s| s.steps_to_half.is_some()).count();
-        let mut firsts: Vec<u64> = seeds.iter().filter_map(|s| s.first_success).collect();
-        firsts.sort_unstable();
-        // Lower median, runs that never succeeded counted as the largest values.
-        let mid = seeds.len().saturating_sub(1) / 2;
-        let median = (mid < firsts.len()).then(|| firsts[mid]);
-        writeln!(
-            md,
-            " {reached} of {} by {} | {} |",
-            seeds.len(),
-            crate::plot::steps_label_u64(seeds.iter().map(|s| s.env_steps).max().unwrap_or(0)),
-            fmt_steps(median)
-        )?;
-    }
-    let base_name = cmp.baseline.clone().unwrap_or_else(|| cmp.variants[0].name.clone());
-    if let Some((_, base)) = table.iter().find(|(n, _)| *n == base_name) {
-        writeln!(
-            md,
-            "\n## Against the baseline ({base_name})\n\nAUC difference = mean AUC of the arm − mean AUC of the baseline, 95 % bootstrap interval \
-             (each arm's seeds redrawn on their own) and Welch's t interval; U = Mann–Whitney U of the arm's AUCs against the baseline's, with its exact two-sided p; \
-             P(better) = U / (n·m); the seeds that reached evaluation success 0.5 within the budget, with Fisher's exact test.{}\n",
-            p_floor_note(cmp.seeds.len(), cmp.seeds.len())
-        )?;
-        writeln!(md, "{}", difference_header("arm"))?;
-        for (k, (arm, seeds)) in table.iter().enumerate().filter(|(_, (n, _))| *n != base_name) {
-            writeln!(md, "| {arm} | {}", difference_cells(seeds, base, 5000 + k as u64))?;
-        }
-    }
-    let arm = |name: &String| table.iter().find(|(n, _)| n == name).map(|(_, s)| s.as_slice());
-    if !cmp.ordering.is_empty() {
-        writeln!(
-            md,
-            "\n## The ordering {}\n\nEach arm against the next: AUC difference (the first − the second), 95 % bootstrap interval, exact U test; \
-             the ordering holds where every pair's bootstrap interval lies above 0 with p < 0.05.\n",
-            cmp.ordering.join(" > ")
-        )?;
-        writeln!(md, "{}", difference_header("pair"))?;
-        for (k, pair) in cmp.ordering.windows(2).enumerate() {
-            let cells = match (arm(&pair[0]), arm(&pair[1])) {
-                (Some(a), Some(b)) => difference_cells(a, b, 7000 + k as u64),
-                _ => "— | — | — | — | — | — |".into(),
-            };
-            writeln!(md, "| {} > {} | {cells}", pair[0], pair[1])?;
-        }
-    }
-    writeln!(
-        md,
-        "\n## Per seed\n\n| arm | seed | env steps | AUC | eval success ≥ 0.5 at | first training success | training successes (≤ 20k) | distance at 10k (m) | final KL | final eval return | final eval success |\n|---|---|---|---|---|---|---|---|---|---|---|"
-    )?;
-    for (arm, seeds) in all_runs {
-        for s in seeds {
-            writeln!(
-                md,
-                "| {arm} | {} | {}{} | {:.3} | {} | {} | {} ({}) | {:.2} | {:.2} | {:.2} | {:.2} |",
-                s.seed,
-                s.env_steps,
-                if s.finished { "" } else { " (running)" },
-                s.auc,
-                fmt_steps(s.steps_to_half),
-                fmt_steps(s.first_success),
-                s.successes,
-                s.successes_20k,
-                s.distance_10k,
-                s.final_kl,
-                s.final_return,
-                s.final_success
-            )?;
-        }
-    }
-    writeln!(md)?;
-    Ok(())
-}
-
 /// Groups of at most five arms for the figures: the baseline in every group, the other arms
 /// four at a time, in the spec's order.
 fn arm_groups(cmp: &ComparisonSpec, table: &[(String, Vec<SeedStats>)]) -> Vec<Vec<usize>> {
@@ -465,30 +268,6 @@ fn arm_groups(cmp: &ComparisonSpec, table: &[(String, Vec<SeedStats>)]) -> Vec<V
         return vec![vec![base]];
     }
     others.chunks(4).map(|c| std::iter::once(base).chain(c.iter().copied()).collect()).collect()
-}
-
-/// The chance lines: what each default scores acting alone on the same evaluation episodes,
-/// with no training — the level a frozen arm starts from, against which its gain is read.
-fn chance_section(md: &mut String, chance: &[ChanceLine]) -> anyhow::Result<()> {
-    if chance.is_empty() {
-        return Ok(());
-    }
-    writeln!(
-        md,
-        "## Chance lines\n\nEach default acting alone (mean actions, no training) on the evaluation episodes every run \
-         is evaluated on ({} episodes, seed {}): drawn as a flat dashed line in the evaluation figure.\n",
-        chance[0].episodes, chance[0].seed
-    )?;
-    writeln!(
-        md,
-        "| default alone | eval success | eval return | distance walked (m) |
-|---|---|---|---|"
-    )?;
-    for c in chance {
-        writeln!(md, "| {} | {:.3} | {:.2} | {:.2} |", c.reference, c.success_rate, c.mean_return, c.mean_distance)?;
-    }
-    writeln!(md)?;
-    Ok(())
 }
 
 /// `eval.png`/`.svg` (and `eval-2.png`, … for more than five arms): evaluation success, distance
@@ -563,51 +342,6 @@ pub(crate) fn iqm_line(lines: &[Vec<(f64, f64)>]) -> Vec<(f64, f64)> {
             (xs[xs.len() / 2], iqm(&ys))
         })
         .collect()
-}
-
-/// Copies what a comparison keeps into `dir`: each run's `eval.csv` and `metrics.csv` (as
-/// `<run>/`), the variants' resolved specs and the summary. Never checkpoints or weights.
-fn keep_results(out: &Path, cmp: &ComparisonSpec, dir: &Path) -> anyhow::Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    let copy = |from: &Path, to: &Path| -> anyhow::Result<()> {
-        infoasym::spec::atomic::atomic_copy(from, to)
-            .with_context(|| format!("copying {} to {}", from.display(), to.display()))?;
-        Ok(())
-    };
-    for file in ["summary.md", "summary.csv"] {
-        copy(&out.join(file), &dir.join(file))?;
-    }
-    if out.join("chance.json").exists() {
-        copy(&out.join("chance.json"), &dir.join("chance.json"))?;
-    }
-    for v in &cmp.variants {
-        let spec = out.join(format!("{}.toml", v.name));
-        copy(&spec, &dir.join(format!("{}.toml", v.name)))?;
-        for &seed in &cmp.seeds {
-            keep_run(&cmp.run_dir(out, v, seed), dir)?;
-        }
-    }
-    println!("kept the per-run tables and the summary in {}", dir.display());
-    Ok(())
-}
-
-/// Copies one run's tables (`run.json`, `eval.csv`, `metrics.csv`, whichever exist) into
-/// `dir/<run folder name>/`, each through an atomic write, so that `restore_kept` can take a
-/// finished run back in a fresh checkout. Called as each run finishes and again by the report.
-pub fn keep_run(run: &Path, dir: &Path) -> anyhow::Result<()> {
-    let name = run.file_name().map(|n| n.to_os_string()).unwrap_or_default();
-    let files: Vec<&str> =
-        ["eval.csv", "metrics.csv", "run.json"].into_iter().filter(|f| run.join(f).exists()).collect();
-    if files.is_empty() {
-        return Ok(());
-    }
-    std::fs::create_dir_all(dir.join(&name)).with_context(|| format!("creating {}", dir.join(&name).display()))?;
-    for f in files {
-        let to = dir.join(&name).join(f);
-        infoasym::spec::atomic::atomic_copy(&run.join(f), &to)
-            .with_context(|| format!("copying {} to {}", run.join(f).display(), to.display()))?;
-    }
-    Ok(())
 }
 
 /// Copies the report's figures into `dir` as `<comparison>-<figure>.{png,svg}`.

@@ -55,6 +55,21 @@ pub fn compare(args: &VtraceCompareArgs) -> anyhow::Result<ExitCode> {
     let exp = LoadedExperiment::load(&args.experiment)?;
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from("runs").join(&exp.name));
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    // Finished runs an earlier session kept (a fresh checkout has no run folders) are not
+    // trained again.
+    if let Some(kept) = args.results.as_ref().filter(|d| d.exists()) {
+        let mut n = 0;
+        for &seed in &exp.spec.seeds {
+            for arm in exp.spec.arms.keys() {
+                let dir = run_dir(&out, arm, seed);
+                let from = kept.join(dir.file_name().unwrap_or_default());
+                n += usize::from(infoasym::report::restore_run(&from, &dir, |d| finished(d).is_some())?);
+            }
+        }
+        if n > 0 {
+            println!("restored {n} finished run(s) from {}", kept.display());
+        }
+    }
     if !args.report_only {
         let mut queue: Vec<(String, u64)> = Vec::new();
         // Seed-major order: with a budget cut short, every arm has the same seeds done.
@@ -90,7 +105,7 @@ pub fn compare(args: &VtraceCompareArgs) -> anyhow::Result<ExitCode> {
                     log: out.join(format!("{arm}-seed{seed}.log")),
                     args: a,
                     single_threaded: true,
-                    keep: None,
+                    keep: args.results.as_ref().map(|k| (run_dir(&out, &arm, seed), k.clone())),
                 }
             })
             .collect();

@@ -9,7 +9,8 @@ use super::compare::iqm_line;
 use crate::plot::{ArmLines, Panel, panel_figure};
 use anyhow::Context;
 use infoasym::comparison::trailing_mean;
-use infoasym::statistics::{Estimate, bootstrap, bootstrap_difference, iqm, mann_whitney_p, mann_whitney_u, mean};
+use infoasym::report::{VtraceHeading, VtraceSeed, vtrace_section};
+use infoasym::statistics::mean;
 use infoasym::vtrace_experiment::{LoadedExperiment, finished, run_dir};
 use infoasym_learn::run::log::LogTable;
 use infoasym_learn::vtrace::trainer::{ProbsRow, VtraceMetricsRow, VtraceSummary, tables};
@@ -60,10 +61,6 @@ fn read_run(dir: &Path, seed: u64) -> anyhow::Result<Option<Run>> {
     Ok(Some(Run { seed, summary, train, default_entropy, default_probs }))
 }
 
-fn fmt(e: &Estimate) -> String {
-    e.to_text(2)
-}
-
 /// A trailing mean over `k` points (training returns are noisy per 10 updates): the
 /// comparisons' own [`trailing_mean`], on the y values.
 fn smooth(points: &[(f64, f64)], k: usize) -> Vec<(f64, f64)> {
@@ -81,14 +78,7 @@ pub fn write(exp: &LoadedExperiment, out: &Path, results: &Path, figures: &Path)
         for &seed in &exp.spec.seeds {
             let dir = run_dir(out, arm, seed);
             if let Some(run) = read_run(&dir, seed)? {
-                let keep = results.join(format!("{arm}-seed{seed}"));
-                std::fs::create_dir_all(&keep)?;
-                for f in ["eval.csv", "metrics.csv", "probs.csv", "summary.json"] {
-                    if dir.join(f).exists() {
-                        infoasym::spec::atomic::atomic_copy(&dir.join(f), &keep.join(f))
-                            .with_context(|| format!("copying {} to {}", dir.join(f).display(), keep.display()))?;
-                    }
-                }
+                infoasym::report::keep_run(&dir, results)?;
                 runs.push(run);
             }
         }
@@ -98,58 +88,30 @@ pub fn write(exp: &LoadedExperiment, out: &Path, results: &Path, figures: &Path)
     arms.sort_by_key(|(name, _)| name != BASELINE);
     let mut md = String::new();
     let actions = exp.task.action_set;
-    writeln!(
-        md,
-        "# {} — V-trace, {} actions\n\nTask `{}`; {} env steps per run, evaluation every {} (one episode in each of {} held-out mazes, sampled actions). \
-         AUC = mean evaluation return over a run's evaluations. Statistics over seeds: interquartile mean with a 95 % percentile bootstrap interval; \
-         each arm against `{BASELINE}`: difference of mean AUC (independent bootstrap), Mann–Whitney U, exact two-sided p, P(arm > baseline).\n",
-        exp.name,
-        actions.len(),
-        exp.task_path.display(),
-        exp.spec.env_steps,
-        exp.spec.eval_every,
-        exp.spec.eval_episodes
-    )?;
-    writeln!(
-        md,
-        "| arm | seeds | AUC (IQM) | final eval return (IQM) | vs {BASELINE}: ΔAUC | U | p | P(better) |\n|---|---|---|---|---|---|---|---|"
-    )?;
-    let baseline_auc: Vec<f64> = arms.first().map(|(_, r)| r.iter().map(Run::auc).collect()).unwrap_or_default();
-    for (i, (name, runs)) in arms.iter().enumerate() {
-        let auc: Vec<f64> = runs.iter().map(Run::auc).collect();
-        let fin: Vec<f64> = runs.iter().map(Run::final_return).collect();
-        let vs = if name == BASELINE || auc.is_empty() || baseline_auc.is_empty() {
-            "— | — | — | —".to_string()
-        } else {
-            let d = bootstrap_difference(&auc, &baseline_auc, mean, 28 + i as u64);
-            let u = mann_whitney_u(&auc, &baseline_auc);
-            let p = mann_whitney_p(&auc, &baseline_auc).map_or("—".into(), |p| format!("{p:.3}"));
-            format!("{} | {u} | {p} | {:.2}", fmt(&d), u / (auc.len() * baseline_auc.len()) as f64)
-        };
-        writeln!(
-            md,
-            "| {name} | {} | {} | {} | {vs} |",
-            runs.len(),
-            fmt(&bootstrap(&auc, iqm, 7 + i as u64)),
-            fmt(&bootstrap(&fin, iqm, 17 + i as u64))
-        )?;
-    }
-    writeln!(md, "\nPer seed (AUC / final eval return / late training return):\n")?;
-    for (name, runs) in &arms {
-        let cells: Vec<String> = runs
-            .iter()
-            .map(|r| {
-                format!(
-                    "s{}: {:.1} / {:.1} / {}",
-                    r.seed,
-                    r.auc(),
-                    r.final_return(),
-                    r.summary.final_train_return.map_or("—".into(), |v| format!("{v:.1}"))
-                )
-            })
-            .collect();
-        writeln!(md, "- **{name}**: {}", cells.join("; "))?;
-    }
+    let seeds: Vec<(String, Vec<VtraceSeed>)> = arms
+        .iter()
+        .map(|(name, runs)| {
+            let seeds = runs
+                .iter()
+                .map(|r| VtraceSeed {
+                    seed: r.seed,
+                    auc: r.auc(),
+                    final_return: r.final_return(),
+                    final_train_return: r.summary.final_train_return,
+                })
+                .collect();
+            (name.clone(), seeds)
+        })
+        .collect();
+    let heading = VtraceHeading {
+        name: &exp.name,
+        actions: actions.len(),
+        task: &exp.task_path,
+        env_steps: exp.spec.env_steps,
+        eval_every: exp.spec.eval_every,
+        eval_episodes: exp.spec.eval_episodes,
+    };
+    vtrace_section(&mut md, &heading, &seeds, BASELINE)?;
     // Figure 1: evaluation and training returns.
     let lines = |f: &dyn Fn(&Run) -> Vec<(f64, f64)>| -> Vec<ArmLines> {
         arms.iter()

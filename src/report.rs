@@ -1,0 +1,435 @@
+//! The text of a comparison's report, for either learner: per-arm interquartile means with
+//! their intervals, each arm against the baseline (bootstrap and Welch intervals, the exact U
+//! test and its floor, Fisher's test on the seeds that reached the task), the ordering under
+//! test, the per-seed table, the chance lines, the training-round table, and what a comparison
+//! keeps under `results/` (and takes back from there in a fresh checkout). Figures are drawn by
+//! the CLI (`cli/plot.rs`); nothing here plots.
+
+use crate::comparison::{ChanceLine, ComparisonSpec, SeedStats, VariantSummary};
+use crate::statistics::{
+    Estimate, bootstrap, bootstrap_difference, fisher_exact, iqm, mann_whitney_p, mann_whitney_p_floor, mann_whitney_u,
+    mean, welch_difference,
+};
+use anyhow::Context;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// An env-step count as the report and the figures' axes print it: 50k, 1.2M.
+pub fn steps_label(x: f64) -> String {
+    let a = x.abs();
+    let trim = |v: f64| {
+        let s = format!("{v:.1}");
+        s.strip_suffix(".0").map(str::to_owned).unwrap_or(s)
+    };
+    if a >= 1e6 {
+        format!("{}M", trim(x / 1e6))
+    } else if a >= 1e3 {
+        format!("{}k", trim(x / 1e3))
+    } else {
+        format!("{x:.0}")
+    }
+}
+
+/// [`steps_label`] of a count.
+pub fn steps_label_u64(x: u64) -> String {
+    steps_label(x as f64)
+}
+
+/// Per-arm numbers of the statistics section: a name, how it is computed from a seed's row.
+type SeedMetric = (&'static str, fn(&SeedStats) -> f64);
+
+const ARM_METRICS: [SeedMetric; 7] = [
+    ("AUC of eval success", |s| s.auc),
+    ("final eval success", |s| s.final_success),
+    ("final eval return", |s| s.final_return),
+    ("training successes", |s| s.successes as f64),
+    ("training successes ≤ 20k", |s| s.successes_20k as f64),
+    ("distance walked at 10k (m)", |s| s.distance_10k),
+    ("final KL (nats/step)", |s| s.final_kl),
+];
+
+fn fmt_estimate(e: &Estimate) -> String {
+    e.to_text(3)
+}
+
+fn fmt_steps(s: Option<u64>) -> String {
+    s.map_or("—".into(), steps_label_u64)
+}
+
+/// The AUC-difference cells of one arm against another: `difference [interval] | U | p | P(better)`.
+pub fn difference_cells(arm: &[SeedStats], other: &[SeedStats], seed: u64) -> String {
+    let auc = |s: &[SeedStats]| -> Vec<f64> { s.iter().map(|r| r.auc).filter(|x| x.is_finite()).collect() };
+    let reached = |s: &[SeedStats]| (s.iter().filter(|r| r.steps_to_half.is_some()).count(), s.len());
+    difference_of(&auc(arm), &auc(other), Some([reached(arm), reached(other)]), seed)
+}
+
+/// The difference cells of values `a` against `b` (one per seed, either learner): `bootstrap
+/// difference of means [interval] | Welch's t interval | U | exact p | P(better) | Fisher`, the
+/// last from `reached` ((seeds that reached the task, seeds) of each side; `—` without it).
+/// "interval excludes 0" is said only where the bootstrap interval and the exact test agree (a
+/// percentile bootstrap over five seeds is too narrow on its own).
+pub fn difference_of(a: &[f64], b: &[f64], reached: Option<[(usize, usize); 2]>, seed: u64) -> String {
+    if a.is_empty() || b.is_empty() {
+        return "— | — | — | — | — | — |".into();
+    }
+    let d = bootstrap_difference(a, b, mean, seed);
+    let welch = welch_difference(a, b);
+    let u = mann_whitney_u(a, b);
+    let p_value = mann_whitney_p(a, b);
+    let p = p_value.map_or("—".into(), |p| format!("{p:.3}"));
+    let pb = u / (a.len() * b.len()) as f64;
+    let verdict =
+        if d.excludes_zero() && p_value.is_some_and(|p| p < 0.05) { " (interval excludes 0, p < 0.05)" } else { "" };
+    let fisher = reached.map_or("—".into(), |[(ra, na), (rb, nb)]| {
+        format!("{ra}/{na} vs {rb}/{nb} (p {:.3})", fisher_exact(ra, na, rb, nb))
+    });
+    format!("{}{verdict} | {} | {u} | {p} | {pb:.2} | {fisher} |", fmt_estimate(&d), fmt_estimate(&welch))
+}
+
+/// The header of a [`difference_cells`] table whose first column is `first`.
+pub fn difference_header(first: &str) -> String {
+    format!(
+        "| {first} | AUC difference (bootstrap) | AUC difference (Welch t) | U | p (exact) | P(better) | reached eval success 0.5 (Fisher p) |\n|---|---|---|---|---|---|---|"
+    )
+}
+
+/// The smallest p the exact U test can give with these arms' seed counts.
+pub fn p_floor_note(n: usize, m: usize) -> String {
+    mann_whitney_p_floor(n, m).map_or(String::new(), |f| {
+        format!(" With {n} against {m} seeds the exact test's smallest possible p is {f:.4}.")
+    })
+}
+
+/// The decision rule, the per-arm interquartile means, each arm against the baseline, the
+/// ordering under test (if any) and the per-seed table.
+pub fn statistics_section(
+    md: &mut String,
+    cmp: &ComparisonSpec,
+    table: &[(String, Vec<SeedStats>)],
+) -> anyhow::Result<()> {
+    let all_runs = table;
+    writeln!(md, "# Comparison\n")?;
+    if let Some(rule) = &cmp.decision {
+        writeln!(md, "**Decision rule (stated before the runs):** {}\n", rule.trim())?;
+    }
+    let budget = table.iter().flat_map(|(_, s)| s.iter().map(|r| r.env_steps)).max().unwrap_or(0);
+    let started: usize = table.iter().map(|(_, s)| s.len()).sum();
+    let finished: usize = table.iter().map(|(_, s)| s.iter().filter(|r| r.finished).count()).sum();
+    writeln!(
+        md,
+        "Seeds {:?}; {finished} of {} runs finished, {started} started (furthest at {} env steps). \
+         Evaluation: mean actions on a fixed episode list shared by every run. Intervals: 95 % percentile bootstrap over seeds.\n",
+        cmp.seeds,
+        cmp.seeds.len() * cmp.variants.len(),
+        budget
+    )?;
+    // Arm statistics over finished runs only: an unfinished run's AUC covers part of the budget.
+    let done: Vec<(String, Vec<SeedStats>)> =
+        table.iter().map(|(n, s)| (n.clone(), s.iter().filter(|r| r.finished).cloned().collect())).collect();
+    let table = done.as_slice();
+    if finished < started {
+        writeln!(md, "Arm statistics below are over finished runs only; the per-seed table has every started run.\n")?;
+    }
+    write!(md, "| arm | finished seeds |")?;
+    for (name, _) in ARM_METRICS {
+        write!(md, " {name} (IQM) |")?;
+    }
+    writeln!(md, " eval success ≥ 0.5 | first training success (median) |")?;
+    writeln!(md, "|{}", "---|".repeat(ARM_METRICS.len() + 4))?;
+    for (k, (arm, seeds)) in table.iter().enumerate() {
+        write!(md, "| {arm} | {} |", seeds.len())?;
+        for (j, (_, f)) in ARM_METRICS.iter().enumerate() {
+            let v: Vec<f64> = seeds.iter().map(f).filter(|x| x.is_finite()).collect();
+            write!(md, " {} |", fmt_estimate(&bootstrap(&v, iqm, 1000 + (k * 16 + j) as u64)))?;
+        }
+        let reached = seeds.iter().filter(|s| s.steps_to_half.is_some()).count();
+        let mut firsts: Vec<u64> = seeds.iter().filter_map(|s| s.first_success).collect();
+        firsts.sort_unstable();
+        // Lower median, runs that never succeeded counted as the largest values.
+        let mid = seeds.len().saturating_sub(1) / 2;
+        let median = (mid < firsts.len()).then(|| firsts[mid]);
+        writeln!(
+            md,
+            " {reached} of {} by {} | {} |",
+            seeds.len(),
+            steps_label_u64(seeds.iter().map(|s| s.env_steps).max().unwrap_or(0)),
+            fmt_steps(median)
+        )?;
+    }
+    let base_name = cmp.baseline.clone().unwrap_or_else(|| cmp.variants[0].name.clone());
+    if let Some((_, base)) = table.iter().find(|(n, _)| *n == base_name) {
+        writeln!(
+            md,
+            "\n## Against the baseline ({base_name})\n\nAUC difference = mean AUC of the arm − mean AUC of the baseline, 95 % bootstrap interval \
+             (each arm's seeds redrawn on their own) and Welch's t interval; U = Mann–Whitney U of the arm's AUCs against the baseline's, with its exact two-sided p; \
+             P(better) = U / (n·m); the seeds that reached evaluation success 0.5 within the budget, with Fisher's exact test.{}\n",
+            p_floor_note(cmp.seeds.len(), cmp.seeds.len())
+        )?;
+        writeln!(md, "{}", difference_header("arm"))?;
+        for (k, (arm, seeds)) in table.iter().enumerate().filter(|(_, (n, _))| *n != base_name) {
+            writeln!(md, "| {arm} | {}", difference_cells(seeds, base, 5000 + k as u64))?;
+        }
+    }
+    let arm = |name: &String| table.iter().find(|(n, _)| n == name).map(|(_, s)| s.as_slice());
+    if !cmp.ordering.is_empty() {
+        writeln!(
+            md,
+            "\n## The ordering {}\n\nEach arm against the next: AUC difference (the first − the second), 95 % bootstrap interval, exact U test; \
+             the ordering holds where every pair's bootstrap interval lies above 0 with p < 0.05.\n",
+            cmp.ordering.join(" > ")
+        )?;
+        writeln!(md, "{}", difference_header("pair"))?;
+        for (k, pair) in cmp.ordering.windows(2).enumerate() {
+            let cells = match (arm(&pair[0]), arm(&pair[1])) {
+                (Some(a), Some(b)) => difference_cells(a, b, 7000 + k as u64),
+                _ => "— | — | — | — | — | — |".into(),
+            };
+            writeln!(md, "| {} > {} | {cells}", pair[0], pair[1])?;
+        }
+    }
+    writeln!(
+        md,
+        "\n## Per seed\n\n| arm | seed | env steps | AUC | eval success ≥ 0.5 at | first training success | training successes (≤ 20k) | distance at 10k (m) | final KL | final eval return | final eval success |\n|---|---|---|---|---|---|---|---|---|---|---|"
+    )?;
+    for (arm, seeds) in all_runs {
+        for s in seeds {
+            writeln!(
+                md,
+                "| {arm} | {} | {}{} | {:.3} | {} | {} | {} ({}) | {:.2} | {:.2} | {:.2} | {:.2} |",
+                s.seed,
+                s.env_steps,
+                if s.finished { "" } else { " (running)" },
+                s.auc,
+                fmt_steps(s.steps_to_half),
+                fmt_steps(s.first_success),
+                s.successes,
+                s.successes_20k,
+                s.distance_10k,
+                s.final_kl,
+                s.final_return,
+                s.final_success
+            )?;
+        }
+    }
+    writeln!(md)?;
+    Ok(())
+}
+
+/// The chance lines: what each default scores acting alone on the same evaluation episodes,
+/// with no training — the level a frozen arm starts from, against which its gain is read.
+pub fn chance_section(md: &mut String, chance: &[ChanceLine]) -> anyhow::Result<()> {
+    if chance.is_empty() {
+        return Ok(());
+    }
+    writeln!(
+        md,
+        "## Chance lines\n\nEach default acting alone (mean actions, no training) on the evaluation episodes every run \
+         is evaluated on ({} episodes, seed {}): drawn as a flat dashed line in the evaluation figure.\n",
+        chance[0].episodes, chance[0].seed
+    )?;
+    writeln!(
+        md,
+        "| default alone | eval success | eval return | distance walked (m) |
+|---|---|---|---|"
+    )?;
+    for c in chance {
+        writeln!(md, "| {} | {:.3} | {:.2} | {:.2} |", c.reference, c.success_rate, c.mean_return, c.mean_distance)?;
+    }
+    writeln!(md)?;
+    Ok(())
+}
+
+/// The training-round table (sampled actions, one episode per actor per round) into `md`;
+/// returns the same rows as `summary.csv`.
+pub fn training_section(md: &mut String, cmp: &ComparisonSpec, summaries: &[VariantSummary]) -> anyhow::Result<String> {
+    writeln!(
+        md,
+        "## Training rounds\n\nSampled actions, one episode per actor per round. Final return = mean episode return of the last {} rounds; threshold {}.\n",
+        cmp.final_rounds, cmp.threshold
+    )?;
+    writeln!(
+        md,
+        "| variant | final return (mean ± sd) | success | transitions to threshold (per seed) |\n|---|---|---|---|"
+    )?;
+    let mut csv = String::from("variant,final_return_mean,final_return_sd,success_rate,transitions_to_threshold\n");
+    for s in summaries {
+        let thr: Vec<String> =
+            s.steps_to_threshold.iter().map(|t| t.map_or("never".into(), |v| v.to_string())).collect();
+        writeln!(
+            md,
+            "| {} | {:.2} ± {:.2} | {:.2} | {} |",
+            s.name,
+            s.final_mean,
+            s.final_sd,
+            s.success,
+            thr.join(", ")
+        )?;
+        writeln!(csv, "{},{},{},{},{}", s.name, s.final_mean, s.final_sd, s.success, thr.join(" "))?;
+    }
+    Ok(csv)
+}
+
+/// Copies what a comparison keeps into `dir`: each run's `eval.csv` and `metrics.csv` (as
+/// `<run>/`), the variants' resolved specs and the summary. Never checkpoints or weights.
+pub fn keep_results(out: &Path, cmp: &ComparisonSpec, dir: &Path) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let copy = |from: &Path, to: &Path| -> anyhow::Result<()> {
+        crate::spec::atomic::atomic_copy(from, to)
+            .with_context(|| format!("copying {} to {}", from.display(), to.display()))?;
+        Ok(())
+    };
+    for file in ["summary.md", "summary.csv"] {
+        copy(&out.join(file), &dir.join(file))?;
+    }
+    if out.join("chance.json").exists() {
+        copy(&out.join("chance.json"), &dir.join("chance.json"))?;
+    }
+    for v in &cmp.variants {
+        let spec = out.join(format!("{}.toml", v.name));
+        copy(&spec, &dir.join(format!("{}.toml", v.name)))?;
+        for &seed in &cmp.seeds {
+            keep_run(&cmp.run_dir(out, v, seed), dir)?;
+        }
+    }
+    println!("kept the per-run tables and the summary in {}", dir.display());
+    Ok(())
+}
+
+/// What a comparison keeps of each run, whichever learner made it (SVG(0): `run.json`,
+/// `eval.csv`, `metrics.csv`; V-trace: `summary.json`, `eval.csv`, `metrics.csv`, `probs.csv`):
+/// tables and summaries, never weights or checkpoints.
+pub const KEPT_TABLES: [&str; 5] = ["eval.csv", "metrics.csv", "run.json", "probs.csv", "summary.json"];
+
+/// Copies one run's tables ([`KEPT_TABLES`], whichever exist) into
+/// `dir/<run folder name>/`, each through an atomic write, so that `restore_kept` can take a
+/// finished run back in a fresh checkout. Called as each run finishes and again by the report.
+pub fn keep_run(run: &Path, dir: &Path) -> anyhow::Result<()> {
+    let name = run.file_name().map(|n| n.to_os_string()).unwrap_or_default();
+    let files: Vec<&str> = KEPT_TABLES.into_iter().filter(|f| run.join(f).exists()).collect();
+    if files.is_empty() {
+        return Ok(());
+    }
+    std::fs::create_dir_all(dir.join(&name)).with_context(|| format!("creating {}", dir.join(&name).display()))?;
+    for f in files {
+        let to = dir.join(&name).join(f);
+        crate::spec::atomic::atomic_copy(&run.join(f), &to)
+            .with_context(|| format!("copying {} to {}", run.join(f).display(), to.display()))?;
+    }
+    Ok(())
+}
+
+/// One seed of a V-trace arm, as its report reads it.
+pub struct VtraceSeed {
+    /// The seed.
+    pub seed: u64,
+    /// Area under the evaluation curve: the mean evaluation return over the run's evaluations.
+    pub auc: f64,
+    /// The last evaluation's return.
+    pub final_return: f64,
+    /// Mean training return over the last 10 % of the run's episodes.
+    pub final_train_return: Option<f32>,
+}
+
+/// What a V-trace report's header says about the experiment.
+pub struct VtraceHeading<'a> {
+    /// The experiment's name.
+    pub name: &'a str,
+    /// Actions in the task's action set.
+    pub actions: usize,
+    /// The task file.
+    pub task: &'a Path,
+    /// Env steps per run, evaluation cadence, episodes per evaluation.
+    pub env_steps: u64,
+    /// Env steps between evaluations.
+    pub eval_every: u64,
+    /// Held-out mazes per evaluation.
+    pub eval_episodes: usize,
+}
+
+/// A V-trace comparison's tables into `md`: each arm's AUC and final evaluation return
+/// (interquartile mean, bootstrap interval), each arm against `baseline` with the same cells
+/// as an SVG(0) comparison's ([`difference_of`], the exact test's floor), and per-seed values.
+/// `arms` in the report's order, the baseline first.
+pub fn vtrace_section(
+    md: &mut String,
+    heading: &VtraceHeading<'_>,
+    arms: &[(String, Vec<VtraceSeed>)],
+    baseline: &str,
+) -> anyhow::Result<()> {
+    writeln!(
+        md,
+        "# {} — V-trace, {} actions\n\nTask `{}`; {} env steps per run, evaluation every {} (one episode in each of {} held-out mazes, sampled actions). \
+         AUC = mean evaluation return over a run's evaluations. Statistics over seeds: interquartile mean with a 95 % percentile bootstrap interval.\n",
+        heading.name,
+        heading.actions,
+        heading.task.display(),
+        heading.env_steps,
+        heading.eval_every,
+        heading.eval_episodes
+    )?;
+    writeln!(md, "| arm | seeds | AUC (IQM) | final eval return (IQM) |\n|---|---|---|---|")?;
+    for (i, (name, runs)) in arms.iter().enumerate() {
+        let auc: Vec<f64> = runs.iter().map(|r| r.auc).collect();
+        let fin: Vec<f64> = runs.iter().map(|r| r.final_return).collect();
+        writeln!(
+            md,
+            "| {name} | {} | {} | {} |",
+            runs.len(),
+            e2(&bootstrap(&auc, iqm, 7 + i as u64)),
+            e2(&bootstrap(&fin, iqm, 17 + i as u64))
+        )?;
+    }
+    if let Some((_, base)) = arms.iter().find(|(n, _)| n == baseline) {
+        let base_auc: Vec<f64> = base.iter().map(|r| r.auc).collect();
+        let n = arms.iter().filter(|(n, _)| n != baseline).map(|(_, r)| r.len()).max().unwrap_or(0);
+        writeln!(
+            md,
+            "\n## Against the baseline ({baseline})\n\nAUC difference = mean AUC of the arm − mean AUC of `{baseline}`, 95 % bootstrap interval \
+             (each arm's seeds redrawn on their own) and Welch's t interval; U = Mann–Whitney U, with its exact two-sided p; P(better) = U / (n·m).{}\n",
+            p_floor_note(n, base_auc.len())
+        )?;
+        writeln!(md, "{}", difference_header("arm"))?;
+        for (i, (name, runs)) in arms.iter().enumerate().filter(|(_, (n, _))| n != baseline) {
+            let auc: Vec<f64> = runs.iter().map(|r| r.auc).collect();
+            writeln!(md, "| {name} | {}", difference_of(&auc, &base_auc, None, 28 + i as u64))?;
+        }
+    }
+    writeln!(md, "\nPer seed (AUC / final eval return / late training return):\n")?;
+    for (name, runs) in arms {
+        let cells: Vec<String> = runs
+            .iter()
+            .map(|r| {
+                format!(
+                    "s{}: {:.1} / {:.1} / {}",
+                    r.seed,
+                    r.auc,
+                    r.final_return,
+                    r.final_train_return.map_or("—".into(), |v| format!("{v:.1}"))
+                )
+            })
+            .collect();
+        writeln!(md, "- **{name}**: {}", cells.join("; "))?;
+    }
+    Ok(())
+}
+
+fn e2(e: &Estimate) -> String {
+    e.to_text(2)
+}
+
+/// Takes a finished run back from where a comparison kept it (`from`, e.g. committed under
+/// `results/` by an earlier session) into its run folder `to`, when `to` is not finished and has
+/// no checkpoint to resume: its [`KEPT_TABLES`] are copied (atomically), so the run is not
+/// trained again and the report reads it as before. `finished` says whether a folder holds a
+/// finished run (SVG(0): `run.json`'s flag; V-trace: a `summary.json`). Returns whether it did.
+pub fn restore_run(from: &Path, to: &Path, finished: fn(&Path) -> bool) -> anyhow::Result<bool> {
+    if finished(to) || !finished(from) || to.join("checkpoint.bin").exists() {
+        return Ok(false);
+    }
+    std::fs::create_dir_all(to).with_context(|| format!("creating {}", to.display()))?;
+    for file in KEPT_TABLES.into_iter().filter(|f| from.join(f).exists()) {
+        crate::spec::atomic::atomic_copy(&from.join(file), &to.join(file))
+            .with_context(|| format!("restoring {}", from.join(file).display()))?;
+    }
+    Ok(true)
+}
