@@ -83,8 +83,12 @@ pub struct EvalRecord {
     pub mean_successes: f32,
 }
 
-/// One row of a V-trace run's `metrics.csv` (every 10th update and the last).
+/// One row of a V-trace run's `metrics.csv` (every 10th update and the last): where the run
+/// stood, then the last update's [`VtraceStats`] field for field (the CSV format has no nesting,
+/// so the stats' columns are spelled out here; [`VtraceMetricsRow::new`] is the one place that
+/// copies them).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[allow(missing_docs)]
 pub struct VtraceMetricsRow {
     /// Environment steps so far.
     pub env_steps: u64,
@@ -94,24 +98,47 @@ pub struct VtraceMetricsRow {
     pub train_return: f32,
     /// How many there were.
     pub train_episodes: usize,
-    /// The update's policy-gradient loss.
     pub pg_loss: f32,
-    /// Its value loss.
     pub value_loss: f32,
-    /// Mean KL[π‖π0] per step.
     pub mean_kl: f32,
-    /// Mean entropy of π.
     pub policy_entropy: f32,
-    /// Mean entropy of π0.
     pub default_entropy: f32,
-    /// Mean clipped importance weight.
     pub clipped_rho: f32,
-    /// Mean V-trace target.
     pub mean_target: f32,
-    /// Fraction of importance weights below one.
     pub rho_below_one: f32,
-    /// α of the update.
     pub alpha: f32,
+}
+
+impl VtraceMetricsRow {
+    /// The row of `stats` at `env_steps` / `updates`.
+    pub fn new(env_steps: u64, updates: u64, train_return: f32, train_episodes: usize, stats: &VtraceStats) -> Self {
+        let VtraceStats {
+            pg_loss,
+            value_loss,
+            mean_kl,
+            policy_entropy,
+            default_entropy,
+            clipped_rho,
+            mean_target,
+            rho_below_one,
+            alpha,
+        } = *stats;
+        VtraceMetricsRow {
+            env_steps,
+            updates,
+            train_return,
+            train_episodes,
+            pg_loss,
+            value_loss,
+            mean_kl,
+            policy_entropy,
+            default_entropy,
+            clipped_rho,
+            mean_target,
+            rho_below_one,
+            alpha,
+        }
+    }
 }
 
 /// One row of `probs.csv`: a network's mean action probabilities (the marginal figure).
@@ -383,21 +410,7 @@ pub fn train_with<E: VtraceEnv>(
                 (pending.iter().sum::<f32>() / pending.len() as f32, pending.len())
             };
             pending.clear();
-            metrics.append(&VtraceMetricsRow {
-                env_steps,
-                updates,
-                train_return: ret,
-                train_episodes: k,
-                pg_loss: stats.pg_loss,
-                value_loss: stats.value_loss,
-                mean_kl: stats.mean_kl,
-                policy_entropy: stats.policy_entropy,
-                default_entropy: stats.default_entropy,
-                clipped_rho: stats.clipped_rho,
-                mean_target: stats.mean_target,
-                rho_below_one: stats.rho_below_one,
-                alpha: stats.alpha,
-            })?;
+            metrics.append(&VtraceMetricsRow::new(env_steps, updates, ret, k, &stats))?;
             rows[0] += 1;
             if updates.is_multiple_of(50) && head.is_categorical() {
                 let last = &replay[replay.len() - 1];
