@@ -1,22 +1,24 @@
 //! The categorical family: publishing a V-trace run's learned default (vector, feed-forward or LSTM) to the zoo, and
 //! evaluating a categorical release the way `zoo verify --eval` replays it: the default acting
-//! alone on its source maze, actions sampled from π0 with a seeded generator, computed from the
-//! manifest and weights alone (the reference forward pass of `infoasym_spec::categorical`, no
-//! burn), so what is verified is what a third party would compute.
+//! alone on its source maze in the V-trace actors' one evaluation loop (the trainer's held-out
+//! evaluation plays its agent there), actions sampled from π0 computed from the manifest and
+//! weights alone (the reference forward pass of `infoasym_spec::categorical`, not burn's), so
+//! what is verified is what a third party would compute.
 
 use super::{EVALUATION_SEED, EvaluationReplay, evaluation_tolerance};
 use crate::provenance::CRATE_VERSIONS;
 use anyhow::{Context, bail};
 use infoasym_envs::first_person::{FirstPersonMaze, MazeTaskSpec};
+use infoasym_learn::LearnError;
+use infoasym_learn::vtrace::actor::{ActingPolicy, Actors, Discrete, VtraceEnv};
 use infoasym_learn::vtrace::losses::policy_head::PolicyHead;
 use infoasym_learn::vtrace::trainer::VtraceSummary;
-use infoasym_spec::{CategoricalArchitecture, CategoricalKind, DiscreteEnv, InfoSet};
+use infoasym_spec::{CategoricalArchitecture, CategoricalKind, DiscreteEnv, InfoSet, Selector};
 use infoasym_zoo::manifest::{
     ArchitectureRecord, EnvironmentRecord, Evaluation, Manifest, Normalization, Provenance, SCHEMA_VERSION,
     WeightsRecord, json_to_toml,
 };
 use infoasym_zoo::store::LoadedRelease;
-use rand::SeedableRng;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -32,9 +34,11 @@ pub struct CategoricalEval {
     pub success_rate: f32,
 }
 
-/// Plays `episodes` episodes of `task` (seeds `seed`, `seed + 1`, …) with actions sampled from
-/// the categorical default `arch` with weights `tensors`; a recurrent default's state is reset
-/// at every episode start.
+/// Plays `episodes` episodes of `task`, one in each of `episodes` mazes stepped in lockstep by
+/// the V-trace actors' one evaluation loop (`Actors::play_first_episodes`, the loop the
+/// trainer's held-out evaluation plays its agent in; mazes and sampling seeded by `seed`), with
+/// actions sampled from the categorical default `arch` with weights `tensors` through the
+/// reference forward pass; a recurrent default's state is reset at every episode start.
 pub fn evaluate_categorical(
     task: &MazeTaskSpec,
     arch: &CategoricalArchitecture,
@@ -42,35 +46,48 @@ pub fn evaluate_categorical(
     episodes: usize,
     seed: u64,
 ) -> anyhow::Result<CategoricalEval> {
-    let mut env = FirstPersonMaze::new(task.clone())?;
-    if env.num_actions() != arch.actions {
-        bail!("the default has {} actions; this maze task has {}", arch.actions, env.num_actions());
+    let envs = (0..episodes.max(1))
+        .map(|_| FirstPersonMaze::new(task.clone()).map(Discrete))
+        .collect::<Result<Vec<_>, _>>()?;
+    if envs[0].0.num_actions() != arch.actions {
+        bail!("the default has {} actions; this maze task has {}", arch.actions, envs[0].0.num_actions());
     }
-    let selector = arch.layout.check_against(env.observation_spec())?;
-    let empty: &[f32] = &[];
-    let lookup = |name: &str| tensors.get(name).map_or(empty, Vec::as_slice);
-    let (mut total, mut successes) = (0.0f32, 0usize);
-    for e in 0..episodes {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed.wrapping_add(e as u64) ^ 0xD15C_0000);
-        let mut obs = env.reset(seed.wrapping_add(e as u64));
-        let mut state = arch.initial_state();
-        let mut success = false;
-        loop {
-            let logits = arch.step(&lookup, &mut state, &selector.select(&obs)?);
-            let (a, _) = PolicyHead::Categorical { actions: arch.actions }.sample(&logits, &mut rng);
-            let a = a[0] as usize;
-            let step = env.step(a)?;
-            total += step.reward;
-            success |= step.success;
-            obs = step.obs;
-            if step.end.is_end() {
-                break;
+    let selector = arch.layout.check_against(envs[0].observation_spec())?;
+    let head = PolicyHead::Categorical { actions: arch.actions };
+    let mut actors = Actors::new(envs, head, seed, 1, None, selector.clone(), selector.clone());
+    let mut policy = ReleasedDefault { arch, tensors, selector, states: Vec::new() };
+    let done = actors.play_first_episodes(&mut policy, 5_000_000)?;
+    let n = done.len().max(1) as f32;
+    Ok(CategoricalEval {
+        episodes: done.len(),
+        mean_return: done.iter().map(|e| e.episode_return).sum::<f32>() / n,
+        success_rate: done.iter().filter(|e| e.successes > 0).count() as f32 / n,
+    })
+}
+
+/// A released categorical default acting through its manifest's reference forward pass, one
+/// recurrent state per environment (reset where an episode starts).
+struct ReleasedDefault<'a> {
+    arch: &'a CategoricalArchitecture,
+    tensors: &'a BTreeMap<String, Vec<f32>>,
+    selector: Selector,
+    states: Vec<(Vec<f32>, Vec<f32>)>,
+}
+
+impl ActingPolicy for ReleasedDefault<'_> {
+    fn outputs(&mut self, obs: &[Vec<f32>], starts: &[f32]) -> Result<Vec<f32>, LearnError> {
+        self.states.resize_with(obs.len(), || self.arch.initial_state());
+        let empty: &[f32] = &[];
+        let lookup = |name: &str| self.tensors.get(name).map_or(empty, Vec::as_slice);
+        let mut out = Vec::with_capacity(obs.len() * self.arch.actions);
+        for ((o, &start), state) in obs.iter().zip(starts).zip(&mut self.states) {
+            if start > 0.5 {
+                *state = self.arch.initial_state();
             }
+            out.extend(self.arch.step(&lookup, state, &self.selector.select(o)?));
         }
-        successes += usize::from(success);
+        Ok(out)
     }
-    let n = episodes.max(1) as f32;
-    Ok(CategoricalEval { episodes, mean_return: total / n, success_rate: successes as f32 / n })
 }
 
 /// f32 tensors by name from a default's weights, through the zoo's strict loader (names,

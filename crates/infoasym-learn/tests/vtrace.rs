@@ -5,7 +5,8 @@
 use infoasym_learn::LearnError;
 use infoasym_learn::run::log::LogTable;
 use infoasym_learn::testing::{CueMemory, PointGoal};
-use infoasym_learn::vtrace::actor::{Continuous, Discrete};
+use infoasym_learn::vtrace::actor::{Actors, AgentPolicy, Continuous, Discrete, FinishedEpisode};
+use infoasym_learn::vtrace::builder::{Built, build};
 use infoasym_learn::vtrace::config::{DefaultConfig, DefaultKind, VtraceConfig};
 use infoasym_learn::vtrace::trainer::{
     ProbsRow, TrainControl, VtraceMetricsRow, VtraceRun, VtraceSummary, train, train_with,
@@ -253,4 +254,33 @@ fn a_killed_vtrace_run_resumes_to_the_uninterrupted_run() {
     let changed = VtraceRun { seed: 5, ..spec };
     let err = train_with(&make, &changed, other.path(), resume, &mut |_| {}).expect_err("refused");
     assert!(matches!(err, LearnError::ResumeMismatch { .. }), "{err}");
+}
+
+#[test]
+fn the_evaluation_loop_plays_each_environments_first_episode_as_training_unrolls_would() {
+    // `play_first_episodes` (held-out evaluation, and a release's evaluation) samples as
+    // `unroll` (training) does: from the same seed, the first episode of every environment is
+    // the same, return, length and successes.
+    let cfg = config(DefaultKind::Uniform, vec![]);
+    let envs = |n: usize| (0..n).map(|_| Discrete(CueMemory::new(4, 3))).collect::<Vec<_>>();
+    let Built { learner, head, policy_selector, default_selector, .. } = build(&cfg, envs(1), 5, None).expect("build");
+    let agent = learner.agent();
+    let actors =
+        || Actors::new(envs(6), head, 77, agent.hidden(), None, policy_selector.clone(), default_selector.clone());
+    let mut training = actors();
+    let mut firsts: Vec<Option<FinishedEpisode>> = vec![None; 6];
+    while firsts.iter().any(Option::is_none) {
+        let (_, done) = training.unroll(&agent, None, 7).expect("unroll");
+        for e in done {
+            firsts[e.env].get_or_insert(e);
+        }
+    }
+    let firsts: Vec<FinishedEpisode> = firsts.into_iter().flatten().collect();
+    let mut policy = AgentPolicy::new(&agent, policy_selector.clone(), 6);
+    let played = actors().play_first_episodes(&mut policy, 100_000).expect("play");
+    assert_eq!(played, firsts);
+    assert!(played.iter().all(|e| e.length > 0));
+    // Too few steps to finish: only the episodes that ended are returned.
+    let mut policy = AgentPolicy::new(&agent, policy_selector.clone(), 6);
+    assert!(actors().play_first_episodes(&mut policy, 1).expect("play").len() < 6);
 }

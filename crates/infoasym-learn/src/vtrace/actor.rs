@@ -125,6 +125,49 @@ pub struct FinishedEpisode {
     pub successes: usize,
 }
 
+/// What [`Actors::play_first_episodes`] acts with: the head's outputs for a batch of
+/// observations (one row each, in environment order), given which rows start an episode (a
+/// recurrent policy resets its state there).
+pub trait ActingPolicy {
+    /// B rows of outputs for the B observations.
+    fn outputs(&mut self, obs: &[Vec<f32>], starts: &[f32]) -> Result<Vec<f32>, LearnError>;
+}
+
+/// The agent network as an [`ActingPolicy`], its LSTM state carried across steps as
+/// [`Actors::unroll`] carries it.
+pub struct AgentPolicy<'a> {
+    agent: &'a AgentNet,
+    selector: Selector,
+    state: LstmState<2>,
+    device: Device,
+}
+
+impl<'a> AgentPolicy<'a> {
+    /// `agent` reading `selector`'s groups, for `b` environments, from a zero state.
+    pub fn new(agent: &'a AgentNet, selector: Selector, b: usize) -> Self {
+        let device = Device::flex();
+        AgentPolicy { agent, selector, state: zero_state(b, agent.hidden(), &device), device }
+    }
+}
+
+impl ActingPolicy for AgentPolicy<'_> {
+    fn outputs(&mut self, obs: &[Vec<f32>], starts: &[f32]) -> Result<Vec<f32>, LearnError> {
+        let x = select_rows(obs, &self.selector, &self.device)?;
+        let out = self.agent.forward(x, starts, obs.len(), self.state.clone());
+        self.state = out.state;
+        Ok(out.logits.into_data().try_to_vec::<f32>().unwrap_or_default())
+    }
+}
+
+/// The selected groups of each observation, as `[B, D]` rows.
+fn select_rows(obs: &[Vec<f32>], selector: &Selector, device: &Device) -> Result<Tensor<2>, LearnError> {
+    let mut x = Vec::with_capacity(obs.len() * selector.dim().max(1));
+    for o in obs {
+        selector.select_into(o, &mut x)?;
+    }
+    Ok(rows(x, obs.len(), selector.dim(), device))
+}
+
 /// The state-carrying actors.
 pub struct Actors<E: VtraceEnv> {
     envs: Vec<E>,
@@ -295,11 +338,7 @@ impl<E: VtraceEnv> Actors<E> {
     }
 
     fn select_from(&self, obs: &[Vec<f32>], selector: &Selector) -> Result<Tensor<2>, LearnError> {
-        let mut x = Vec::with_capacity(obs.len() * selector.dim().max(1));
-        for o in obs {
-            selector.select_into(o, &mut x)?;
-        }
-        Ok(rows(x, obs.len(), selector.dim(), &self.device))
+        select_rows(obs, selector, &self.device)
     }
 
     fn record_obs(&self, u: &mut Unroll) {
@@ -348,45 +387,89 @@ impl<E: VtraceEnv> Actors<E> {
                 self.default_state = d.forward(x, &self.starts, b, Some(state)).1;
             }
             let outputs = out.logits.into_data().try_to_vec::<f32>().unwrap_or_default();
-            let width = outputs.len() / b;
-            // The last observation of each episode cut by its time limit at this step.
-            let mut finals: Vec<Option<Vec<f32>>> = vec![None; b];
-            for (i, env) in self.envs.iter_mut().enumerate() {
-                let (a, lp) = self.head.sample(&outputs[i * width..(i + 1) * width], &mut self.rng);
-                let step = env.act(&a)?;
-                u.actions.extend_from_slice(&a);
-                self.episode_actions[i].push(a.clone());
-                u.behaviour_log_probs.push(lp);
-                u.rewards.push(step.reward);
-                u.ends.push(if step.end.is_end() { 1.0 } else { 0.0 });
-                let truncated = step.end == EpisodeEnd::Truncated;
-                u.truncations.push(if truncated { 1.0 } else { 0.0 });
-                u.truncation_values.push(0.0);
-                if truncated {
-                    finals[i] = Some(step.obs.clone());
-                }
-                let r = &mut self.returns[i];
-                r.0 += step.reward;
-                r.1 += 1;
-                r.2 += usize::from(step.success);
-                if step.end.is_end() {
-                    finished.push(FinishedEpisode { env: i, episode_return: r.0, length: r.1, successes: r.2 });
-                    *r = (0.0, 0, 0);
-                    self.obs[i] = env.reset(episode_seed(self.seed, i, self.episodes_started[i]));
-                    self.episodes_started[i] += 1;
-                    self.episode_actions[i].clear();
-                    self.starts[i] = 1.0;
-                } else {
-                    self.obs[i] = step.obs;
-                    self.starts[i] = 0.0;
-                }
-            }
+            let finals = self.step_envs(&outputs, Some(&mut u), &mut finished)?;
             if finals.iter().any(Option::is_some) {
                 self.value_truncated(agent, &finals, &mut u)?;
             }
         }
         self.record_obs(&mut u);
         Ok((u, finished))
+    }
+
+    /// One step of every environment with actions sampled from `outputs` (B rows of the head's
+    /// outputs), in environment order from the actors' one RNG: the step both [`Actors::unroll`]
+    /// and [`Actors::play_first_episodes`] take. With `u` it records the step; episodes that end
+    /// go to `finished` and their environment is reset to its next episode. Returns the last
+    /// observation of each episode cut by its time limit at this step.
+    fn step_envs(
+        &mut self,
+        outputs: &[f32],
+        mut u: Option<&mut Unroll>,
+        finished: &mut Vec<FinishedEpisode>,
+    ) -> Result<Vec<Option<Vec<f32>>>, LearnError> {
+        let b = self.envs.len();
+        let width = outputs.len() / b.max(1);
+        let mut finals: Vec<Option<Vec<f32>>> = vec![None; b];
+        for (i, env) in self.envs.iter_mut().enumerate() {
+            let (a, lp) = self.head.sample(&outputs[i * width..(i + 1) * width], &mut self.rng);
+            let step = env.act(&a)?;
+            let truncated = step.end == EpisodeEnd::Truncated;
+            if let Some(u) = u.as_deref_mut() {
+                u.actions.extend_from_slice(&a);
+                u.behaviour_log_probs.push(lp);
+                u.rewards.push(step.reward);
+                u.ends.push(if step.end.is_end() { 1.0 } else { 0.0 });
+                u.truncations.push(if truncated { 1.0 } else { 0.0 });
+                u.truncation_values.push(0.0);
+            }
+            self.episode_actions[i].push(a);
+            if truncated {
+                finals[i] = Some(step.obs.clone());
+            }
+            let r = &mut self.returns[i];
+            r.0 += step.reward;
+            r.1 += 1;
+            r.2 += usize::from(step.success);
+            if step.end.is_end() {
+                finished.push(FinishedEpisode { env: i, episode_return: r.0, length: r.1, successes: r.2 });
+                *r = (0.0, 0, 0);
+                self.obs[i] = env.reset(episode_seed(self.seed, i, self.episodes_started[i]));
+                self.episodes_started[i] += 1;
+                self.episode_actions[i].clear();
+                self.starts[i] = 1.0;
+            } else {
+                self.obs[i] = step.obs;
+                self.starts[i] = 0.0;
+            }
+        }
+        Ok(finals)
+    }
+
+    /// The one evaluation loop of a categorical (or Gaussian) policy in these environments: every
+    /// environment steps in lockstep, actions sampled from `policy`'s outputs as
+    /// [`Actors::unroll`] samples them, until each has finished its first episode (at most
+    /// `max_steps` steps); returns those first episodes, one per environment, in environment
+    /// order. The V-trace trainer's held-out evaluation plays the agent here
+    /// ([`AgentPolicy`]); publishing and `zoo verify --eval` play a released default from its
+    /// manifest alone (the facade's `release::categorical`).
+    pub fn play_first_episodes(
+        &mut self,
+        policy: &mut dyn ActingPolicy,
+        max_steps: usize,
+    ) -> Result<Vec<FinishedEpisode>, LearnError> {
+        let mut first: Vec<Option<FinishedEpisode>> = vec![None; self.envs.len()];
+        let mut done = Vec::new();
+        for _ in 0..max_steps {
+            let outputs = policy.outputs(&self.obs, &self.starts)?;
+            self.step_envs(&outputs, None, &mut done)?;
+            for e in done.drain(..) {
+                first[e.env].get_or_insert(e);
+            }
+            if first.iter().all(Option::is_some) {
+                break;
+            }
+        }
+        Ok(first.into_iter().flatten().collect())
     }
 
     /// Fills this step's `truncation_values` with the agent's value of each truncated episode's

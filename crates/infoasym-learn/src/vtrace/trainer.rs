@@ -9,7 +9,7 @@
 //! with a summary is finished (the experiment runner skips it when resuming).
 
 use super::actor::VtraceEnv;
-use super::actor::{Actors, ActorsState, FinishedEpisode, Unroll, unroll_bytes};
+use super::actor::{Actors, ActorsState, AgentPolicy, Unroll, unroll_bytes};
 use super::builder::{Built, build};
 use super::config::VtraceConfig;
 use super::learning::{VtraceLearner, VtraceStats};
@@ -215,17 +215,8 @@ pub fn evaluate<E: VtraceEnv>(
         policy_selector.clone(),
         default_selector.clone(),
     );
-    let mut first: Vec<Option<FinishedEpisode>> = vec![None; episodes.max(1)];
-    for _ in 0..100_000 {
-        let (_, done) = actors.unroll(agent, default, 50)?;
-        for e in done {
-            first[e.env].get_or_insert(e);
-        }
-        if first.iter().all(Option::is_some) {
-            break;
-        }
-    }
-    let done: Vec<FinishedEpisode> = first.into_iter().flatten().collect();
+    let mut policy = AgentPolicy::new(agent, policy_selector.clone(), episodes.max(1));
+    let done = actors.play_first_episodes(&mut policy, 5_000_000)?;
     let k = done.len().max(1) as f32;
     Ok((
         done.iter().map(|e| e.episode_return).sum::<f32>() / k,
