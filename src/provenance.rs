@@ -80,7 +80,7 @@ fn git_dirty() -> Option<bool> {
 }
 
 /// The provenance JSON stored in an SVG(0) run's `run.json` (and later in zoo manifests): the
-/// resolved experiment with its task, the default's lock, and [`build_fields`].
+/// resolved experiment with its task, the default's lock, and the build fields (commit, dirty flag, checkout, versions, learner).
 pub fn record(resolved: &ResolvedExperiment, default_lock: Option<&str>) -> serde_json::Value {
     let mut value = serde_json::json!({
         "experiment": resolved.experiment,
@@ -95,7 +95,7 @@ pub fn record(resolved: &ResolvedExperiment, default_lock: Option<&str>) -> serd
 }
 
 /// The provenance JSON of a V-trace run (`provenance.json`, what `vtrace publish` reads): the
-/// experiment and task as tables, the run (arm config, seed, budget), and [`build_fields`].
+/// experiment and task as tables, the run (arm config, seed, budget), and the same build fields as [`record`].
 pub fn record_vtrace(
     experiment: &impl serde::Serialize,
     source: &std::path::Path,
