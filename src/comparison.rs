@@ -469,8 +469,8 @@ pub fn seed_table(spec: &ComparisonSpec, out: &Path) -> anyhow::Result<Vec<(Stri
             let dir = spec.run_dir(out, v, s);
             if dir.join("metrics.jsonl").exists() || dir.join("metrics.csv").exists() {
                 let budget = infoasym_learn::run::folder::read_run_info(&dir)
-                    .map(|i| i.run.total_env_steps)
-                    .unwrap_or(vexp.run.total_env_steps);
+                    .map(|i| i.run.budget().env_steps)
+                    .unwrap_or(vexp.run.budget().env_steps);
                 seeds.push(seed_stats(&dir, s, budget, vexp.run.actors)?);
             }
         }

@@ -21,6 +21,7 @@
 use anyhow::{Context, bail};
 use infoasym_envs::first_person::{FirstPersonMaze, MazeTaskSpec};
 use infoasym_learn::LearnError;
+use infoasym_learn::run::budget::RunBudget;
 use infoasym_learn::vtrace::config::{DefaultConfig, VtraceConfig};
 use infoasym_learn::vtrace::trainer::{LoadedCategoricalDefault, TrainControl, VtraceRun, VtraceSummary, train_with};
 use serde::{Deserialize, Serialize};
@@ -177,11 +178,13 @@ impl LoadedExperiment {
         Ok(VtraceRun {
             config: self.spec.arm_config(arm, spec),
             seed,
-            env_steps: self.spec.env_steps,
-            eval_every: self.spec.eval_every,
-            eval_episodes: self.spec.eval_episodes,
+            budget: RunBudget {
+                env_steps: self.spec.env_steps,
+                eval_every: self.spec.eval_every,
+                eval_episodes: self.spec.eval_episodes,
+                checkpoint_every: self.spec.checkpoint_every,
+            },
             loaded_default,
-            checkpoint_every: self.spec.checkpoint_every,
         })
     }
 
@@ -198,7 +201,7 @@ impl LoadedExperiment {
     ) -> anyhow::Result<VtraceSummary> {
         // Refused before anything is written, as `train` refuses it: a budget of 0 would run no
         // update and leave a run folder that reads as finished.
-        if run.env_steps == 0 {
+        if run.budget.env_steps == 0 {
             anyhow::bail!("the environment-step budget (`--steps` or run.env_steps) must be at least 1, got 0");
         }
         std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;

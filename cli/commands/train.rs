@@ -53,7 +53,7 @@ fn train_remote(args: TrainArgs, redis_url: String) -> anyhow::Result<ExitCode> 
             s => s.map(std::time::Duration::from_secs_f64),
         },
     };
-    let total = prepared.resolved.experiment.run.total_env_steps;
+    let total = prepared.resolved.experiment.run.budget().env_steps;
     let bar = env_step_bar(total);
     let mut on_row = |row: &MetricsRow| {
         bar.set_position(row.env_steps.min(total));
@@ -87,7 +87,7 @@ fn train_remote(args: TrainArgs, redis_url: String) -> anyhow::Result<ExitCode> 
 pub fn train_job(job: TrainJob) -> anyhow::Result<ExitCode> {
     let prepared = job.prepare()?;
     let out = prepared.out.clone();
-    let total = prepared.resolved.experiment.run.total_env_steps;
+    let total = prepared.resolved.experiment.run.budget().env_steps;
     let bar = env_step_bar(total);
     let mut on_round = |row: &MetricsRow| {
         bar.set_position(row.env_steps.min(total));

@@ -30,10 +30,10 @@ fn train(args: &VtraceTrainArgs) -> anyhow::Result<ExitCode> {
     let seed = args.seed.unwrap_or(exp.spec.seeds[0]);
     let mut run = exp.run(&args.arm, seed)?;
     if let Some(s) = args.steps {
-        run.env_steps = s;
+        run.budget.env_steps = s;
     }
     let out = args.out.clone().unwrap_or_else(|| run_dir(&PathBuf::from("runs").join(&exp.name), &args.arm, seed));
-    let progress = bar(run.env_steps, format!("{} seed {seed}", args.arm));
+    let progress = bar(run.budget.env_steps, format!("{} seed {seed}", args.arm));
     let summary = exp.train(&run, &out, args.resume, &mut |s| progress.set_position(s))?;
     progress.finish_and_clear();
     let last = summary.evals.last().map_or(f32::NAN, |e| e.mean_return);

@@ -135,7 +135,7 @@ pub fn manifest_for_vtrace_run(
             experiment: table(&provenance["experiment"]),
             seed: summary.run.seed,
             learner_steps: summary.updates,
-            env_steps: summary.run.env_steps,
+            env_steps: summary.run.budget.env_steps,
             git_commit: get_str("git_commit"),
             git_dirty: provenance["git_dirty"].as_bool().unwrap_or(true),
             crate_versions: CRATE_VERSIONS.iter().map(|(a, b)| (a.to_string(), b.to_string())).collect(),

@@ -473,6 +473,17 @@ impl RunConfig {
     pub fn eval_seed(&self) -> u64 {
         self.eval_seed.unwrap_or(DEFAULT_EVAL_SEED)
     }
+
+    /// The run's budget and schedule as both learners' loops describe it (checkpoints in
+    /// rounds).
+    pub fn budget(&self) -> crate::run::budget::RunBudget {
+        crate::run::budget::RunBudget {
+            env_steps: self.total_env_steps,
+            eval_every: self.eval_every_env_steps,
+            eval_episodes: self.eval_episodes(),
+            checkpoint_every: self.checkpoint_every,
+        }
+    }
 }
 
 fn is_zero(v: &u64) -> bool {

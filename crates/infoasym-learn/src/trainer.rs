@@ -122,7 +122,7 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
     };
     let mut last_row = None;
 
-    while session.counts.env_steps < run.total_env_steps {
+    while session.counts.env_steps < run.budget().env_steps {
         if req.stop_after_rounds.is_some_and(|r| rounds >= r) {
             return Err(LearnError::Stopped { rounds });
         }
@@ -134,7 +134,7 @@ pub fn train<E: Env>(mut req: TrainRequest<'_, E>) -> Result<RunInfo, LearnError
         }
         last_row = Some(row);
         let env_steps = session.counts.env_steps;
-        let done = env_steps >= run.total_env_steps;
+        let done = env_steps >= run.budget().env_steps;
         let every = run.eval_every_env_steps;
         if let (Some(eval_log), Some(evaluator)) = (&eval_log, req.evaluator.as_deref_mut()) {
             // Due when this round crossed a multiple of `every` (or the run ends); on resume the

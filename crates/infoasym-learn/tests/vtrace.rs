@@ -3,6 +3,7 @@
 //! actions; a seed gives the same run twice; bad configurations are refused by name.
 
 use infoasym_learn::LearnError;
+use infoasym_learn::run::budget::RunBudget;
 use infoasym_learn::run::log::LogTable;
 use infoasym_learn::testing::{CueMemory, PointGoal};
 use infoasym_learn::vtrace::actor::{Actors, AgentPolicy, Continuous, Discrete, FinishedEpisode};
@@ -35,11 +36,8 @@ fn run(cfg: VtraceConfig, steps: u64, seed: u64) -> (VtraceSummary, tempfile::Te
     let spec = VtraceRun {
         config: cfg,
         seed,
-        env_steps: steps,
-        eval_every: steps / 4,
-        eval_episodes: 8,
+        budget: RunBudget { env_steps: steps, eval_every: steps / 4, eval_episodes: 8, checkpoint_every: 0 },
         loaded_default: None,
-        checkpoint_every: 0,
     };
     let summary = train(&make, &spec, dir.path(), &mut |_| {}).expect("train");
     (summary, dir)
@@ -135,11 +133,8 @@ fn bad_configurations_are_refused_by_name() {
     let spec = VtraceRun {
         config: config(DefaultKind::FeedForward, vec![ObsGroup::Proprio]),
         seed: 0,
-        env_steps: 100,
-        eval_every: 100,
-        eval_episodes: 2,
+        budget: RunBudget { env_steps: 100, eval_every: 100, eval_episodes: 2, checkpoint_every: 0 },
         loaded_default: None,
-        checkpoint_every: 0,
     };
     let err = train(&make, &spec, dir.path(), &mut |_| {}).expect_err("refused").to_string();
     assert!(err.contains("proprio"), "{err}");
@@ -171,11 +166,8 @@ fn the_gaussian_head_learns_a_continuous_task() {
         let spec = VtraceRun {
             config: cfg,
             seed: 2,
-            env_steps: 24_000,
-            eval_every: 6_000,
-            eval_episodes: 8,
+            budget: RunBudget { env_steps: 24_000, eval_every: 6_000, eval_episodes: 8, checkpoint_every: 0 },
             loaded_default: None,
-            checkpoint_every: 0,
         };
         let s = train(&make, &spec, dir.path(), &mut |_| {}).expect("train");
         let evals: Vec<f32> = s.evals.iter().map(|e| e.mean_return).collect();
@@ -225,11 +217,8 @@ fn a_killed_vtrace_run_resumes_to_the_uninterrupted_run() {
     let spec = VtraceRun {
         config: cfg,
         seed: 4,
-        env_steps: 3_000,
-        eval_every: 1_000,
-        eval_episodes: 4,
+        budget: RunBudget { env_steps: 3_000, eval_every: 1_000, eval_episodes: 4, checkpoint_every: 10 },
         loaded_default: None,
-        checkpoint_every: 10,
     };
     let make = || Ok::<_, LearnError>(Discrete(CueMemory::new(4, 3)));
     let whole = tempfile::tempdir().expect("tempdir");
@@ -283,4 +272,32 @@ fn the_evaluation_loop_plays_each_environments_first_episode_as_training_unrolls
     // Too few steps to finish: only the episodes that ended are returned.
     let mut policy = AgentPolicy::new(&agent, policy_selector.clone(), 6);
     assert!(actors().play_first_episodes(&mut policy, 1).expect("play").len() < 6);
+}
+
+#[test]
+fn tables_and_summaries_kept_before_later_columns_still_read() {
+    // The first committed V-trace tables predate `rho_below_one` and `alpha`: they read as NaN,
+    // every other column must be there.
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("metrics.csv");
+    std::fs::write(
+        &path,
+        "env_steps,updates,train_return,train_episodes,pg_loss,value_loss,mean_kl,policy_entropy,default_entropy,clipped_rho,mean_target\n320,10,NaN,0,0.1,0.2,0.0,2.1,2.2,0.0,0.5\n",
+    )
+    .expect("write");
+    let rows: Vec<VtraceMetricsRow> = LogTable::read(&path, "metrics").expect("an old table reads");
+    assert_eq!((rows[0].env_steps, rows[0].default_entropy), (320, 2.2));
+    assert!(rows[0].rho_below_one.is_nan() && rows[0].alpha.is_nan() && rows[0].train_return.is_nan());
+    // A run's budget is flattened: a summary written before `RunBudget` existed reads back.
+    let mut run = serde_json::to_value(VtraceRun {
+        config: config(DefaultKind::Vector, vec![]),
+        seed: 3,
+        budget: RunBudget { env_steps: 640, eval_every: 320, eval_episodes: 4, checkpoint_every: 7 },
+        loaded_default: None,
+    })
+    .expect("json");
+    assert_eq!(run["env_steps"], 640, "the budget's keys stay at the top level: {run}");
+    run.as_object_mut().expect("object").remove("checkpoint_every");
+    let back: VtraceRun = serde_json::from_value(run).expect("reads");
+    assert_eq!(back.budget, RunBudget { env_steps: 640, eval_every: 320, eval_episodes: 4, checkpoint_every: 100 });
 }

@@ -17,6 +17,7 @@ use super::losses::categorical::log_softmax_row;
 use super::losses::policy_head::PolicyHead;
 use super::networks::{AgentNet, DefaultNet, default_architecture};
 use crate::LearnError;
+use crate::run::budget::RunBudget;
 use crate::run::log::LogTable;
 use crate::session::RngState;
 use rand::{Rng, SeedableRng};
@@ -35,23 +36,13 @@ pub struct VtraceRun {
     pub config: VtraceConfig,
     /// Seed of networks, actors and mazes.
     pub seed: u64,
-    /// Environment steps (all actors together).
-    pub env_steps: u64,
-    /// Evaluate every this many environment steps (and at the start and the end).
-    pub eval_every: u64,
-    /// Episodes per evaluation (one in each of this many held-out mazes).
-    #[serde(default = "default_eval_episodes")]
-    pub eval_episodes: usize,
+    /// Env steps, evaluation cadence and episodes, checkpoint cadence (in collected batches; see
+    /// [`train_with`]); flattened, so a run's JSON keeps its keys at the top level.
+    #[serde(flatten)]
+    pub budget: RunBudget,
     /// A default loaded from the zoo instead of a fresh one (its kind must be the config's).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub loaded_default: Option<LoadedCategoricalDefault>,
-    /// Write a checkpoint every this many collected batches (0: never); see [`train_with`].
-    #[serde(default = "default_checkpoint_every")]
-    pub checkpoint_every: u64,
-}
-
-fn default_checkpoint_every() -> u64 {
-    100
 }
 
 /// A categorical default from the zoo, as the regulariser of a new run.
@@ -66,10 +57,6 @@ pub struct LoadedCategoricalDefault {
     /// The safetensors bytes (not written into summaries).
     #[serde(skip)]
     pub weights: Vec<u8>,
-}
-
-fn default_eval_episodes() -> usize {
-    16
 }
 
 /// One evaluation.
@@ -105,8 +92,17 @@ pub struct VtraceMetricsRow {
     pub default_entropy: f32,
     pub clipped_rho: f32,
     pub mean_target: f32,
+    /// A column added after the first V-trace tables were kept: NaN where a table lacks it.
+    #[serde(default = "not_logged")]
     pub rho_below_one: f32,
+    /// A column added after the first V-trace tables were kept: NaN where a table lacks it.
+    #[serde(default = "not_logged")]
     pub alpha: f32,
+}
+
+/// What a column a table predates reads as.
+fn not_logged() -> f32 {
+    f32::NAN
 }
 
 impl VtraceMetricsRow {
@@ -288,7 +284,7 @@ pub fn train<E: VtraceEnv>(
     train_with(make_env, run, out, TrainControl::default(), progress)
 }
 
-/// [`train`], resumable: every `run.checkpoint_every` batches the learner (networks, optimiser
+/// [`train`], resumable: every `run.budget.checkpoint_every` batches the learner (networks, optimiser
 /// states, α's dual), the actors (LSTM states, RNG, each environment's episode so far), the
 /// replayed batches and the loop's counters go into `out/checkpoint.bin` (atomically, sealed);
 /// with `control.resume` a run continues from there and reproduces the uninterrupted run bit
@@ -350,13 +346,13 @@ pub fn train_with<E: VtraceEnv>(
     let per_batch = (cfg.unroll * cfg.batch) as u64;
     let mut batches_here = 0u64;
     loop {
-        if env_steps >= next_eval || env_steps >= run.env_steps {
+        if env_steps >= next_eval || env_steps >= run.budget.env_steps {
             let agent = learner.agent();
             let default = learner.default_net();
             let (mean_return, mean_successes) = evaluate(
                 make_env,
                 head,
-                run.eval_episodes,
+                run.budget.eval_episodes,
                 &agent,
                 default.as_ref(),
                 &policy_selector,
@@ -367,12 +363,12 @@ pub fn train_with<E: VtraceEnv>(
             eval_csv.append(&record)?;
             rows[1] += 1;
             evals.push(record);
-            next_eval += run.eval_every.max(per_batch);
+            next_eval += run.budget.eval_every.max(per_batch);
             if let Some(p) = learner.vector_default_probs() {
                 probs_csv.append(&ProbsRow::of(env_steps, "default", &p))?;
                 rows[2] += 1;
             }
-            if env_steps >= run.env_steps {
+            if env_steps >= run.budget.env_steps {
                 break;
             }
         }
@@ -394,7 +390,7 @@ pub fn train_with<E: VtraceEnv>(
             stats = learner.update(&replay[pick])?;
         }
         let updates = learner.steps();
-        if updates.is_multiple_of(10) || env_steps >= run.env_steps {
+        if updates.is_multiple_of(10) || env_steps >= run.budget.env_steps {
             let (ret, k) = if pending.is_empty() {
                 (f32::NAN, 0)
             } else {
@@ -413,7 +409,10 @@ pub fn train_with<E: VtraceEnv>(
         progress(env_steps);
         batches += 1;
         batches_here += 1;
-        if run.checkpoint_every > 0 && batches.is_multiple_of(run.checkpoint_every) && env_steps < run.env_steps {
+        if run.budget.checkpoint_every > 0
+            && batches.is_multiple_of(run.budget.checkpoint_every)
+            && env_steps < run.budget.env_steps
+        {
             let state = LoopState {
                 fingerprint: print.clone(),
                 env_steps,
