@@ -417,6 +417,12 @@ pub struct SeedStats {
     pub final_success: f64,
     /// The evaluation rows.
     pub evals: Vec<infoasym_learn::run::evaluation::EvalRow>,
+    /// The policy's σ over training, (env steps, σ), from each round's mean H(π): the geometric
+    /// mean over the action dimensions of a diagonal Gaussian with that entropy,
+    /// σ = exp(H/d − ½ ln 2πe) — what shows whether an entropy baseline sits at σ_max.
+    pub sigma: Vec<(u64, f64)>,
+    /// The last σ of [`SeedStats::sigma`] (NaN without one).
+    pub final_sigma: f64,
 }
 
 /// Per-seed statistics of one run folder (`budget` in env steps, `actors` per round).
@@ -424,7 +430,16 @@ pub fn seed_stats(dir: &Path, seed: u64, budget: u64, actors: usize) -> anyhow::
     let rows = MetricsLog::read(dir)?;
     let evals =
         if dir.join("eval.csv").exists() { infoasym_learn::run::evaluation::EvalLog::read(dir)? } else { Vec::new() };
-    let finished = infoasym_learn::run::folder::read_run_info(dir).map(|i| i.finished).unwrap_or(false);
+    let info = infoasym_learn::run::folder::read_run_info(dir).ok();
+    let finished = info.as_ref().is_some_and(|i| i.finished);
+    let sigma: Vec<(u64, f64)> = match info.as_ref().map(|i| i.policy_arch.action_dim).filter(|&d| d > 0) {
+        Some(d) => rows
+            .iter()
+            .filter(|r| r.policy_entropy.is_finite() && r.learner_steps > 0)
+            .map(|r| (r.env_steps, sigma_of_entropy(f64::from(r.policy_entropy), d)))
+            .collect(),
+        None => Vec::new(),
+    };
     let env_steps = rows.last().map_or(0, |r| r.env_steps);
     let successes_in = |until: u64| -> u64 {
         rows.iter().filter(|r| r.env_steps <= until).map(|r| (r.success_rate * actors as f32).round() as u64).sum()
@@ -455,7 +470,15 @@ pub fn seed_stats(dir: &Path, seed: u64, budget: u64, actors: usize) -> anyhow::
         final_return: tail_mean(|r| r.outcome.mean_return),
         final_success: tail_mean(|r| r.outcome.success_rate),
         evals,
+        final_sigma: sigma.last().map_or(f64::NAN, |s| s.1),
+        sigma,
     })
+}
+
+/// The σ of a `d`-dimensional diagonal Gaussian with entropy `h` nats (the geometric mean of its
+/// σᵢ): H = Σᵢ (½ ln 2πe + ln σᵢ).
+pub fn sigma_of_entropy(h: f64, d: usize) -> f64 {
+    (h / d as f64 - 0.5 * (2.0 * std::f64::consts::PI * std::f64::consts::E).ln()).exp()
 }
 
 /// Every started run of every variant: `(variant, per-seed statistics)`; seeds whose run has
@@ -481,7 +504,17 @@ pub fn seed_table(spec: &ComparisonSpec, out: &Path) -> anyhow::Result<Vec<(Stri
 
 #[cfg(test)]
 mod tests {
-    use super::trailing_mean;
+
+    #[test]
+    fn a_gaussians_sigma_comes_back_from_its_entropy() {
+        // The pilot's targets: H = 8 (½ ln 2πe + ln σ) = 4.02 / 7.26 / 9.57 nats for σ 0.4 / 0.6 / 0.8.
+        let h = |sigma: f64| 8.0 * (0.5 * (2.0 * std::f64::consts::PI * std::f64::consts::E).ln() + sigma.ln());
+        for sigma in [0.4, 0.6, 0.8, 1.0] {
+            assert!((sigma_of_entropy(h(sigma), 8) - sigma).abs() < 1e-12);
+        }
+        assert!((sigma_of_entropy(7.26, 8) - 0.6).abs() < 1e-3);
+    }
+    use super::{sigma_of_entropy, trailing_mean};
 
     #[test]
     fn trailing_mean_averages_the_last_window_values() {

@@ -38,7 +38,7 @@ pub fn steps_label_u64(x: u64) -> String {
 /// Per-arm numbers of the statistics section: a name, how it is computed from a seed's row.
 type SeedMetric = (&'static str, fn(&SeedStats) -> f64);
 
-const ARM_METRICS: [SeedMetric; 7] = [
+const ARM_METRICS: [SeedMetric; 8] = [
     ("AUC of eval success", |s| s.auc),
     ("final eval success", |s| s.final_success),
     ("final eval return", |s| s.final_return),
@@ -46,6 +46,7 @@ const ARM_METRICS: [SeedMetric; 7] = [
     ("training successes ≤ 20k", |s| s.successes_20k as f64),
     ("distance walked at 10k (m)", |s| s.distance_10k),
     ("final KL (nats/step)", |s| s.final_kl),
+    ("final policy σ (from H(π))", |s| s.final_sigma),
 ];
 
 fn fmt_estimate(e: &Estimate) -> String {

@@ -281,6 +281,9 @@ fn compare_applies_variant_overrides_evaluates_reports_statistics_and_keeps_its_
     let run: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(results.join("scratch-seed1/run.json")).unwrap()).unwrap();
     assert_eq!(run["provenance"]["learner"], "svg0", "a run says which learner made it");
+    // The policy's σ over training (from H(π)): a column of the arm table and a figure.
+    assert!(md.contains("final policy σ (from H(π)) (IQM)"), "{md}");
+    assert_eq!(&std::fs::read(out.join("sigma.png")).unwrap()[1..4], b"PNG");
     assert!(figures.join("cmp-eval.png").exists() && figures.join("cmp-training.svg").exists());
     // A fresh checkout has the kept results but no run folders: the finished runs are restored
     // from them, not trained again, and the report is the same.

@@ -204,6 +204,7 @@ fn report(
     report::statistics_section(&mut md, cmp, table)?;
     report::chance_section(&mut md, chance)?;
     eval_figures(out, cmp, table, chance)?;
+    sigma_figures(out, cmp, table)?;
     let csv = report::training_section(&mut md, cmp, summaries)?;
     for s in summaries {
         let thr: Vec<String> =
@@ -254,7 +255,7 @@ fn report(
             )?;
         }
     }
-    println!("wrote {}/{{summary.md,summary.csv,eval.png,eval.svg,training.png,training.svg}}", out.display());
+    println!("wrote {}/{{summary.md,summary.csv,eval,training,sigma}}.{{png,svg}}", out.display());
     Ok(())
 }
 
@@ -268,6 +269,36 @@ fn arm_groups(cmp: &ComparisonSpec, table: &[(String, Vec<SeedStats>)]) -> Vec<V
         return vec![vec![base]];
     }
     others.chunks(4).map(|c| std::iter::once(base).chain(c.iter().copied()).collect()).collect()
+}
+
+/// `sigma.png`/`.svg` (and `sigma-2.png`, … for more than five arms): the policy's σ over
+/// training, from each round's H(π) (`SeedStats::sigma`) — whether an entropy baseline learns or
+/// sits at σ_max.
+fn sigma_figures(out: &Path, cmp: &ComparisonSpec, table: &[(String, Vec<SeedStats>)]) -> anyhow::Result<()> {
+    if table.iter().all(|(_, s)| s.iter().all(|r| r.sigma.is_empty())) {
+        return Ok(());
+    }
+    for (g, group) in arm_groups(cmp, table).iter().enumerate() {
+        let arms = group
+            .iter()
+            .map(|&i| {
+                let (name, seeds) = &table[i];
+                let lines: Vec<Vec<(f64, f64)>> =
+                    seeds.iter().map(|s| s.sigma.iter().map(|&(x, y)| (x as f64, y)).collect()).collect();
+                plot::ArmLines { label: name.clone(), summary: iqm_line(&lines), seeds: lines, dashed: false }
+            })
+            .collect();
+        let panels = [plot::Panel { y_label: "policy σ (geometric mean, from H(π))".into(), arms }];
+        let stem = if g == 0 { "sigma".to_string() } else { format!("sigma-{}", g + 1) };
+        for ext in ["png", "svg"] {
+            plot::panel_figure(
+                &out.join(format!("{stem}.{ext}")),
+                "Policy σ over training: thin = seeds, bold = IQM",
+                &panels,
+            )?;
+        }
+    }
+    Ok(())
 }
 
 /// `eval.png`/`.svg` (and `eval-2.png`, … for more than five arms): evaluation success, distance
