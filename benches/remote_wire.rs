@@ -90,7 +90,7 @@ fn bench(c: &mut Criterion) {
     };
     let url = format!("redis://127.0.0.1:{port}/");
     std::thread::sleep(Duration::from_millis(300));
-    let mut con = infoasym::remote::connect(&url).unwrap();
+    let mut con = infoasym::remote::connect(&infoasym::remote::RedisEndpoint::new(url.clone())).unwrap();
     let encoded = m.encode();
     let keys = RunKeys::new("bench");
     group.bench_function("actor_send_and_learner_xread_loopback", |b| {

@@ -10,6 +10,19 @@ pub struct Cli {
     /// The command.
     #[command(subcommand)]
     pub command: Command,
+    /// Trust this publisher key for zoo releases: a minisign `.pub` file, a folder of them, or
+    /// a base64 key (repeatable; also INFOASYM_TRUSTED_KEYS, `:`-separated). With a trust list,
+    /// unsigned and untrusted releases are refused.
+    #[arg(long, global = true, value_name = "KEY")]
+    pub trust: Vec<String>,
+    /// Load unsigned or untrusted releases even where a trust list is configured (a warning is
+    /// printed; also INFOASYM_ALLOW_UNSIGNED=1).
+    #[arg(long, global = true)]
+    pub allow_unsigned: bool,
+    /// A private CA's certificate (PEM) to trust for https:// registries and rediss:// (besides
+    /// the system's; SSL_CERT_FILE replaces the system's).
+    #[arg(long, global = true, value_name = "FILE")]
+    pub ca_cert: Option<PathBuf>,
 }
 
 /// Subcommands.
@@ -385,6 +398,35 @@ pub enum ZooCommand {
         #[command(flatten)]
         zoo: RegistryArgs,
     },
+    /// Make a publisher key pair: `<out>/<name>.key` (secret: keep it out of every repository)
+    /// and `<out>/<name>.pub` (public: add it to a zoo's `trusted_keys/`). Minisign's format.
+    Keygen {
+        /// Folder to write the two files to.
+        #[arg(long)]
+        out: PathBuf,
+        /// Key name (file stem), e.g. `infoasym-publisher`.
+        #[arg(long)]
+        name: String,
+        /// Store the secret key unencrypted (minisign's -W). Otherwise it is encrypted with the
+        /// password in INFOASYM_SIGNING_PASSWORD, or one asked for on the terminal.
+        #[arg(long)]
+        unencrypted: bool,
+    },
+    /// Sign an already published local release (its bytes do not change; the signature is
+    /// added to its folder and its index entry).
+    Sign {
+        /// Reference (or --all).
+        reference: Option<String>,
+        /// Every unsigned release in the zoo.
+        #[arg(long)]
+        all: bool,
+        /// The publisher's secret key (from `zoo keygen` or `minisign -G`).
+        #[arg(long)]
+        key: PathBuf,
+        /// Zoo folder.
+        #[arg(long, default_value = "zoo")]
+        to: String,
+    },
     /// Point an alias (e.g. `paper`) at a version; the history is kept.
     Alias {
         /// Release name.
@@ -422,6 +464,10 @@ pub struct PublishArgs {
     /// Cache folder (remote publishes stage here).
     #[arg(long)]
     pub cache: Option<PathBuf>,
+    /// Sign the release with this publisher secret key (from `zoo keygen`): the signature is
+    /// written with the release, atomically.
+    #[arg(long, value_name = "KEYFILE")]
+    pub sign: Option<PathBuf>,
 }
 
 /// `infoasym compare`

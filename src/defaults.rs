@@ -18,9 +18,38 @@ use infoasym_learn::LoadedDefault;
 use infoasym_spec::Env;
 use infoasym_zoo::remote::{RemoteZoo, default_cache};
 use infoasym_zoo::store::LoadedRelease;
+use infoasym_zoo::trust::TrustPolicy;
 use infoasym_zoo::{LocalZoo, Reference, ZooIndex};
 use std::path::PathBuf;
+use std::sync::OnceLock;
 use std::time::Duration;
+
+/// How this process reaches and trusts registries: the binary's global `--trust`,
+/// `--allow-unsigned` and `--ca-cert` flags, set once at start-up (every command that loads a
+/// default goes through [`Registry::open`], so none can forget them). Unset, the environment's
+/// (`INFOASYM_TRUSTED_KEYS`, `INFOASYM_ALLOW_UNSIGNED`, `SSL_CERT_FILE`) apply alone. Child
+/// processes (`compare --jobs N`) inherit the environment, not these flags.
+#[derive(Debug, Clone, Default)]
+pub struct RegistryOptions {
+    /// Trusted publisher keys: `.pub` files, folders of them, or base64 keys.
+    pub trust: Vec<String>,
+    /// Load unsigned or untrusted releases where a trust list is configured (with a warning).
+    pub allow_unsigned: bool,
+    /// A private CA's PEM file for HTTPS registries (and `rediss://`).
+    pub ca_cert: Option<PathBuf>,
+}
+
+static OPTIONS: OnceLock<RegistryOptions> = OnceLock::new();
+
+/// Sets this process's [`RegistryOptions`] (once; later calls are refused).
+pub fn set_registry_options(options: RegistryOptions) -> anyhow::Result<()> {
+    OPTIONS.set(options).map_err(|_| anyhow::anyhow!("registry options are set once per process"))
+}
+
+/// This process's [`RegistryOptions`] (defaults where unset).
+pub fn registry_options() -> RegistryOptions {
+    OPTIONS.get().cloned().unwrap_or_default()
+}
 
 /// Resolves `reference` in `registry` (a zoo folder or an http(s) URL, pulled through `cache`),
 /// verifies it (hashes, strict weights) and checks it fits `task`; returns the release and the
@@ -52,14 +81,26 @@ pub enum Registry {
 }
 
 impl Registry {
-    /// `http(s)://...` is remote, anything else a folder.
+    /// `http(s)://...` is remote, anything else a folder; loads are checked against this
+    /// process's trust list ([`RegistryOptions`]; a local zoo adds its own `trusted_keys/`).
     pub fn open(spec: &str, cache: &Option<PathBuf>) -> anyhow::Result<Self> {
+        let options = registry_options();
+        let trust = TrustPolicy::from_args(&options.trust, options.allow_unsigned)?;
         if spec.starts_with("http://") || spec.starts_with("https://") {
             let cache = cache.clone().unwrap_or_else(default_cache);
-            Ok(Registry::Remote(RemoteZoo::new(spec, cache, Duration::from_secs(10))?))
+            let remote = RemoteZoo::new(spec, cache, Duration::from_secs(10), options.ca_cert.as_deref())?;
+            Ok(Registry::Remote(remote.with_trust(trust)))
         } else {
-            Ok(Registry::Local(LocalZoo::open(spec)))
+            Ok(Registry::Local(LocalZoo::open(spec).with_trust(trust)))
         }
+    }
+
+    /// The trust policy loads are checked against.
+    pub fn trust_policy(&self) -> anyhow::Result<TrustPolicy> {
+        Ok(match self {
+            Registry::Local(z) => z.trust_policy()?,
+            Registry::Remote(z) => z.trust_policy().clone(),
+        })
     }
 
     /// The registry's index.
@@ -70,12 +111,17 @@ impl Registry {
         })
     }
 
-    /// Resolves and verifies a release.
+    /// Resolves and verifies a release; says on stderr when it loads without a trusted
+    /// signature (the policy allowed it: no trust list, or `--allow-unsigned`).
     pub fn load(&self, r: &Reference) -> anyhow::Result<LoadedRelease> {
-        Ok(match self {
+        let rel = match self {
             Registry::Local(z) => z.load(r)?,
             Registry::Remote(z) => z.pull(r)?,
-        })
+        };
+        if let Some(w) = rel.signer.warning(&format!("{}@{}", rel.release.name, rel.release.version)) {
+            eprintln!("warning: {w}");
+        }
+        Ok(rel)
     }
 }
 

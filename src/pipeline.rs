@@ -196,8 +196,8 @@ impl PreparedRun {
 /// How a remote run (actors in other processes, through Redis) is wired.
 #[derive(Debug, Clone)]
 pub struct RemoteOptions {
-    /// `redis://host:port/`.
-    pub redis_url: String,
+    /// The run's Redis (`redis://host:port/`, `rediss://` for TLS).
+    pub redis: infoasym_remote::RedisEndpoint,
     /// Run name (actors join with `infoasym actor --run NAME`).
     pub run_name: String,
     /// Publish parameters every this many updates.
@@ -219,6 +219,9 @@ impl PreparedRun {
         on_row: Option<&mut dyn FnMut(&MetricsRow)>,
     ) -> anyhow::Result<(RunInfo, infoasym_remote::learner::StreamCounts)> {
         let out = &self.out;
+        // Reach Redis before touching the run folder: a wrong password, a TLS-only server or
+        // an untrusted certificate fails here, with nothing written and nothing lost.
+        infoasym_remote::connect(&remote.redis)?;
         std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
         if let Some((_, lock)) = &self.default {
             infoasym_spec::atomic::atomic_write(&out.join("default.lock"), lock.as_bytes())
@@ -229,7 +232,7 @@ impl PreparedRun {
         let provenance = crate::provenance::record(&self.resolved, self.default.as_ref().map(|(_, l)| l.as_str()));
         use infoasym_spec::Env;
         Ok(infoasym_remote::learner::train_remote(infoasym_remote::learner::RemoteTrainRequest {
-            redis_url: remote.redis_url.clone(),
+            redis: remote.redis.clone(),
             run_name: remote.run_name.clone(),
             agent: exp.agent.clone(),
             run: exp.run.clone(),

@@ -161,6 +161,41 @@ fn train_publish_verify_infer_and_load_frozen() {
     assert!(e.contains("sha256 mismatch") && e.contains("weights.safetensors"), "{e}");
     let (c, out, _) = infoasym(&["zoo", "verify", "--all", "--registry", zoo_s]);
     assert_eq!(c, 1, "{out}");
+
+    // A zoo that trusts one publisher: an unsigned publish is refused with nothing written; a
+    // publish signed with that publisher's key lands signed, card and all.
+    let keys = tmp.path().join("keys");
+    let (c, _, e) = infoasym(&["zoo", "keygen", "--out", keys.to_str().unwrap(), "--name", "pub", "--unencrypted"]);
+    assert_eq!(c, 0, "{e}");
+    let signed = tmp.path().join("signed");
+    std::fs::create_dir_all(signed.join("trusted_keys")).unwrap();
+    std::fs::copy(keys.join("pub.pub"), signed.join("trusted_keys/pub.pub")).unwrap();
+    let (c, _, e) = publish(&run, "ball-test", &signed);
+    assert_eq!(c, 2, "{e}");
+    assert!(e.contains("pass --sign KEYFILE") && e.contains("nothing was published"), "{e}");
+    assert!(!signed.join("ball-test").exists() && !signed.join("index.toml").exists());
+    let (run_s, signed_s) = (run.to_str().unwrap(), signed.to_str().unwrap());
+    let key = keys.join("pub.key");
+    let (c, out, e) = infoasym(&[
+        "zoo",
+        "publish",
+        run_s,
+        "--name",
+        "ball-test",
+        "--version",
+        "1.0.0",
+        "--to",
+        signed_s,
+        "--eval-episodes",
+        "2",
+        "--sign",
+        key.to_str().unwrap(),
+    ]);
+    assert_eq!(c, 0, "{e}");
+    assert!(out.contains("published ball-test@1.0.0"), "{out}");
+    let (c, out, e) = infoasym(&["zoo", "verify", "--all", "--registry", signed_s]);
+    assert_eq!(c, 0, "{out}{e}");
+    assert!(out.contains("(trusted: ") && out.contains("card ok"), "{out}");
 }
 
 #[test]

@@ -16,6 +16,11 @@ use std::process::ExitCode;
 
 /// Runs the parsed command.
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
+    infoasym::defaults::set_registry_options(infoasym::defaults::RegistryOptions {
+        trust: cli.trust,
+        allow_unsigned: cli.allow_unsigned,
+        ca_cert: cli.ca_cert,
+    })?;
     match cli.command {
         Command::Env(cmd) => env::run(cmd),
         Command::Oracle(args) => oracle::run(args),

@@ -41,7 +41,10 @@ fn train_remote(args: TrainArgs, redis_url: String) -> anyhow::Result<ExitCode> 
         None => out.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "run".into()),
     };
     let options = RemoteOptions {
-        redis_url,
+        redis: infoasym_remote::RedisEndpoint {
+            url: redis_url,
+            ca_cert: infoasym::defaults::registry_options().ca_cert,
+        },
         run_name: run_name.clone(),
         publish_every: remote.publish_every,
         refresh_env_steps: remote.refresh_env_steps,
@@ -67,7 +70,7 @@ fn train_remote(args: TrainArgs, redis_url: String) -> anyhow::Result<ExitCode> 
         prepared.resolved.source,
         prepared.resolved.experiment.run.seed,
         out.display(),
-        options.redis_url
+        options.redis.shown()
     );
     let (info, counts) = prepared.train_remote(&options, Some(&mut on_row))?;
     bar.finish();

@@ -35,9 +35,39 @@ pub fn run(cmd: ZooCommand) -> anyhow::Result<ExitCode> {
         ZooCommand::Publish(args) => publish(args),
         ZooCommand::Pull { reference, registry, cache } => {
             let rel = Registry::open(&registry, &cache)?.load(&Reference::parse(&reference)?)?;
-            println!("pulled {}@{} (sha256 {}), verified", rel.release.name, rel.release.version, rel.release.sha256);
+            println!(
+                "pulled {}@{} (sha256 {}), verified; {}",
+                rel.release.name,
+                rel.release.version,
+                rel.release.sha256,
+                rel.signer.describe()
+            );
             Ok(ExitCode::SUCCESS)
         }
+        ZooCommand::Keygen { out, name, unencrypted } => {
+            let password = if unencrypted {
+                None
+            } else {
+                match std::env::var(infoasym_zoo::signing::PASSWORD_ENV) {
+                    Ok(p) if !p.is_empty() => Some(p),
+                    _ => Some(ask_new_password()?),
+                }
+            };
+            let made = infoasym_zoo::signing::keygen(&out, &name, password)?;
+            println!(
+                "key {} written: secret {} (keep it out of every repository), public {}",
+                made.id,
+                made.secret.display(),
+                made.public.display()
+            );
+            println!(
+                "trust it: copy {} into a zoo's trusted_keys/, or pass --trust {}",
+                made.public.display(),
+                made.public.display()
+            );
+            Ok(ExitCode::SUCCESS)
+        }
+        ZooCommand::Sign { reference, all, key, to } => sign(reference, all, &key, &to),
         ZooCommand::Infer { reference, obs, previous_actions, previous_rewards, image, zoo } => {
             let rel = Registry::open(&zoo.registry, &zoo.cache)?.load(&Reference::parse(&reference)?)?;
             let input = infoasym::release::InferInput { obs, previous_actions, previous_rewards, image };
@@ -235,8 +265,24 @@ fn verify(
     for r in refs {
         match reg.load(&r) {
             Ok(rel) => {
-                print!("{}@{}: sha256 and strict checks ok", rel.release.name, rel.release.version);
+                print!(
+                    "{}@{}: sha256 and strict checks ok; {}",
+                    rel.release.name,
+                    rel.release.version,
+                    rel.signer.describe()
+                );
                 if let Registry::Local(z) = &reg {
+                    // The folder's .minisig is the copy the stock minisign tool reads: it must be
+                    // the index's signature (the one loads check).
+                    let file = z.signature_file(&rel.release)?;
+                    if file != rel.release.signature {
+                        print!(
+                            "; SIGNATURE FILE MISMATCH: the folder's {} {} the index's signature",
+                            infoasym_zoo::signing::SIGNATURE,
+                            if file.is_none() { "is missing, unlike" } else { "differs from" }
+                        );
+                        failed += 1;
+                    }
                     match z.card(&rel.release)?.map(|c| check_card(&c, &rel)) {
                         Some(Ok(())) => print!("; card ok"),
                         Some(Err(why)) => {
@@ -289,6 +335,88 @@ fn verify(
     Ok(ExitCode::SUCCESS)
 }
 
+/// A new key's password, asked twice on the terminal.
+fn ask_new_password() -> anyhow::Result<String> {
+    let first = rpassword_prompt("password for the new secret key (empty: refused; use --unencrypted for none): ")?;
+    if first.is_empty() {
+        bail!("an empty password: pass --unencrypted to store the key without one");
+    }
+    if rpassword_prompt("again: ")? != first {
+        bail!("the two passwords differ; nothing was written");
+    }
+    Ok(first)
+}
+
+fn rpassword_prompt(prompt: &str) -> anyhow::Result<String> {
+    rpassword::prompt_password(prompt).map_err(|e| {
+        anyhow::anyhow!(
+            "cannot read a password from the terminal ({e}); set {} or pass --unencrypted",
+            infoasym_zoo::signing::PASSWORD_ENV
+        )
+    })
+}
+
+/// `zoo sign`: adds the publisher's signature to releases already published in a local zoo.
+fn sign(reference: Option<String>, all: bool, key: &std::path::Path, to: &str) -> anyhow::Result<ExitCode> {
+    let key = infoasym_zoo::signing::SigningKey::read(key)?;
+    let zoo = LocalZoo::open(to);
+    let refs: Vec<Reference> = match (reference, all) {
+        (Some(r), false) => vec![Reference::parse(&r)?],
+        (None, true) => zoo
+            .index()?
+            .releases
+            .iter()
+            .map(|r| Reference::parse(&format!("{}@{}", r.name, r.version)))
+            .collect::<Result<_, _>>()?,
+        _ => bail!("give a reference or --all"),
+    };
+    for r in refs {
+        let (rel, outcome) = zoo.sign(&r, &key)?;
+        match outcome {
+            PublishOutcome::Published => println!("{}@{}: signed by {}", rel.name, rel.version, key.public.id),
+            PublishOutcome::AlreadyPresent => {
+                println!("{}@{}: already signed by {}; nothing changed", rel.name, rel.version, key.public.id)
+            }
+        }
+    }
+    let trust = zoo.trust_policy()?;
+    if !trust.keys.iter().any(|k| k.key.id == key.public.id) {
+        eprintln!(
+            "note: key {} is not in {}/{}/: loads that check a trust list will not trust these signatures until its .pub is there",
+            key.public.id,
+            to,
+            infoasym_zoo::trust::TRUST_DIR
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Refuses a publish the target zoo would refuse to load: unsigned into a zoo with a trust list,
+/// or signed with a key outside it (unless `--allow-unsigned`).
+fn check_publish_trust(zoo: &LocalZoo, key: Option<&infoasym_zoo::signing::SigningKey>) -> anyhow::Result<()> {
+    let trust = zoo.trust_policy()?;
+    if !trust.configured() || trust.allow_unsigned {
+        return Ok(());
+    }
+    let trusted = || trust.keys.iter().map(|k| k.key.id.to_string()).collect::<Vec<_>>().join(", ");
+    match key {
+        None => bail!(
+            "{} trusts only releases signed by {} (its {}/ folder): pass --sign KEYFILE, or --allow-unsigned; nothing was published",
+            zoo.root().display(),
+            trusted(),
+            infoasym_zoo::trust::TRUST_DIR
+        ),
+        Some(k) if !trust.keys.iter().any(|t| t.key.id == k.public.id) => bail!(
+            "{} trusts only {}; key {} is not among them: add its .pub to {}/ first; nothing was published",
+            zoo.root().display(),
+            trusted(),
+            k.public.id,
+            infoasym_zoo::trust::TRUST_DIR
+        ),
+        Some(_) => Ok(()),
+    }
+}
+
 fn publish(args: crate::flags::PublishArgs) -> anyhow::Result<ExitCode> {
     let request = ReleaseRequest {
         name: &args.name,
@@ -302,10 +430,14 @@ fn publish(args: crate::flags::PublishArgs) -> anyhow::Result<ExitCode> {
     } else {
         manifest_for_run(&args.run_dir, &request)?
     };
+    let key = args.sign.as_deref().map(infoasym_zoo::signing::SigningKey::read).transpose()?;
     let registry = Registry::open(&args.to, &args.cache)?;
     let outcome = match &registry {
-        Registry::Local(z) => z.publish(&manifest, &weights)?,
-        Registry::Remote(z) => z.publish(&manifest, &weights)?,
+        Registry::Local(z) => {
+            check_publish_trust(z, key.as_ref())?;
+            z.publish_signed(&manifest, &weights, key.as_ref())?
+        }
+        Registry::Remote(z) => z.publish_signed(&manifest, &weights, key.as_ref())?,
     };
     match outcome {
         PublishOutcome::Published => println!(

@@ -26,8 +26,8 @@ use std::time::{Duration, Instant};
 /// How to run one actor.
 #[derive(Debug, Clone)]
 pub struct ActorOptions {
-    /// `redis://host:port/`.
-    pub redis_url: String,
+    /// The run's Redis (`redis://host:port/`, `rediss://` for TLS).
+    pub redis: crate::RedisEndpoint,
     /// The run to act for.
     pub run: String,
     /// This actor's id (unique among the run's actors; reuse it when restarting an actor).
@@ -61,7 +61,7 @@ struct Params {
 }
 
 struct Link {
-    url: String,
+    endpoint: crate::RedisEndpoint,
     con: Connection,
     keys: RunKeys,
     reconnects: u64,
@@ -82,7 +82,7 @@ impl Link {
                         && started.elapsed() < Duration::from_secs(60) =>
                 {
                     std::thread::sleep(Duration::from_millis(200));
-                    if let Ok(con) = connect(&self.url) {
+                    if let Ok(con) = connect(&self.endpoint) {
                         self.con = con;
                         self.reconnects += 1;
                     }
@@ -98,7 +98,7 @@ pub fn run_actor(opts: &ActorOptions) -> Result<ActorReport, RemoteError> {
     crate::keys::check_name("run", &opts.run).map_err(RemoteError::Config)?;
     crate::keys::check_name("actor id", &opts.id).map_err(RemoteError::Config)?;
     let keys = RunKeys::new(&opts.run);
-    let mut link = Link { url: opts.redis_url.clone(), con: connect(&opts.redis_url)?, keys, reconnects: 0 };
+    let mut link = Link { endpoint: opts.redis.clone(), con: connect(&opts.redis)?, keys, reconnects: 0 };
     let desc = wait_for_description(&mut link, opts)?;
     let task: TaskSpec = serde_json::from_value(desc.task_spec.clone())
         .map_err(|e| RemoteError::Config(format!("the run's task spec does not parse on this build: {e}")))?;
@@ -195,14 +195,21 @@ fn wait_for_description(link: &mut Link, opts: &ActorOptions) -> Result<RunDescr
         if started.elapsed() > opts.wait_for_run {
             return Err(RemoteError::Config(format!(
                 "no learner has published run `{}` at {} within {:?}: start the learner with `infoasym train … --redis {} --run {}`, or check the run name (--wait-timeout sets how long to wait)",
-                opts.run, opts.redis_url, opts.wait_for_run, opts.redis_url, opts.run
+                opts.run,
+                opts.redis.shown(),
+                opts.wait_for_run,
+                opts.redis.shown(),
+                opts.run
             )));
         }
         if !announced && started.elapsed() > ANNOUNCE_WAIT {
             // Silence here looks like a hang: say what the actor waits for, and for how long.
             eprintln!(
                 "actor {}: waiting for a learner to publish run `{}` at {} (giving up after {:?}; --wait-timeout)",
-                opts.id, opts.run, opts.redis_url, opts.wait_for_run
+                opts.id,
+                opts.run,
+                opts.redis.shown(),
+                opts.wait_for_run
             );
             announced = true;
         }

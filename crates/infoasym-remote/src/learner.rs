@@ -37,8 +37,8 @@ const IDLE_NOTICE: Duration = Duration::from_secs(30);
 
 /// A remote training request.
 pub struct RemoteTrainRequest<'a> {
-    /// `redis://host:port/`.
-    pub redis_url: String,
+    /// The run's Redis (`redis://host:port/`, `rediss://` for TLS).
+    pub redis: crate::RedisEndpoint,
     /// Run name (Redis key prefix; actors join with `--run NAME`).
     pub run_name: String,
     /// Agent config.
@@ -149,7 +149,7 @@ pub fn train_remote(mut req: RemoteTrainRequest<'_>) -> Result<(RunInfo, StreamC
         max_backlog: req.max_backlog.max(1),
     };
     let keys = RunKeys::new(&req.run_name);
-    let mut con = connect(&req.redis_url)?;
+    let mut con = connect(&req.redis)?;
     if !req.resume {
         // A fresh run under a name used before starts from an empty stream and zero counters
         // (the per-actor episode counters stay: they only need to keep increasing).

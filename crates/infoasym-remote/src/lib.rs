@@ -15,6 +15,7 @@ pub mod keys;
 pub mod learner;
 pub mod wire;
 
+use std::path::PathBuf;
 use std::time::Duration;
 
 /// What can go wrong in a remote run.
@@ -66,20 +67,129 @@ impl RemoteError {
     }
 }
 
+/// Where a remote run's Redis is, and which CA to trust for `rediss://`.
+#[derive(Debug, Clone)]
+pub struct RedisEndpoint {
+    /// `redis://[user:password@]host:port/[db]` or `rediss://…` (TLS).
+    pub url: String,
+    /// A private CA's PEM file for `rediss://` (without it: the system's roots, or
+    /// `SSL_CERT_FILE`'s).
+    pub ca_cert: Option<PathBuf>,
+}
+
+impl RedisEndpoint {
+    /// An endpoint trusting the system's roots.
+    pub fn new(url: impl Into<String>) -> Self {
+        RedisEndpoint { url: url.into(), ca_cert: None }
+    }
+
+    /// The URL with its password replaced by `***`: what logs and errors print.
+    pub fn shown(&self) -> String {
+        redact(&self.url)
+    }
+
+    /// Whether the URL asks for TLS.
+    pub fn tls(&self) -> bool {
+        self.url.starts_with("rediss://")
+    }
+}
+
+/// `url` with the password of its `user:password@` part replaced by `***`.
+pub fn redact(url: &str) -> String {
+    let Some((scheme, rest)) = url.split_once("://") else { return url.to_string() };
+    let authority_end = rest.find('/').unwrap_or(rest.len());
+    match rest[..authority_end].rfind('@') {
+        Some(at) => {
+            let userinfo = &rest[..at];
+            let user = userinfo.split_once(':').map_or(userinfo, |(u, _)| u);
+            let hidden = if userinfo.contains(':') { format!("{user}:***") } else { "***".to_string() };
+            format!("{scheme}://{hidden}{}", &rest[at..])
+        }
+        None => url.to_string(),
+    }
+}
+
 /// Connects with TCP_NODELAY (requests are small and latency-bound; redis-cli does the same),
-/// a 5 s connect and 30 s read timeout (a blocked `XREAD` waits at most 200 ms).
-pub fn connect(url: &str) -> Result<redis::Connection, RemoteError> {
+/// a 5 s connect and 30 s read timeout (a blocked `XREAD` waits at most 200 ms). `rediss://`
+/// speaks TLS (rustls on ring), trusting `ca_cert` where given. Failures say which of the usual
+/// causes it is (wrong password, TLS-only server, untrusted or expired certificate, nothing
+/// listening), never with the password in them.
+pub fn connect(endpoint: &RedisEndpoint) -> Result<redis::Connection, RemoteError> {
     use redis::IntoConnectionInfo;
-    let bad = |e: redis::RedisError| RemoteError::Config(format!("`{}` is not a Redis URL: {e}", url.escape_default()));
-    let info = url
+    let shown = endpoint.shown();
+    let bad =
+        |e: redis::RedisError| RemoteError::Config(format!("`{}` is not a Redis URL: {e}", shown.escape_default()));
+    let info = endpoint
+        .url
+        .as_str()
         .into_connection_info()
         .map_err(bad)?
         .set_tcp_settings(redis::io::tcp::TcpSettings::default().set_nodelay(true));
-    let client = redis::Client::open(info).map_err(bad)?;
-    let con = client.get_connection_with_timeout(Duration::from_secs(5)).map_err(|e| {
-        RemoteError::Config(format!("cannot reach Redis at {url}: {e} (is redis-server running there?)"))
-    })?;
+    let client = match (&endpoint.ca_cert, endpoint.tls()) {
+        (Some(path), true) => {
+            infoasym_spec::tls::install_provider();
+            infoasym_spec::tls::read_ca_file(path).map_err(|e| RemoteError::Config(e.to_string()))?;
+            let pem = std::fs::read(path).map_err(|e| RemoteError::Io(path.display().to_string(), e))?;
+            redis::Client::build_with_tls(info, redis::TlsCertificates { client_tls: None, root_cert: Some(pem) })
+                .map_err(bad)?
+        }
+        (None, true) => {
+            infoasym_spec::tls::install_provider();
+            redis::Client::open(info).map_err(bad)?
+        }
+        (_, false) => redis::Client::open(info).map_err(bad)?,
+    };
+    let failure = |e: redis::RedisError| RemoteError::Config(connect_failure(&shown, endpoint.tls(), &e));
+    let mut con = client.get_connection_with_timeout(Duration::from_secs(5)).map_err(failure)?;
     con.set_read_timeout(Some(Duration::from_secs(30)))?;
     con.set_write_timeout(Some(Duration::from_secs(30)))?;
+    // One round trip now, so that a server that takes the TCP connection but not the protocol
+    // (TLS-only, or a password it was not given) fails here rather than in the first command.
+    redis::cmd("PING").query::<String>(&mut con).map_err(failure)?;
     Ok(con)
+}
+
+/// Why a connection failed, in words, with what to do.
+fn connect_failure(shown: &str, tls: bool, e: &redis::RedisError) -> String {
+    let text = e.to_string();
+    if text.contains("WRONGPASS") || text.contains("invalid password") || text.contains("invalid username-password") {
+        return format!(
+            "Redis at {shown} refused the credentials (wrong user or password): check the `user:password@` part of the URL"
+        );
+    }
+    if text.contains("NOAUTH") || text.contains("Authentication required") {
+        return format!("Redis at {shown} requires a password: give it in the URL, e.g. redis://:PASSWORD@host:port/");
+    }
+    if tls
+        && let Some((problem, remedy)) =
+            infoasym_spec::tls::explain(e).or_else(|| infoasym_spec::tls::explain_message(&text))
+    {
+        return format!("TLS to Redis at {shown}: {problem}; {remedy}");
+    }
+    if e.kind() == redis::ErrorKind::Io
+        && let Some(io) = std::error::Error::source(e).and_then(|s| s.downcast_ref::<std::io::Error>())
+        && io.kind() == std::io::ErrorKind::ConnectionRefused
+    {
+        return format!("cannot reach Redis at {shown}: connection refused (is redis-server running there?)");
+    }
+    if !tls && (e.is_connection_dropped() || e.is_io_error() || e.is_unrecoverable_error()) {
+        return format!(
+            "Redis at {shown} closed the connection during the handshake ({text}): if that server is TLS-only, connect with rediss:// (and --ca-cert FILE for a private CA)"
+        );
+    }
+    format!("cannot reach Redis at {shown}: {text} (is redis-server running there?)")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::redact;
+
+    #[test]
+    fn passwords_never_reach_a_log_line() {
+        assert_eq!(redact("redis://:s3cret@127.0.0.1:6379/"), "redis://:***@127.0.0.1:6379/");
+        assert_eq!(redact("rediss://learner:s3cret@host:6380/0"), "rediss://learner:***@host:6380/0");
+        assert_eq!(redact("redis://token@host/"), "redis://***@host/");
+        assert_eq!(redact("redis://127.0.0.1:6379/"), "redis://127.0.0.1:6379/");
+        assert_eq!(redact("not a url"), "not a url");
+    }
 }

@@ -16,6 +16,7 @@ pub mod names;
 pub mod normalization;
 pub mod obs;
 pub mod timestep;
+pub mod tls;
 
 pub use action::ActionSpec;
 pub use arch::{ImageEncoderArch, PolicyArchitecture};

@@ -92,6 +92,44 @@ pub enum ZooError {
         /// What to do.
         remedy: String,
     },
+    /// A key file or key string is unreadable (or keygen would overwrite one).
+    #[error("key {key}: {why}")]
+    BadKey {
+        /// The file or argument.
+        key: String,
+        /// Why.
+        why: String,
+    },
+    /// A release's signature is malformed or does not verify against the trusted key it names.
+    #[error("refusing {release}: bad signature: {why}")]
+    BadSignature {
+        /// `name@version`.
+        release: String,
+        /// Why.
+        why: String,
+    },
+    /// A trust list is configured and the release is unsigned or signed by a key outside it.
+    #[error(
+        "refusing {release}: it is {signer}, and the trust list ({trusted}) has no key for it; sign it (`zoo sign`), trust its publisher's key (--trust KEY), or load it anyway with --allow-unsigned"
+    )]
+    Untrusted {
+        /// `name@version`.
+        release: String,
+        /// Who signed it ("unsigned", "signed by <id> (not a trusted key)").
+        signer: String,
+        /// The trusted keys and where they came from.
+        trusted: String,
+    },
+    /// A TLS connection failed (the problem named: unknown issuer, expired, wrong host).
+    #[error("{url}: {problem}; {remedy}")]
+    Tls {
+        /// URL.
+        url: String,
+        /// What is wrong with the certificate or the handshake.
+        problem: String,
+        /// What to do.
+        remedy: String,
+    },
     /// The default's layout or walker does not fit the task.
     #[error("{reference} does not fit this task: {why}")]
     Incompatible {

@@ -8,6 +8,8 @@
 //!   an index written last, atomic publishes and append-only aliases;
 //! - [`reference`](mod@reference): `name`, `name@1.2.0`, `name@^1`, `name@latest`;
 //! - [`remote`]: the same layout over HTTP (pull with retries and a verified cache; publish by PUT);
+//! - [`signing`] / [`trust`]: minisign signatures over a release's manifest, and the trust list
+//!   and policy a load checks them against;
 //! - [`infer`]: the forward pass from manifest + weights alone (no burn), for cross-checks.
 
 pub mod error;
@@ -15,8 +17,10 @@ pub mod infer;
 pub mod manifest;
 pub mod reference;
 pub mod remote;
+pub mod signing;
 pub mod store;
 pub mod strict;
+pub mod trust;
 
 pub use error::ZooError;
 pub use manifest::Manifest;

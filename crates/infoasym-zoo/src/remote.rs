@@ -5,11 +5,13 @@
 
 use crate::manifest::Manifest;
 use crate::reference::Reference;
+use crate::signing::{SIGNATURE, SigningKey};
 use crate::store::{
     AliasHistory, LoadedRelease, MANIFEST, PublishOutcome, Release, WEIGHTS, ZooIndex, atomic_write, verify_release,
 };
+use crate::trust::TrustPolicy;
 use crate::{ZooError, sha256_hex};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 /// A registry at an HTTP(S) URL.
@@ -21,6 +23,8 @@ pub struct RemoteZoo {
     pub attempts: u32,
     /// First back-off delay; doubles per retry.
     pub backoff: Duration,
+    /// What pulls are checked against (never the registry's own `trusted_keys/`).
+    trust: TrustPolicy,
 }
 
 /// The default cache folder: `$XDG_CACHE_HOME/infoasym/zoo` or `~/.cache/infoasym/zoo`.
@@ -37,6 +41,8 @@ enum Failure {
     Transport(String),
     /// The body is larger than the limit for that file: not retried.
     TooLarge(String),
+    /// The TLS handshake failed (problem, remedy): not retried.
+    Tls(String, String),
 }
 
 /// Largest index or alias history accepted, bytes (a zoo of thousands of releases is ~1 MB).
@@ -63,24 +69,25 @@ fn not_an_index(url: &str, bytes: &[u8], why: &str) -> ZooError {
 }
 
 impl RemoteZoo {
-    /// A client for `base` (e.g. `http://host:8000/zoo`), caching under `cache`.
-    pub fn new(base: &str, cache: PathBuf, timeout: Duration) -> Result<Self, ZooError> {
-        if base.starts_with("https://") && !cfg!(feature = "https") {
-            return Err(ZooError::Http {
+    /// A client for `base` (e.g. `https://host/zoo`), caching under `cache`. HTTPS trusts the
+    /// system's CAs (or `SSL_CERT_FILE`'s) and `ca_cert`'s (a private CA's PEM file); pulls are
+    /// checked against the environment's trust list until [`RemoteZoo::with_trust`] sets one.
+    pub fn new(base: &str, cache: PathBuf, timeout: Duration, ca_cert: Option<&Path>) -> Result<Self, ZooError> {
+        let tls = infoasym_spec::tls::client_config(ca_cert).map_err(|e| ZooError::Tls {
+            url: base.into(),
+            problem: e.to_string(),
+            remedy: "fix the CA file (PEM), or leave --ca-cert out to trust the system's CAs".into(),
+        })?;
+        let client = reqwest::blocking::Client::builder()
+            .timeout(timeout)
+            .connect_timeout(timeout)
+            .tls_backend_preconfigured(tls)
+            .build()
+            .map_err(|e| ZooError::Http {
                 method: "GET",
                 url: base.into(),
-                detail: "this build has no HTTPS support (TLS is an optional feature)".into(),
-                remedy: "rebuild with `cargo build --release --features https` (the `infoasym-zoo/https` feature; it builds rustls with aws-lc, which needs cmake and a C compiler), or use an http:// mirror".into(),
-            });
-        }
-        let client =
-            reqwest::blocking::Client::builder().timeout(timeout).connect_timeout(timeout).build().map_err(|e| {
-                ZooError::Http {
-                    method: "GET",
-                    url: base.into(),
-                    detail: e.to_string(),
-                    remedy: "check the URL".into(),
-                }
+                detail: e.to_string(),
+                remedy: "check the URL".into(),
             })?;
         Ok(RemoteZoo {
             base: base.trim_end_matches('/').to_string(),
@@ -88,7 +95,19 @@ impl RemoteZoo {
             client,
             attempts: 3,
             backoff: Duration::from_millis(200),
+            trust: TrustPolicy::from_args(&[], false)?,
         })
+    }
+
+    /// The same registry, checking pulls against `policy`.
+    pub fn with_trust(mut self, policy: TrustPolicy) -> Self {
+        self.trust = policy;
+        self
+    }
+
+    /// The policy pulls are checked against.
+    pub fn trust_policy(&self) -> &TrustPolicy {
+        &self.trust
     }
 
     fn url(&self, path: &str) -> String {
@@ -98,7 +117,10 @@ impl RemoteZoo {
     /// One GET, reading at most `limit` bytes of body (a larger body is refused unread).
     fn once(&self, url: &str, limit: u64) -> Result<Vec<u8>, Failure> {
         use std::io::Read;
-        let resp = self.client.get(url).send().map_err(|e| Failure::Transport(describe(&e)))?;
+        let resp = self.client.get(url).send().map_err(|e| match infoasym_spec::tls::explain(&e) {
+            Some((problem, remedy)) => Failure::Tls(problem, remedy),
+            None => Failure::Transport(describe(&e)),
+        })?;
         let status = resp.status();
         if !status.is_success() {
             return Err(Failure::Status(status.as_u16()));
@@ -142,6 +164,7 @@ impl RemoteZoo {
                         remedy: "the registry serves something other than this zoo file: check the URL (nothing was read past the limit)".into(),
                     });
                 }
+                Err(Failure::Tls(problem, remedy)) => return Err(ZooError::Tls { url, problem, remedy }),
                 Err(Failure::Status(404)) if optional => return Ok(None),
                 Err(Failure::Status(s)) if (400..500).contains(&s) => {
                     return Err(ZooError::Http {
@@ -209,7 +232,7 @@ impl RemoteZoo {
             let m = std::fs::read(dir.join(MANIFEST)).map_err(|e| ZooError::io(dir.join(MANIFEST), e))?;
             let w = std::fs::read(dir.join(WEIGHTS)).map_err(|e| ZooError::io(dir.join(WEIGHTS), e))?;
             // A cache hit is verified like a download: a bad cache entry is refused, not used.
-            return verify_release(&rel, &m, w, &dir.display().to_string()).map_err(|e| match e {
+            return verify_release(&rel, &m, w, &dir.display().to_string(), &self.trust).map_err(|e| match e {
                 ZooError::HashMismatch { file, expected, actual } => ZooError::HashMismatch {
                     file: format!("{file} (cached; delete {} to download again)", dir.display()),
                     expected,
@@ -223,7 +246,7 @@ impl RemoteZoo {
         // The weights may be exactly as long as the (index-verified) manifest says, no longer.
         let weights_limit = self.weights_limit(&rel, &m, &prefix)?;
         let w = self.fetch(&format!("{prefix}/{WEIGHTS}"), false, weights_limit)?.unwrap_or_default();
-        let loaded = verify_release(&rel, &m, w, &self.url(&prefix))?;
+        let loaded = verify_release(&rel, &m, w, &self.url(&prefix), &self.trust)?;
         std::fs::create_dir_all(&dir).map_err(|e| ZooError::io(&dir, e))?;
         atomic_write(&dir.join(WEIGHTS), &loaded.weights)?;
         atomic_write(&dir.join(MANIFEST), &m)?;
@@ -244,11 +267,14 @@ impl RemoteZoo {
 
     fn put(&self, path: &str, body: Vec<u8>) -> Result<(), ZooError> {
         let url = self.url(path);
-        let resp = self.client.put(&url).body(body).send().map_err(|e| ZooError::Http {
-            method: "PUT",
-            url: url.clone(),
-            detail: describe(&e),
-            remedy: "is the WebDAV endpoint up and writable?".into(),
+        let resp = self.client.put(&url).body(body).send().map_err(|e| match infoasym_spec::tls::explain(&e) {
+            Some((problem, remedy)) => ZooError::Tls { url: url.clone(), problem, remedy },
+            None => ZooError::Http {
+                method: "PUT",
+                url: url.clone(),
+                detail: describe(&e),
+                remedy: "is the WebDAV endpoint up and writable?".into(),
+            },
         })?;
         if !resp.status().is_success() {
             return Err(ZooError::Http {
@@ -264,10 +290,21 @@ impl RemoteZoo {
     /// Publishes by PUT: weights, manifest, then the index last. Same immutability rules as a
     /// local zoo.
     pub fn publish(&self, manifest: &Manifest, weights: &[u8]) -> Result<PublishOutcome, ZooError> {
+        self.publish_signed(manifest, weights, None)
+    }
+
+    /// [`RemoteZoo::publish`], signed by `key` where given: the signature is PUT after the
+    /// manifest and travels in the index entry, which is PUT last.
+    pub fn publish_signed(
+        &self,
+        manifest: &Manifest,
+        weights: &[u8],
+        key: Option<&SigningKey>,
+    ) -> Result<PublishOutcome, ZooError> {
         let staging = tempdir_in(&self.cache)?;
         let local = crate::LocalZoo::open(&staging);
-        // Validate exactly as a local publish would (names, sha, strict weights).
-        local.publish(manifest, weights)?;
+        // Validate exactly as a local publish would (names, sha, strict weights), and sign.
+        local.publish_signed(manifest, weights, key)?;
         let mut index = match self.fetch("index.toml", true, MAX_INDEX_BYTES)? {
             Some(b) => self.parse_index(&b)?,
             None => ZooIndex { schema_version: 1, releases: vec![] },
@@ -291,6 +328,9 @@ impl RemoteZoo {
         let prefix = format!("{}/{}", staged.name, staged.version);
         self.put(&format!("{prefix}/{WEIGHTS}"), weights.to_vec())?;
         self.put(&format!("{prefix}/{MANIFEST}"), manifest.to_toml()?.into_bytes())?;
+        if let Some(sig) = &staged.signature {
+            self.put(&format!("{prefix}/{SIGNATURE}"), sig.clone().into_bytes())?;
+        }
         index.releases.push(staged);
         let text = toml::to_string(&index)
             .map_err(|e| ZooError::BadManifest { file: "index.toml".into(), why: e.to_string() })?;

@@ -10,7 +10,9 @@
 
 use crate::manifest::Manifest;
 use crate::reference::{Reference, Selector, parse_version, validate_name};
+use crate::signing::{SIGNATURE, Signature, SigningKey, sign_manifest};
 use crate::strict::{self, Tensor};
+use crate::trust::{Signer, TRUST_DIR, TrustPolicy};
 use crate::{ZooError, sha256_hex};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -35,6 +37,10 @@ pub struct Release {
     pub walker: String,
     /// Information set, e.g. `proprio+box`.
     pub info_set: String,
+    /// The publisher's minisign signature over `manifest.toml` (the text of the release's
+    /// `manifest.toml.minisig`), where the release is signed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub signature: Option<String>,
 }
 
 /// The manifest sha256 a model card says it describes: the `manifest_sha256:` line of its YAML
@@ -136,6 +142,8 @@ pub struct LoadedRelease {
     pub weights: Vec<u8>,
     /// The strictly parsed tensors.
     pub tensors: BTreeMap<String, Tensor>,
+    /// Who vouches for it (the trust policy's verdict).
+    pub signer: Signer,
 }
 
 /// What a publish did.
@@ -147,12 +155,14 @@ pub enum PublishOutcome {
     AlreadyPresent,
 }
 
-/// Verifies manifest and weights bytes of `release` and parses the weights strictly.
+/// Verifies manifest and weights bytes of `release` and parses the weights strictly. The
+/// signature is checked against `trust` before the manifest is parsed or a weight is read.
 pub fn verify_release(
     release: &Release,
     manifest_bytes: &[u8],
     weights: Vec<u8>,
     label: &str,
+    trust: &TrustPolicy,
 ) -> Result<LoadedRelease, ZooError> {
     let msha = sha256_hex(manifest_bytes);
     if msha != release.manifest_sha256 {
@@ -162,6 +172,7 @@ pub fn verify_release(
             actual: msha,
         });
     }
+    let signer = trust.check(release, manifest_bytes)?;
     let text = std::str::from_utf8(manifest_bytes)
         .map_err(|_| ZooError::BadManifest { file: label.into(), why: "not UTF-8".into() })?;
     let manifest = Manifest::parse(text, &format!("{label}/{MANIFEST}"))?;
@@ -193,7 +204,7 @@ pub fn verify_release(
         });
     }
     let tensors = strict::load(&weights, &manifest.architecture.tensor_shapes(), &format!("{label}/{WEIGHTS}"))?;
-    Ok(LoadedRelease { release: release.clone(), manifest, weights, tensors })
+    Ok(LoadedRelease { release: release.clone(), manifest, weights, tensors, signer })
 }
 
 /// Writes `bytes` to `path` atomically (see [`infoasym_spec::atomic::atomic_write`]).
@@ -207,12 +218,43 @@ use infoasym_spec::atomic::sync_dir;
 #[derive(Debug, Clone)]
 pub struct LocalZoo {
     root: PathBuf,
+    /// The trust list and policy given by the caller (`--trust`, `--allow-unsigned`); `None`:
+    /// read from the environment at each load.
+    trust: Option<TrustPolicy>,
 }
 
 impl LocalZoo {
     /// A zoo rooted at `root` (it need not exist until the first publish).
     pub fn open(root: impl Into<PathBuf>) -> Self {
-        LocalZoo { root: root.into() }
+        LocalZoo { root: root.into(), trust: None }
+    }
+
+    /// The same zoo, checking loads against `policy` (plus the zoo's own `trusted_keys/`).
+    pub fn with_trust(mut self, policy: TrustPolicy) -> Self {
+        self.trust = Some(policy);
+        self
+    }
+
+    /// The policy loads are checked against: the caller's (or the environment's) keys and
+    /// override, plus every key in `<root>/trusted_keys/`.
+    pub fn trust_policy(&self) -> Result<TrustPolicy, ZooError> {
+        let mut policy = match &self.trust {
+            Some(p) => p.clone(),
+            None => TrustPolicy::from_args(&[], false)?,
+        };
+        policy.add_dir(&self.root.join(TRUST_DIR))?;
+        Ok(policy)
+    }
+
+    /// The release's `manifest.toml.minisig` as stored in its folder (for `zoo verify`, which
+    /// checks that it is the index's signature; loads read the index's).
+    pub fn signature_file(&self, rel: &Release) -> Result<Option<String>, ZooError> {
+        let path = self.release_dir(&rel.name, &rel.version).join(SIGNATURE);
+        match std::fs::read_to_string(&path) {
+            Ok(text) => Ok(Some(text)),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+            Err(e) => Err(ZooError::io(path, e)),
+        }
     }
 
     /// The root folder.
@@ -271,7 +313,7 @@ impl LocalZoo {
         let dir = self.release_dir(&rel.name, &rel.version);
         let m = std::fs::read(dir.join(MANIFEST)).map_err(|e| ZooError::io(dir.join(MANIFEST), e))?;
         let w = std::fs::read(dir.join(WEIGHTS)).map_err(|e| ZooError::io(dir.join(WEIGHTS), e))?;
-        verify_release(rel, &m, w, &dir.display().to_string())
+        verify_release(rel, &m, w, &dir.display().to_string(), &self.trust_policy()?)
     }
 
     /// The release's model card (`README.md`), if it has one.
@@ -303,8 +345,20 @@ impl LocalZoo {
         atomic_write(&dir.join(CARD), text.as_bytes())
     }
 
-    /// Publishes `manifest` + `weights` (the manifest's weights record must describe them).
+    /// Publishes `manifest` + `weights` unsigned (the manifest's weights record must describe them).
     pub fn publish(&self, manifest: &Manifest, weights: &[u8]) -> Result<PublishOutcome, ZooError> {
+        self.publish_signed(manifest, weights, None)
+    }
+
+    /// Publishes `manifest` + `weights`, signed by `key` where given: the signature is written
+    /// with the release's files and entered in the index in the same index write, so a publish
+    /// killed at any point leaves either no release or the signed one.
+    pub fn publish_signed(
+        &self,
+        manifest: &Manifest,
+        weights: &[u8],
+        key: Option<&SigningKey>,
+    ) -> Result<PublishOutcome, ZooError> {
         let (name, version) = (manifest.name.clone(), manifest.version.to_string());
         validate_name(&name)?;
         parse_version(&version)?;
@@ -318,6 +372,7 @@ impl LocalZoo {
         }
         strict::load(weights, &manifest.architecture.tensor_shapes(), "weights to publish")?;
         let manifest_text = manifest.to_toml()?;
+        let signature = key.map(|k| sign_manifest(k, &name, &version, manifest_text.as_bytes())).transpose()?;
         let mut index = self.index_or_empty()?;
         if let Some(existing) = index.releases.iter().find(|r| r.name == name && r.version == version) {
             if existing.sha256 == sha {
@@ -332,7 +387,11 @@ impl LocalZoo {
         let write_tmp = || -> std::io::Result<()> {
             let _ = std::fs::remove_dir_all(&tmp);
             std::fs::create_dir(&tmp)?;
-            for (file, bytes) in [(WEIGHTS, weights), (MANIFEST, manifest_text.as_bytes())] {
+            let mut files = vec![(WEIGHTS, weights), (MANIFEST, manifest_text.as_bytes())];
+            if let Some(sig) = &signature {
+                files.push((SIGNATURE, sig.as_bytes()));
+            }
+            for (file, bytes) in files {
                 let mut f = std::fs::File::create(tmp.join(file))?;
                 f.write_all(bytes)?;
                 f.sync_all()?;
@@ -362,15 +421,64 @@ impl LocalZoo {
                 .and_then(|l| l.info_set().ok())
                 .map(|s| s.to_string())
                 .unwrap_or_default(),
+            signature,
         });
         index.releases.sort_by(|a, b| {
             (a.name.as_str(), semver::Version::parse(&a.version).ok())
                 .cmp(&(b.name.as_str(), semver::Version::parse(&b.version).ok()))
         });
-        let text = toml::to_string(&index)
-            .map_err(|e| ZooError::BadManifest { file: "index.toml".into(), why: e.to_string() })?;
-        atomic_write(&self.root.join("index.toml"), text.as_bytes())?;
+        self.write_index(&index)?;
         Ok(PublishOutcome::Published)
+    }
+
+    fn write_index(&self, index: &ZooIndex) -> Result<(), ZooError> {
+        let text = toml::to_string(index)
+            .map_err(|e| ZooError::BadManifest { file: "index.toml".into(), why: e.to_string() })?;
+        atomic_write(&self.root.join("index.toml"), text.as_bytes())
+    }
+
+    /// Signs an already published release with `key` (the release's bytes do not change: its
+    /// signature is added, like a card). The manifest is re-hashed against the index first. The
+    /// `.minisig` file is written before the index: a kill between the two leaves the release
+    /// unsigned (loads read the index's signature), and signing again completes it. A release has
+    /// one signer: signing one that another key signed is refused; the same key again is a no-op.
+    pub fn sign(&self, r: &Reference, key: &SigningKey) -> Result<(Release, PublishOutcome), ZooError> {
+        let rel = self.resolve(r)?;
+        let label = format!("{}@{}", rel.name, rel.version);
+        if let Some(existing) = &rel.signature {
+            let sig = Signature::parse(existing, &label)?;
+            if sig.key_id == key.public.id {
+                return Ok((rel, PublishOutcome::AlreadyPresent));
+            }
+            return Err(ZooError::BadSignature {
+                release: label,
+                why: format!(
+                    "it is signed by key {} already; a release has one signer (publish a new version to sign it with {})",
+                    sig.key_id, key.public.id
+                ),
+            });
+        }
+        let dir = self.release_dir(&rel.name, &rel.version);
+        let manifest = std::fs::read(dir.join(MANIFEST)).map_err(|e| ZooError::io(dir.join(MANIFEST), e))?;
+        let sha = sha256_hex(&manifest);
+        if sha != rel.manifest_sha256 {
+            return Err(ZooError::HashMismatch {
+                file: format!("{}/{MANIFEST}", dir.display()),
+                expected: rel.manifest_sha256.clone(),
+                actual: sha,
+            });
+        }
+        let text = sign_manifest(key, &rel.name, &rel.version, &manifest)?;
+        atomic_write(&dir.join(SIGNATURE), text.as_bytes())?;
+        let mut index = self.index()?;
+        let entry =
+            index.releases.iter_mut().find(|e| e.name == rel.name && e.version == rel.version).ok_or_else(|| {
+                ZooError::BadManifest { file: "index.toml".into(), why: format!("{label} vanished while signing") }
+            })?;
+        entry.signature = Some(text);
+        let signed = entry.clone();
+        self.write_index(&index)?;
+        Ok((signed, PublishOutcome::Published))
     }
 
     /// Points `name@alias` at `version` (appends to the history; versions never move).

@@ -1,5 +1,6 @@
 //! Remote registries against real HTTP servers this project does not write: Python's
-//! `http.server` for pulls and nginx's WebDAV module for publishing (`.ci/run` installs nginx).
+//! `http.server` for pulls, nginx's WebDAV module for publishing and nginx with TLS (a CA made
+//! in the test) for HTTPS (`.ci/run` installs nginx).
 //! Faults the real servers cannot produce on demand (500, short bodies, stalls) come from a
 //! scripted TCP responder.
 
@@ -80,7 +81,7 @@ fn python_server(dir: &std::path::Path) -> (Server, String) {
 }
 
 fn client(url: &str, cache: &std::path::Path) -> RemoteZoo {
-    let mut z = RemoteZoo::new(url, cache.to_path_buf(), Duration::from_secs(2)).unwrap();
+    let mut z = RemoteZoo::new(url, cache.to_path_buf(), Duration::from_secs(2), None).unwrap();
     z.backoff = Duration::from_millis(20);
     z
 }
@@ -187,7 +188,7 @@ fn a_body_shorter_than_declared_is_refused() {
 fn a_stalled_server_times_out() {
     let (url, _) = scripted(b"", true);
     let cache = tempfile::tempdir().unwrap();
-    let mut remote = RemoteZoo::new(&url, cache.path().to_path_buf(), Duration::from_millis(300)).unwrap();
+    let mut remote = RemoteZoo::new(&url, cache.path().to_path_buf(), Duration::from_millis(300), None).unwrap();
     remote.attempts = 2;
     remote.backoff = Duration::from_millis(10);
     let t0 = Instant::now();
@@ -197,6 +198,11 @@ fn a_stalled_server_times_out() {
 }
 
 fn nginx_dav(root: &std::path::Path) -> (Server, String) {
+    nginx(root, None)
+}
+
+/// nginx serving `<root>/www` (WebDAV PUT allowed), over TLS with `tls` = (certificate, key).
+fn nginx(root: &std::path::Path, tls: Option<(&std::path::Path, &std::path::Path)>) -> (Server, String) {
     let nginx = ["/usr/sbin/nginx", "/usr/bin/nginx"]
         .into_iter()
         .find(|p| std::path::Path::new(p).exists())
@@ -211,10 +217,11 @@ fn nginx_dav(root: &std::path::Path) -> (Server, String) {
             "daemon off; worker_processes 1; pid {r}/nginx.pid; error_log {r}/error.log; user root;\n\
              events {{}}\n\
              http {{ access_log off; client_body_temp_path {r}/body; proxy_temp_path {r}/proxy; fastcgi_temp_path {r}/fcgi; uwsgi_temp_path {r}/uwsgi; scgi_temp_path {r}/scgi;\n\
-               server {{ listen 127.0.0.1:{port}; root {w};\n\
+               server {{ listen 127.0.0.1:{port}{ssl}; root {w};\n\
                  location / {{ dav_methods PUT DELETE MKCOL; create_full_put_path on; dav_access user:rw group:r all:r; }} }} }}\n",
             r = root.display(),
-            w = www.display()
+            w = www.display(),
+            ssl = tls.map_or(String::new(), |(c, k)| format!(" ssl; ssl_certificate {}; ssl_certificate_key {}", c.display(), k.display())),
         ),
     )
     .unwrap();
@@ -229,7 +236,8 @@ fn nginx_dav(root: &std::path::Path) -> (Server, String) {
         .spawn()
         .unwrap();
     wait_for(port);
-    (Server(child), format!("http://127.0.0.1:{port}/zoo"))
+    let scheme = if tls.is_some() { "https" } else { "http" };
+    (Server(child), format!("{scheme}://127.0.0.1:{port}/zoo"))
 }
 
 #[test]
@@ -320,14 +328,74 @@ fn an_endless_body_without_a_length_stops_at_the_limit() {
     assert!(err.contains("runs past") && err.contains(&infoasym_zoo::remote::MAX_INDEX_BYTES.to_string()), "{err}");
 }
 
+/// An nginx over TLS serving a zoo with one release, with the test's certificates.
+fn https_zoo(expired: bool) -> (tempfile::TempDir, common::tls::TestPki, Server, String, Vec<u8>) {
+    let tmp = tempfile::tempdir().unwrap();
+    let pki = common::tls::make(tmp.path());
+    let (cert, key) = if expired { (&pki.expired_cert, &pki.expired_key) } else { (&pki.cert, &pki.key) };
+    let (srv, url) = nginx(tmp.path(), Some((cert.as_path(), key.as_path())));
+    let w = weights(0.3);
+    LocalZoo::open(tmp.path().join("www/zoo")).publish(&manifest("gtt-proprio", "1.0.0", &w), &w).unwrap();
+    (tmp, pki, srv, url, w)
+}
+
+fn tls_client(url: &str, cache: &std::path::Path, ca: Option<&std::path::Path>) -> RemoteZoo {
+    let mut z = RemoteZoo::new(url, cache.to_path_buf(), Duration::from_secs(5), ca).unwrap();
+    z.backoff = Duration::from_millis(20);
+    z
+}
+
 #[test]
-fn an_https_registry_without_the_feature_names_the_feature() {
+fn https_pulls_from_a_private_ca_given_as_ca_cert() {
+    let (_tmp, pki, _srv, url, w) = https_zoo(false);
     let cache = tempfile::tempdir().unwrap();
-    let made = RemoteZoo::new("https://zoo.example.invalid/zoo", cache.path().to_path_buf(), Duration::from_secs(1));
-    if cfg!(feature = "https") {
-        assert!(made.is_ok());
-    } else {
-        let err = made.err().map(|e| e.to_string()).unwrap_or_default();
-        assert!(err.contains("--features https") && err.contains("zoo.example.invalid"), "{err}");
+    let rel = tls_client(&url, cache.path(), Some(&pki.ca)).pull(&Reference::parse("gtt-proprio@1").unwrap()).unwrap();
+    assert_eq!(rel.weights, w);
+    // Publishing over HTTPS (WebDAV PUT) works the same way.
+    let w2 = weights(0.4);
+    let remote = tls_client(&url, cache.path(), Some(&pki.ca));
+    assert_eq!(remote.publish(&manifest("gtt-proprio", "1.1.0", &w2), &w2).unwrap(), PublishOutcome::Published);
+}
+
+#[test]
+fn https_refuses_a_certificate_from_an_untrusted_ca_and_names_the_problem() {
+    let (_tmp, pki, _srv, url, _w) = https_zoo(false);
+    let cache = tempfile::tempdir().unwrap();
+    // The system's roots alone, then the wrong private CA: both an unknown issuer.
+    for ca in [None, Some(pki.other_ca.as_path())] {
+        let t0 = Instant::now();
+        let err = tls_client(&url, cache.path(), ca).index().unwrap_err();
+        let text = err.to_string();
+        assert!(matches!(err, ZooError::Tls { .. }), "{text}");
+        assert!(
+            text.contains("not signed by a CA this client trusts (unknown issuer)") && text.contains("--ca-cert"),
+            "{text}"
+        );
+        assert!(text.contains(&url), "{text}");
+        // Not retried: a certificate does not get better by asking again.
+        assert!(t0.elapsed() < Duration::from_millis(500), "{:?}", t0.elapsed());
     }
+    assert!(walk(cache.path()).is_empty(), "a refused pull wrote a file");
+}
+
+#[test]
+fn https_refuses_an_expired_certificate_and_says_when_it_expired() {
+    let (_tmp, pki, _srv, url, _w) = https_zoo(true);
+    let cache = tempfile::tempdir().unwrap();
+    let err =
+        tls_client(&url, cache.path(), Some(&pki.ca)).pull(&Reference::parse("gtt-proprio").unwrap()).unwrap_err();
+    let text = err.to_string();
+    assert!(text.contains("certificate has expired") && text.contains("valid until 2021-01-01"), "{text}");
+}
+
+#[test]
+fn a_ca_cert_that_is_not_a_certificate_is_a_clear_error() {
+    let tmp = tempfile::tempdir().unwrap();
+    let bad = tmp.path().join("ca.pem");
+    std::fs::write(&bad, "not a certificate\n").unwrap();
+    let err = RemoteZoo::new("https://127.0.0.1:1/zoo", tmp.path().join("cache"), Duration::from_secs(1), Some(&bad))
+        .err()
+        .map(|e| e.to_string())
+        .unwrap_or_default();
+    assert!(err.contains("ca.pem") && err.contains("BEGIN CERTIFICATE"), "{err}");
 }

@@ -2,6 +2,8 @@
 
 #![allow(clippy::unwrap_used)]
 
+pub mod tls;
+
 use infoasym_spec::{InfoSet, ObsGroup, ObservationSpec, PolicyArchitecture};
 use infoasym_zoo::manifest::*;
 
