@@ -251,16 +251,7 @@ fn verify(
     cache: &Option<PathBuf>,
 ) -> anyhow::Result<ExitCode> {
     let reg = Registry::open(registry, cache)?;
-    let refs: Vec<Reference> = match (reference, all) {
-        (Some(r), false) => vec![Reference::parse(&r)?],
-        (None, true) => reg
-            .index()?
-            .releases
-            .iter()
-            .map(|r| Reference::parse(&format!("{}@{}", r.name, r.version)))
-            .collect::<Result<_, _>>()?,
-        _ => bail!("give a reference or --all"),
-    };
+    let refs = references(reference, all, || reg.index())?;
     let (mut failed, mut superseded) = (0, 0);
     for r in refs {
         match reg.load(&r) {
@@ -335,6 +326,23 @@ fn verify(
     Ok(ExitCode::SUCCESS)
 }
 
+/// The releases a command acts on: the one given, or with `--all` every release in `index()`.
+fn references(
+    reference: Option<String>,
+    all: bool,
+    index: impl FnOnce() -> anyhow::Result<infoasym_zoo::ZooIndex>,
+) -> anyhow::Result<Vec<Reference>> {
+    match (reference, all) {
+        (Some(r), false) => Ok(vec![Reference::parse(&r)?]),
+        (None, true) => Ok(index()?
+            .releases
+            .iter()
+            .map(|r| Reference::parse(&format!("{}@{}", r.name, r.version)))
+            .collect::<Result<_, _>>()?),
+        _ => bail!("give a reference or --all"),
+    }
+}
+
 /// A new key's password, asked twice on the terminal.
 fn ask_new_password() -> anyhow::Result<String> {
     let first = rpassword_prompt("password for the new secret key (empty: refused; use --unencrypted for none): ")?;
@@ -360,16 +368,7 @@ fn rpassword_prompt(prompt: &str) -> anyhow::Result<String> {
 fn sign(reference: Option<String>, all: bool, key: &std::path::Path, to: &str) -> anyhow::Result<ExitCode> {
     let key = infoasym_zoo::signing::SigningKey::read(key)?;
     let zoo = LocalZoo::open(to);
-    let refs: Vec<Reference> = match (reference, all) {
-        (Some(r), false) => vec![Reference::parse(&r)?],
-        (None, true) => zoo
-            .index()?
-            .releases
-            .iter()
-            .map(|r| Reference::parse(&format!("{}@{}", r.name, r.version)))
-            .collect::<Result<_, _>>()?,
-        _ => bail!("give a reference or --all"),
-    };
+    let refs = references(reference, all, || Ok(zoo.index()?))?;
     for r in refs {
         let (rel, outcome) = zoo.sign(&r, &key)?;
         match outcome {

@@ -115,7 +115,7 @@ pub enum ZooError {
     Untrusted {
         /// `name@version`.
         release: String,
-        /// Who signed it ("unsigned", "signed by <id> (not a trusted key)").
+        /// Who signed it (`unsigned`, `signed by <id> (not a trusted key)`).
         signer: String,
         /// The trusted keys and where they came from.
         trusted: String,

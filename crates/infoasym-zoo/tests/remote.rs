@@ -262,6 +262,23 @@ fn publish_by_webdav_put_then_pull_back() {
     let served = LocalZoo::open(tmp.path().join("www/zoo"));
     assert_eq!(served.index().unwrap().releases.len(), 2);
     served.load(&Reference::parse("mb-box@1.0.0").unwrap()).unwrap();
+    // A signed publish by PUT: the signature is served beside the manifest and in the index, and
+    // a pull that trusts the key says so.
+    let keys = tempfile::tempdir().unwrap();
+    let made = infoasym_zoo::signing::keygen(keys.path(), "k", None).unwrap();
+    let key = infoasym_zoo::signing::SigningKey::read(&made.secret).unwrap();
+    let w3 = weights(0.6);
+    remote.publish_signed(&manifest("mb-box", "1.2.0", &w3), &w3, Some(&key)).unwrap();
+    assert!(tmp.path().join("www/zoo/mb-box/1.2.0/manifest.toml.minisig").exists());
+    let trust = infoasym_zoo::trust::TrustPolicy::from_args(&[made.public.display().to_string()], false).unwrap();
+    let trusting = client(&url, cache.path()).with_trust(trust);
+    let rel = trusting.pull(&Reference::parse("mb-box@1.2.0").unwrap()).unwrap();
+    assert!(matches!(rel.signer, infoasym_zoo::trust::Signer::Trusted { .. }), "{:?}", rel.signer);
+    // Under that trust list the unsigned 1.1.0 is refused.
+    assert!(matches!(
+        trusting.pull(&Reference::parse("mb-box@1.1.0").unwrap()).unwrap_err(),
+        ZooError::Untrusted { .. }
+    ));
     // Nothing the test started outlives it (nginx's worker included).
     assert!(srv.stop(), "a process of the nginx the test started outlived it");
     assert!(TcpStream::connect(url.trim_start_matches("http://").trim_end_matches("/zoo")).is_err(), "still listening");
