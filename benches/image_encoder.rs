@@ -4,6 +4,14 @@
 //! experiments' shapes — at 32 × 32 and 64 × 64, loss = mean of the features. Beside
 //! `benches/anchors/vision_anchor.py` (the same network in JAX, one core):
 //! `RAYON_NUM_THREADS=1 taskset -c 0 cargo bench --bench image_encoder`.
+//!
+//! Before criterion it prints, per image size, where the time goes (issue 40): the encoder's
+//! FLOPs per frame (convolutions and the linear layer, forward and the gradients training
+//! computes), the whole forward + backward's GFLOP/s, and each convolution shape alone (burn's
+//! `Conv2d`, forward + backward on the same batch) with its GFLOP/s. The shapes' GEMM floor,
+//! every convolution as its im2col matmuls in OpenBLAS on one core, is
+//! `benches/anchors/conv_gemm_floor.py`. Each figure is printed for burn's convolution and for the
+//! fused node (`fused_conv`, off in training until its numerics are accepted), in one sitting.
 
 #![allow(clippy::unwrap_used)]
 
@@ -11,16 +19,158 @@
 #[global_allocator]
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
+use burn::nn::PaddingConfig2d;
+use burn::nn::conv::Conv2dConfig;
 use burn::tensor::{Device, Tensor, TensorData};
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use infoasym::learn::fused_conv::{conv3x3, set_conv_fusion};
 use infoasym::learn::image_encoder::ImageTorso;
 use infoasym::learn::networks::seeded_init;
 use infoasym::spec::{ImageEncoderArch, ImageShape};
 use rand::{Rng, SeedableRng};
 use std::hint::black_box;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 const BATCH: usize = 176;
+
+/// One convolution shape of the torso: `count` 3×3 convolutions `cin → cout` on a `side × side`
+/// input; `input_grad` where training also needs the gradient of its input (all but the first,
+/// whose input is the pixels).
+struct ConvShape {
+    name: String,
+    cin: usize,
+    cout: usize,
+    side: usize,
+    count: usize,
+    input_grad: bool,
+}
+
+/// The torso's convolutions, as `ImageTorso::new` builds them.
+fn conv_shapes(arch: &ImageEncoderArch, image: ImageShape) -> Vec<ConvShape> {
+    let (mut side, mut input) = (image.height, image.channels);
+    let mut out = Vec::new();
+    for (s, &c) in arch.channels.iter().enumerate() {
+        out.push(ConvShape { name: format!("stage{s}.conv"), cin: input, cout: c, side, count: 1, input_grad: s > 0 });
+        side = ImageEncoderArch::pooled(side);
+        out.push(ConvShape {
+            name: format!("stage{s}.blocks"),
+            cin: c,
+            cout: c,
+            side,
+            count: 2 * arch.blocks,
+            input_grad: true,
+        });
+        input = c;
+    }
+    out
+}
+
+/// FLOPs per frame of one shape, forward and the gradients training computes (weights, and the
+/// input where needed), each `2·H·W·9·cin·cout`.
+fn conv_flops(c: &ConvShape) -> f64 {
+    let one = 2.0 * (c.side * c.side * 9 * c.cin * c.cout) as f64;
+    one * (2.0 + f64::from(u8::from(c.input_grad))) * c.count as f64
+}
+
+/// Median seconds of `reps` calls of `f` (after one warm-up call).
+fn median_secs(reps: usize, mut f: impl FnMut()) -> f64 {
+    f();
+    let mut t: Vec<f64> = (0..reps)
+        .map(|_| {
+            let t0 = Instant::now();
+            f();
+            t0.elapsed().as_secs_f64()
+        })
+        .collect();
+    t.sort_by(f64::total_cmp);
+    t[reps / 2]
+}
+
+/// The where-the-time-goes report for one image size (see the module docs).
+fn report(device: &Device, image: ImageShape, torso: &ImageTorso, pixels: &[f32]) {
+    let arch = ImageEncoderArch::default();
+    let side = image.height;
+    let shapes = conv_shapes(&arch, image);
+    let linear = 2.0 * 2.0 * (arch.flat_dim(image) * arch.features) as f64;
+    let convs: f64 = shapes.iter().map(conv_flops).sum();
+    let whole_of = |fused: bool| {
+        set_conv_fusion(fused);
+        let t = median_secs(7, || {
+            let x = Tensor::<2>::from_data(TensorData::new(pixels.to_vec(), [BATCH, image.len()]), device);
+            black_box(torso.forward(x).mean().backward());
+        });
+        set_conv_fusion(false);
+        t
+    };
+    let (whole, whole_fused) = (whole_of(false), whole_of(true));
+    let per_frame = convs + linear;
+    println!(
+        "image_encoder[{side}x{side}, {} thread(s)]: {:.2} MFLOP/frame forward + backward (convolutions {:.2}, linear {:.2}); {:.1} ms per {BATCH}-frame batch = {:.0} frames/s = {:.1} GFLOP/s",
+        rayon::current_num_threads(),
+        per_frame / 1e6,
+        convs / 1e6,
+        linear / 1e6,
+        whole * 1e3,
+        BATCH as f64 / whole,
+        per_frame * BATCH as f64 / whole / 1e9
+    );
+    println!(
+        "image_encoder[{side}x{side}, fused convolutions]: {:.1} ms per batch = {:.0} frames/s = {:.1} GFLOP/s ({:.2}x burn's convolutions, same sitting)",
+        whole_fused * 1e3,
+        BATCH as f64 / whole_fused,
+        per_frame * BATCH as f64 / whole_fused / 1e9,
+        whole / whole_fused
+    );
+    let mut alone = 0.0;
+    for c in &shapes {
+        let conv = seeded_init(device, 1, || {
+            Conv2dConfig::new([c.cin, c.cout], [3, 3]).with_padding(PaddingConfig2d::Explicit(1, 1, 1, 1)).init(device)
+        });
+        let data: Vec<f32> = (0..BATCH * c.cin * c.side * c.side).map(|i| (i as f32 * 0.37).sin()).collect();
+        let both = |fused: bool| {
+            set_conv_fusion(fused);
+            let t = median_secs(7, || {
+                let mut x =
+                    Tensor::<4>::from_data(TensorData::new(data.clone(), [BATCH, c.cin, c.side, c.side]), device);
+                if c.input_grad {
+                    x = x.require_grad();
+                }
+                black_box(conv3x3(x, &conv).mean().backward());
+            });
+            set_conv_fusion(false);
+            t
+        };
+        let (secs, fused) = (both(false), both(true));
+        let forward = median_secs(7, || {
+            let x = Tensor::<4>::from_data(TensorData::new(data.clone(), [BATCH, c.cin, c.side, c.side]), device);
+            black_box(conv.forward(x).mean().into_scalar::<f32>());
+        });
+        let total = secs * c.count as f64;
+        alone += total;
+        println!(
+            "  {:<14} {:>2} -> {:<2} on {:>2}x{:<2} (x{}): {:.2} ms per batch each (forward {:.2}), {:.1} GFLOP/s; fused {:.2} ms, {:.1} GFLOP/s{}",
+            c.name,
+            c.cin,
+            c.cout,
+            c.side,
+            c.side,
+            c.count,
+            secs * 1e3,
+            forward * 1e3,
+            conv_flops(c) / c.count as f64 * BATCH as f64 / secs / 1e9,
+            fused * 1e3,
+            conv_flops(c) / c.count as f64 * BATCH as f64 / fused / 1e9,
+            if c.input_grad { "" } else { " (no input gradient)" }
+        );
+    }
+    println!(
+        "  convolutions alone: {:.1} ms of the whole {:.1} ms ({:.0} %); pools, residual adds, ReLUs, scaling, linear and graph: {:.1} ms",
+        alone * 1e3,
+        whole * 1e3,
+        100.0 * alone / whole,
+        (whole - alone) * 1e3
+    );
+}
 
 fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group(format!("image_encoder_{}threads", rayon::current_num_threads()));
@@ -31,14 +181,19 @@ fn bench(c: &mut Criterion) {
         let torso = seeded_init(&device, 0, || ImageTorso::new(&ImageEncoderArch::default(), image, false, &device));
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
         let pixels: Vec<f32> = (0..BATCH * image.len()).map(|_| rng.random_range(0..=255) as f32).collect();
+        report(&device, image, &torso, &pixels);
         group.throughput(Throughput::Elements(BATCH as u64));
-        group.bench_function(format!("forward_backward/{side}x{side}"), |b| {
-            b.iter(|| {
-                let x = Tensor::<2>::from_data(TensorData::new(pixels.clone(), [BATCH, image.len()]), &device);
-                let loss = torso.forward(x).mean();
-                black_box(loss.backward());
-            })
-        });
+        for (label, fused) in [("forward_backward", false), ("forward_backward_fused_conv", true)] {
+            set_conv_fusion(fused);
+            group.bench_function(format!("{label}/{side}x{side}"), |b| {
+                b.iter(|| {
+                    let x = Tensor::<2>::from_data(TensorData::new(pixels.clone(), [BATCH, image.len()]), &device);
+                    let loss = torso.forward(x).mean();
+                    black_box(loss.backward());
+                })
+            });
+        }
+        set_conv_fusion(false);
     }
     group.finish();
 }

@@ -7,6 +7,7 @@
 //! replay, the batches and every other network keep their flat `[N, D]` inputs; the slice is
 //! reshaped to `[N, H, W, C]`, moved to `[N, C, H, W]` and scaled by 1/255 here.
 
+use crate::fused_conv;
 use burn::module::Module;
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::pool::{MaxPool2d, MaxPool2dConfig};
@@ -85,10 +86,11 @@ impl ImageTorso {
         let n = pixels.dims()[0];
         let ImageShape { height, width, channels } = self.image;
         let mut x = pixels.reshape([n, height, width, channels]).permute([0, 3, 1, 2]) / 255.0;
+        // `conv3x3` is burn's convolution unless the fused node is switched on (`fused_conv`).
         for stage in &self.stages {
-            x = stage.pool.forward(stage.conv.forward(x));
+            x = stage.pool.forward(fused_conv::conv3x3(x, &stage.conv));
             for block in &stage.blocks {
-                let r = block.conv1.forward(relu(block.conv0.forward(relu(x.clone()))));
+                let r = fused_conv::conv3x3(relu(fused_conv::conv3x3(relu(x.clone()), &block.conv0)), &block.conv1);
                 x = x + r;
             }
         }

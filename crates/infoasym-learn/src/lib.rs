@@ -18,6 +18,7 @@ pub mod config;
 pub mod distil;
 pub mod distributions;
 pub mod error;
+pub mod fused_conv;
 pub mod fused_dense;
 pub mod image_encoder;
 pub mod inference;
