@@ -68,12 +68,16 @@ pub fn fuses(x: &Tensor<4>, conv: &Conv2d) -> bool {
         && conv.weight.val().try_into_primitive::<Autodiff<Flex>>().is_ok()
 }
 
-/// The contiguous f32 values of a tensor (copied only when it is a strided view).
-fn values(t: &FlexTensor) -> Vec<f32> {
-    match t.as_slice::<f32>() {
-        Some(s) if t.is_contiguous() && t.layout().start_offset() == 0 => s.to_vec(),
-        _ => t.to_contiguous().as_slice::<f32>().map(<[f32]>::to_vec).unwrap_or_default(),
-    }
+/// `t` itself where it is contiguous from its start, else a contiguous copy: what the loops
+/// below read through [`slice`] without copying the (large) activations again.
+fn contiguous(t: &FlexTensor) -> FlexTensor {
+    if t.is_contiguous() && t.layout().start_offset() == 0 { t.clone() } else { t.to_contiguous() }
+}
+
+/// The f32 values of a tensor made by [`contiguous`] (or by a matmul, which writes a new,
+/// contiguous tensor).
+fn slice(t: &FlexTensor) -> &[f32] {
+    t.as_slice::<f32>().unwrap_or_default()
 }
 
 /// `[N, C, H, W]` of a 4-D tensor.
@@ -179,10 +183,10 @@ fn tensor(values: Vec<f32>, shape: &[usize]) -> FlexTensor {
 fn forward(x: &FlexTensor, w: &FlexTensor, b: &FlexTensor) -> (FlexTensor, FlexTensor) {
     let dims @ [n, c, h, wd] = dims4(x);
     let cout = dims4(w)[0];
-    let cols = tensor(unfold(&values(x), dims), &[9 * c, n * h * wd]);
-    let wmat = tensor(values(w), &[cout, 9 * c]);
-    let y = values(&Flex::float_matmul(wmat, cols.clone()));
-    let out = tensor(to_nchw(&y, &values(b), n, cout, h * wd), &[n, cout, h, wd]);
+    let cols = tensor(unfold(slice(&contiguous(x)), dims), &[9 * c, n * h * wd]);
+    let wmat = Flex::float_reshape(contiguous(w), Shape::new([cout, 9 * c]));
+    let y = Flex::float_matmul(wmat, cols.clone());
+    let out = tensor(to_nchw(slice(&contiguous(&y)), slice(&contiguous(b)), n, cout, h * wd), &[n, cout, h, wd]);
     (cols, out)
 }
 
@@ -206,17 +210,18 @@ impl Backward<Flex, 3> for ConvBackward {
         let [n, c, h, wd] = x_dims;
         let dy = grads.consume::<Flex>(&ops.node);
         let cout = dims4(&w)[0];
-        let (dy_mat, bias_grad) = from_nchw(&values(&dy), n, cout, h * wd);
+        let (dy_mat, bias_grad) = from_nchw(slice(&contiguous(&dy)), n, cout, h * wd);
+        drop(dy);
         let dy_mat = tensor(dy_mat, &[cout, n * h * wd]);
         let [x_parent, w_parent, b_parent] = ops.parents;
         if let Some(node) = x_parent {
-            let wmat_t = Flex::float_swap_dims(tensor(values(&w), &[cout, 9 * c]), 0, 1);
-            let dcols = values(&Flex::float_matmul(wmat_t, dy_mat.clone()));
-            grads.register::<Flex>(node.id, tensor(fold(&dcols, x_dims), &x_dims));
+            let wmat_t = Flex::float_swap_dims(Flex::float_reshape(contiguous(&w), Shape::new([cout, 9 * c])), 0, 1);
+            let dcols = contiguous(&Flex::float_matmul(wmat_t, dy_mat.clone()));
+            grads.register::<Flex>(node.id, tensor(fold(slice(&dcols), x_dims), &x_dims));
         }
         if let Some(node) = w_parent {
             let dw = Flex::float_matmul(dy_mat, Flex::float_swap_dims(cols, 0, 1));
-            grads.register::<Flex>(node.id, tensor(values(&dw), &[cout, c, 3, 3]));
+            grads.register::<Flex>(node.id, Flex::float_reshape(contiguous(&dw), Shape::new([cout, c, 3, 3])));
         }
         if let Some(node) = b_parent {
             grads.register::<Flex>(node.id, tensor(bias_grad, &[cout]));
