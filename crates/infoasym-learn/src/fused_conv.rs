@@ -7,9 +7,10 @@
 //! (`benches/image_encoder.rs` beside `benches/anchors/conv_gemm_floor.py`). Here the input is
 //! unfolded once, `colsᵀ [9·Cin, N·H·W]` (row `ci·9 + kh·3 + kw`, so the weight `[Cout, Cin, 3, 3]`
 //! is already `[Cout, 9·Cin]`), and kept for the backward:
-//! - forward: `Y = W·colsᵀ` (`[Cout, N·H·W]`), written back as NCHW with the bias added;
-//! - backward: `dW = dY·cols`, `dcolsᵀ = Wᵀ·dY` folded back onto the input (col2im), and the
-//!   bias gradient summed in the pass that lays `dY` out as `[Cout, N·H·W]`.
+//! - forward: `Yᵀ = cols·Wᵀ` (`[N·H·W, Cout]`), written back as NCHW with the bias added;
+//! - backward: `dWᵀ = colsᵀ·dYᵀ`, `dcolsᵀ = Wᵀ·dY` folded back onto the input (col2im), and the
+//!   bias gradient summed in the pass that lays `dY` out as `[Cout, N·H·W]`. Each matmul is in
+//!   the orientation burn's gemm ran fastest on the encoder's shapes.
 //!
 //! Numerics: not burn's summation order, so not bit for bit its convolution; the unit tests bound
 //! the difference (values and every gradient to 1e-4 relative). It is therefore **off** unless
@@ -146,14 +147,30 @@ fn fold(dcols: &[f32], [n, c, h, w]: [usize; 4]) -> Vec<f32> {
     dx
 }
 
-/// `Y [Cout, N·H·W]` → NCHW with `bias` added.
+/// `Yᵀ [N·H·W, Cout]` (channels last) → NCHW with `bias` added.
 fn to_nchw(y: &[f32], bias: &[f32], n: usize, cout: usize, hw: usize) -> Vec<f32> {
     let mut out = vec![0.0f32; n * cout * hw];
-    for co in 0..cout {
-        let row = &y[co * n * hw..][..n * hw];
-        for b in 0..n {
-            for (o, &v) in out[(b * cout + co) * hw..][..hw].iter_mut().zip(&row[b * hw..][..hw]) {
-                *o = v + bias[co];
+    for b in 0..n {
+        let src = &y[b * hw * cout..][..hw * cout];
+        let dst = &mut out[b * cout * hw..][..cout * hw];
+        for (p, px) in src.chunks_exact(cout).enumerate() {
+            for (co, (&v, &bias)) in px.iter().zip(bias).enumerate() {
+                dst[co * hw + p] = v + bias;
+            }
+        }
+    }
+    out
+}
+
+/// NCHW `dY` → channels last, `[N·H·W, Cout]` (the weight gradient's right operand).
+fn to_nhwc(dy: &[f32], n: usize, cout: usize, hw: usize) -> Vec<f32> {
+    let mut out = vec![0.0f32; n * cout * hw];
+    for b in 0..n {
+        let src = &dy[b * cout * hw..][..cout * hw];
+        let dst = &mut out[b * hw * cout..][..hw * cout];
+        for (co, plane) in src.chunks_exact(hw).enumerate() {
+            for (p, &g) in plane.iter().enumerate() {
+                dst[p * cout + co] = g;
             }
         }
     }
@@ -185,7 +202,9 @@ fn forward(x: &FlexTensor, w: &FlexTensor, b: &FlexTensor) -> (FlexTensor, FlexT
     let cout = dims4(w)[0];
     let cols = tensor(unfold(slice(&contiguous(x)), dims), &[9 * c, n * h * wd]);
     let wmat = Flex::float_reshape(contiguous(w), Shape::new([cout, 9 * c]));
-    let y = Flex::float_matmul(wmat, cols.clone());
+    // `Yᵀ = cols·Wᵀ` (`[N·H·W, Cout]`): burn's gemm runs this orientation (many rows, few
+    // columns) 1.1–2.7× faster than `W·colsᵀ` on these shapes (measured, 2026-12-24).
+    let y = Flex::float_matmul(Flex::float_swap_dims(cols.clone(), 0, 1), Flex::float_swap_dims(wmat, 0, 1));
     let out = tensor(to_nchw(slice(&contiguous(&y)), slice(&contiguous(b)), n, cout, h * wd), &[n, cout, h, wd]);
     (cols, out)
 }
@@ -208,20 +227,24 @@ impl Backward<Flex, 3> for ConvBackward {
     fn backward(self, ops: Ops<Self::State, 3>, grads: &mut Gradients, _: &mut Checkpointer) {
         let ConvState { cols, x_dims, w } = ops.state;
         let [n, c, h, wd] = x_dims;
-        let dy = grads.consume::<Flex>(&ops.node);
+        let dy = contiguous(&grads.consume::<Flex>(&ops.node));
         let cout = dims4(&w)[0];
-        let (dy_mat, bias_grad) = from_nchw(slice(&contiguous(&dy)), n, cout, h * wd);
+        let [x_parent, w_parent, b_parent] = ops.parents;
+        let (dy_mat, bias_grad) = from_nchw(slice(&dy), n, cout, h * wd);
+        let dy_nhwc = w_parent.is_some().then(|| to_nhwc(slice(&dy), n, cout, h * wd));
         drop(dy);
         let dy_mat = tensor(dy_mat, &[cout, n * h * wd]);
-        let [x_parent, w_parent, b_parent] = ops.parents;
         if let Some(node) = x_parent {
             let wmat_t = Flex::float_swap_dims(Flex::float_reshape(contiguous(&w), Shape::new([cout, 9 * c])), 0, 1);
             let dcols = contiguous(&Flex::float_matmul(wmat_t, dy_mat.clone()));
             grads.register::<Flex>(node.id, tensor(fold(slice(&dcols), x_dims), &x_dims));
         }
-        if let Some(node) = w_parent {
-            let dw = Flex::float_matmul(dy_mat, Flex::float_swap_dims(cols, 0, 1));
-            grads.register::<Flex>(node.id, Flex::float_reshape(contiguous(&dw), Shape::new([cout, c, 3, 3])));
+        if let (Some(node), Some(dy_nhwc)) = (w_parent, dy_nhwc) {
+            // `dWᵀ = colsᵀ·dYᵀ` (`[9·Cin, Cout]`), both operands contiguous: 1.9–2.9× burn's gemm
+            // on `dY·cols` with a transposed view (measured, 2026-12-24).
+            let dw_t = Flex::float_matmul(cols, tensor(dy_nhwc, &[n * h * wd, cout]));
+            let dw = Flex::float_swap_dims(dw_t, 0, 1).to_contiguous();
+            grads.register::<Flex>(node.id, Flex::float_reshape(dw, Shape::new([cout, c, 3, 3])));
         }
         if let Some(node) = b_parent {
             grads.register::<Flex>(node.id, tensor(bias_grad, &[cout]));
