@@ -9,6 +9,10 @@
 
 #![allow(clippy::unwrap_used)]
 
+mod common;
+
+use common::ball_experiment;
+
 use redis::Commands;
 use std::collections::HashMap;
 use std::path::Path;
@@ -63,20 +67,6 @@ fn wait_until(what: &str, timeout: Duration, mut cond: impl FnMut() -> bool) {
         assert!(started.elapsed() < timeout, "timed out waiting for {what}");
         std::thread::sleep(Duration::from_millis(100));
     }
-}
-
-/// A small jumping-ball experiment of `total` env steps, written into `dir`.
-fn ball_experiment(dir: &Path, total: u64) -> std::path::PathBuf {
-    let exp = dir.join("exp.toml");
-    let root = env!("CARGO_MANIFEST_DIR");
-    std::fs::write(
-        &exp,
-        format!(
-            "task = \"{root}/tasks/jumping_ball/go_to_target_small.toml\"\nseeds = [0]\n[agent]\ndefault_info = [\"proprio\"]\nactor_sizes = [16]\ncritic_sizes = [32]\ndefault_sizes = [16]\ntask_encoder = 4\nbatch_size = 8\nunroll = 5\n[run]\ntotal_env_steps = {total}\nenv_steps_per_update = 4\nmin_replay = 200\ncheckpoint_every = 2\n"
-        ),
-    )
-    .unwrap();
-    exp
 }
 
 #[test]

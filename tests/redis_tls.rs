@@ -6,10 +6,12 @@
 
 #![allow(clippy::unwrap_used)]
 
+mod common;
 #[path = "../crates/infoasym-zoo/tests/common/tls.rs"]
 mod tls;
 
-use std::path::Path;
+use common::ball_experiment;
+
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -51,27 +53,13 @@ fn infoasym(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_infoasym")).args(args).current_dir(env!("CARGO_MANIFEST_DIR")).output().unwrap()
 }
 
-/// A small jumping-ball experiment of `total` env steps, written into `dir`.
-fn experiment(dir: &Path, total: u64) -> String {
-    let exp = dir.join("exp.toml");
-    let root = env!("CARGO_MANIFEST_DIR");
-    std::fs::write(
-        &exp,
-        format!(
-            "task = \"{root}/tasks/jumping_ball/go_to_target_small.toml\"\nseeds = [0]\n[agent]\ndefault_info = [\"proprio\"]\nactor_sizes = [16]\ncritic_sizes = [32]\ndefault_sizes = [16]\ntask_encoder = 4\nbatch_size = 8\nunroll = 5\n[run]\ntotal_env_steps = {total}\nenv_steps_per_update = 4\nmin_replay = 200\ncheckpoint_every = 2\n"
-        ),
-    )
-    .unwrap();
-    exp.display().to_string()
-}
-
 #[test]
 fn a_remote_run_over_rediss_with_a_password_finishes() {
     let tmp = tempfile::tempdir().unwrap();
     let pki = tls::make(tmp.path());
     let (_server, port) = tls_redis(&pki);
     let url = format!("rediss://:{PASSWORD}@127.0.0.1:{port}/");
-    let (exp, out) = (experiment(tmp.path(), 1500), tmp.path().join("run"));
+    let (exp, out) = (ball_experiment(tmp.path(), 1500).display().to_string(), tmp.path().join("run"));
     let ca = pki.ca.to_str().unwrap();
     let learner = Command::new(env!("CARGO_BIN_EXE_infoasym"))
         .args(["train", &exp, "--out", out.to_str().unwrap(), "--redis", &url, "--run", "t", "--ca-cert", ca])
@@ -106,7 +94,7 @@ fn wrong_credentials_plain_tcp_and_untrusted_certificates_fail_clearly_with_noth
     let tmp = tempfile::tempdir().unwrap();
     let pki = tls::make(tmp.path());
     let (_server, port) = tls_redis(&pki);
-    let exp = experiment(tmp.path(), 1500);
+    let exp = ball_experiment(tmp.path(), 1500).display().to_string();
     let ca = pki.ca.to_str().unwrap();
     let cases: [(&str, String, Option<&str>, &str); 5] = [
         (

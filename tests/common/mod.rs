@@ -64,3 +64,19 @@ pub fn mean_box_displacement(
 ) -> f32 {
     report(spec, episodes, seed, act).mean_box_displacement.expect("a task with a box")
 }
+
+/// A small jumping-ball experiment of `total` env steps, written into `dir` (the remote-actor
+/// tests' run: one seed, tiny networks, a checkpoint every 2 updates).
+#[allow(dead_code)] // not every test crate that includes `common` uses it
+pub fn ball_experiment(dir: &std::path::Path, total: u64) -> std::path::PathBuf {
+    let exp = dir.join("exp.toml");
+    let root = env!("CARGO_MANIFEST_DIR");
+    std::fs::write(
+        &exp,
+        format!(
+            "task = \"{root}/tasks/jumping_ball/go_to_target_small.toml\"\nseeds = [0]\n[agent]\ndefault_info = [\"proprio\"]\nactor_sizes = [16]\ncritic_sizes = [32]\ndefault_sizes = [16]\ntask_encoder = 4\nbatch_size = 8\nunroll = 5\n[run]\ntotal_env_steps = {total}\nenv_steps_per_update = 4\nmin_replay = 200\ncheckpoint_every = 2\n"
+        ),
+    )
+    .expect("write the experiment file");
+    exp
+}

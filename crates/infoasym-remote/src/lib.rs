@@ -128,8 +128,8 @@ pub fn connect(endpoint: &RedisEndpoint) -> Result<redis::Connection, RemoteErro
     let client = match (&endpoint.ca_cert, endpoint.tls()) {
         (Some(path), true) => {
             infoasym_spec::tls::install_provider();
-            infoasym_spec::tls::read_ca_file(path).map_err(|e| RemoteError::Config(e.to_string()))?;
             let pem = std::fs::read(path).map_err(|e| RemoteError::Io(path.display().to_string(), e))?;
+            infoasym_spec::tls::parse_ca_pem(&pem, path).map_err(|e| RemoteError::Config(e.to_string()))?;
             redis::Client::build_with_tls(info, redis::TlsCertificates { client_tls: None, root_cert: Some(pem) })
                 .map_err(bad)?
         }

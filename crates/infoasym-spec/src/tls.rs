@@ -32,9 +32,14 @@ pub fn install_provider() {
 
 /// The PEM certificates in `path` (a CA file), each checked to parse.
 pub fn read_ca_file(path: &Path) -> Result<Vec<CertificateDer<'static>>, TlsSetupError> {
+    let bytes = std::fs::read(path).map_err(|e| TlsSetupError(format!("--ca-cert {}: {e}", path.display())))?;
+    parse_ca_pem(&bytes, path)
+}
+
+/// The PEM certificates in `bytes` (read from `path`, which errors name), each checked to parse.
+pub fn parse_ca_pem(bytes: &[u8], path: &Path) -> Result<Vec<CertificateDer<'static>>, TlsSetupError> {
     let shown = path.display();
-    let bytes = std::fs::read(path).map_err(|e| TlsSetupError(format!("--ca-cert {shown}: {e}")))?;
-    let certs: Vec<_> = CertificateDer::pem_slice_iter(&bytes)
+    let certs: Vec<_> = CertificateDer::pem_slice_iter(bytes)
         .collect::<Result<_, _>>()
         .map_err(|e| TlsSetupError(format!("--ca-cert {shown}: not a PEM certificate file ({e})")))?;
     if certs.is_empty() {
