@@ -7,11 +7,11 @@
 //!
 //! Before criterion it prints, per image size, where the time goes (issue 40): the encoder's
 //! FLOPs per frame (convolutions and the linear layer, forward and the gradients training
-//! computes), the whole forward + backward's GFLOP/s, and each convolution shape alone (burn's
-//! `Conv2d`, forward + backward on the same batch) with its GFLOP/s. The shapes' GEMM floor,
-//! every convolution as its im2col matmuls in OpenBLAS on one core, is
-//! `benches/anchors/conv_gemm_floor.py`. Each figure is printed for burn's convolution and for the
-//! fused node (`fused_conv`, off in training until its numerics are accepted), in one sitting.
+//! computes), the whole forward + backward's GFLOP/s, and each stage's parts alone — its entry
+//! (convolution + pool) and one residual block, forward + backward on the same batch — with
+//! their GFLOP/s. The shapes' GEMM floor, every convolution as its im2col matmuls in OpenBLAS on
+//! one core, is `benches/anchors/conv_gemm_floor.py`. Each figure is printed for burn's composed
+//! graph (NCHW) and for the channels-last nodes training runs (`fused_torso`), in one sitting.
 
 #![allow(clippy::unwrap_used)]
 
@@ -19,11 +19,10 @@
 #[global_allocator]
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
-use burn::nn::PaddingConfig2d;
-use burn::nn::conv::Conv2dConfig;
+use burn::tensor::activation::relu;
 use burn::tensor::{Device, Tensor, TensorData};
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use infoasym::learn::fused_conv::{conv3x3, set_conv_fusion};
+use infoasym::learn::fused_torso::{self, set_conv_fusion};
 use infoasym::learn::image_encoder::ImageTorso;
 use infoasym::learn::networks::seeded_init;
 use infoasym::spec::{ImageEncoderArch, ImageShape};
@@ -37,7 +36,6 @@ const BATCH: usize = 176;
 /// input; `input_grad` where training also needs the gradient of its input (all but the first,
 /// whose input is the pixels).
 struct ConvShape {
-    name: String,
     cin: usize,
     cout: usize,
     side: usize,
@@ -50,16 +48,9 @@ fn conv_shapes(arch: &ImageEncoderArch, image: ImageShape) -> Vec<ConvShape> {
     let (mut side, mut input) = (image.height, image.channels);
     let mut out = Vec::new();
     for (s, &c) in arch.channels.iter().enumerate() {
-        out.push(ConvShape { name: format!("stage{s}.conv"), cin: input, cout: c, side, count: 1, input_grad: s > 0 });
+        out.push(ConvShape { cin: input, cout: c, side, count: 1, input_grad: s > 0 });
         side = ImageEncoderArch::pooled(side);
-        out.push(ConvShape {
-            name: format!("stage{s}.blocks"),
-            cin: c,
-            cout: c,
-            side,
-            count: 2 * arch.blocks,
-            input_grad: true,
-        });
+        out.push(ConvShape { cin: c, cout: c, side, count: 2 * arch.blocks, input_grad: true });
         input = c;
     }
     out
@@ -94,13 +85,10 @@ fn report(device: &Device, image: ImageShape, torso: &ImageTorso, pixels: &[f32]
     let linear = 2.0 * 2.0 * (arch.flat_dim(image) * arch.features) as f64;
     let convs: f64 = shapes.iter().map(conv_flops).sum();
     let whole_of = |fused: bool| {
-        set_conv_fusion(fused);
-        let t = median_secs(7, || {
+        median_secs(7, || {
             let x = Tensor::<2>::from_data(TensorData::new(pixels.to_vec(), [BATCH, image.len()]), device);
-            black_box(torso.forward(x).mean().backward());
-        });
-        set_conv_fusion(false);
-        t
+            black_box(torso.forward_on(x, fused).mean().backward());
+        })
     };
     let (whole, whole_fused) = (whole_of(false), whole_of(true));
     let per_frame = convs + linear;
@@ -115,60 +103,81 @@ fn report(device: &Device, image: ImageShape, torso: &ImageTorso, pixels: &[f32]
         per_frame * BATCH as f64 / whole / 1e9
     );
     println!(
-        "image_encoder[{side}x{side}, fused convolutions]: {:.1} ms per batch = {:.0} frames/s = {:.1} GFLOP/s ({:.2}x burn's convolutions, same sitting)",
+        "image_encoder[{side}x{side}, channels-last nodes]: {:.1} ms per batch = {:.0} frames/s = {:.1} GFLOP/s ({:.2}x burn's composed graph, same sitting)",
         whole_fused * 1e3,
         BATCH as f64 / whole_fused,
         per_frame * BATCH as f64 / whole_fused / 1e9,
         whole / whole_fused
     );
-    let mut alone = 0.0;
-    for c in &shapes {
-        let conv = seeded_init(device, 1, || {
-            Conv2dConfig::new([c.cin, c.cout], [3, 3]).with_padding(PaddingConfig2d::Explicit(1, 1, 1, 1)).init(device)
-        });
-        let data: Vec<f32> = (0..BATCH * c.cin * c.side * c.side).map(|i| (i as f32 * 0.37).sin()).collect();
-        let both = |fused: bool| {
-            set_conv_fusion(fused);
-            let t = median_secs(7, || {
-                let mut x =
-                    Tensor::<4>::from_data(TensorData::new(data.clone(), [BATCH, c.cin, c.side, c.side]), device);
-                if c.input_grad {
+    // Each stage's parts alone, on inputs of their shapes: the entry (convolution + pool) and
+    // one residual block, forward + backward, burn's composed ops (NCHW) against the
+    // channels-last nodes (NHWC).
+    let mut alone = (0.0, 0.0);
+    let (mut s_side, mut cin) = (side, image.channels);
+    for (s, stage) in torso.stages.iter().enumerate() {
+        let entry = &shapes[2 * s];
+        let blocks = &shapes[2 * s + 1];
+        let wave = |len: usize| (0..len).map(|i| (i as f32 * 0.37).sin()).collect::<Vec<f32>>();
+        let entry_in = wave(BATCH * cin * s_side * s_side);
+        let time = |nhwc: bool, data: &[f32], c: usize, side: usize, grad: bool, f: &dyn Fn(Tensor<4>) -> Tensor<4>| {
+            median_secs(7, || {
+                let shape = if nhwc { [BATCH, side, side, c] } else { [BATCH, c, side, side] };
+                let mut x = Tensor::<4>::from_data(TensorData::new(data.to_vec(), shape), device);
+                if grad {
                     x = x.require_grad();
                 }
-                black_box(conv3x3(x, &conv).mean().backward());
-            });
-            set_conv_fusion(false);
-            t
+                black_box(f(x).mean().backward());
+            })
         };
-        let (secs, fused) = (both(false), both(true));
-        let forward = median_secs(7, || {
-            let x = Tensor::<4>::from_data(TensorData::new(data.clone(), [BATCH, c.cin, c.side, c.side]), device);
-            black_box(conv.forward(x).mean().into_scalar::<f32>());
+        let burn_entry =
+            time(false, &entry_in, cin, s_side, entry.input_grad, &|x| stage.pool.forward(stage.conv.forward(x)));
+        let fused_entry = time(true, &entry_in, cin, s_side, entry.input_grad, &|x| {
+            fused_torso::stage_entry(x, &stage.conv).unwrap()
         });
-        let total = secs * c.count as f64;
-        alone += total;
+        let c = stage.conv.weight.dims()[0];
+        s_side = ImageEncoderArch::pooled(s_side);
+        let block_in = wave(BATCH * c * s_side * s_side);
+        let block = &stage.blocks[0];
+        let burn_block = time(false, &block_in, c, s_side, true, &|x| {
+            x.clone() + block.conv1.forward(relu(block.conv0.forward(relu(x))))
+        });
+        let fused_block = time(true, &block_in, c, s_side, true, &|x| {
+            fused_torso::residual_block(x, &block.conv0, &block.conv1).unwrap()
+        });
+        let n_blocks = stage.blocks.len() as f64;
+        alone.0 += burn_entry + n_blocks * burn_block;
+        alone.1 += fused_entry + n_blocks * fused_block;
+        let gflops = |flops: f64, secs: f64| flops * BATCH as f64 / secs / 1e9;
         println!(
-            "  {:<14} {:>2} -> {:<2} on {:>2}x{:<2} (x{}): {:.2} ms per batch each (forward {:.2}), {:.1} GFLOP/s; fused {:.2} ms, {:.1} GFLOP/s{}",
-            c.name,
-            c.cin,
-            c.cout,
-            c.side,
-            c.side,
-            c.count,
-            secs * 1e3,
-            forward * 1e3,
-            conv_flops(c) / c.count as f64 * BATCH as f64 / secs / 1e9,
-            fused * 1e3,
-            conv_flops(c) / c.count as f64 * BATCH as f64 / fused / 1e9,
-            if c.input_grad { "" } else { " (no input gradient)" }
+            "  stage{s} entry  {:>2} -> {:<2} on {:>2}x{:<2} + pool: burn {:.2} ms ({:.1} GFLOP/s), channels-last {:.2} ms ({:.1} GFLOP/s){}",
+            cin,
+            c,
+            entry.side,
+            entry.side,
+            burn_entry * 1e3,
+            gflops(conv_flops(entry), burn_entry),
+            fused_entry * 1e3,
+            gflops(conv_flops(entry), fused_entry),
+            if entry.input_grad { "" } else { " (no input gradient)" }
         );
+        println!(
+            "  stage{s} block  {c:>2} -> {c:<2} on {:>2}x{:<2} (x{}): burn {:.2} ms each ({:.1} GFLOP/s), channels-last {:.2} ms ({:.1} GFLOP/s)",
+            blocks.side,
+            blocks.side,
+            stage.blocks.len(),
+            burn_block * 1e3,
+            gflops(conv_flops(blocks) / n_blocks, burn_block),
+            fused_block * 1e3,
+            gflops(conv_flops(blocks) / n_blocks, fused_block),
+        );
+        cin = c;
     }
     println!(
-        "  convolutions alone: {:.1} ms of the whole {:.1} ms ({:.0} %); pools, residual adds, ReLUs, scaling, linear and graph: {:.1} ms",
-        alone * 1e3,
+        "  the parts alone: burn {:.1} ms of its whole {:.1} ms; channels-last {:.1} ms of its whole {:.1} ms (the rest: scaling, the last ReLU, the linear layer, the graph)",
+        alone.0 * 1e3,
         whole * 1e3,
-        100.0 * alone / whole,
-        (whole - alone) * 1e3
+        alone.1 * 1e3,
+        whole_fused * 1e3,
     );
 }
 
@@ -181,9 +190,24 @@ fn bench(c: &mut Criterion) {
         let torso = seeded_init(&device, 0, || ImageTorso::new(&ImageEncoderArch::default(), image, false, &device));
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
         let pixels: Vec<f32> = (0..BATCH * image.len()).map(|_| rng.random_range(0..=255) as f32).collect();
-        report(&device, image, &torso, &pixels);
+        // `IMAGE_ENCODER_ONCE=burn|fused`: two forward + backward passes on that path, then the
+        // next size, no report and no criterion — for `valgrind --tool=callgrind`, whose
+        // instruction counts repeat where this VM's timings do not.
+        if let Ok(path) = std::env::var("IMAGE_ENCODER_ONCE") {
+            set_conv_fusion(path == "fused");
+            for _ in 0..2 {
+                let x = Tensor::<2>::from_data(TensorData::new(pixels.clone(), [BATCH, image.len()]), &device);
+                black_box(torso.forward(x).mean().backward());
+            }
+            set_conv_fusion(true);
+            continue;
+        }
+        // `IMAGE_ENCODER_REPORT=0` skips the report (for profiling one criterion bench).
+        if std::env::var("IMAGE_ENCODER_REPORT").as_deref() != Ok("0") {
+            report(&device, image, &torso, &pixels);
+        }
         group.throughput(Throughput::Elements(BATCH as u64));
-        for (label, fused) in [("forward_backward", false), ("forward_backward_fused_conv", true)] {
+        for (label, fused) in [("forward_backward", false), ("forward_backward_channels_last", true)] {
             set_conv_fusion(fused);
             group.bench_function(format!("{label}/{side}x{side}"), |b| {
                 b.iter(|| {
@@ -193,7 +217,7 @@ fn bench(c: &mut Criterion) {
                 })
             });
         }
-        set_conv_fusion(false);
+        set_conv_fusion(true);
     }
     group.finish();
 }

@@ -18,8 +18,14 @@
 //! Each update is also timed with the composed graph of earlier builds (`set_fusion(false)`),
 //! alternating with the fused layers in the same sitting.
 //!
+//! `vision` (issue 40): one SVG(0) update at the vision experiments' shapes — policy and critic
+//! read 41 proprio values and a 32 × 32 RGB egocentric camera through the paper's ResNet (16, 32,
+//! 32; one torso per network), the default reads proprio; small MLPs, batch 16 × (10 + 1) — with
+//! the channels-last convolutions (`fused_torso`, what training runs) and with burn's composed
+//! graph, alternating in the same sitting.
+//!
 //! Threads follow rayon: `RAYON_NUM_THREADS=1 taskset -c 0 cargo bench --bench learner` and
-//! `RAYON_NUM_THREADS=2`. `LEARNER_SIZES=small,medium` restricts the sizes.
+//! `RAYON_NUM_THREADS=2`. `LEARNER_SIZES=small,medium` restricts the sizes (`vision` is one of them).
 
 #![allow(clippy::unwrap_used)]
 
@@ -152,7 +158,7 @@ fn gflop(size: &Size, value_samples: usize) -> f64 {
 
 fn bench(c: &mut Criterion) {
     let threads = rayon::current_num_threads();
-    let wanted = std::env::var("LEARNER_SIZES").unwrap_or_else(|_| "small,medium,paper".into());
+    let wanted = std::env::var("LEARNER_SIZES").unwrap_or_else(|_| "small,medium,paper,vision".into());
     let mut group = c.benchmark_group(format!("learner_{threads}threads"));
     group.sample_size(10).warm_up_time(Duration::from_millis(500)).measurement_time(Duration::from_secs(3));
     for size in SIZES.iter().filter(|s| wanted.split(',').any(|w| w == s.name)) {
@@ -217,6 +223,9 @@ fn bench(c: &mut Criterion) {
             });
         }
     }
+    if wanted.split(',').any(|w| w == "vision") {
+        vision_update(&mut group);
+    }
     // Actor inference at the paper's size, batch of 1: the per-step cost of acting.
     let paper = &SIZES[2];
     let learner = Learner::new(
@@ -255,6 +264,79 @@ fn bench(c: &mut Criterion) {
         b.iter(|| black_box(actor.act(&[&obs], &mut rng, false).expect("act")))
     });
     group.finish();
+}
+
+/// The vision SVG(0) update (see the module docs): updates/s with the channels-last convolutions
+/// and with burn's composed graph, best of three alternating repetitions.
+fn vision_update(group: &mut criterion::BenchmarkGroup<criterion::measurement::WallTime>) {
+    use infoasym::learn::config::AgentConfig;
+    use infoasym::learn::fused_torso::set_conv_fusion;
+    use infoasym::learn::packing::ObsPacking;
+    use infoasym::spec::{ImageShape, InfoSet, ObsGroup, ObservationSpec};
+    let image = ImageShape { height: 32, width: 32, channels: 3 };
+    let (proprio, batch, updates) = (41, 16, 3);
+    let spec = ObservationSpec::from_groups(vec![
+        (ObsGroup::Proprio, vec![("proprio".into(), proprio)]),
+        (ObsGroup::EgocentricCamera, vec![("pixels".into(), image.len())]),
+    ])
+    .with_image(ObsGroup::EgocentricCamera, image);
+    let agent = AgentConfig {
+        policy_info: InfoSet::parse("proprio,egocentric_camera").expect("groups"),
+        default_info: InfoSet::parse("proprio").expect("groups"),
+        actor_sizes: vec![64, 64],
+        critic_sizes: vec![128, 128],
+        default_sizes: vec![64, 64],
+        batch_size: batch,
+        value_samples: 1,
+        ..AgentConfig::default()
+    };
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+    let seqs: Vec<Sequence> = (0..batch)
+        .map(|_| Sequence {
+            obs: (0..(K + 1) * proprio).map(|_| rng.random_range(-1.0..1.0)).collect(),
+            pixels: (0..(K + 1) * image.len()).map(|_| rng.random::<u8>()).collect(),
+            actions: (0..K * ACT).map(|_| rng.random_range(-1.0..1.0)).collect(),
+            rewards: (0..K).map(|_| rng.random::<f32>()).collect(),
+            bootstrap: vec![1.0; K],
+            log_mu: vec![-5.0; K],
+            mask: vec![1.0; K],
+        })
+        .collect();
+    let refs: Vec<&Sequence> = seqs.iter().collect();
+    let setup = LearnerSetup { obs_spec: &spec, action_dim: ACT, loaded_default: None, seed: 0 };
+    let mut learner = Learner::new(agent, setup).expect("learner");
+    let (pi, d) = (learner.policy_input().expect("input"), learner.default_input().expect("input"));
+    let batch = Batch::build_packed(&refs, &ObsPacking::of(&spec), ACT, 0.99, &pi, &d).expect("batch");
+    for fused in [true, false] {
+        set_conv_fusion(fused);
+        learner.update(&batch).expect("warm-up update");
+    }
+    let (mut per, mut per_composed) = (f64::INFINITY, f64::INFINITY);
+    for _ in 0..3 {
+        for fused in [true, false] {
+            set_conv_fusion(fused);
+            let t0 = Instant::now();
+            for _ in 0..updates {
+                black_box(learner.update(&batch).expect("update"));
+            }
+            let t = t0.elapsed().as_secs_f64() / updates as f64;
+            if fused {
+                per = per.min(t);
+            } else {
+                per_composed = per_composed.min(t);
+            }
+        }
+    }
+    println!(
+        "learner[vision 32x32, paper ResNet, {} thread(s)]: channels-last convolutions {:.3} s/update ({:.2} updates/s); burn's composed graph {:.3} s/update; {:.2}x as fast",
+        rayon::current_num_threads(),
+        per,
+        1.0 / per,
+        per_composed,
+        per_composed / per
+    );
+    set_conv_fusion(true);
+    group.bench_function("update_vision_32x32", |b| b.iter(|| black_box(learner.update(&batch).expect("update"))));
 }
 
 criterion_group!(benches, bench);

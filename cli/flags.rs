@@ -23,6 +23,11 @@ pub struct Cli {
     /// the system's; SSL_CERT_FILE replaces the system's).
     #[arg(long, global = true, value_name = "FILE")]
     pub ca_cert: Option<PathBuf>,
+    /// Train image encoders through burn's composed convolution graph (NCHW) instead of the
+    /// channels-last nodes (the default, 1.5–2× faster; not bit for bit the same sums). A run
+    /// records `"convolutions": "burn"` in its provenance.
+    #[arg(long, global = true)]
+    pub burn_convolutions: bool,
 }
 
 /// Subcommands.

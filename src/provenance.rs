@@ -49,7 +49,8 @@ impl Learner {
 /// What every run records about the code that made it: the binary's build commit, whether its
 /// tracked files differed from it, the commit's date, the checkout's commit at the start of the
 /// run (which differs when a binary built from one commit runs in a checkout of another: a
-/// note on stderr says so), the versions, and the learner.
+/// note on stderr says so), the versions, the learner, and `"convolutions": "burn"` where the
+/// image encoders trained through burn's composed graph.
 fn build_fields(learner: Learner) -> serde_json::Map<String, serde_json::Value> {
     let checkout = git(&["rev-parse", "HEAD"]);
     if let Some(c) = checkout.as_deref().filter(|c| *c != BUILD_COMMIT) {
@@ -68,6 +69,11 @@ fn build_fields(learner: Learner) -> serde_json::Map<String, serde_json::Value> 
         serde_json::json!({ CRATE_VERSIONS[1].0: CRATE_VERSIONS[1].1, CRATE_VERSIONS[2].0: CRATE_VERSIONS[2].1 }),
     );
     map.insert("learner".into(), learner.name().into());
+    // Recorded only off the default (`--burn-convolutions`), so that runs without an image
+    // encoder, and vision runs on the default path, record what they always did.
+    if !infoasym_learn::fused_torso::conv_fusion() {
+        map.insert("convolutions".into(), "burn".into());
+    }
     map
 }
 

@@ -16,6 +16,7 @@ use std::process::ExitCode;
 
 /// Runs the parsed command.
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
+    infoasym::learn::fused_torso::set_conv_fusion(!cli.burn_convolutions);
     infoasym::defaults::set_registry_options(infoasym::defaults::RegistryOptions {
         trust: cli.trust,
         allow_unsigned: cli.allow_unsigned,

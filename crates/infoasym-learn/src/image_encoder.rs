@@ -7,7 +7,7 @@
 //! replay, the batches and every other network keep their flat `[N, D]` inputs; the slice is
 //! reshaped to `[N, H, W, C]`, moved to `[N, C, H, W]` and scaled by 1/255 here.
 
-use crate::fused_conv;
+use crate::fused_torso;
 use burn::module::Module;
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::pool::{MaxPool2d, MaxPool2dConfig};
@@ -83,19 +83,50 @@ impl ImageTorso {
 
     /// `[N, H·W·C]` pixel values (0–255, HWC) → `[N, features]`.
     pub fn forward(&self, pixels: Tensor<2>) -> Tensor<2> {
+        self.forward_on(pixels, fused_torso::conv_fusion())
+    }
+
+    /// [`ImageTorso::forward`] through `fused_torso`'s channels-last nodes where `channels_last`
+    /// and they apply (a tensor on Flex), through burn's composed graph otherwise.
+    pub fn forward_on(&self, pixels: Tensor<2>, channels_last: bool) -> Tensor<2> {
+        if channels_last && let Some(features) = self.forward_channels_last(pixels.clone()) {
+            return features;
+        }
         let n = pixels.dims()[0];
         let ImageShape { height, width, channels } = self.image;
         let mut x = pixels.reshape([n, height, width, channels]).permute([0, 3, 1, 2]) / 255.0;
-        // `conv3x3` is burn's convolution unless the fused node is switched on (`fused_conv`).
         for stage in &self.stages {
-            x = stage.pool.forward(fused_conv::conv3x3(x, &stage.conv));
+            x = stage.pool.forward(stage.conv.forward(x));
             for block in &stage.blocks {
-                let r = fused_conv::conv3x3(relu(fused_conv::conv3x3(relu(x.clone()), &block.conv0)), &block.conv1);
-                x = x + r;
+                x = x.clone() + block.conv1.forward(relu(block.conv0.forward(relu(x))));
             }
         }
         let flat: Tensor<2> = relu(x).flatten(1, 3);
         relu(self.linear.forward(flat))
+    }
+
+    /// The same forward pass through `fused_torso`'s channels-last nodes, where `pixels` is a
+    /// tensor on Flex, autodiff or plain (`None` otherwise). The pixels are HWC already;
+    /// only the last stage's small output is moved to NCHW, the order the linear layer reads.
+    fn forward_channels_last(&self, pixels: Tensor<2>) -> Option<Tensor<2>> {
+        let convs = self
+            .stages
+            .iter()
+            .flat_map(|s| std::iter::once(&s.conv).chain(s.blocks.iter().flat_map(|b| [&b.conv0, &b.conv1])));
+        if !convs.into_iter().all(fused_torso::fusable_conv) {
+            return None;
+        }
+        let n = pixels.dims()[0];
+        let ImageShape { height, width, channels } = self.image;
+        let mut x = pixels.reshape([n, height, width, channels]) / 255.0;
+        for stage in &self.stages {
+            x = fused_torso::stage_entry(x, &stage.conv)?;
+            for block in &stage.blocks {
+                x = fused_torso::residual_block(x, &block.conv0, &block.conv1)?;
+            }
+        }
+        let flat: Tensor<2> = relu(x).permute([0, 3, 1, 2]).flatten(1, 3);
+        Some(relu(self.linear.forward(flat)))
     }
 }
 
@@ -110,8 +141,10 @@ mod tests {
         t.into_data().convert::<f32>().try_to_vec::<f32>().unwrap()
     }
 
+    /// Both paths on the plain device (burn's composed graph and the channels-last forward)
+    /// against the manifest's reference forward pass.
     #[test]
-    fn the_burn_torso_computes_the_manifests_reference_forward_pass() {
+    fn the_torso_computes_the_manifests_reference_forward_pass_on_both_paths() {
         let device = plain_device();
         for (image, arch) in [
             (
@@ -127,8 +160,9 @@ mod tests {
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
             let rows = 3;
             let pixels: Vec<f32> = (0..rows * image.len()).map(|_| rng.random_range(0..=255) as f32).collect();
-            let out =
-                values(torso.forward(Tensor::from_data(TensorData::new(pixels.clone(), [rows, image.len()]), &device)));
+            let input = || Tensor::from_data(TensorData::new(pixels.clone(), [rows, image.len()]), &device);
+            assert!(torso.forward_channels_last(input()).is_some(), "the channels-last path applies");
+            let outs = [false, true].map(|channels_last| values(torso.forward_on(input(), channels_last)));
             // The named tensors, as a manifest's safetensors file would hold them.
             let mut tensors: Vec<(String, Vec<f32>)> = Vec::new();
             for (s, stage) in torso.stages.iter().enumerate() {
@@ -153,11 +187,69 @@ mod tests {
                 assert_eq!(shape.iter().product::<usize>(), v.len(), "{name}");
             }
             let lookup = |name: &str| -> &[f32] { &tensors.iter().find(|t| t.0 == name).unwrap().1 };
-            for r in 0..rows {
-                let reference = arch.forward(&lookup, image, &pixels[r * image.len()..(r + 1) * image.len()]);
-                for (a, b) in reference.iter().zip(&out[r * arch.features..(r + 1) * arch.features]) {
-                    assert!((a - b).abs() < 1e-4 * (1.0 + a.abs()), "{image} row {r}: reference {a} vs burn {b}");
+            for (out, path) in outs.iter().zip(["burn's graph", "channels-last"]) {
+                for r in 0..rows {
+                    let reference = arch.forward(&lookup, image, &pixels[r * image.len()..(r + 1) * image.len()]);
+                    for (a, b) in reference.iter().zip(&out[r * arch.features..(r + 1) * arch.features]) {
+                        assert!((a - b).abs() < 1e-4 * (1.0 + a.abs()), "{image} row {r}: reference {a} vs {path} {b}");
+                    }
                 }
+            }
+        }
+    }
+
+    fn close(a: &[f32], b: &[f32], what: &str) {
+        assert_eq!(a.len(), b.len(), "{what}");
+        let scale = b.iter().fold(0.0f32, |m, v| m.max(v.abs())).max(1e-6);
+        for (i, (x, y)) in a.iter().zip(b).enumerate() {
+            assert!((x - y).abs() <= 1e-4 * scale, "{what}[{i}]: channels-last {x} vs burn {y} (scale {scale})");
+        }
+    }
+
+    /// The channels-last path (`fused_torso`) against burn's composed graph: the features and the
+    /// gradient of every parameter, on even and odd sides (the pool's padding), one and two blocks.
+    #[test]
+    fn the_channels_last_torso_matches_burns_graph_value_and_every_gradient() {
+        let device = Device::flex().autodiff();
+        for (image, arch) in [
+            (
+                ImageShape { height: 8, width: 8, channels: 3 },
+                ImageEncoderArch { channels: vec![4, 8], blocks: 1, features: 5 },
+            ),
+            (
+                ImageShape { height: 7, width: 10, channels: 4 },
+                ImageEncoderArch { channels: vec![3, 4, 4], blocks: 2, features: 6 },
+            ),
+        ] {
+            let torso = seeded_init(&device, 5, || ImageTorso::new(&arch, image, false, &device));
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
+            let rows = 3;
+            let pixels: Vec<f32> = (0..rows * image.len()).map(|_| rng.random_range(0..=255) as f32).collect();
+            let probe: Vec<f32> = (0..rows * arch.features).map(|i| ((i as f32) * 0.7).sin()).collect();
+            let mut runs = Vec::new();
+            for fused in [false, true] {
+                let x = Tensor::<2>::from_data(TensorData::new(pixels.clone(), [rows, image.len()]), &device);
+                assert!(torso.forward_channels_last(x.clone()).is_some(), "the channels-last path applies");
+                let y = torso.forward_on(x, fused);
+                let probe = Tensor::<2>::from_data(TensorData::new(probe.clone(), [rows, arch.features]), &device);
+                let grads = (y.clone() * probe).sum().backward();
+                let mut out = vec![("features".to_string(), values(y))];
+                for (s, stage) in torso.stages.iter().enumerate() {
+                    let mut convs = vec![(format!("stage{s}.conv"), &stage.conv)];
+                    for (b, block) in stage.blocks.iter().enumerate() {
+                        convs.push((format!("stage{s}.block{b}.conv0"), &block.conv0));
+                        convs.push((format!("stage{s}.block{b}.conv1"), &block.conv1));
+                    }
+                    for (name, c) in convs {
+                        out.push((format!("{name}.weight"), values(c.weight.grad(&grads).unwrap())));
+                        out.push((format!("{name}.bias"), values(c.bias.as_ref().unwrap().grad(&grads).unwrap())));
+                    }
+                }
+                out.push(("linear.weight".into(), values(torso.linear.weight.grad(&grads).unwrap())));
+                runs.push(out);
+            }
+            for ((name, burn), (_, fused)) in runs[0].iter().zip(&runs[1]) {
+                close(fused, burn, &format!("{image} {name}"));
             }
         }
     }

@@ -24,7 +24,7 @@ use crate::losses::actor::actor_loss;
 use crate::losses::critic::critic_loss;
 use crate::losses::distillation::distillation_loss;
 use crate::losses::kl::regularizer;
-use crate::networks::{Critic, GaussianPolicy, with_stable_ids};
+use crate::networks::{Critic, GaussianPolicy, PlainExp, with_stable_ids};
 use crate::normalization::{NetworkInput, RunningMeanStd};
 use crate::targets::{Priors, TargetNetworks, TargetPasses, retrace};
 use crate::tensors::{Shapes, on_device, scalar, tensor};
@@ -37,7 +37,7 @@ use crate::LearnError;
 use crate::weights::{LoadedDefault, load_policy, module_bytes, widen_default};
 use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
-use burn::tensor::{Device, Tensor};
+use burn::tensor::Device;
 use infoasym_spec::{Affine, InfoSet, ObsGroup, ObservationSpec, PolicyArchitecture, Selector};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -309,7 +309,7 @@ fn critic_step(
 /// the entropy bonus λ), through the target critic, which takes no gradient itself.
 fn actor_step(
     inp: &StepInputs<'_>,
-    prior_now: Option<&(Tensor<2>, Tensor<2>)>,
+    priors: &Priors,
     policy: &GaussianPolicy,
     opt: &mut ModuleOptimizer,
     critic_target: &Critic,
@@ -322,8 +322,13 @@ fn actor_step(
     let mask = tensor(batch.mask.clone(), sh.n, 1, dev);
     let (m, s) = policy.forward(xa.clone());
     let sample = m.clone() + s.clone() * tensor(noise, sh.n, sh.a, dev);
-    let q_pi = critic_target.clone().no_grad().forward(xa, sample);
-    let prior = prior_now.map(|(m0, s0)| (on_device(m0.clone(), dev), on_device(s0.clone(), dev)));
+    // A critic that reads an image scores the actions on the target passes' encoding of the
+    // same states (constants: the target critic takes no gradient, only the actions do).
+    let q_pi = match priors.critic_encoded_now.as_ref() {
+        Some(e) => critic_target.clone().no_grad().forward_encoded(on_device(e.clone(), dev), sample, PlainExp::Libm),
+        None => critic_target.clone().no_grad().forward(xa, sample),
+    };
+    let prior = priors.prior_now.as_ref().map(|(m0, s0)| (on_device(m0.clone(), dev), on_device(s0.clone(), dev)));
     let loss = actor_loss(q_pi, regularizer(scheme, m, s, prior), weight, mask, sh.count);
     let value = scalar(loss.clone().inner());
     if !value.is_finite() {
@@ -551,17 +556,7 @@ impl Learner {
             || critic_step(&inputs, &targets, critic, opt_critic),
             || {
                 join(
-                    || {
-                        actor_step(
-                            &inputs,
-                            priors.prior_now.as_ref(),
-                            policy,
-                            opt_policy,
-                            critic_target,
-                            actor_noise,
-                            penalty_weight,
-                        )
-                    },
+                    || actor_step(&inputs, &priors, policy, opt_policy, critic_target, actor_noise, penalty_weight),
                     || default_step(&inputs, &priors, default, train_default, opt_default),
                 )
             },
@@ -705,5 +700,48 @@ impl Learner {
     /// The online policy's weights.
     pub fn policy_bytes(&self) -> Result<Vec<u8>, LearnError> {
         module_bytes(&self.policy.valid())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::tensors::{at_next, at_now};
+    use crate::testing::PointGoal;
+    use infoasym_spec::Env;
+
+    /// A critic that reads an image encodes every state once (`TargetPasses`); scoring actions
+    /// on the t ≥ 1 and t < K rows of that one encoding gives the Q of encoding those rows
+    /// apart (the torso treats each frame on its own; within rounding of the matmul blocking).
+    #[test]
+    fn an_image_critic_scores_the_same_q_on_one_shared_encoding() {
+        let env = PointGoal::seen();
+        let config = AgentConfig {
+            policy_info: InfoSet::parse("proprio+egocentric_camera").unwrap(),
+            encoders: [(
+                ObsGroup::EgocentricCamera,
+                infoasym_spec::ImageEncoderArch { channels: vec![4, 8], blocks: 1, features: 16 },
+            )]
+            .into(),
+            ..AgentConfig::default()
+        };
+        let setup = LearnerSetup { obs_spec: env.observation_spec(), action_dim: 1, loaded_default: None, seed: 3 };
+        let learner = Learner::new(config, setup).unwrap();
+        let critic = learner.critic_target.valid();
+        assert!(critic.reads_image());
+        let (b, k, d) = (3, 4, critic.encoder.input_dim());
+        let x: Vec<f32> = (0..b * (k + 1) * d).map(|i| ((i * 37 % 251) as f32).min(250.0)).collect();
+        let plain = Device::flex();
+        let x_all = tensor(x, b * (k + 1), d, &plain);
+        let a = tensor((0..b * k).map(|i| ((i as f32) * 0.3).sin()).collect(), b * k, 1, &plain);
+        let e_all = critic.encode(x_all.clone(), PlainExp::Polynomial);
+        for window in [at_now, at_next] {
+            let apart = critic.forward_with(window(x_all.clone(), b, k), a.clone(), PlainExp::Polynomial);
+            let shared = critic.forward_encoded(window(e_all.clone(), b, k), a.clone(), PlainExp::Polynomial);
+            let (apart, shared) = (crate::tensors::to_vec(apart), crate::tensors::to_vec(shared));
+            for (x, y) in apart.iter().zip(&shared) {
+                assert!((x - y).abs() <= 1e-5 * (1.0 + x.abs()), "apart {x} vs shared {y}");
+            }
+        }
     }
 }

@@ -333,7 +333,23 @@ impl Critic {
 
     /// [`Critic::forward`], naming the exponential a no-gradient ELU uses.
     pub fn forward_with(&self, x: Tensor<2>, action: Tensor<2>, exp: PlainExp) -> Tensor<2> {
-        let h = Tensor::cat(vec![self.encoder.forward_with(x, exp), action.clamp(-1.0, 1.0)], 1);
+        self.forward_encoded(self.encoder.forward_with(x, exp), action, exp)
+    }
+
+    /// Whether the critic reads an image: its encoder then costs most of its forward pass, and
+    /// the learner encodes each state once for all the actions it scores there.
+    pub fn reads_image(&self) -> bool {
+        self.encoder.image.is_some()
+    }
+
+    /// The critic's encoded input, `[N, input_dim]` → `[N, encoded_dim]`.
+    pub fn encode(&self, x: Tensor<2>, exp: PlainExp) -> Tensor<2> {
+        self.encoder.forward_with(x, exp)
+    }
+
+    /// Q from an encoded input ([`Critic::encode`]) and actions: the rest of [`Critic::forward_with`].
+    pub fn forward_encoded(&self, encoded: Tensor<2>, action: Tensor<2>, exp: PlainExp) -> Tensor<2> {
+        let h = Tensor::cat(vec![encoded, action.clamp(-1.0, 1.0)], 1);
         dense(self.mlp.forward_with(h, exp), &self.head, Activation::Identity, exp)
     }
 }

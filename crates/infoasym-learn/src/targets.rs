@@ -48,6 +48,9 @@ pub(crate) struct Priors {
     pub policy_entropy: f32,
     /// The mask on the plain device, `[BK, 1]`.
     pub mask_plain: Tensor<2>,
+    /// Q_T's encoded input at t < K, for a critic that reads an image (`None` otherwise): the
+    /// actor step scores its actions on it instead of encoding the same states again.
+    pub critic_encoded_now: Option<Tensor<2>>,
 }
 
 /// Snapshots of the networks the passes read (plain device, no graph) and the batch's inputs.
@@ -61,6 +64,11 @@ pub(crate) struct TargetPasses<'a> {
     x_all: Tensor<2>,
     x: Tensor<2>,
     actions: Tensor<2>,
+    /// Q_T's encoded input at every t, for a critic that reads an image: one pass of its torso
+    /// serves the value samples (t ≥ 1), the taken actions and the actor step (t < K), where a
+    /// pass per use encoded the same frames three times (≈ 15 % of a vision update, issue 40).
+    /// Vector-only critics encode per use, as before, so their runs stay bit for bit.
+    critic_encoded: Option<Tensor<2>>,
 }
 
 /// The networks [`TargetPasses`] reads, as plain-device snapshots.
@@ -86,7 +94,8 @@ impl<'a> TargetPasses<'a> {
         let x_all = tensor(batch.policy_obs_all.clone(), sh.n_all, batch.policy_dim, plain);
         let x = at_now(x_all.clone(), sh.b, sh.k);
         let actions = tensor(batch.actions.clone(), sh.n, sh.a, plain);
-        TargetPasses { batch, sh, config, plain, nets, x_all, x, actions }
+        let critic_encoded = nets.critic_target.reads_image().then(|| nets.critic_target.encode(x_all.clone(), FAST));
+        TargetPasses { batch, sh, config, plain, nets, x_all, x, actions, critic_encoded }
     }
 
     /// The value samples (one per `noise` entry, drawn in the order the samples use them).
@@ -99,7 +108,11 @@ impl<'a> TargetPasses<'a> {
         for eps in noise {
             let eps = tensor(eps.clone(), n, a, self.plain);
             let sample = mt_next.clone() + st_next.clone() * eps;
-            v_next = v_next + self.nets.critic_target.forward_with(x_next.clone(), sample, FAST);
+            let q = match &self.critic_encoded {
+                Some(e) => self.nets.critic_target.forward_encoded(at_next(e.clone(), b, k), sample, FAST),
+                None => self.nets.critic_target.forward_with(x_next.clone(), sample, FAST),
+            };
+            v_next = v_next + q;
         }
         let v_next = v_next / self.config.value_samples as f32;
         let log_pi = log_prob(at_now(mt_all, b, k), at_now(st_all, b, k), self.actions.clone());
@@ -112,7 +125,11 @@ impl<'a> TargetPasses<'a> {
         let (batch, sh, plain, scheme) = (self.batch, self.sh, self.plain, self.config.regularization);
         let (b, k, a, n) = (sh.b, sh.k, sh.a, sh.n);
         // Q_T at the taken actions reads no policy: it balances the two passes here.
-        let q_taken = self.nets.critic_target.forward_with(self.x.clone(), self.actions.clone(), FAST);
+        let critic_encoded_now = self.critic_encoded.as_ref().map(|e| at_now(e.clone(), b, k));
+        let q_taken = match &critic_encoded_now {
+            Some(e) => self.nets.critic_target.forward_encoded(e.clone(), self.actions.clone(), FAST),
+            None => self.nets.critic_target.forward_with(self.x.clone(), self.actions.clone(), FAST),
+        };
         // π0_T on every state: its t ≥ 1 rows regularise the values, its t < K rows are the
         // actor's (constant) prior.
         let prior_all =
@@ -134,7 +151,16 @@ impl<'a> TargetPasses<'a> {
         let mask_plain = tensor(batch.mask.clone(), n, 1, plain);
         let policy_entropy =
             scalar((entropy(tensor(policy_std.clone(), n, a, plain)) * mask_plain.clone()).sum()) / sh.count;
-        Priors { q_taken: to_vec(q_taken), penalty, prior_now, policy_mean, policy_std, policy_entropy, mask_plain }
+        Priors {
+            q_taken: to_vec(q_taken),
+            penalty,
+            prior_now,
+            policy_mean,
+            policy_std,
+            policy_entropy,
+            mask_plain,
+            critic_encoded_now,
+        }
     }
 }
 
