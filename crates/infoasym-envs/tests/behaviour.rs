@@ -444,6 +444,23 @@ fn foraging_pays_per_apple_and_ends_when_all_are_eaten() {
 }
 
 #[test]
+fn foraging_counts_success_from_the_set_number_of_apples() {
+    let config = ForageInMaze { num_apples: 3, success_apples: 2, ..ForageInMaze::default() };
+    let mut e = with_camera(WalkerKind::JumpingBall, TaskConfig::ForageInMaze(config), 8);
+    e.reset(4);
+    let successes: Vec<bool> = (0..3)
+        .map(|_| {
+            let apple = e.targets()[0];
+            e.place_walker(apple.x, apple.y);
+            let r = e.step(&[0.0; 3]).unwrap();
+            assert!(r.reward >= 1.0, "an apple is still paid for: {r:?}");
+            r.success
+        })
+        .collect();
+    assert_eq!(successes, [false, true, true], "success from the second apple on");
+}
+
+#[test]
 fn camera_and_maze_settings_are_checked_and_name_their_field() {
     let p = std::path::Path::new("tasks/x.toml");
     let base = "walker = \"quadruped\"\n[task]\nkind = \"forage_in_maze\"\n";
@@ -452,6 +469,7 @@ fn camera_and_maze_settings_are_checked_and_name_their_field() {
         (format!("{base}[camera]\nfov = 200.0\n"), "camera.fov"),
         (format!("{base}[camera]\nlens = 3\n"), "lens"),
         ("walker = \"quadruped\"\n[task]\nkind = \"forage_in_maze\"\nmaze_width = 10\n".to_string(), "task.maze_width"),
+        (format!("{base}num_apples = 4\nsuccess_apples = 5\n"), "task.success_apples"),
         (
             "walker = \"quadruped\"\n[task]\nkind = \"run_through_corridor\"\nwall_width = [3.0, 5.0]\n".to_string(),
             "task.wall_width",

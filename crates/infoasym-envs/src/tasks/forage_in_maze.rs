@@ -44,6 +44,10 @@ pub struct ForageInMaze {
     pub apple_reward: f32,
     /// Floor-plane distance from the walker's frame at which an apple is eaten, metres.
     pub collect_radius: f32,
+    /// Apples eaten in an episode for it to count as a success (1: "an apple eaten"). A walker
+    /// that only walks eats one apple in a small maze by chance; a higher count asks for
+    /// foraging, so that success measures what vision adds over the blind default's walking.
+    pub success_apples: usize,
 }
 
 impl Default for ForageInMaze {
@@ -59,6 +63,7 @@ impl Default for ForageInMaze {
             num_apples: 8,
             apple_reward: 1.0,
             collect_radius: 0.8,
+            success_apples: 1,
         }
     }
 }
@@ -86,7 +91,15 @@ impl TaskParams for ForageInMaze {
         check.positive("task.xy_scale", self.xy_scale)?;
         check.positive("task.wall_height", self.wall_height)?;
         check.positive("task.apple_reward", self.apple_reward)?;
-        check.positive("task.collect_radius", self.collect_radius)
+        check.positive("task.collect_radius", self.collect_radius)?;
+        check.count("task.success_apples", self.success_apples, 1)?;
+        if self.success_apples > self.num_apples {
+            return Err(check.invalid(
+                "task.success_apples",
+                format!("{} apples cannot be eaten of {}", self.success_apples, self.num_apples),
+            ));
+        }
+        Ok(())
     }
 
     fn build(&self) -> Box<dyn Task> {
@@ -154,7 +167,10 @@ impl Task for ForageTask {
     fn after_step(&mut self, ctx: &StepContext<'_>, _rng: &mut ChaCha8Rng) -> Outcome {
         let eaten = self.apples.eat_near(ctx.walker.position(ctx.world), self.config.collect_radius);
         let done = self.apples.remaining() == 0;
-        Outcome { reward: eaten as f32 * self.config.apple_reward, terminal: done, success: eaten > 0 }
+        // The step on which the episode's count of eaten apples reaches `success_apples`.
+        let so_far = self.config.num_apples - self.apples.remaining();
+        let success = eaten > 0 && so_far >= self.config.success_apples;
+        Outcome { reward: eaten as f32 * self.config.apple_reward, terminal: done, success }
     }
 
     fn sync_props(&mut self, world: &mut World) {
