@@ -23,7 +23,7 @@ pub struct ComparisonSpec {
     pub task: Option<PathBuf>,
     /// Seeds, the same for every variant.
     pub seeds: Vec<u64>,
-    /// Return threshold for "transitions to threshold".
+    /// Return threshold for "env steps to threshold".
     pub threshold: f32,
     /// Rounds averaged for the final return.
     #[serde(default = "default_final_rounds")]
@@ -329,8 +329,9 @@ pub struct VariantSummary {
     pub final_sd: f32,
     /// Success rate over the last `final_rounds` rounds, mean over seeds.
     pub success: f32,
-    /// Per seed: transitions processed when the 3-round moving average first reached the
-    /// threshold.
+    /// Per seed: env steps when the 3-round moving average of the training return first reached
+    /// the threshold (env steps, not learner transitions, so that it reads on the same axis as
+    /// the evaluation curves).
     pub steps_to_threshold: Vec<Option<u64>>,
     /// Per seed: the metric rows.
     pub curves: Vec<Vec<MetricsRow>>,
@@ -369,7 +370,7 @@ pub fn summarise(spec: &ComparisonSpec, out: &Path) -> anyhow::Result<Vec<Varian
                         (c[i].episode_return + c[i - 1].episode_return + c[i - 2].episode_return) / 3.0
                             >= spec.threshold
                     })
-                    .map(|i| c[i].transitions_processed)
+                    .map(|i| c[i].env_steps)
             })
             .collect();
         let (final_mean, final_sd) = mean_sd(&finals);

@@ -97,7 +97,9 @@ pub fn difference_header(first: &str) -> String {
 /// The smallest p the exact U test can give with these arms' seed counts.
 pub fn p_floor_note(n: usize, m: usize) -> String {
     mann_whitney_p_floor(n, m).map_or(String::new(), |f| {
-        format!(" With {n} against {m} seeds the exact test's smallest possible p is {f:.4}.")
+        // Four decimals would print 10 vs 10's floor (1.1e-5) as 0.0000, which reads as p = 0.
+        let f = if f < 1e-3 { format!("{f:.1e}") } else { format!("{f:.4}") };
+        format!(" With {n} against {m} seeds the exact test's smallest possible p is {f}.")
     })
 }
 
@@ -250,9 +252,9 @@ pub fn training_section(md: &mut String, cmp: &ComparisonSpec, summaries: &[Vari
     )?;
     writeln!(
         md,
-        "| variant | final return (mean ± sd) | success | transitions to threshold (per seed) |\n|---|---|---|---|"
+        "| variant | final return (mean ± sd) | success | env steps to threshold (per seed) |\n|---|---|---|---|"
     )?;
-    let mut csv = String::from("variant,final_return_mean,final_return_sd,success_rate,transitions_to_threshold\n");
+    let mut csv = String::from("variant,final_return_mean,final_return_sd,success_rate,env_steps_to_threshold\n");
     for s in summaries {
         let thr: Vec<String> =
             s.steps_to_threshold.iter().map(|t| t.map_or("never".into(), |v| v.to_string())).collect();
@@ -433,4 +435,17 @@ pub fn restore_run(from: &Path, to: &Path, finished: fn(&Path) -> bool) -> anyho
             .with_context(|| format!("restoring {}", from.join(file).display()))?;
     }
     Ok(true)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::p_floor_note;
+
+    #[test]
+    fn the_p_floor_is_printed_so_that_a_small_floor_does_not_read_as_zero() {
+        // 2 / C(10, 5) = 0.0079; 2 / C(20, 10) = 1.08e-5, which four decimals print as 0.0000.
+        assert!(p_floor_note(5, 5).contains("smallest possible p is 0.0079."), "{}", p_floor_note(5, 5));
+        assert!(p_floor_note(10, 10).contains("smallest possible p is 1.1e-5."), "{}", p_floor_note(10, 10));
+        assert_eq!(p_floor_note(0, 5), "");
+    }
 }
