@@ -1,30 +1,36 @@
 #!/usr/bin/env bash
-# The long runs of issues 38 and 40 in the order the project takes them, split into two lanes of
-# single-threaded runs (one lane per core). Every step is resumable and skips what is finished:
-# a run's tables are kept under results/ as soon as it finishes (commit them), and a fresh
-# checkout takes finished runs back from there instead of training them again. Start both lanes
-# in the background at the beginning of a session and commit results/ as runs finish:
+# The long runs still to do for issue 40, split into two lanes of single-threaded runs (one lane
+# per core). Every step is resumable and skips what is finished: a run's tables are kept under
+# results/ as soon as it finishes (commit them), and a fresh checkout takes finished runs back
+# from there instead of training them again. A run cut off by the end of a session is lost (run
+# folders are not committed), so start both lanes at the beginning of a session:
 #   BIN=target/clean/infoasym-<commit> nohup nice -n 19 tasks/experiments/lanes.sh a > logs/lane-a.log 2>&1 &
 #   BIN=target/clean/infoasym-<commit> nohup nice -n 19 tasks/experiments/lanes.sh b > logs/lane-b.log 2>&1 &
 # (BIN: a binary built from a clean commit, copied aside so that rebuilding does not change it.)
-# Lane a: R1 (r1_moving_target.toml, its ablation r1_old_policy.toml, then both reports), D0
-# (the V-trace target-KL pilot), V1 (the vision corridor at 32 x 32).
-# Lane b: R2 (r2_go_to_3.toml), V2 (vision foraging at 32 x 32).
+# Both lanes: what is left of D1 (the DMLab-style comparison, vtrace/d1_explore_goals_648.toml;
+# each lane its own seeds, both arms of a seed), then V1 (vision corridor at 32 x 32) and V2
+# (vision foraging at 32 x 32) from one shared, seed-major list each: a run is claimed before it
+# is trained (train_runs.sh), so the two lanes never train the same run. Then the reports.
+# Issue 38's R1 and R2 are done (results/r1_*, results/r2_go_to_3).
+# Costs on one core: a D1 run ≈ 17 min; a vision run ≈ 1.6 h on an AVX2 VM, ≈ 40 min on AVX-512.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 export BIN=${BIN:-target/release/infoasym}
 export RAYON_NUM_THREADS=1
 E=tasks/experiments
+seed_major() { local seeds=$1; shift; for s in $seeds; do for v in "$@"; do echo "$v-seed$s"; done; done; }
 case ${1:?usage: $0 a|b} in
-  a)
-    "$E/transfer/r1_run.sh" arm learned-proprio-kl2 0 1 2 3 4 5 6 7 8 9
-    "$E/transfer/r1_run.sh" arm old-policy 0 1 2 3 4
-    "$E/transfer/r1_run.sh" report
-    "$BIN" vtrace compare "$E/vtrace/d0_pilot_target_kl.toml" --out runs/d0 --results results/d0
-    INFOASYM=$BIN "$E/vision/run.sh" v1_corridor_32 ;;
-  b)
-    "$BIN" compare "$E/transfer/r2_go_to_3.toml" --jobs 1 --out runs/r2_go_to_3 --results results/r2_go_to_3 \
-      --figures docs/figures
-    INFOASYM=$BIN "$E/vision/run.sh" v2_forage_32 ;;
+  a) d1_seeds=0,2,3 ;;
+  b) d1_seeds=1,4 ;;
   *) echo "lanes: a or b" >&2; exit 2 ;;
 esac
+"$BIN" vtrace compare "$E/vtrace/d1_explore_goals_648.toml" --seeds "$d1_seeds" --out runs/d1 \
+  --results results/d1 --figures docs/figures
+"$E/train_runs.sh" "$E/vision/v1_corridor_32.toml" runs/vision_v1_corridor_32 results/vision_v1_corridor_32 \
+  $(seed_major "0 1 2 3 4" baseline learned-proprio-kl2 gtt-frozen)
+"$E/train_runs.sh" "$E/vision/v2_forage_32.toml" runs/vision_v2_forage_32 results/vision_v2_forage_32 \
+  $(seed_major "0 1 2 3 4" baseline learned-proprio-kl2 gtt-frozen)
+for c in v1_corridor_32 v2_forage_32; do
+  "$BIN" compare "$E/vision/$c.toml" --report-only --out "runs/vision_$c" --results "results/vision_$c" \
+    --figures docs/figures
+done
