@@ -141,12 +141,10 @@ mod tests {
         t.into_data().convert::<f32>().try_to_vec::<f32>().unwrap()
     }
 
-    /// Both paths on the plain device (burn's composed graph and the channels-last forward)
-    /// against the manifest's reference forward pass.
-    #[test]
-    fn the_torso_computes_the_manifests_reference_forward_pass_on_both_paths() {
-        let device = plain_device();
-        for (image, arch) in [
+    /// Even and odd sides (the pool's padding), one and two blocks: the shapes both torso tests
+    /// check.
+    fn torso_cases() -> [(ImageShape, ImageEncoderArch); 2] {
+        [
             (
                 ImageShape { height: 8, width: 8, channels: 3 },
                 ImageEncoderArch { channels: vec![4, 8], blocks: 1, features: 5 },
@@ -155,7 +153,15 @@ mod tests {
                 ImageShape { height: 7, width: 10, channels: 4 },
                 ImageEncoderArch { channels: vec![3, 4, 4], blocks: 2, features: 6 },
             ),
-        ] {
+        ]
+    }
+
+    /// Both paths on the plain device (burn's composed graph and the channels-last forward)
+    /// against the manifest's reference forward pass.
+    #[test]
+    fn the_torso_computes_the_manifests_reference_forward_pass_on_both_paths() {
+        let device = plain_device();
+        for (image, arch) in torso_cases() {
             let torso = seeded_init(&device, 3, || ImageTorso::new(&arch, image, false, &device));
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
             let rows = 3;
@@ -211,16 +217,7 @@ mod tests {
     #[test]
     fn the_channels_last_torso_matches_burns_graph_value_and_every_gradient() {
         let device = Device::flex().autodiff();
-        for (image, arch) in [
-            (
-                ImageShape { height: 8, width: 8, channels: 3 },
-                ImageEncoderArch { channels: vec![4, 8], blocks: 1, features: 5 },
-            ),
-            (
-                ImageShape { height: 7, width: 10, channels: 4 },
-                ImageEncoderArch { channels: vec![3, 4, 4], blocks: 2, features: 6 },
-            ),
-        ] {
+        for (image, arch) in torso_cases() {
             let torso = seeded_init(&device, 5, || ImageTorso::new(&arch, image, false, &device));
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
             let rows = 3;
