@@ -329,8 +329,34 @@ pub struct VtraceSeed {
     pub auc: f64,
     /// The last evaluation's return.
     pub final_return: f64,
+    /// Mean return of the last [`LATE_EVALS`] evaluations: late performance that does not hang
+    /// on one noisy evaluation (D1's decision rule reads it).
+    pub late_return: f64,
     /// Mean training return over the last 10 % of the run's episodes.
     pub final_train_return: Option<f32>,
+    /// The evaluation at 0 env steps, when the run has one. Before any update the policy is
+    /// uniform up to its initialisation and so is every default, so this is what the default
+    /// alone scores on the run's held-out mazes: the seed's chance line.
+    pub chance: Option<f64>,
+}
+
+/// Evaluations averaged into [`VtraceSeed::late_return`].
+pub const LATE_EVALS: usize = 3;
+
+/// The chance line of each seed (its 0-step evaluation), from the first arm that has one: arms
+/// of a seed evaluate the same mazes, so their 0-step evaluations agree unless an arm's
+/// initialisation differs (then each arm's own is still what its `late − chance` reads).
+pub fn vtrace_chance(arms: &[(String, Vec<VtraceSeed>)]) -> Vec<(u64, f64)> {
+    let mut out: Vec<(u64, f64)> = Vec::new();
+    for r in arms.iter().flat_map(|(_, runs)| runs) {
+        if let Some(c) = r.chance
+            && !out.iter().any(|(s, _)| *s == r.seed)
+        {
+            out.push((r.seed, c));
+        }
+    }
+    out.sort_by_key(|(s, _)| *s);
+    out
 }
 
 /// What a V-trace report's header says about the experiment.
@@ -370,16 +396,41 @@ pub fn vtrace_section(
         heading.eval_every,
         heading.eval_episodes
     )?;
-    writeln!(md, "| arm | seeds | AUC (IQM) | final eval return (IQM) |\n|---|---|---|---|")?;
+    writeln!(
+        md,
+        "| arm | seeds | AUC (IQM) | final eval return (IQM) | last {LATE_EVALS} evaluations (IQM) | last {LATE_EVALS} − chance |\n|---|---|---|---|---|---|"
+    )?;
     for (i, (name, runs)) in arms.iter().enumerate() {
         let auc: Vec<f64> = runs.iter().map(|r| r.auc).collect();
         let fin: Vec<f64> = runs.iter().map(|r| r.final_return).collect();
+        let late: Vec<f64> = runs.iter().map(|r| r.late_return).collect();
+        let chance: Vec<f64> = runs.iter().filter_map(|r| r.chance).collect();
+        let above = if chance.len() == runs.len() && !runs.is_empty() {
+            format!("{:+.2}", iqm(&late) - mean(&chance))
+        } else {
+            "—".into()
+        };
         writeln!(
             md,
-            "| {name} | {} | {} | {} |",
+            "| {name} | {} | {} | {} | {} | {above} |",
             runs.len(),
             e2(&bootstrap(&auc, iqm, 7 + i as u64)),
-            e2(&bootstrap(&fin, iqm, 17 + i as u64))
+            e2(&bootstrap(&fin, iqm, 17 + i as u64)),
+            e2(&bootstrap(&late, iqm, 37 + i as u64))
+        )?;
+    }
+    let chance = vtrace_chance(arms);
+    if !chance.is_empty() {
+        let cells: Vec<String> = chance.iter().map(|(s, c)| format!("s{s}: {c:.2}")).collect();
+        let values: Vec<f64> = chance.iter().map(|(_, c)| *c).collect();
+        writeln!(
+            md,
+            "\n**Chance line** — each seed's evaluation at 0 env steps, on the same held-out mazes before any update \
+             (the policy uniform up to its initialisation, every default uniform: what the default alone scores): {}; \
+             mean {:.2}. `last {LATE_EVALS} − chance` = the arm's IQM of its last {LATE_EVALS} evaluations − the mean \
+             chance line of its seeds.",
+            cells.join(", "),
+            mean(&values)
         )?;
     }
     if let Some((_, base)) = arms.iter().find(|(n, _)| n == baseline) {
@@ -397,17 +448,18 @@ pub fn vtrace_section(
             writeln!(md, "| {name} | {}", difference_of(&auc, &base_auc, None, 28 + i as u64))?;
         }
     }
-    writeln!(md, "\nPer seed (AUC / final eval return / late training return):\n")?;
+    writeln!(md, "\nPer seed (AUC / final eval return / late training return / chance line):\n")?;
     for (name, runs) in arms {
         let cells: Vec<String> = runs
             .iter()
             .map(|r| {
                 format!(
-                    "s{}: {:.1} / {:.1} / {}",
+                    "s{}: {:.1} / {:.1} / {} / {}",
                     r.seed,
                     r.auc,
                     r.final_return,
-                    r.final_train_return.map_or("—".into(), |v| format!("{v:.1}"))
+                    r.final_train_return.map_or("—".into(), |v| format!("{v:.1}")),
+                    r.chance.map_or("—".into(), |v| format!("{v:.1}"))
                 )
             })
             .collect();
@@ -439,7 +491,37 @@ pub fn restore_run(from: &Path, to: &Path, finished: fn(&Path) -> bool) -> anyho
 
 #[cfg(test)]
 mod tests {
-    use super::p_floor_note;
+    use super::{VtraceHeading, VtraceSeed, p_floor_note, vtrace_chance, vtrace_section};
+    use std::path::Path;
+
+    fn seed(seed: u64, late_return: f64, chance: Option<f64>) -> VtraceSeed {
+        VtraceSeed { seed, auc: late_return, final_return: late_return, late_return, final_train_return: None, chance }
+    }
+
+    #[test]
+    fn a_vtrace_report_states_each_seeds_chance_line_and_each_arms_late_return_against_it() {
+        let arms = vec![
+            ("uniform".to_string(), vec![seed(0, 4.0, Some(3.0)), seed(1, 2.0, Some(1.0))]),
+            // The second arm lacks seed 0's 0-step evaluation: seed 0's line comes from the first arm.
+            ("vector".to_string(), vec![seed(1, 5.0, Some(1.0)), seed(0, 6.0, None)]),
+        ];
+        assert_eq!(vtrace_chance(&arms), vec![(0, 3.0), (1, 1.0)]);
+        let heading = VtraceHeading {
+            name: "t",
+            actions: 648,
+            task: Path::new("t.toml"),
+            env_steps: 100,
+            eval_every: 10,
+            eval_episodes: 4,
+        };
+        let mut md = String::new();
+        vtrace_section(&mut md, &heading, &arms, "uniform").unwrap();
+        // IQM of {4, 2} = 3, mean chance 2: +1.00; the vector arm has a seed without one: no value.
+        assert!(md.contains("| uniform | 2 |") && md.contains("| +1.00 |"), "{md}");
+        assert!(md.contains("s0: 3.00, s1: 1.00; mean 2.00."), "{md}");
+        let vector_row = md.lines().find(|l| l.starts_with("| vector | 2 |")).unwrap();
+        assert!(vector_row.ends_with("| — |"), "{vector_row}");
+    }
 
     #[test]
     fn the_p_floor_is_printed_so_that_a_small_floor_does_not_read_as_zero() {

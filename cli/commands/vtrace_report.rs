@@ -9,7 +9,7 @@ use super::compare::iqm_line;
 use crate::plot::{ArmLines, Panel, panel_figure};
 use anyhow::Context;
 use infoasym::comparison::trailing_mean;
-use infoasym::report::{VtraceHeading, VtraceSeed, vtrace_section};
+use infoasym::report::{LATE_EVALS, VtraceHeading, VtraceSeed, vtrace_chance, vtrace_section};
 use infoasym::statistics::mean;
 use infoasym::vtrace_experiment::{LoadedExperiment, finished, run_dir};
 use infoasym_learn::run::log::LogTable;
@@ -39,6 +39,18 @@ impl Run {
 
     fn final_return(&self) -> f64 {
         self.summary.evals.last().map_or(f64::NAN, |e| f64::from(e.mean_return))
+    }
+
+    /// Mean return of the last [`LATE_EVALS`] evaluations.
+    fn late_return(&self) -> f64 {
+        let evals = &self.summary.evals;
+        let late = &evals[evals.len().saturating_sub(LATE_EVALS)..];
+        mean(&late.iter().map(|e| f64::from(e.mean_return)).collect::<Vec<_>>())
+    }
+
+    /// The evaluation at 0 env steps (the seed's chance line), when the run made one.
+    fn chance(&self) -> Option<f64> {
+        self.summary.evals.first().filter(|e| e.env_steps == 0).map(|e| f64::from(e.mean_return))
     }
 }
 
@@ -97,7 +109,9 @@ pub fn write(exp: &LoadedExperiment, out: &Path, results: &Path, figures: &Path)
                     seed: r.seed,
                     auc: r.auc(),
                     final_return: r.final_return(),
+                    late_return: r.late_return(),
                     final_train_return: r.summary.final_train_return,
+                    chance: r.chance(),
                 })
                 .collect();
             (name.clone(), seeds)
@@ -121,12 +135,27 @@ pub fn write(exp: &LoadedExperiment, out: &Path, results: &Path, figures: &Path)
             })
             .collect()
     };
+    // The chance line (mean over seeds of each seed's 0-step evaluation), flat and dashed.
+    let chance = vtrace_chance(&seeds);
+    let chance_line = (!chance.is_empty()).then(|| {
+        let y = mean(&chance.iter().map(|(_, c)| *c).collect::<Vec<_>>());
+        let end = exp.spec.env_steps as f64;
+        ArmLines {
+            label: "chance: 0-step evaluation".into(),
+            summary: vec![(0.0, y), (end, y)],
+            seeds: Vec::new(),
+            dashed: true,
+        }
+    });
     let panels = vec![
         Panel {
             y_label: "evaluation return".into(),
             arms: lines(&|r: &Run| {
                 r.summary.evals.iter().map(|e| (e.env_steps as f64, f64::from(e.mean_return))).collect()
-            }),
+            })
+            .into_iter()
+            .chain(chance_line)
+            .collect(),
         },
         Panel { y_label: "training episode return".into(), arms: lines(&|r: &Run| smooth(&r.train, 5)) },
     ];
