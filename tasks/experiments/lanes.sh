@@ -2,8 +2,10 @@
 # The long runs still to do for issue 40, split into two lanes of single-threaded runs (one lane
 # per core). Every step is resumable and skips what is finished: a run's tables are kept under
 # results/ as soon as it finishes (commit them), and a fresh checkout takes finished runs back
-# from there instead of training them again. A run cut off by the end of a session is lost (run
-# folders are not committed), so start both lanes at the beginning of a session:
+# from there instead of training them again. A run cut off by the end of a session resumes from
+# its last checkpoint (every 10 rounds for the vision runs) when the next session finds the same
+# checkout with its run folders (run folders are not committed, so a fresh clone starts such a run
+# again); start both lanes at the beginning of a session, with the same BIN as before:
 #   BIN=target/clean/infoasym-<commit> nohup nice -n 19 tasks/experiments/lanes.sh a > logs/lane-a.log 2>&1 &
 #   BIN=target/clean/infoasym-<commit> nohup nice -n 19 tasks/experiments/lanes.sh b > logs/lane-b.log 2>&1 &
 # (BIN: a binary built from a clean commit, copied aside so that rebuilding does not change it.)
