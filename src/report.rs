@@ -40,8 +40,8 @@ type SeedMetric = (&'static str, fn(&SeedStats) -> f64);
 
 const ARM_METRICS: [SeedMetric; 8] = [
     ("AUC of eval success", |s| s.auc),
-    ("final eval success", |s| s.final_success),
-    ("final eval return", |s| s.final_return),
+    ("final eval success (last 3)", |s| s.final_success),
+    ("final eval return (last 3)", |s| s.final_return),
     ("training successes", |s| s.successes as f64),
     ("training successes ≤ 20k", |s| s.successes_20k as f64),
     ("distance walked at 10k (m)", |s| s.distance_10k),
@@ -89,8 +89,13 @@ pub fn difference_of(a: &[f64], b: &[f64], reached: Option<[(usize, usize); 2]>,
 
 /// The header of a [`difference_cells`] table whose first column is `first`.
 pub fn difference_header(first: &str) -> String {
+    difference_header_of(first, "AUC difference")
+}
+
+/// The header of a [`difference_of`] table of `what` (e.g. "final eval return difference").
+pub fn difference_header_of(first: &str, what: &str) -> String {
     format!(
-        "| {first} | AUC difference (bootstrap) | AUC difference (Welch t) | U | p (exact) | P(better) | reached eval success 0.5 (Fisher p) |\n|---|---|---|---|---|---|---|"
+        "| {first} | {what} (bootstrap) | {what} (Welch t) | U | p (exact) | P(better) | reached eval success 0.5 (Fisher p) |\n|---|---|---|---|---|---|---|"
     )
 }
 
@@ -171,6 +176,22 @@ pub fn statistics_section(
         writeln!(md, "{}", difference_header("arm"))?;
         for (k, (arm, seeds)) in table.iter().enumerate().filter(|(_, (n, _))| *n != base_name) {
             writeln!(md, "| {arm} | {}", difference_cells(seeds, base, 5000 + k as u64))?;
+        }
+        // Where no arm succeeds, success says nothing; a rule may then read the return instead
+        // (the vision specs' "not testable at this budget" clause), so it is always reported.
+        writeln!(
+            md,
+            "\nThe same on the final evaluation return (mean of the last three evaluations), against the baseline's:\n"
+        )?;
+        writeln!(md, "{}", difference_header_of("arm", "final eval return difference"))?;
+        let final_return =
+            |s: &[SeedStats]| -> Vec<f64> { s.iter().map(|r| r.final_return).filter(|x| x.is_finite()).collect() };
+        for (k, (arm, seeds)) in table.iter().enumerate().filter(|(_, (n, _))| *n != base_name) {
+            writeln!(
+                md,
+                "| {arm} | {}",
+                difference_of(&final_return(seeds), &final_return(base), None, 6000 + k as u64)
+            )?;
         }
     }
     let arm = |name: &String| table.iter().find(|(n, _)| n == name).map(|(_, s)| s.as_slice());

@@ -262,6 +262,9 @@ fn compare_applies_variant_overrides_evaluates_reports_statistics_and_keeps_its_
         "| held > scratch | ",
         "## Chance lines",
         "| ball-gtt-proprio@2.0.0 | ",
+        // The final return against the baseline, for a rule that reads it where nothing succeeds.
+        "| arm | final eval return difference (bootstrap) |",
+        "final eval return (last 3) (IQM)",
     ] {
         assert!(md.contains(needle), "summary.md lacks {needle:?}:\n{md}");
     }
