@@ -238,7 +238,8 @@ pub struct ArmLines {
     pub dashed: bool,
 }
 
-/// One panel of [`panel_figure`]: its y label and every arm's lines, in the same arm order.
+/// One panel of [`panel_figure`]: its y label and its lines (an arm's label names it, and gives
+/// it the same colour, in every panel).
 pub struct Panel {
     /// What the y axis shows.
     pub y_label: String,
@@ -246,14 +247,19 @@ pub struct Panel {
     pub arms: Vec<ArmLines>,
 }
 
-/// Distinct colours for up to five arms (Tableau 10's first five), then plotters' palette.
+/// Distinct colours for up to ten lines (Tableau 10), then plotters' palette.
 fn arm_colour(i: usize) -> RGBColor {
-    const TABLEAU: [RGBColor; 5] = [
+    const TABLEAU: [RGBColor; 10] = [
         RGBColor(31, 119, 180),
         RGBColor(255, 127, 14),
         RGBColor(44, 160, 44),
         RGBColor(214, 39, 40),
         RGBColor(148, 103, 189),
+        RGBColor(140, 86, 75),
+        RGBColor(227, 119, 194),
+        RGBColor(127, 127, 127),
+        RGBColor(188, 189, 34),
+        RGBColor(23, 190, 207),
     ];
     TABLEAU.get(i).copied().unwrap_or_else(|| {
         let c = Palette99::pick(i).to_rgba();
@@ -268,7 +274,8 @@ pub use infoasym::report::steps_label;
 /// to the right of the panels, never over a curve. `.png` or `.svg` by the path's extension.
 pub fn panel_figure(path: &Path, title: &str, panels: &[Panel]) -> anyhow::Result<()> {
     let text = fonts();
-    // The legend column is as wide as its longest label needs (about 8 px a character at 15 px).
+    // The legend column is as wide as its longest label needs (about 8 px a character at 15 px);
+    // as tall as the figure, it holds the labels of every panel.
     let longest = panels.iter().flat_map(|p| p.arms.iter().map(|a| a.label.chars().count())).max().unwrap_or(0);
     let legend = 230.max(60 + 8 * longest as u32);
     let width = 420 * panels.len().max(1) as u32 + legend;
@@ -297,6 +304,16 @@ where
     let (w, _) = root.dim_in_pixel();
     let (plots, legend) = root.split_horizontally(w.saturating_sub(legend_width));
     let areas = plots.split_evenly((1, panels.len().max(1)));
+    // One legend for every panel: each label once, in order of first appearance, and a line's
+    // colour is its label's place there, so a label has one colour in every panel and a panel
+    // of other quantities (an entropy beside marginals) never borrows another's colours.
+    let mut labels: Vec<(String, bool)> = Vec::new();
+    for arm in panels.iter().flat_map(|p| &p.arms) {
+        if !labels.iter().any(|(l, _)| *l == arm.label) {
+            labels.push((arm.label.clone(), arm.dashed));
+        }
+    }
+    let colour_of = |label: &str| arm_colour(labels.iter().position(|(l, _)| l == label).unwrap_or(0));
     for (panel, area) in panels.iter().zip(&areas) {
         let all = || panel.arms.iter().flat_map(|a| a.seeds.iter().flatten().chain(&a.summary));
         let (mut x1, mut y0, mut y1) = (1.0f64, f64::INFINITY, f64::NEG_INFINITY);
@@ -329,8 +346,8 @@ where
             mesh.disable_x_axis().disable_y_axis();
         }
         mesh.draw().map_err(err)?;
-        for (i, arm) in panel.arms.iter().enumerate() {
-            let c = arm_colour(i);
+        for arm in &panel.arms {
+            let c = colour_of(&arm.label);
             for seed in &arm.seeds {
                 let pts = seed.iter().copied().filter(|p| p.1.is_finite());
                 chart.draw_series(LineSeries::new(pts, c.mix(0.35).stroke_width(1))).map_err(err)?;
@@ -344,11 +361,6 @@ where
         }
     }
     if text {
-        let labels: Vec<(String, bool)> = panels
-            .iter()
-            .max_by_key(|p| p.arms.len())
-            .map(|p| p.arms.iter().map(|a| (a.label.clone(), a.dashed)).collect())
-            .unwrap_or_default();
         let style = ("sans-serif", 15).into_text_style(&legend);
         if panels.iter().any(|p| p.arms.iter().any(|a| !a.seeds.is_empty())) {
             legend.draw_text("thin: seeds; bold: IQM", &style, (10, 40)).map_err(err)?;

@@ -27,6 +27,8 @@ struct Run {
     train: Vec<(f64, f64)>,
     /// (env steps, H(π0)) rows of `metrics.csv`.
     default_entropy: Vec<(f64, f64)>,
+    /// (env steps, H(π)) rows of `metrics.csv`: a learned default and the policy drift together.
+    policy_entropy: Vec<(f64, f64)>,
     /// (env steps, probabilities) of the `default` rows of `probs.csv`.
     default_probs: Vec<(f64, Vec<f32>)>,
 }
@@ -65,15 +67,16 @@ fn read_run(dir: &Path, seed: u64) -> anyhow::Result<Option<Run>> {
         .map(|r| (r.env_steps as f64, f64::from(r.train_return)))
         .collect();
     let default_entropy = metrics.iter().map(|r| (r.env_steps as f64, f64::from(r.default_entropy))).collect();
+    let policy_entropy = metrics.iter().map(|r| (r.env_steps as f64, f64::from(r.policy_entropy))).collect();
     let probs_path = dir.join(tables::PROBS);
     let probs: Vec<ProbsRow> =
         if probs_path.exists() { LogTable::read(&probs_path, "V-trace action probabilities")? } else { Vec::new() };
     let default_probs =
         probs.iter().filter(|r| r.network == "default").map(|r| (r.env_steps as f64, r.values())).collect();
-    Ok(Some(Run { seed, summary, train, default_entropy, default_probs }))
+    Ok(Some(Run { seed, summary, train, default_entropy, policy_entropy, default_probs }))
 }
 
-/// A trailing mean over `k` points (training returns are noisy per 10 updates): the
+/// A trailing mean over `k` points (training returns and entropies are noisy per 10 updates): the
 /// comparisons' own [`trailing_mean`], on the y values.
 fn smooth(points: &[(f64, f64)], k: usize) -> Vec<(f64, f64)> {
     let ys: Vec<f32> = points.iter().map(|p| p.1 as f32).collect();
@@ -186,17 +189,19 @@ pub fn write(exp: &LoadedExperiment, out: &Path, results: &Path, figures: &Path)
                 ArmLines { label: (*label).into(), summary: iqm_line(&seeds), seeds, dashed: false }
             })
             .collect();
-        let entropy: Vec<Vec<(f64, f64)>> = runs.iter().map(|r| r.default_entropy.clone()).collect();
+        let entropy = |label: &str, f: fn(&Run) -> &Vec<(f64, f64)>| {
+            // Per-update values, the policy's noisy: a trailing mean over 10 updates' rows.
+            let seeds: Vec<Vec<(f64, f64)>> = runs.iter().map(|r| smooth(f(r), 10)).collect();
+            ArmLines { label: label.into(), summary: iqm_line(&seeds), seeds, dashed: false }
+        };
         let panels = vec![
             Panel { y_label: "vector default: marginal probability".into(), arms: arms_m },
             Panel {
-                y_label: "vector default: entropy (nats)".into(),
-                arms: vec![ArmLines {
-                    label: "H(π0)".into(),
-                    summary: iqm_line(&entropy),
-                    seeds: entropy,
-                    dashed: false,
-                }],
+                y_label: "vector arm: entropy (nats)".into(),
+                arms: vec![
+                    entropy("H(π0), the default", |r| &r.default_entropy),
+                    entropy("H(π), the policy", |r| &r.policy_entropy),
+                ],
             },
         ];
         let stem = format!("{}-vector-default", exp.name);
