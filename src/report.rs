@@ -319,10 +319,12 @@ pub fn keep_results(out: &Path, cmp: &ComparisonSpec, dir: &Path) -> anyhow::Res
     Ok(())
 }
 
-/// What a comparison keeps of each run, whichever learner made it (SVG(0): `run.json`,
-/// `eval.csv`, `metrics.csv`; V-trace: `summary.json`, `eval.csv`, `metrics.csv`, `probs.csv`):
-/// tables and summaries, never weights or checkpoints.
-pub const KEPT_TABLES: [&str; 5] = ["eval.csv", "metrics.csv", "run.json", "probs.csv", "summary.json"];
+/// What a comparison keeps of each run, whichever learner made it (SVG(0): `run.json`, which
+/// holds its provenance, `eval.csv`, `metrics.csv`; V-trace: `summary.json`, `eval.csv`,
+/// `metrics.csv`, `probs.csv` and `provenance.json`, the commit and settings that made it):
+/// tables, summaries and provenance, never weights or checkpoints.
+pub const KEPT_TABLES: [&str; 6] =
+    ["eval.csv", "metrics.csv", "run.json", "probs.csv", "summary.json", "provenance.json"];
 
 /// Copies one run's tables ([`KEPT_TABLES`], whichever exist) into
 /// `dir/<run folder name>/`, each through an atomic write, so that `restore_kept` can take a

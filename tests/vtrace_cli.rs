@@ -41,7 +41,14 @@ fn a_small_vtrace_comparison_reports_and_resumes() {
     assert!(out.contains("4 of 4 runs to train"), "{out}");
     let report = std::fs::read_to_string(results.join("report.md")).unwrap();
     assert!(report.contains("| uniform | 2 |") && report.contains("| vector | 2 |"), "{report}");
-    for f in ["tiny-returns.png", "tiny-vector-default.png", "vector-seed1/eval.csv", "uniform-seed0/summary.json"] {
+    for f in [
+        "tiny-returns.png",
+        "tiny-vector-default.png",
+        "vector-seed1/eval.csv",
+        "uniform-seed0/summary.json",
+        // Which commit made the run travels with its tables.
+        "uniform-seed0/provenance.json",
+    ] {
         assert!(results.join(f).exists(), "{f} missing");
     }
     // The vector run keeps its default's weights and description; the uniform run has none.
