@@ -17,11 +17,37 @@ use std::process::ExitCode;
 #[global_allocator]
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
+/// The mimalloc option that decides how long freed memory stays committed before it is handed
+/// back to the kernel, and the value this binary runs with: never (`-1`).
+const PURGE_DELAY: (&str, &str) = ("MIMALLOC_PURGE_DELAY", "-1");
+
+/// Runs this binary again, once, with [`PURGE_DELAY`] in its environment, unless it is already
+/// set (so a user's own choice stands). mimalloc purges freed memory after 10 ms by default, and
+/// a vision SVG(0) update frees and allocates tens of MiB of activations and im2col buffers each
+/// time, so the kernel zeroes and faults them in again every update: a 1800-step vision run
+/// (`runs/vision_v1_corridor_32/baseline.toml`) took 357–379 k page faults and 5.2–6.0 s of
+/// system time, 92–97 s of CPU in all, against 854–865 faults, 0.5 s and 81–82 s with purging off
+/// (2026-12-24, two pairs, bit for bit the same metrics and evaluations). mimalloc reads its
+/// options from the environment before `main`, and setting them in-process needs `unsafe`, so
+/// the binary re-executes itself; if that fails it carries on as it is.
+fn keep_freed_pages() {
+    if std::env::var_os(PURGE_DELAY.0).is_some() {
+        return;
+    }
+    let Ok(exe) = std::env::current_exe() else { return };
+    let mut args = std::env::args_os();
+    let arg0 = args.next().unwrap_or_else(|| exe.clone().into_os_string());
+    use std::os::unix::process::CommandExt as _;
+    // `exec` only returns on failure.
+    let _ = std::process::Command::new(&exe).arg0(arg0).args(args).env(PURGE_DELAY.0, PURGE_DELAY.1).exec();
+}
+
 /// Exit status when stdout is closed under us (`infoasym env list | head -1`): 128 + SIGPIPE,
 /// what a C tool killed by SIGPIPE reports to the shell. Nothing is printed.
 const BROKEN_PIPE_EXIT: i32 = 141;
 
 fn main() -> ExitCode {
+    keep_freed_pages();
     quiet_on_broken_pipe();
     let cli = flags::Cli::parse();
     match commands::run(cli) {
