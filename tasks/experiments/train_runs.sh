@@ -14,6 +14,10 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 BIN=${BIN:-target/release/infoasym}
 export RAYON_NUM_THREADS=1
+# Freed memory stays committed (what the binary sets for itself since d46c76b; a BIN built
+# before it, such as issue 40's c0d9cf1, reads it from here): a vision run's page faults fall
+# from ~370 k to ~1 k per 1800 steps, its numbers unchanged (docs/measurements.md, 2026-12-24).
+export MIMALLOC_PURGE_DELAY=${MIMALLOC_PURGE_DELAY:--1}
 spec=${1:?usage: $0 SPEC OUT RESULTS VARIANT-seedS ...}
 out=${2:?an output folder}
 kept=${3:?a results folder}
