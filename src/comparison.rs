@@ -450,7 +450,7 @@ pub fn seed_stats(dir: &Path, seed: u64, budget: u64, actors: usize) -> anyhow::
         let (x0, x1) = (w[0].env_steps.min(budget) as f64, w[1].env_steps.min(budget) as f64);
         auc += (x1 - x0) * f64::from(w[0].outcome.success_rate + w[1].outcome.success_rate) / 2.0;
     }
-    let tail = &evals[evals.len().saturating_sub(3)..];
+    let tail = &evals[evals.len().saturating_sub(crate::report::LATE_EVALS)..];
     let tail_mean = |f: fn(&infoasym_learn::run::evaluation::EvalRow) -> f32| -> f64 {
         if tail.is_empty() { f64::NAN } else { tail.iter().map(|r| f64::from(f(r))).sum::<f64>() / tail.len() as f64 }
     };

@@ -363,7 +363,8 @@ pub struct VtraceSeed {
     pub chance: Option<f64>,
 }
 
-/// Evaluations averaged into [`VtraceSeed::late_return`].
+/// Evaluations averaged into a run's "final" figures, either learner's: [`VtraceSeed::late_return`]
+/// and SVG(0)'s final evaluation return and success.
 pub const LATE_EVALS: usize = 3;
 
 /// The chance line of each seed (its 0-step evaluation), from the first arm that has one: arms
