@@ -3,7 +3,7 @@
 # variant spec `compare` resolves (what `compare --jobs N` runs in its child processes, so a run
 # is the same whichever way it was started: deterministic given its seed). Lanes on other cores
 # may work through the same list at the same time: each run is claimed before it is trained (a
-# folder made atomically beside the run, naming the claiming process), so no run is trained
+# folder beside the run naming the claiming process, made under a lock), so no run is trained
 # twice, and a claim whose process has died is taken over. A run with a checkpoint resumes from
 # it; a finished run is kept under RESULTS (run.json, eval.csv, metrics.csv; commit them) and a
 # run kept there is not trained again in a fresh checkout. Report with `compare --report-only`.
@@ -29,12 +29,19 @@ keep() {
     [ -f "$1/$f" ] && cp "$1/$f" "$kept/$2/$f.tmp" && mv "$kept/$2/$f.tmp" "$kept/$2/$f"
   done
 }
+# A claim is a folder beside the run naming the claiming process. Claims are made and dead
+# processes' claims taken over under one lock (flock), so lanes started at the same moment never
+# both take over the same stale claim.
 claim() {
   local c=$out/.claim-$1
-  if mkdir "$c" 2>/dev/null; then echo $$ > "$c/pid"; return 0; fi
-  local pid; pid=$(cat "$c/pid" 2>/dev/null || true)
-  if [ -n "$pid" ] && kill -0 "$pid" 2>/dev/null; then return 1; fi
-  echo $$ > "$c/pid"
+  (
+    flock 9
+    local pid
+    pid=$(cat "$c/pid" 2>/dev/null || true)
+    if [ -n "$pid" ] && kill -0 "$pid" 2>/dev/null; then exit 1; fi
+    mkdir -p "$c"
+    echo $$ > "$c/pid"
+  ) 9> "$out/.claims.lock"
 }
 mkdir -p "$out"
 # The resolved variant specs (`<variant>.toml`), written as `compare` writes them.
