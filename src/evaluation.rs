@@ -233,6 +233,7 @@ pub fn run_episode_range(
                     position: env.position(),
                     reward: r.reward,
                     kl,
+                    action: action.clone(),
                     targets,
                     box_position: env.box_position(),
                     poses: infoasym_envs::scene::poses(env.world()),
@@ -323,6 +324,9 @@ pub struct StepRecord {
     pub reward: f32,
     /// KL[π‖π0] at the step's observation (NaN without a default).
     pub kl: f32,
+    /// The action taken (the policy's mean, tanh(μ)): a component at ±1 says the mean is
+    /// saturated there, where the mean no longer moves with small changes of the policy.
+    pub action: Vec<f32>,
     /// Target positions.
     pub targets: Vec<[f32; 3]>,
     /// Box position, on tasks with a box.

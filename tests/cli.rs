@@ -207,6 +207,32 @@ fn compare_in_child_processes_reports_exactly_what_the_sequential_run_does_and_r
     let (again, _) = run("par", "2");
     assert_eq!(again, parallel);
     assert_eq!(std::fs::metadata(out.join("learned-seed0/metrics.csv")).unwrap().modified().unwrap(), stamp);
+    // `eval --record` writes each step's mean action after the fixed columns, one column per
+    // component, every one a tanh in [-1, 1].
+    let csv = dir.path().join("steps.csv");
+    let run_dir = out.join("learned-seed0");
+    let (code, stdout, err) =
+        infoasym(&["eval", run_dir.to_str().unwrap(), "--episodes", "1", "--record", csv.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stdout}{err}");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let fixed = ["episode", "t", "x", "y", "z", "reward", "kl", "box_x", "box_y"];
+    assert_eq!(&header[..fixed.len()], &fixed);
+    let actions = &header[fixed.len()..];
+    assert!(!actions.is_empty(), "no action columns: {header:?}");
+    assert!(actions.iter().enumerate().all(|(i, name)| *name == format!("a{i}")), "{header:?}");
+    let mut steps = 0;
+    for line in lines {
+        let row: Vec<&str> = line.split(',').collect();
+        assert_eq!(row.len(), header.len(), "{line}");
+        for v in &row[fixed.len()..] {
+            let a: f32 = v.parse().unwrap();
+            assert!((-1.0..=1.0).contains(&a), "{line}");
+        }
+        steps += 1;
+    }
+    assert!(steps > 0, "no steps recorded");
 }
 
 #[test]

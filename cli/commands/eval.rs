@@ -30,11 +30,20 @@ pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
     }
     if let Some(path) = &args.record {
         let mut f = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
-        writeln!(f, "episode,t,x,y,z,reward,kl,box_x,box_y")?;
+        // One column per action component after the fixed ones (a0, a1, …: the walker's actuators
+        // in its action order).
+        let dims = rec.first().map_or(0, |r| r.action.len());
+        let action_names: String = (0..dims).map(|i| format!(",a{i}")).collect();
+        writeln!(f, "episode,t,x,y,z,reward,kl,box_x,box_y{action_names}")?;
         for r in &rec {
             let (p, b) = (r.position, r.box_position);
             let (bx, by) = b.map_or((String::new(), String::new()), |b| (b[0].to_string(), b[1].to_string()));
-            writeln!(f, "{},{},{},{},{},{},{},{bx},{by}", r.episode, r.step, p[0], p[1], p[2], r.reward, r.kl)?;
+            let actions: String = r.action.iter().map(|a| format!(",{a}")).collect();
+            writeln!(
+                f,
+                "{},{},{},{},{},{},{},{bx},{by}{actions}",
+                r.episode, r.step, p[0], p[1], p[2], r.reward, r.kl
+            )?;
         }
         let png = path.with_extension("png");
         plot_record(&png, &rec)?;
