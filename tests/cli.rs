@@ -222,17 +222,22 @@ fn compare_in_child_processes_reports_exactly_what_the_sequential_run_does_and_r
     let actions = &header[fixed.len()..];
     assert!(!actions.is_empty(), "no action columns: {header:?}");
     assert!(actions.iter().enumerate().all(|(i, name)| *name == format!("a{i}")), "{header:?}");
-    let mut steps = 0;
+    let (mut steps, mut components, mut saturated) = (0, 0, 0);
     for line in lines {
         let row: Vec<&str> = line.split(',').collect();
         assert_eq!(row.len(), header.len(), "{line}");
         for v in &row[fixed.len()..] {
             let a: f32 = v.parse().unwrap();
             assert!((-1.0..=1.0).contains(&a), "{line}");
+            components += 1;
+            saturated += usize::from(a.abs() > 0.999);
         }
         steps += 1;
     }
     assert!(steps > 0, "no steps recorded");
+    // …and says how many of them sit at the bound (what a saturated tanh mean looks like).
+    let said = format!("mean action at the bound (|a| > 0.999) in {saturated} of {components} components");
+    assert!(stdout.contains(&said), "{said:?} not in {stdout}");
 }
 
 #[test]

@@ -13,6 +13,9 @@ use std::io::Write;
 use std::path::Path;
 use std::process::ExitCode;
 
+/// |a| above which a mean-action component counts as saturated (tanh(μ) with |μ| > 3.8).
+const SATURATED: f32 = 0.999;
+
 /// Runs `eval`.
 pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
     let info = infoasym_learn::run::folder::read_run_info(&args.run_dir)?;
@@ -44,6 +47,18 @@ pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
                 "{},{},{},{},{},{},{},{bx},{by}{actions}",
                 r.episode, r.step, p[0], p[1], p[2], r.reward, r.kl
             )?;
+        }
+        // A saturated mean (|tanh μ| ≈ 1) no longer moves with small weight changes: say how much
+        // of the recorded behaviour is at the bound, the first thing to look at when a policy's
+        // evaluations stop changing.
+        let components: Vec<f32> = rec.iter().flat_map(|r| r.action.iter().copied()).collect();
+        if !components.is_empty() {
+            let saturated = components.iter().filter(|a| a.abs() > SATURATED).count();
+            println!(
+                "mean action at the bound (|a| > {SATURATED}) in {saturated} of {} components ({:.1} %)",
+                components.len(),
+                100.0 * saturated as f64 / components.len() as f64
+            );
         }
         let png = path.with_extension("png");
         plot_record(&png, &rec)?;
