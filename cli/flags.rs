@@ -255,8 +255,9 @@ pub struct EvalArgs {
     /// Seed of the evaluation episodes.
     #[arg(long, default_value_t = 1000)]
     pub seed: u64,
-    /// Write per-step position, KL[π‖π0] and the action (a0, a1, …) to this CSV (and a PNG beside it; on tasks with a
-    /// camera also `<name>_camera.png`, what the policy saw in the first episode).
+    /// Write per-step position, KL[π‖π0] and the action (a0, a1, …) to this CSV (and a PNG
+    /// beside it; on tasks with a camera also `<name>_camera.png`, what the policy saw in the
+    /// first episode).
     #[arg(long)]
     pub record: Option<PathBuf>,
     /// Write a 3-D replay of the episodes (with KL[π‖π0] under the scene) to this HTML page.

@@ -324,8 +324,9 @@ pub struct StepRecord {
     pub reward: f32,
     /// KL[π‖π0] at the step's observation (NaN without a default).
     pub kl: f32,
-    /// The action taken (the policy's mean, tanh(μ)): a component at ±1 says the mean is
-    /// saturated there, where the mean no longer moves with small changes of the policy.
+    /// The action sent to the environment. In a mean-action evaluation it is tanh(μ): a
+    /// component at ±1 says the mean is saturated there, where small changes of the policy's
+    /// weights no longer change what it does.
     pub action: Vec<f32>,
     /// Target positions.
     pub targets: Vec<[f32; 3]>,
