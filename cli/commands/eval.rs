@@ -51,13 +51,12 @@ pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
         // A saturated mean (|tanh μ| ≈ 1) no longer moves with small weight changes: say how much
         // of the recorded behaviour is at the bound, the first thing to look at when a policy's
         // evaluations stop changing.
-        let components: Vec<f32> = rec.iter().flat_map(|r| r.action.iter().copied()).collect();
-        if !components.is_empty() {
-            let saturated = components.iter().filter(|a| a.abs() > SATURATED).count();
+        let components = rec.iter().map(|r| r.action.len()).sum::<usize>();
+        if components > 0 {
+            let saturated = rec.iter().flat_map(|r| &r.action).filter(|a| a.abs() > SATURATED).count();
             println!(
-                "mean action at the bound (|a| > {SATURATED}) in {saturated} of {} components ({:.1} %)",
-                components.len(),
-                100.0 * saturated as f64 / components.len() as f64
+                "mean action at the bound (|a| > {SATURATED}) in {saturated} of {components} components ({:.1} %)",
+                100.0 * saturated as f64 / components as f64
             );
         }
         let png = path.with_extension("png");
