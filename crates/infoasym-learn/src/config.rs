@@ -160,10 +160,23 @@ pub struct AgentConfig {
     /// mean policy entropy is below this target and lowering it above; `entropy_bonus` is then
     /// log λ's starting point. Why: a fixed λ that is large enough to keep exploring pins σ at
     /// `sigma_max` for a whole run (the mean-action evaluations of such baselines repeat bit for
-    /// bit), one that is small lets σ collapse; a target holds σ where it is set. `None` (the
-    /// default) keeps λ constant. Omitted from serialisations when off.
+    /// bit), one that is small lets σ collapse; a target holds σ where it is set, as long as
+    /// the head has not saturated before λ moves (see `head_penalty`). `None` (the default)
+    /// keeps λ constant. Omitted from serialisations when off.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub target_entropy: Option<f32>,
+    /// Weight c of a penalty c·Σⱼ oⱼ² on the policy head's 2A pre-activations (the mean's
+    /// tanh and σ's sigmoid inputs), averaged over real transitions, added to the actor loss.
+    /// Why: Adam takes full-size steps whatever a gradient's scale, so where the critic's action
+    /// gradient is near zero (a reward of exp(−9) per step while standing, the walls corridor)
+    /// the entropy bonus alone, at any weight from 1e-4 up, drives every σ logit past float32's
+    /// sigmoid within about 100 updates (and a weight of 1e-6 drives them to `sigma_min`);
+    /// there the head's gradient is exactly 0 and no later α or reward brings it back. The
+    /// penalty's gradient grows with the logit while the squashing's vanishes, so the head
+    /// stays where it still responds. `None` (the default) leaves the actor's graph as it was.
+    /// Omitted from serialisations when off.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub head_penalty: Option<f32>,
     /// A fine-tuned default (`default_mode = "finetune"`) is held frozen for the first this many
     /// env steps, so the policy learns to follow the pretrained behaviour before the default
     /// starts to follow the policy. 0 (the default) trains it from the first update. Omitted
@@ -232,6 +245,7 @@ impl Default for AgentConfig {
             normalize_observations: false,
             target_kl: None,
             target_entropy: None,
+            head_penalty: None,
             alpha_lr: None,
             default_freeze_env_steps: 0,
             widen_default: false,
@@ -321,6 +335,9 @@ impl AgentConfig {
             if self.entropy_bonus <= 0.0 {
                 return Err("entropy_bonus: must be above 0 with target_entropy (it is log λ's starting point)".into());
             }
+        }
+        if let Some(c) = self.head_penalty {
+            non_negative("head_penalty", c)?;
         }
         if let Some(lr) = self.alpha_lr {
             positive("alpha_lr", lr)?;
@@ -506,5 +523,28 @@ impl Default for RunConfig {
             eval_episodes: None,
             eval_seed: None,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::AgentConfig;
+
+    #[test]
+    fn the_head_penalty_is_checked_by_name_and_left_out_of_serialisations_when_off() {
+        for bad in [-1e-3, f32::NAN, f32::INFINITY] {
+            let cfg = AgentConfig { head_penalty: Some(bad), ..AgentConfig::default() };
+            let err = cfg.validate().expect_err("refused");
+            assert!(err.starts_with("head_penalty: "), "{err}");
+        }
+        for good in [0.0, 1e-3] {
+            assert_eq!(AgentConfig { head_penalty: Some(good), ..AgentConfig::default() }.validate(), Ok(()));
+        }
+        let off = serde_json::to_string(&AgentConfig::default()).expect("serialises");
+        assert!(!off.contains("head_penalty"), "{off}");
+        let on = serde_json::to_string(&AgentConfig { head_penalty: Some(1e-3), ..AgentConfig::default() })
+            .expect("serialises");
+        let back: AgentConfig = serde_json::from_str(&on).expect("reads back");
+        assert_eq!(back.head_penalty, Some(1e-3));
     }
 }

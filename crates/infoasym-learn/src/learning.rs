@@ -20,7 +20,7 @@ use crate::alpha_dual::{AlphaDual, DEFAULT_ALPHA_LR};
 use crate::batch::Batch;
 use crate::config::{AgentConfig, DefaultMode, Regularization};
 use crate::distributions::entropy;
-use crate::losses::actor::actor_loss;
+use crate::losses::actor::{actor_loss, head_logit_penalty};
 use crate::losses::critic::critic_loss;
 use crate::losses::distillation::distillation_loss;
 use crate::losses::kl::regularizer;
@@ -306,7 +306,8 @@ fn critic_step(
 }
 
 /// Step 3, the actor (SVG(0)): −Q_T(x, μ_O + σ_O·ε) + weight·penalty(π_O, π0_T) (weight: α, or
-/// the entropy bonus λ), through the target critic, which takes no gradient itself.
+/// the entropy bonus λ), through the target critic, which takes no gradient itself; with
+/// `head_penalty` c, plus c·Σ o² over the head's pre-activations.
 fn actor_step(
     inp: &StepInputs<'_>,
     priors: &Priors,
@@ -320,7 +321,16 @@ fn actor_step(
     let scheme = cfg.regularization;
     let xa = tensor(batch.policy_obs.clone(), sh.n, batch.policy_dim, dev);
     let mask = tensor(batch.mask.clone(), sh.n, 1, dev);
-    let (m, s) = policy.forward(xa.clone());
+    let (m, s, logits) = match cfg.head_penalty {
+        Some(_) => {
+            let (m, s, o) = policy.forward_with_logits(xa.clone());
+            (m, s, Some(o))
+        }
+        None => {
+            let (m, s) = policy.forward(xa.clone());
+            (m, s, None)
+        }
+    };
     let sample = m.clone() + s.clone() * tensor(noise, sh.n, sh.a, dev);
     // A critic that reads an image scores the actions on the target passes' encoding of the
     // same states (constants: the target critic takes no gradient, only the actions do).
@@ -329,7 +339,11 @@ fn actor_step(
         None => critic_target.clone().no_grad().forward(xa, sample),
     };
     let prior = priors.prior_now.as_ref().map(|(m0, s0)| (on_device(m0.clone(), dev), on_device(s0.clone(), dev)));
-    let loss = actor_loss(q_pi, regularizer(scheme, m, s, prior), weight, mask, sh.count);
+    let loss = actor_loss(q_pi, regularizer(scheme, m, s, prior), weight, mask.clone(), sh.count);
+    let loss = match (logits, cfg.head_penalty) {
+        (Some(o), Some(c)) => loss + head_logit_penalty(o, mask, sh.count) * c,
+        _ => loss,
+    };
     let value = scalar(loss.clone().inner());
     if !value.is_finite() {
         return Err(LearnError::NonFinite { loss: "policy", value, step: inp.step });
@@ -709,6 +723,52 @@ mod tests {
     use crate::tensors::{at_next, at_now};
     use crate::testing::PointGoal;
     use infoasym_spec::Env;
+
+    /// The mechanism `head_penalty` is for: with a critic whose action gradient is zero (a
+    /// reward of ≈ 0 while standing), Adam steps the policy at full size on the entropy bonus
+    /// alone however small its weight, and every σ runs into `sigma_max` with its sigmoid
+    /// saturated, where no later gradient moves it; with the penalty the same steps keep every
+    /// σ inside its range, its logit small.
+    #[test]
+    fn an_entropy_bonus_alone_saturates_sigma_and_the_head_penalty_keeps_it_responsive() {
+        let env = PointGoal::seen();
+        let config = AgentConfig {
+            policy_info: InfoSet::parse("proprio").unwrap(),
+            actor_sizes: vec![64, 64],
+            task_encoder: 0,
+            sigma_min: 0.3,
+            sigma_max: 1.0,
+            ..AgentConfig::default()
+        };
+        let sel = config.policy_info.resolve(env.observation_spec()).unwrap();
+        let arch = gaussian_arch(&config, &sel, 2, &config.actor_sizes);
+        let device = Device::flex().autodiff();
+        let (n, d) = (32, sel.dim());
+        let x: Vec<f32> = (0..n * d).map(|i| (i * 37 % 101) as f32 / 50.0 - 1.0).collect();
+        let bonus = 1e-4;
+        let train = |penalty: Option<f32>| {
+            let mut policy = crate::networks::seeded_init(&device, 5, || GaussianPolicy::new(&arch, &device));
+            let mut opt = adam();
+            for _ in 0..3000 {
+                let (_, s, o) = policy.forward_with_logits(tensor(x.clone(), n, d, &device));
+                let mask = tensor(vec![1.0; n], n, 1, &device);
+                let loss =
+                    actor_loss(tensor(vec![0.0; n], n, 1, &device), Some(-entropy(s)), bonus, mask.clone(), n as f32);
+                let loss = match penalty {
+                    Some(c) => loss + head_logit_penalty(o, mask, n as f32) * c,
+                    None => loss,
+                };
+                let grads = GradientsParams::from_grads(loss.backward(), &policy);
+                policy = opt.step(3e-4, policy, grads);
+            }
+            let (_, s) = policy.valid().forward(tensor(x.clone(), n, d, &Device::flex()));
+            crate::tensors::to_vec(s)
+        };
+        let free = train(None);
+        assert!(free.iter().all(|&s| s > 1.0 - 1e-4), "σ without the penalty: {free:?}");
+        let held = train(Some(1e-3));
+        assert!(held.iter().all(|&s| s > 0.3 + 0.05 && s < 1.0 - 0.05), "σ with the penalty: {held:?}");
+    }
 
     /// A critic that reads an image encodes every state once (`TargetPasses`); scoring actions
     /// on the t ≥ 1 and t < K rows of that one encoding gives the Q of encoding those rows

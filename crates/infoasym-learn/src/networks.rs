@@ -277,6 +277,21 @@ impl GaussianPolicy {
     /// [`GaussianPolicy::forward`], naming the exponential a no-gradient ELU uses.
     pub fn forward_with(&self, x: Tensor<2>, exp: PlainExp) -> (Tensor<2>, Tensor<2>) {
         let h = self.mlp.forward_with(self.encoder.forward_with(x, exp), exp);
+        self.head_from(h, exp)
+    }
+
+    /// [`GaussianPolicy::forward`] and the head's pre-activations `[N, 2A]` (means', then σs'),
+    /// for a penalty that keeps them where tanh and the sigmoid still respond (`head_penalty`).
+    /// The mean and σ are the same values `forward` gives; the pre-activations are one more
+    /// small readout of the same hidden layer.
+    pub fn forward_with_logits(&self, x: Tensor<2>) -> (Tensor<2>, Tensor<2>, Tensor<2>) {
+        let h = self.mlp.forward_with(self.encoder.forward_with(x, PlainExp::Libm), PlainExp::Libm);
+        let logits = self.head.forward(h.clone());
+        let (mean, std) = self.head_from(h, PlainExp::Libm);
+        (mean, std, logits)
+    }
+
+    fn head_from(&self, h: Tensor<2>, exp: PlainExp) -> (Tensor<2>, Tensor<2>) {
         let a = self.action_dim;
         if !h.is_autodiff() && exp == PlainExp::Libm {
             // Acting and evaluation: burn's (libm's) tanh and sigmoid, as recorded evaluations were.
