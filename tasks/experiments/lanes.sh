@@ -1,26 +1,33 @@
 #!/usr/bin/env bash
 # The long runs still to do for issue 40, in two lanes of single-threaded runs (one lane per
-# core): V1 (vision corridor at 32 x 32, vision/v1_corridor_32.toml), then V2 (vision foraging
-# at 32 x 32, vision/v2_forage_32.toml), each from one shared, seed-major list: a run is
-# claimed before it is trained (train_runs.sh), so the two lanes never train the same run.
+# core): V1 (vision corridor at 32 x 32, vision/v1_corridor_32.toml), then V1b's one new arm (V1
+# with a baseline whose policy head stays responsive, vision/v1b_corridor_32_head_penalty.toml;
+# it shares V1's run folder and runs), then V2 (vision foraging at 32 x 32, vision/v2_forage_32.toml),
+# each from one shared, seed-major list: a run is claimed before it is trained (train_runs.sh),
+# so the two lanes never train the same run.
 # Every step is resumable and skips what is finished: a run's tables are kept under results/ as
 # soon as it finishes (commit them), and a fresh checkout takes finished runs back from there
 # instead of training them again. A run cut off by the end of a session resumes from its last
 # checkpoint (every 10 rounds for the vision runs) when the next session finds the same checkout
 # with its run folders (run folders are not committed, so a fresh clone starts such a run again).
-# Start both lanes at the beginning of a session, with the same BIN as before (issue 40's runs:
-# target/clean/infoasym-c0d9cf1, built from clean c0d9cf1, the binary of D0 and D1 too):
+# Two binaries, each built from a clean commit and copied aside so that rebuilding does not change
+# them: V1_BIN trains V1 (all of V1's runs: target/clean/infoasym-c0d9cf1, the binary of D0 and D1
+# too); BIN trains V1b and V2, whose specs use `head_penalty`, which c0d9cf1 does not read (built
+# from the commit that added V1b; with head_penalty off its numbers are c0d9cf1's: a 2400-step V1
+# baseline run gave byte-identical metrics and evaluations). Start both lanes at the beginning of
+# a session:
 #   BIN=target/clean/infoasym-<commit> nohup nice -n 19 tasks/experiments/lanes.sh a > logs/lane-a.log 2>&1 &
 #   BIN=target/clean/infoasym-<commit> nohup nice -n 19 tasks/experiments/lanes.sh b > logs/lane-b.log 2>&1 &
-# (BIN: a binary built from a clean commit, copied aside so that rebuilding does not change it.)
 # The reports are written by the current build, not BIN (report code moves on; training does not):
 #   cargo run --release -- compare tasks/experiments/vision/v1_corridor_32.toml --report-only \
 #     --out runs/vision_v1_corridor_32 --results results/vision_v1_corridor_32 --figures docs/figures
-# (and the same for v2_forage_32). D1 (vtrace/d1_explore_goals_648.toml) is done: results/d1.
-# Cost on one core: a vision run ≈ 1.6 h on an AVX2 VM, ≈ 40 min on AVX-512.
+# (V1b: the same --out, --results results/vision_v1b_corridor_32_head_penalty; V2: v2_forage_32
+# into runs/ and results/vision_v2_forage_32). D1 (vtrace/d1_explore_goals_648.toml) is done: results/d1.
+# Cost on one core: a vision run ≈ 1.5 h on an AVX2 VM, ≈ 40 min on AVX-512.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-export BIN=${BIN:-target/release/infoasym}
+V1_BIN=${V1_BIN:-target/clean/infoasym-c0d9cf1}
+BIN=${BIN:?BIN: the clean build that trains V1b and V2 (see the header)}
 export RAYON_NUM_THREADS=1
 export MIMALLOC_PURGE_DELAY=${MIMALLOC_PURGE_DELAY:--1}  # as train_runs.sh says
 E=tasks/experiments
@@ -29,7 +36,10 @@ case ${1:?usage: $0 a|b} in
   a | b) ;;
   *) echo "lanes: a or b" >&2; exit 2 ;;
 esac
-for c in v1_corridor_32 v2_forage_32; do
-  "$E/train_runs.sh" "$E/vision/$c.toml" "runs/vision_$c" "results/vision_$c" \
-    $(seed_major "0 1 2 3 4" baseline learned-proprio-kl2 gtt-frozen)
-done
+[ "$V1_BIN" != "$BIN" ] || { echo "lanes: V1_BIN and BIN are the same binary; V1 is trained by c0d9cf1's" >&2; exit 2; }
+BIN=$V1_BIN "$E/train_runs.sh" "$E/vision/v1_corridor_32.toml" runs/vision_v1_corridor_32 \
+  results/vision_v1_corridor_32 $(seed_major "0 1 2 3 4" baseline learned-proprio-kl2 gtt-frozen)
+BIN=$BIN "$E/train_runs.sh" "$E/vision/v1b_corridor_32_head_penalty.toml" runs/vision_v1_corridor_32 \
+  results/vision_v1_corridor_32 $(seed_major "0 1 2 3 4" baseline-hp)
+BIN=$BIN "$E/train_runs.sh" "$E/vision/v2_forage_32.toml" runs/vision_v2_forage_32 \
+  results/vision_v2_forage_32 $(seed_major "0 1 2 3 4" baseline-hp baseline learned-proprio-kl2 gtt-frozen)
