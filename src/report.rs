@@ -277,6 +277,12 @@ pub fn training_section(md: &mut String, cmp: &ComparisonSpec, summaries: &[Vari
     )?;
     let mut csv = String::from("variant,final_return_mean,final_return_sd,success_rate,env_steps_to_threshold\n");
     for s in summaries {
+        if s.curves.is_empty() {
+            // No finished run: no mean to print (an empty mean would read as −0.00).
+            writeln!(md, "| {} | — (no finished runs) | — | — |", s.name)?;
+            writeln!(csv, "{},,,,", s.name)?;
+            continue;
+        }
         let thr: Vec<String> =
             s.steps_to_threshold.iter().map(|t| t.map_or("never".into(), |v| v.to_string())).collect();
         writeln!(

@@ -183,6 +183,26 @@ fn small_comparison(dir: &std::path::Path) -> std::path::PathBuf {
     spec
 }
 
+/// A report written before any run has finished says so for each variant instead of printing
+/// the mean of nothing (which reads as −0.00).
+#[test]
+fn a_report_before_any_finished_run_says_so_instead_of_printing_empty_means() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = small_comparison(dir.path());
+    let out = dir.path().join("empty");
+    let (code, stdout, err) =
+        infoasym(&["compare", spec.to_str().unwrap(), "--report-only", "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stdout}{err}");
+    for variant in ["baseline", "learned"] {
+        assert!(stdout.lines().any(|l| l.starts_with(variant) && l.ends_with("no finished runs")), "{stdout}");
+    }
+    let md = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    assert!(md.contains("| baseline | — (no finished runs) |"), "{md}");
+    assert!(!md.contains("-0.00"), "{md}");
+    let csv = std::fs::read_to_string(out.join("summary.csv")).unwrap();
+    assert!(csv.contains("\nbaseline,,,,\n") && csv.contains("\nlearned,,,,\n"), "{csv}");
+}
+
 #[test]
 fn compare_in_child_processes_reports_exactly_what_the_sequential_run_does_and_resumes() {
     let dir = tempfile::tempdir().unwrap();

@@ -207,6 +207,10 @@ fn report(
     sigma_figures(out, cmp, table)?;
     let csv = report::training_section(&mut md, cmp, summaries)?;
     for s in summaries {
+        if s.curves.is_empty() {
+            println!("{:<24} no finished runs", s.name);
+            continue;
+        }
         let thr: Vec<String> =
             s.steps_to_threshold.iter().map(|t| t.map_or("never".into(), |v| v.to_string())).collect();
         println!(
