@@ -114,6 +114,32 @@ fn learns_to_reach_the_goal_on_the_fake_env() {
     assert!(rows.last().unwrap().mean_kl.is_finite());
 }
 
+/// The head penalty keeps the policy's squashing responsive where the critic gives no gradient
+/// (docs/vision.md); where the reward is informative it must not stop the baseline learning.
+#[test]
+fn an_entropy_baseline_with_the_head_penalty_still_learns_the_fake_env() {
+    let dir = tempfile::tempdir().unwrap();
+    let agent = AgentConfig {
+        regularization: Regularization::EntropyBonus,
+        entropy_bonus: 1e-2,
+        head_penalty: Some(1e-3),
+        ..small_agent()
+    };
+    let info = train(request(agent, small_run(6000), dir.path(), vec![PointGoal::default()])).unwrap();
+    let rows = MetricsLog::read(dir.path()).unwrap();
+    let early: f32 = rows[..20].iter().map(|r| r.episode_return).sum::<f32>() / 20.0;
+    let late: f32 = rows[rows.len() - 20..].iter().map(|r| r.episode_return).sum::<f32>() / 20.0;
+    assert!(late > early + 4.0, "return should improve clearly: early {early}, late {late}");
+    assert!(info.learner_steps > 2000);
+    // One action dimension: H = ½ ln(2πe σ²), σ_max = 1.
+    let sigma_max_entropy = 0.5 * (2.0 * std::f32::consts::PI * std::f32::consts::E).ln();
+    assert!(
+        rows.last().unwrap().policy_entropy < sigma_max_entropy - 0.05,
+        "σ is off its ceiling: entropy {} vs {sigma_max_entropy}",
+        rows.last().unwrap().policy_entropy
+    );
+}
+
 #[test]
 fn with_a_layer_norm_critic_and_a_random_warm_up_it_still_learns_and_resumes_exactly() {
     let agent = AgentConfig { critic_layer_norm: true, ..small_agent() };
