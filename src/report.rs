@@ -38,7 +38,10 @@ pub fn steps_label_u64(x: u64) -> String {
 /// Per-arm numbers of the statistics section: a name, how it is computed from a seed's row.
 type SeedMetric = (&'static str, fn(&SeedStats) -> f64);
 
-const ARM_METRICS: [SeedMetric; 8] = [
+/// The last entry, the untrained policy's evaluation, is what a pre-stated "a baseline that
+/// learns" check compares the final return against (V1b, V2); it comes last so that the other
+/// columns keep their bootstrap seeds.
+const ARM_METRICS: [SeedMetric; 9] = [
     ("AUC of eval success", |s| s.auc),
     ("final eval success (last 3)", |s| s.final_success),
     ("final eval return (last 3)", |s| s.final_return),
@@ -47,6 +50,9 @@ const ARM_METRICS: [SeedMetric; 8] = [
     ("distance walked at 10k (m)", |s| s.distance_10k),
     ("final KL (nats/step)", |s| s.final_kl),
     ("final policy σ (from H(π))", |s| s.final_sigma),
+    ("eval return at 0 env steps", |s| {
+        s.evals.first().filter(|e| e.env_steps == 0).map_or(f64::NAN, |e| f64::from(e.outcome.mean_return))
+    }),
 ];
 
 fn fmt_estimate(e: &Estimate) -> String {

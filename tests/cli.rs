@@ -316,6 +316,8 @@ fn compare_applies_variant_overrides_evaluates_reports_statistics_and_keeps_its_
         // The final return against the baseline, for a rule that reads it where nothing succeeds.
         "| arm | final eval return difference (bootstrap) |",
         "final eval return (last 3) (IQM)",
+        // The untrained policy's evaluation, for a "baseline that learns" check.
+        "eval return at 0 env steps (IQM)",
     ] {
         assert!(md.contains(needle), "summary.md lacks {needle:?}:\n{md}");
     }
