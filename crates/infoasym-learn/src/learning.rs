@@ -321,10 +321,10 @@ fn actor_step(
     let scheme = cfg.regularization;
     let xa = tensor(batch.policy_obs.clone(), sh.n, batch.policy_dim, dev);
     let mask = tensor(batch.mask.clone(), sh.n, 1, dev);
-    let (m, s, logits) = match cfg.head_penalty {
-        Some(_) => {
+    let (m, s, head_penalty) = match cfg.head_penalty {
+        Some(c) => {
             let (m, s, o) = policy.forward_with_logits(xa.clone());
-            (m, s, Some(o))
+            (m, s, Some((o, c)))
         }
         None => {
             let (m, s) = policy.forward(xa.clone());
@@ -340,9 +340,9 @@ fn actor_step(
     };
     let prior = priors.prior_now.as_ref().map(|(m0, s0)| (on_device(m0.clone(), dev), on_device(s0.clone(), dev)));
     let loss = actor_loss(q_pi, regularizer(scheme, m, s, prior), weight, mask.clone(), sh.count);
-    let loss = match (logits, cfg.head_penalty) {
-        (Some(o), Some(c)) => loss + head_logit_penalty(o, mask, sh.count) * c,
-        _ => loss,
+    let loss = match head_penalty {
+        Some((o, c)) => loss + head_logit_penalty(o, mask, sh.count) * c,
+        None => loss,
     };
     let value = scalar(loss.clone().inner());
     if !value.is_finite() {

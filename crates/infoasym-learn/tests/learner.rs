@@ -102,13 +102,18 @@ fn a_vision_policy_learns_what_only_its_camera_shows_and_a_blind_one_cannot() {
     killed_and_resumed_equals_uninterrupted_on(&vision_agent, &small_run(600), PointGoal::seen());
 }
 
+/// Mean episode return of the first and of the last 20 rounds.
+fn early_and_late_return(rows: &[MetricsRow]) -> (f32, f32) {
+    let mean = |r: &[MetricsRow]| r.iter().map(|r| r.episode_return).sum::<f32>() / r.len() as f32;
+    (mean(&rows[..20]), mean(&rows[rows.len() - 20..]))
+}
+
 #[test]
 fn learns_to_reach_the_goal_on_the_fake_env() {
     let dir = tempfile::tempdir().unwrap();
     let info = train(request(small_agent(), small_run(6000), dir.path(), vec![PointGoal::default()])).unwrap();
     let rows = MetricsLog::read(dir.path()).unwrap();
-    let early: f32 = rows[..20].iter().map(|r| r.episode_return).sum::<f32>() / 20.0;
-    let late: f32 = rows[rows.len() - 20..].iter().map(|r| r.episode_return).sum::<f32>() / 20.0;
+    let (early, late) = early_and_late_return(&rows);
     assert!(late > early + 4.0, "return should improve clearly: early {early}, late {late}");
     assert!(info.learner_steps > 2000);
     assert!(rows.last().unwrap().mean_kl.is_finite());
@@ -127,8 +132,7 @@ fn an_entropy_baseline_with_the_head_penalty_still_learns_the_fake_env() {
     };
     let info = train(request(agent, small_run(6000), dir.path(), vec![PointGoal::default()])).unwrap();
     let rows = MetricsLog::read(dir.path()).unwrap();
-    let early: f32 = rows[..20].iter().map(|r| r.episode_return).sum::<f32>() / 20.0;
-    let late: f32 = rows[rows.len() - 20..].iter().map(|r| r.episode_return).sum::<f32>() / 20.0;
+    let (early, late) = early_and_late_return(&rows);
     assert!(late > early + 4.0, "return should improve clearly: early {early}, late {late}");
     assert!(info.learner_steps > 2000);
     // One action dimension: H = ½ ln(2πe σ²), σ_max = 1.
@@ -147,8 +151,7 @@ fn with_a_layer_norm_critic_and_a_random_warm_up_it_still_learns_and_resumes_exa
     let dir = tempfile::tempdir().unwrap();
     train(request(agent.clone(), run.clone(), dir.path(), vec![PointGoal::default()])).unwrap();
     let rows = MetricsLog::read(dir.path()).unwrap();
-    let early: f32 = rows[..20].iter().map(|r| r.episode_return).sum::<f32>() / 20.0;
-    let late: f32 = rows[rows.len() - 20..].iter().map(|r| r.episode_return).sum::<f32>() / 20.0;
+    let (early, late) = early_and_late_return(&rows);
     assert!(late > early + 4.0, "return should improve clearly: early {early}, late {late}");
 
     let short = RunConfig { total_env_steps: 600, warmup_env_steps: 200, ..run };
@@ -201,8 +204,7 @@ fn with_running_observation_normalization_it_learns_resumes_exactly_and_records_
     let dir = tempfile::tempdir().unwrap();
     let info = train(request(agent.clone(), small_run(6000), dir.path(), vec![PointGoal::default()])).unwrap();
     let rows = MetricsLog::read(dir.path()).unwrap();
-    let early: f32 = rows[..20].iter().map(|r| r.episode_return).sum::<f32>() / 20.0;
-    let late: f32 = rows[rows.len() - 20..].iter().map(|r| r.episode_return).sum::<f32>() / 20.0;
+    let (early, late) = early_and_late_return(&rows);
     assert!(late > early + 4.0, "return should improve clearly: early {early}, late {late}");
     // The run records the statistics each network read, cut to its own layout.
     let pn = info.policy_normalization.clone().expect("policy normalisation recorded");
@@ -447,8 +449,7 @@ fn acting_concurrently_with_learning_learns_ignores_the_load_and_resumes_exactly
     let dir = tempfile::tempdir().unwrap();
     let info = train(request(agent.clone(), run.clone(), dir.path(), vec![PointGoal::default()])).unwrap();
     let rows = MetricsLog::read(dir.path()).unwrap();
-    let early: f32 = rows[..20].iter().map(|r| r.episode_return).sum::<f32>() / 20.0;
-    let late: f32 = rows[rows.len() - 20..].iter().map(|r| r.episode_return).sum::<f32>() / 20.0;
+    let (early, late) = early_and_late_return(&rows);
     assert!(late > early + 4.0, "return should improve clearly: early {early}, late {late}");
     assert!(info.learner_steps > 2000);
 
