@@ -18,6 +18,9 @@
 # a session:
 #   BIN=target/clean/infoasym-<commit> nohup nice -n 19 tasks/experiments/lanes.sh a > logs/lane-a.log 2>&1 &
 #   BIN=target/clean/infoasym-<commit> nohup nice -n 19 tasks/experiments/lanes.sh b > logs/lane-b.log 2>&1 &
+# `tasks/experiments/lanes.sh status` says where each run stands. Bash reads a running script
+# from its file as it goes: to change this file (or train_runs.sh) while lanes run, write the new
+# text to another file and `mv` it over (git does that too), never edit it in place.
 # The reports are written by the current build, not BIN (report code moves on; training does not):
 #   cargo run --release -- compare tasks/experiments/vision/v1_corridor_32.toml --report-only \
 #     --out runs/vision_v1_corridor_32 --results results/vision_v1_corridor_32 --figures docs/figures
@@ -27,19 +30,53 @@
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 V1_BIN=${V1_BIN:-target/clean/infoasym-c0d9cf1}
-BIN=${BIN:?BIN: the clean build that trains V1b and V2 (see the header)}
+BIN=${BIN:-}
 export RAYON_NUM_THREADS=1
 export MIMALLOC_PURGE_DELAY=${MIMALLOC_PURGE_DELAY:--1}  # as train_runs.sh says
 E=tasks/experiments
 seed_major() { local seeds=$1; shift; for s in $seeds; do for v in "$@"; do echo "$v-seed$s"; done; done; }
-case ${1:?usage: $0 a|b} in
+# The three lists, each seed-major: (spec, run folder, results folder, runs).
+V1=("$E/vision/v1_corridor_32.toml" runs/vision_v1_corridor_32 results/vision_v1_corridor_32
+  $(seed_major "0 1 2 3 4" baseline learned-proprio-kl2 gtt-frozen))
+V1B=("$E/vision/v1b_corridor_32_head_penalty.toml" runs/vision_v1_corridor_32 results/vision_v1_corridor_32
+  $(seed_major "0 1 2 3 4" baseline-hp))
+V2=("$E/vision/v2_forage_32.toml" runs/vision_v2_forage_32 results/vision_v2_forage_32
+  $(seed_major "0 1 2 3 4" baseline-hp baseline learned-proprio-kl2 gtt-frozen))
+# `lanes.sh status`: where every run of the three lists stands (kept under results/, training
+# with its env steps so far and its lane's pid, cut off with a checkpoint, or still to do); it
+# reads files only and trains nothing.
+status() {
+  local spec=$1 out=$2 kept=$3 run dir pid steps total state
+  shift 3
+  for run in "$@"; do
+    dir=$out/$run
+    total=$(sed -n 's/^total_env_steps = //p' "$out/${run%-seed*}.toml" 2>/dev/null || true)
+    steps=$(tail -n 1 "$dir/metrics.csv" 2>/dev/null | cut -d, -f2 || true)
+    pid=$(cat "$out/.claim-$run/pid" 2>/dev/null || true)
+    if [ -f "$kept/$run/run.json" ] && grep -q '"finished": *true' "$kept/$run/run.json"; then
+      state="kept in $kept"
+    elif [ -n "$pid" ] && kill -0 "$pid" 2>/dev/null; then
+      state="training: ${steps:-0} of ${total:-?} env steps (lane pid $pid)"
+    elif [ -f "$dir/checkpoint.bin" ]; then
+      state="cut off at ${steps:-?} of ${total:-?} env steps; resumes from its checkpoint"
+    else
+      state="to do"
+    fi
+    printf '%-28s %-36s %s\n' "$(basename "$spec" .toml)" "$run" "$state"
+  done
+}
+case ${1:?usage: $0 a|b|status} in
   a | b) ;;
-  *) echo "lanes: a or b" >&2; exit 2 ;;
+  status)
+    status "${V1[@]}"
+    status "${V1B[@]}"
+    status "${V2[@]}"
+    exit 0
+    ;;
+  *) echo "lanes: a, b or status" >&2; exit 2 ;;
 esac
+[ -n "$BIN" ] || { echo "lanes: BIN: the clean build that trains V1b and V2 (see the header)" >&2; exit 2; }
 [ "$V1_BIN" != "$BIN" ] || { echo "lanes: V1_BIN and BIN are the same binary; V1 is trained by c0d9cf1's" >&2; exit 2; }
-BIN=$V1_BIN "$E/train_runs.sh" "$E/vision/v1_corridor_32.toml" runs/vision_v1_corridor_32 \
-  results/vision_v1_corridor_32 $(seed_major "0 1 2 3 4" baseline learned-proprio-kl2 gtt-frozen)
-BIN=$BIN "$E/train_runs.sh" "$E/vision/v1b_corridor_32_head_penalty.toml" runs/vision_v1_corridor_32 \
-  results/vision_v1_corridor_32 $(seed_major "0 1 2 3 4" baseline-hp)
-BIN=$BIN "$E/train_runs.sh" "$E/vision/v2_forage_32.toml" runs/vision_v2_forage_32 \
-  results/vision_v2_forage_32 $(seed_major "0 1 2 3 4" baseline-hp baseline learned-proprio-kl2 gtt-frozen)
+BIN=$V1_BIN "$E/train_runs.sh" "${V1[@]}"
+BIN=$BIN "$E/train_runs.sh" "${V1B[@]}"
+BIN=$BIN "$E/train_runs.sh" "${V2[@]}"
