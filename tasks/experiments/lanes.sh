@@ -42,6 +42,8 @@ V1B=("$E/vision/v1b_corridor_32_head_penalty.toml" runs/vision_v1_corridor_32 re
   $(seed_major "0 1 2 3 4" baseline-hp))
 V2=("$E/vision/v2_forage_32.toml" runs/vision_v2_forage_32 results/vision_v2_forage_32
   $(seed_major "0 1 2 3 4" baseline-hp baseline learned-proprio-kl2 gtt-frozen))
+# As train_runs.sh reads a run's run.json.
+finished() { python3 -c "import json,sys; sys.exit(0 if json.load(open('$1/run.json')).get('finished') else 1)" 2>/dev/null; }
 # `lanes.sh status`: where every run of the three lists stands (kept under results/, training
 # with its env steps so far and its lane's pid, cut off with a checkpoint, or still to do); it
 # reads files only and trains nothing.
@@ -53,7 +55,7 @@ status() {
     total=$(sed -n 's/^total_env_steps = //p' "$out/${run%-seed*}.toml" 2>/dev/null || true)
     steps=$(tail -n 1 "$dir/metrics.csv" 2>/dev/null | cut -d, -f2 || true)
     pid=$(cat "$out/.claim-$run/pid" 2>/dev/null || true)
-    if [ -f "$kept/$run/run.json" ] && grep -q '"finished": *true' "$kept/$run/run.json"; then
+    if finished "$kept/$run"; then
       state="kept in $kept"
     elif [ -n "$pid" ] && kill -0 "$pid" 2>/dev/null; then
       state="training: ${steps:-0} of ${total:-?} env steps (lane pid $pid)"

@@ -21,7 +21,7 @@ E=tasks/experiments/transfer
 OUT=runs/r1
 finished() { python3 -c "import json,sys; sys.exit(0 if json.load(open('$1/run.json')).get('finished') else 1)" 2>/dev/null; }
 # Where a finished run's tables are kept (committed, so a fresh checkout does not train it again):
-# the ablation's own arm under its comparison's results, every other arm under R1's.
+# the ablation's and R1-hp's own arms under their comparisons' results, every other arm under R1's.
 kept_dir() {
   case $1 in
     old-policy) echo results/r1_old_policy ;;
