@@ -272,7 +272,12 @@ pub use infoasym::report::steps_label;
 /// Panels side by side over a shared x axis of env steps (ticks 0, 50k, 100k, …), each arm a
 /// colour: thin lines per seed, a bold line for the summary; the legend in a column of its own
 /// to the right of the panels, never over a curve. `.png` or `.svg` by the path's extension.
+/// A panel with no finite value to draw (the KL of arms that have no default) is left out rather
+/// than drawn as an empty frame with a meaningless axis.
 pub fn panel_figure(path: &Path, title: &str, panels: &[Panel]) -> anyhow::Result<()> {
+    let drawn: Vec<&Panel> = panels.iter().filter(|p| has_finite_value(p)).collect();
+    let panels: Vec<&Panel> = if drawn.is_empty() { panels.iter().collect() } else { drawn };
+    let panels = panels.as_slice();
     let text = fonts();
     // The legend column is as wide as its longest label needs (about 8 px a character at 15 px);
     // as tall as the figure, it holds the labels of every panel.
@@ -288,11 +293,16 @@ pub fn panel_figure(path: &Path, title: &str, panels: &[Panel]) -> anyhow::Resul
     .with_context(|| format!("drawing {}", path.display()))
 }
 
+/// Whether any line of the panel has a point with a finite y.
+fn has_finite_value(panel: &Panel) -> bool {
+    panel.arms.iter().flat_map(|a| a.seeds.iter().flatten().chain(&a.summary)).any(|p| p.1.is_finite())
+}
+
 fn draw_panels<DB: DrawingBackend>(
     root: DrawingArea<DB, plotters::coord::Shift>,
     text: bool,
     title: &str,
-    panels: &[Panel],
+    panels: &[&Panel],
     legend_width: u32,
 ) -> anyhow::Result<()>
 where
@@ -314,11 +324,13 @@ where
         }
     }
     let colour_of = |label: &str| arm_colour(labels.iter().position(|(l, _)| l == label).unwrap_or(0));
+    // The x axis is shared: every panel runs to the last env step any panel has a point at.
+    let points =
+        |p: &Panel| p.arms.iter().flat_map(|a| a.seeds.iter().flatten().chain(&a.summary)).copied().collect::<Vec<_>>();
+    let x1 = panels.iter().flat_map(|p| points(p)).map(|p| p.0).filter(|x| x.is_finite()).fold(1.0f64, f64::max);
     for (panel, area) in panels.iter().zip(&areas) {
-        let all = || panel.arms.iter().flat_map(|a| a.seeds.iter().flatten().chain(&a.summary));
-        let (mut x1, mut y0, mut y1) = (1.0f64, f64::INFINITY, f64::NEG_INFINITY);
-        for &(x, y) in all().filter(|p| p.1.is_finite()) {
-            x1 = x1.max(x);
+        let (mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY);
+        for (_, y) in points(panel).into_iter().filter(|p| p.1.is_finite()) {
             y0 = y0.min(y);
             y1 = y1.max(y);
         }

@@ -25,7 +25,9 @@
 #   cargo run --release -- compare tasks/experiments/vision/v1_corridor_32.toml --report-only \
 #     --out runs/vision_v1_corridor_32 --results results/vision_v1_corridor_32 --figures docs/figures
 # (V1b: the same --out, --results results/vision_v1b_corridor_32_head_penalty; V2: v2_forage_32
-# into runs/ and results/vision_v2_forage_32). D1 (vtrace/d1_explore_goals_648.toml) is done: results/d1.
+# into runs/ and results/vision_v2_forage_32, and v2_forage_32_against_baseline.toml, which trains
+# nothing, with V2's --out and --results results/vision_v2_forage_32_against_baseline). D1
+# (vtrace/d1_explore_goals_648.toml) is done: results/d1.
 # Cost on one core: a vision run ≈ 1.5 h on an AVX2 VM, ≈ 40 min on AVX-512.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
