@@ -391,3 +391,31 @@ where
     root.present().map_err(err)?;
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn panel(label: &str, ys: &[f64]) -> Panel {
+        let line: Vec<(f64, f64)> = ys.iter().enumerate().map(|(i, &y)| (i as f64 * 5000.0, y)).collect();
+        Panel {
+            y_label: label.into(),
+            arms: vec![ArmLines { label: "arm".into(), seeds: vec![line.clone()], summary: line, dashed: false }],
+        }
+    }
+
+    /// A panel whose every value is NaN (the KL of arms without a default) is left out: the figure
+    /// is the one drawn without it, not one with an empty frame beside it.
+    #[test]
+    fn a_panel_with_nothing_finite_is_left_out() {
+        let dir = tempfile::tempdir().expect("a temporary folder");
+        let (with, without) = (dir.path().join("with.svg"), dir.path().join("without.svg"));
+        let success = || panel("evaluation success", &[0.0, 0.4, 0.9]);
+        panel_figure(&with, "t", &[success(), panel("KL", &[f64::NAN; 3])]).expect("drawn");
+        panel_figure(&without, "t", &[success()]).expect("drawn");
+        let read = |p: &Path| std::fs::read_to_string(p).expect("an svg");
+        assert_eq!(read(&with), read(&without));
+        // With nothing finite anywhere the figure is still drawn, as before.
+        panel_figure(&dir.path().join("empty.svg"), "t", &[panel("KL", &[f64::NAN; 3])]).expect("drawn");
+    }
+}
