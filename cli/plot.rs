@@ -293,9 +293,14 @@ pub fn panel_figure(path: &Path, title: &str, panels: &[Panel]) -> anyhow::Resul
     .with_context(|| format!("drawing {}", path.display()))
 }
 
+/// Every point of a panel's lines, seeds and summaries alike.
+fn points(panel: &Panel) -> impl Iterator<Item = (f64, f64)> + '_ {
+    panel.arms.iter().flat_map(|a| a.seeds.iter().flatten().chain(&a.summary)).copied()
+}
+
 /// Whether any line of the panel has a point with a finite y.
 fn has_finite_value(panel: &Panel) -> bool {
-    panel.arms.iter().flat_map(|a| a.seeds.iter().flatten().chain(&a.summary)).any(|p| p.1.is_finite())
+    points(panel).any(|p| p.1.is_finite())
 }
 
 fn draw_panels<DB: DrawingBackend>(
@@ -325,12 +330,10 @@ where
     }
     let colour_of = |label: &str| arm_colour(labels.iter().position(|(l, _)| l == label).unwrap_or(0));
     // The x axis is shared: every panel runs to the last env step any panel has a point at.
-    let points =
-        |p: &Panel| p.arms.iter().flat_map(|a| a.seeds.iter().flatten().chain(&a.summary)).copied().collect::<Vec<_>>();
     let x1 = panels.iter().flat_map(|p| points(p)).map(|p| p.0).filter(|x| x.is_finite()).fold(1.0f64, f64::max);
     for (panel, area) in panels.iter().zip(&areas) {
         let (mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY);
-        for (_, y) in points(panel).into_iter().filter(|p| p.1.is_finite()) {
+        for (_, y) in points(panel).filter(|p| p.1.is_finite()) {
             y0 = y0.min(y);
             y1 = y1.max(y);
         }
